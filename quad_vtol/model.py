@@ -1,0 +1,225 @@
+"""The MJCF vehicle: load it, apply a scenario's vehicle parameters, read the physics back.
+
+The MJCF (``models/quadrotor.xml``) holds the nominal Table I values. A scenario's
+``[vehicle]`` keys change them through ``mujoco.MjSpec`` before compiling, and
+:class:`Vehicle` reads every physical value back *from the compiled model*, so the mixer,
+the controller and the analytic model can never disagree with what MuJoCo simulates.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from quad_vtol.errors import ModelError
+from quad_vtol.params import SimParams, VehicleParams
+
+BODY = "quadrotor"
+ROTORS = ("thrust1", "thrust2", "thrust3", "thrust4")
+FEET = ("foot1", "foot2", "foot3", "foot4")
+GROUND = "floor"
+
+
+def models_dir() -> Path:
+    """The folder holding the shipped MJCF files (the repository's ``models/``)."""
+    packaged = importlib.resources.files("quad_vtol") / "models"
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parent.parent / "models"
+
+
+def resolve_model_path(name: str) -> Path:
+    """A bare file name is looked up in :func:`models_dir`; a path is taken as it is."""
+    path = Path(name)
+    if not path.is_absolute() and len(path.parts) == 1:
+        path = models_dir() / path
+    if not path.is_file():
+        raise ModelError(f"vehicle.model: no MJCF file at {path}")
+    return path
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Physical values of the compiled model (SI units, body frame FLU at the CoM).
+
+    Attributes:
+        mass: total mass m, kg.
+        inertia: principal inertia (I_x, I_y, I_z), kg m^2.
+        arm: l of eq. 4, m (rotor offset along body x and y).
+        yaw_moment_coeff: c of eq. 4, m.
+        translational_drag: (K_x, K_y, K_z) of eq. 1, N s/m.
+        rotational_drag: (K_phi, K_theta, K_psi) of eq. 2 (roll/pitch torque is l K rate).
+        gravity: g, m/s^2 (positive).
+        thrust_min, thrust_max: per-rotor force range, N (-inf/inf for ideal rotors).
+        motor_time_constant: first-order lag, s (0 for ideal rotors).
+        rest_height: CoM height when standing level on the ground, m.
+    """
+
+    mass: float
+    inertia: np.ndarray
+    arm: float
+    yaw_moment_coeff: float
+    translational_drag: np.ndarray
+    rotational_drag: np.ndarray
+    gravity: float
+    thrust_min: float
+    thrust_max: float
+    motor_time_constant: float
+    rest_height: float
+
+    @property
+    def angular_damping(self) -> np.ndarray:
+        """Eq. 2's rate damping (l K_phi, l K_theta, K_psi), N m s/rad."""
+        k = self.rotational_drag
+        return np.array([self.arm * k[0], self.arm * k[1], k[2]])
+
+    @property
+    def ideal_rotors(self) -> bool:
+        return not np.isfinite(self.thrust_max)
+
+
+@dataclass(frozen=True)
+class Handles:
+    """Indices into MjModel / MjData arrays, looked up once by name."""
+
+    body: int
+    qpos_adr: int
+    qvel_adr: int
+    actuators: np.ndarray
+    sites: np.ndarray
+
+
+def _find(spec_list, name: str, what: str):
+    for element in spec_list:
+        if element.name == name:
+            return element
+    raise ModelError(f"the MJCF has no {what} named '{name}'")
+
+
+def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams) -> None:
+    body = _find(spec.bodies, BODY, "body")
+    if vehicle.mass is not None:
+        body.mass = vehicle.mass
+    if vehicle.inertia is not None:
+        body.inertia = np.asarray(vehicle.inertia)
+    if vehicle.arm is not None:
+        nominal = abs(_find(spec.sites, ROTORS[0], "site").pos[0])
+        scale = vehicle.arm / nominal
+        for name in ROTORS:
+            site = _find(spec.sites, name, "site")
+            site.pos = [site.pos[0] * scale, site.pos[1] * scale, site.pos[2]]
+        for geom in spec.geoms:
+            if geom.name.startswith("rotor"):
+                geom.pos = [geom.pos[0] * scale, geom.pos[1] * scale, geom.pos[2]]
+            elif geom.name.startswith("arm"):
+                ft = np.array(geom.fromto)
+                geom.fromto = [ft[0], ft[1], ft[2], ft[3] * scale, ft[4] * scale, ft[5]]
+    for name, scale in zip(ROTORS, vehicle.thrust_scale, strict=True):
+        act = _find(spec.actuators, name, "actuator")
+        gain = np.array(act.gainprm)
+        gain[0] = scale
+        act.gainprm = gain
+        if vehicle.yaw_moment_coeff is not None:
+            gear = np.array(act.gear)
+            gear[5] = np.sign(gear[5]) * vehicle.yaw_moment_coeff
+            act.gear = gear
+        if vehicle.rotor == "real":
+            act.ctrllimited = 1
+            act.ctrlrange = [0.0, vehicle.thrust_max]
+            act.forcelimited = 1
+            act.forcerange = [0.0, vehicle.thrust_max]
+            act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            dynprm = np.zeros(len(act.dynprm))
+            dynprm[0] = vehicle.motor_time_constant
+            act.dynprm = dynprm
+            act.actearly = 1
+    for key, value in (("translational_drag", vehicle.translational_drag),
+                       ("rotational_drag", vehicle.rotational_drag)):
+        if value is not None:
+            _find(spec.numerics, key, "numeric").data = list(value)
+
+
+def _set_integrator(spec: mujoco.MjSpec, sim: SimParams) -> None:
+    spec.option.timestep = sim.timestep
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{sim.integrator.upper()}")
+
+
+def build(vehicle: VehicleParams = VehicleParams(), sim: SimParams = SimParams()
+          ) -> tuple[mujoco.MjModel, Vehicle, Handles]:
+    """Compile the scene with the scenario's vehicle and physics options applied."""
+    path = resolve_model_path(vehicle.model)
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except ValueError as exc:
+        raise ModelError(f"{path}: {exc}") from None
+    _apply_vehicle(spec, vehicle)
+    _set_integrator(spec, sim)
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"{path}: {exc}") from None
+    handles = _handles(model)
+    _apply_drag(model, handles)
+    return model, read_vehicle(model, handles), handles
+
+
+def _handles(model: mujoco.MjModel) -> Handles:
+    try:
+        body = model.body(BODY).id
+        acts = np.array([model.actuator(n).id for n in ROTORS])
+        sites = np.array([model.site(n).id for n in ROTORS])
+    except KeyError as exc:
+        raise ModelError(f"the MJCF lacks a named element the testbed needs: {exc}") from None
+    jnt = model.body_jntadr[body]
+    if jnt < 0 or model.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
+        raise ModelError(f"body '{BODY}' needs a free joint")
+    return Handles(body=body, qpos_adr=int(model.jnt_qposadr[jnt]),
+                   qvel_adr=int(model.jnt_dofadr[jnt]), actuators=acts, sites=sites)
+
+
+def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray:
+    n = model.numeric(name)
+    return np.array(n.data, dtype=float)
+
+
+def _apply_drag(model: mujoco.MjModel, h: Handles) -> None:
+    """Table I drag per dof: free-joint dofs are world linear velocity, then body rates."""
+    trans = _numeric(model, "translational_drag")
+    rot = _numeric(model, "rotational_drag")
+    arm = abs(model.site_pos[h.sites[0], 0])
+    dofs = slice(h.qvel_adr, h.qvel_adr + 6)
+    model.dof_damping[dofs] = np.concatenate([trans, [arm * rot[0], arm * rot[1], rot[2]]])
+
+
+def read_vehicle(model: mujoco.MjModel, h: Handles) -> Vehicle:
+    """Read the physical values of :class:`Vehicle` from a compiled model."""
+    pos = model.site_pos[h.sites]
+    arm = float(abs(pos[0, 0]))
+    expected = arm * np.array([[1, -1], [-1, -1], [-1, 1], [1, 1]])
+    if not np.allclose(pos[:, :2], expected, atol=1e-12):
+        raise ModelError("thrust sites are not the X layout of eq. 4 "
+                         f"(expected {expected.tolist()}, found {pos[:, :2].tolist()})")
+    c = float(abs(model.actuator_gear[h.actuators[0], 5]))
+    acts = h.actuators
+    limited = bool(model.actuator_ctrllimited[acts[0]])
+    lo, hi = (model.actuator_ctrlrange[acts[0]] if limited else (-np.inf, np.inf))
+    tau = float(model.actuator_dynprm[acts[0], 0]) if model.actuator_dyntype[acts[0]] else 0.0
+    feet = [model.geom(n) for n in FEET]
+    rest = max(-(model.geom_pos[f.id][2]) + model.geom_size[f.id][0] for f in feet)
+    return Vehicle(
+        mass=float(model.body_mass[h.body]),
+        inertia=model.body_inertia[h.body].copy(),
+        arm=arm,
+        yaw_moment_coeff=c,
+        translational_drag=_numeric(model, "translational_drag"),
+        rotational_drag=_numeric(model, "rotational_drag"),
+        gravity=float(-model.opt.gravity[2]),
+        thrust_min=float(lo),
+        thrust_max=float(hi),
+        motor_time_constant=tau,
+        rest_height=float(rest),
+    )

@@ -1,0 +1,455 @@
+"""Scenario parameters: frozen dataclasses, loaded from TOML and validated.
+
+Every section of a scenario file is one dataclass below; every key is one field. A field's
+``metadata`` carries its unit/meaning (``doc``) and an optional range check. Unknown keys,
+wrong types, non-finite numbers and values out of range raise :class:`ScenarioError` naming
+the file and the dotted key. ``docs/scenarios.md`` documents the same keys.
+
+Paper values (Tables I-III) are the defaults where the paper gives them; values the paper
+does not give are marked "assumption" and explained in ``docs/assumptions.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from quad_vtol.errors import ScenarioError
+
+Vec3 = tuple[float, float, float]
+Check = typing.Callable[[Any], str | None]
+
+
+# ----------------------------------------------------------------------------- checks
+def positive(value: Any) -> str | None:
+    """Every component strictly positive."""
+    values = value if isinstance(value, tuple) else (value,)
+    return None if all(v > 0 for v in values) else "expected a positive value"
+
+
+def non_negative(value: Any) -> str | None:
+    """Every component zero or positive."""
+    values = value if isinstance(value, tuple) else (value,)
+    return None if all(v >= 0 for v in values) else "expected a value >= 0"
+
+
+def positive_odd(value: Any) -> str | None:
+    """A positive odd integer (eq. 25: p and q positive odd, so e^(p/q) is real)."""
+    return None if value > 0 and value % 2 == 1 else "expected a positive odd integer (eq. 25)"
+
+
+def _doc(text: str, check: Check | None = None) -> dict[str, Any]:
+    return {"doc": text, "check": check}
+
+
+# ----------------------------------------------------------------------------- sections
+@dataclass(frozen=True)
+class VehicleParams:
+    """The simulated vehicle. Unset values (``None``) keep the MJCF's (Table I) value."""
+
+    model: str = field(default="scene.xml", metadata=_doc(
+        "MJCF scene file; a bare name is looked up in the package's models/ folder"))
+    mass: float | None = field(default=None, metadata=_doc("kg, Table I: 1.5", positive))
+    inertia: Vec3 | None = field(default=None, metadata=_doc(
+        "principal inertia (I_x, I_y, I_z), kg m^2, Table I: (0.075, 0.075, 0.13)", positive))
+    arm: float | None = field(default=None, metadata=_doc(
+        "l, moment arm of each rotor about the body x and y axes, m, Table I: 0.33", positive))
+    yaw_moment_coeff: float | None = field(default=None, metadata=_doc(
+        "c of eq. 4, reaction torque per unit thrust, m (assumption: 0.016)", positive))
+    translational_drag: Vec3 | None = field(default=None, metadata=_doc(
+        "(K_x, K_y, K_z) of eq. 1, N s/m, Table I: 0.01", non_negative))
+    rotational_drag: Vec3 | None = field(default=None, metadata=_doc(
+        "(K_phi, K_theta, K_psi) of eq. 2 (roll/pitch damping is l*K), Table I: 0.012",
+        non_negative))
+    rotor: Literal["ideal", "real"] = field(default="ideal", metadata=_doc(
+        "ideal: two-sided, unlimited, no lag (the paper); real: 0 <= f <= thrust_max with a "
+        "first-order motor lag"))
+    thrust_max: float = field(default=7.3575, metadata=_doc(
+        "maximum thrust per rotor, N, real rotors only (assumption: thrust-to-weight 2)",
+        positive))
+    motor_time_constant: float = field(default=0.03, metadata=_doc(
+        "first-order thrust lag, s, real rotors only (assumption)", positive))
+    thrust_scale: tuple[float, float, float, float] = field(
+        default=(1.0, 1.0, 1.0, 1.0), metadata=_doc(
+            "per-rotor efficiency (f_applied = scale * f), e.g. a weak rotor at 0.7",
+            non_negative))
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """The paper's controller (Table II) and the settings the paper leaves open."""
+
+    k1: Vec3 = field(default=(5.0, 5.0, 5.0), metadata=_doc(
+        "backstepping k_{x1}, k_{y1}, k_{z1} of eq. 7, 1/s, Table II: 5", positive))
+    k2: Vec3 = field(default=(3.0, 3.0, 3.0), metadata=_doc(
+        "backstepping k_{x2}, k_{y2}, k_{z2} of eq. 10, 1/s, Table II: 3", positive))
+    alpha: Vec3 = field(default=(2.0, 2.0, 2.0), metadata=_doc(
+        "alpha of eq. 24 per (roll, pitch, yaw), Table II: 2", positive))
+    r: Vec3 = field(default=(4.0, 4.0, 4.0), metadata=_doc(
+        "r of eq. 24, Table II: 4", positive))
+    beta: Vec3 = field(default=(1.0, 1.0, 1.0), metadata=_doc(
+        "beta of eq. 24, Table II: 1", positive))
+    p: int = field(default=5, metadata=_doc("p of eq. 24-25, Table II: 5", positive_odd))
+    q: int = field(default=3, metadata=_doc("q of eq. 24-25, Table II: 3", positive_odd))
+    ks: Vec3 = field(default=(3.0, 3.0, 3.0), metadata=_doc(
+        "switching gains K_s of eq. 21, N m, Table II: 3", non_negative))
+    switching: Literal["sgn", "sat"] = field(default="sgn", metadata=_doc(
+        "switching law of eq. 21: sgn (paper) or sat(s / boundary_layer)"))
+    boundary_layer: Vec3 = field(default=(0.05, 0.05, 0.05), metadata=_doc(
+        "boundary-layer width of the sat law, in units of s (rad)", positive))
+    estimator: bool = field(default=False, metadata=_doc(
+        "use the disturbance estimator of eq. 32 (and subtract D-hat in eq. 21)"))
+    estimator_start: float = field(default=0.0, metadata=_doc(
+        "time the estimator is switched on, s (Case 1: 40)", non_negative))
+    adaptation_gain: Vec3 = field(default=(1.0, 1.0, 1.0), metadata=_doc(
+        "gamma in dD/dt = gamma s Gamma_3 (eq. 32 has 1)", non_negative))
+    filter_frequency: float = field(default=40.0, metadata=_doc(
+        "natural frequency of the command filter that gives the desired angles' derivatives, "
+        "rad/s (assumption; PAPER_NOTES 7)", positive))
+    filter_damping: float = field(default=1.0, metadata=_doc(
+        "damping ratio of the command filter (assumption)", positive))
+    position_loop: Literal["xyz", "z"] = field(default="xyz", metadata=_doc(
+        "xyz: eq. 6-10 on all axes and eq. 17-19; z: altitude only, attitude from the "
+        "reference (Case 1)"))
+    rate: float = field(default=1000.0, metadata=_doc(
+        "control rate, Hz (assumption); its period must be a whole number of physics steps",
+        positive))
+
+
+@dataclass(frozen=True)
+class ReferenceParams:
+    """Desired trajectory, relative to the initial position (Table III's origin)."""
+
+    kind: Literal["vtol", "hover", "waypoints", "attitude"] = field(default="vtol", metadata=_doc(
+        "vtol: Table III; hover: hold a point; waypoints: piecewise steps or ramps; attitude: "
+        "constant attitude at the initial altitude (Case 1)"))
+    climb_rate: float = field(default=0.1, metadata=_doc(
+        "vtol: climb and descent speed, m/s, Table III: 0.1", positive))
+    hover_height: float = field(default=1.0, metadata=_doc(
+        "vtol: hover height above the start, m, Table III: 1", positive))
+    hover_duration: float = field(default=10.0, metadata=_doc(
+        "vtol: hover time, s, Table III: 10 (10 < t <= 20)", non_negative))
+    position: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
+        "hover: position relative to the start, m"))
+    psi: float = field(default=0.0, metadata=_doc("desired yaw, rad, Table III: 0"))
+    attitude: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
+        "attitude: desired (phi, theta, psi), rad, Case 1: 0"))
+    times: tuple[float, ...] = field(default=(), metadata=_doc(
+        "waypoints: times at which each waypoint becomes active, s (increasing, first 0)"))
+    waypoints: tuple[tuple[float, float, float, float], ...] = field(default=(), metadata=_doc(
+        "waypoints: rows (x, y, z, psi) relative to the start, m and rad"))
+    interpolation: Literal["step", "linear"] = field(default="step", metadata=_doc(
+        "waypoints: step (hold each) or linear (ramp between them)"))
+
+
+@dataclass(frozen=True)
+class TorqueDisturbanceParams:
+    """Table I torque disturbance d(t), applied in the body frame."""
+
+    kind: Literal["paper", "none"] = field(default="paper", metadata=_doc(
+        "paper: d = 0.05 sin(20 t) + 0.05 cos(10 t) + 0.02 N m on each axis (Table I)"))
+    scale: Vec3 = field(default=(1.0, 1.0, 1.0), metadata=_doc(
+        "factor on d per body axis (roll, pitch, yaw)"))
+
+
+@dataclass(frozen=True)
+class WindParams:
+    """Wind as a world-frame force on the centre of mass."""
+
+    kind: Literal["gusts", "constant", "none"] = field(default="gusts", metadata=_doc(
+        "gusts: square pulses (Case 2); constant: a steady force; none"))
+    force: Vec3 = field(default=(1.0, 1.0, 0.0), metadata=_doc(
+        "gust or constant force in the world frame, N (assumption: 1 N along +x and +y)"))
+    gust_times: tuple[float, ...] = field(default=(5.0, 12.0, 24.0), metadata=_doc(
+        "gust start times, s (Case 2: 5, 12, 24)", non_negative))
+    gust_duration: float = field(default=1.0, metadata=_doc(
+        "length of each gust, s (assumption)", positive))
+
+
+@dataclass(frozen=True)
+class DisturbanceParams:
+    torque: TorqueDisturbanceParams = field(default_factory=TorqueDisturbanceParams)
+    wind: WindParams = field(default_factory=WindParams)
+
+
+@dataclass(frozen=True)
+class InitialParams:
+    position: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
+        "start position, m: x, y in the world and z as the height of the landing gear above "
+        "the ground (0: standing on the ground)"))
+    attitude: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
+        "start (phi, theta, psi), ZYX Euler angles, rad (Cases 1, 2: 0.01 each)"))
+
+
+@dataclass(frozen=True)
+class SimParams:
+    integrator: Literal["RK4", "Euler", "implicitfast", "implicit"] = field(
+        default="RK4", metadata=_doc("MuJoCo integrator"))
+    timestep: float = field(default=0.001, metadata=_doc("physics step, s", positive))
+    duration: float = field(default=30.0, metadata=_doc(
+        "simulated time, s (Case 2: 30, Table III)", positive))
+    seed: int = field(default=0, metadata=_doc("seed of every random draw", non_negative))
+    tilt_limit: float = field(default=1.4, metadata=_doc(
+        "tilt (angle of body z from world z) beyond which the run has diverged, rad", positive))
+
+
+@dataclass(frozen=True)
+class LogParams:
+    enabled: bool = field(default=True, metadata=_doc("write the MCAP log"))
+    path: str = field(default="", metadata=_doc(
+        "MCAP path; empty: runs/<scenario name>.mcap (the CLI's --out wins)"))
+    flush_interval: float = field(default=1.0, metadata=_doc(
+        "longest wall time between flushes of the log to disk, s", positive))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole scenario: one flight of one vehicle."""
+
+    name: str = field(default="scenario", metadata=_doc("run name"))
+    description: str = field(default="", metadata=_doc("free text"))
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    reference: ReferenceParams = field(default_factory=ReferenceParams)
+    disturbance: DisturbanceParams = field(default_factory=DisturbanceParams)
+    initial: InitialParams = field(default_factory=InitialParams)
+    sim: SimParams = field(default_factory=SimParams)
+    log: LogParams = field(default_factory=LogParams)
+
+
+# ----------------------------------------------------------------------------- conversion
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if tp is float:
+        return "a number"
+    if tp is int:
+        return "an integer"
+    if tp is bool:
+        return "true or false"
+    if tp is str:
+        return "a string"
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"a list of {_type_name(args[0])}s"
+        return f"a list of {len(args)} numbers"
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in typing.get_args(tp) if a is not type(None))
+    return str(tp)
+
+
+def _found(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class _Mismatch(Exception):
+    pass
+
+
+def _convert(value: Any, tp: Any) -> Any:
+    """Convert a TOML value to the annotated type, or raise _Mismatch."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(tp):
+            if arg is type(None):
+                continue
+            try:
+                return _convert(value, arg)
+            except _Mismatch:
+                continue
+        raise _Mismatch
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        raise _Mismatch
+    if tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise _Mismatch
+    if tp is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if not math.isfinite(value):
+                raise _Mismatch
+            return float(value)
+        raise _Mismatch
+    if tp is str:
+        if isinstance(value, str):
+            return value
+        raise _Mismatch
+    if origin is Literal:
+        if isinstance(value, str) and value in typing.get_args(tp):
+            return value
+        raise _Mismatch
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list):
+            raise _Mismatch
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0]) for v in value)
+        if len(value) != len(args):
+            raise _Mismatch
+        return tuple(_convert(v, a) for v, a in zip(value, args, strict=True))
+    raise TypeError(f"unsupported annotation {tp!r}")
+
+
+def _broadcast_vec3(value: Any, tp: Any) -> Any:
+    """Let a scalar stand for the same value on all three axes of a Vec3 field."""
+    candidates = [tp, *typing.get_args(tp)]
+    if Vec3 in candidates and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return [value, value, value]
+    return value
+
+
+def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
+    """Build dataclass ``cls`` from a TOML table, validating every key."""
+    if not isinstance(data, dict):
+        raise ScenarioError(source, prefix.rstrip("."), f"expected a table, found {_found(data)}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            near = difflib.get_close_matches(key, list(fields), n=1)
+            hint = f" (did you mean '{prefix}{near[0]}'?)" if near else ""
+            valid = ", ".join(fields)
+            raise ScenarioError(source, prefix + key,
+                                f"unknown key{hint}; valid keys here: {valid}")
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        tp = hints[name]
+        key = prefix + name
+        if dataclasses.is_dataclass(tp):
+            kwargs[name] = from_mapping(tp, value, source, key + ".")
+            continue
+        try:
+            converted = _convert(_broadcast_vec3(value, tp), tp)
+        except _Mismatch:
+            extra = " (finite numbers only)" if isinstance(value, float) else ""
+            raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
+                                f"found {_found(value)}") from None
+        check = fields[name].metadata.get("check")
+        problem = check(converted) if check is not None and converted is not None else None
+        if problem:
+            raise ScenarioError(source, key, f"{problem}, found {_found(value)}")
+        kwargs[name] = converted
+    return cls(**kwargs)
+
+
+def validate(scenario: Scenario, source: str) -> Scenario:
+    """Checks that join several keys (eq. 25, rates, reference tables)."""
+    c = scenario.controller
+    if not 1.0 < c.p / c.q < 2.0:
+        raise ScenarioError(source, "controller.p",
+                            f"eq. 25 needs 1 < p/q < 2, found p/q = {c.p}/{c.q} = {c.p / c.q:.4g}")
+    steps = 1.0 / (c.rate * scenario.sim.timestep)
+    if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
+        raise ScenarioError(source, "controller.rate",
+                            f"the control period 1/{c.rate:g} s must be a whole multiple of "
+                            f"sim.timestep = {scenario.sim.timestep:g} s")
+    ref = scenario.reference
+    if ref.kind == "waypoints":
+        if not ref.times or len(ref.times) != len(ref.waypoints):
+            raise ScenarioError(source, "reference.waypoints",
+                                "expected one (x, y, z, psi) row per entry of reference.times, "
+                                f"found {len(ref.waypoints)} rows for {len(ref.times)} times")
+        if ref.times[0] != 0.0 or any(b <= a for a, b in zip(ref.times, ref.times[1:])):
+            raise ScenarioError(source, "reference.times",
+                                f"expected increasing times starting at 0, found {ref.times}")
+    if scenario.initial.position[2] < 0:
+        raise ScenarioError(source, "initial.position",
+                            "z is the height above the ground and must be >= 0")
+    return scenario
+
+
+# ----------------------------------------------------------------------------- overrides
+def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
+    """Parse ``KEY=VALUE``; VALUE is a TOML value, or a bare string if it is not one."""
+    if "=" not in text:
+        raise ScenarioError(source, text, "expected KEY=VALUE, e.g. controller.ks=[0.5,0.5,0.1]")
+    key, raw = (part.strip() for part in text.split("=", 1))
+    if not key or any(not part for part in key.split(".")):
+        raise ScenarioError(source, key, f"expected a dotted key before '=', found {text!r}")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def apply_override(data: dict[str, Any], key: str, value: Any, source: str = "--set") -> None:
+    """Set dotted ``key`` in a nested TOML table (validation happens when it is loaded)."""
+    node = data
+    parts = key.split(".")
+    for i, part in enumerate(parts[:-1]):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ScenarioError(source, ".".join(parts[: i + 1]), "is a value, not a table")
+        node = child
+    node[parts[-1]] = value
+
+
+# ----------------------------------------------------------------------------- loading
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; every failure is a one-line ScenarioError naming the file."""
+    p = Path(path)
+    if p.is_dir():
+        raise ScenarioError(str(p), "", "is a directory, expected a TOML file")
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(str(p), "", "no such file") from None
+    except OSError as exc:
+        raise ScenarioError(str(p), "", f"cannot be read ({exc.strerror})") from None
+    if not raw.strip():
+        raise ScenarioError(str(p), "", "is empty, expected a TOML scenario")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(str(p), "", f"is not UTF-8 text (byte {exc.start})") from None
+    if "\x00" in text:
+        raise ScenarioError(str(p), "", "is binary, expected a TOML text file")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(p), "", f"TOML syntax error: {exc}") from None
+
+
+def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Scenario:
+    """Load and validate a scenario file, applying ``--set KEY=VALUE`` overrides."""
+    source = str(path)
+    data = read_toml(path)
+    for text in overrides:
+        key, value = parse_override(text)
+        apply_override(data, key, value)
+    data.setdefault("name", Path(path).stem)
+    return scenario_from_dict(data, source)
+
+
+def scenario_from_dict(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
+    """Validate a scenario given as nested dicts (the parsed TOML)."""
+    return validate(from_mapping(Scenario, data, source), source)
+
+
+def to_dict(obj: Any) -> dict[str, Any]:
+    """The scenario as plain nested dicts and lists (``None`` entries dropped), for TOML."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is None:
+            continue
+        if dataclasses.is_dataclass(value):
+            out[f.name] = to_dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = [list(v) if isinstance(v, tuple) else v for v in value]
+        else:
+            out[f.name] = value
+    return out

@@ -1,0 +1,111 @@
+"""Desired trajectories (world frame, m, m/s, m/s^2, rad), all relative to an origin.
+
+The origin is the vehicle's start position, so Table III's (0, 0, 0) at t = 0 is where the
+vehicle stands. Each reference is a callable t -> ReferenceSample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quad_vtol.control.controller import ReferenceSample
+from quad_vtol.params import ReferenceParams
+
+_ZERO = np.zeros(3)
+
+
+@dataclass(frozen=True)
+class VtolProfile:
+    """Table III: z_d = v t up to h, hold h for T_h, descend at v, then hold the ground.
+
+    With v = 0.1 m/s, h = 1 m, T_h = 10 s: climb 0 < t <= 10, hover 10 < t <= 20, land
+    20 < t <= 30 (z_d = 3 - 0.1 t) and z_d = 0 after 30 s. x_d = y_d = 0, psi_d = 0.
+    The corners make z_d'' a Dirac impulse, which is dropped (z_d'' = 0 everywhere).
+    """
+
+    origin: np.ndarray
+    climb_rate: float = 0.1
+    height: float = 1.0
+    hover_duration: float = 10.0
+    psi: float = 0.0
+
+    def __call__(self, t: float) -> ReferenceSample:
+        t_climb = self.height / self.climb_rate
+        t_descend = t_climb + self.hover_duration
+        t_ground = t_descend + t_climb
+        if t <= t_climb:
+            z, vz = self.climb_rate * t, self.climb_rate
+        elif t <= t_descend:
+            z, vz = self.height, 0.0
+        elif t <= t_ground:
+            z, vz = self.height - self.climb_rate * (t - t_descend), -self.climb_rate
+        else:
+            z, vz = 0.0, 0.0
+        return ReferenceSample(position=self.origin + np.array([0.0, 0.0, max(z, 0.0)]),
+                               velocity=np.array([0.0, 0.0, vz]), acceleration=_ZERO,
+                               psi=self.psi)
+
+
+@dataclass(frozen=True)
+class Hover:
+    """Hold a point (relative to the origin) at yaw psi."""
+
+    origin: np.ndarray
+    position: np.ndarray
+    psi: float = 0.0
+
+    def __call__(self, t: float) -> ReferenceSample:
+        return ReferenceSample(position=self.origin + self.position, velocity=_ZERO,
+                               acceleration=_ZERO, psi=self.psi)
+
+
+@dataclass(frozen=True)
+class Waypoints:
+    """Piecewise waypoints (x, y, z, psi) in time: held (step) or ramped (linear)."""
+
+    origin: np.ndarray
+    times: np.ndarray
+    rows: np.ndarray
+    interpolation: str = "step"
+
+    def __call__(self, t: float) -> ReferenceSample:
+        i = int(np.searchsorted(self.times, t, side="right")) - 1
+        i = min(max(i, 0), len(self.times) - 1)
+        row, rate = self.rows[i], np.zeros(4)
+        if self.interpolation == "linear" and i + 1 < len(self.times):
+            span = self.times[i + 1] - self.times[i]
+            rate = (self.rows[i + 1] - self.rows[i]) / span
+            row = row + rate * (t - self.times[i])
+        return ReferenceSample(position=self.origin + row[:3], velocity=rate[:3],
+                               acceleration=_ZERO, psi=float(row[3]))
+
+
+@dataclass(frozen=True)
+class AttitudeHold:
+    """Case 1: constant desired attitude (phi, theta, psi) while holding the start altitude."""
+
+    origin: np.ndarray
+    attitude: np.ndarray
+
+    def __call__(self, t: float) -> ReferenceSample:
+        return ReferenceSample(position=self.origin, velocity=_ZERO, acceleration=_ZERO,
+                               psi=float(self.attitude[2]), attitude=self.attitude)
+
+
+Reference = VtolProfile | Hover | Waypoints | AttitudeHold
+
+
+def make_reference(params: ReferenceParams, origin: np.ndarray) -> Reference:
+    """The reference named by ``params.kind``, anchored at ``origin`` (world, m)."""
+    origin = np.asarray(origin, dtype=float)
+    if params.kind == "vtol":
+        return VtolProfile(origin, params.climb_rate, params.hover_height,
+                           params.hover_duration, params.psi)
+    if params.kind == "hover":
+        return Hover(origin, np.asarray(params.position, dtype=float), params.psi)
+    if params.kind == "waypoints":
+        return Waypoints(origin, np.asarray(params.times, dtype=float),
+                         np.asarray(params.waypoints, dtype=float), params.interpolation)
+    return AttitudeHold(origin, np.asarray(params.attitude, dtype=float))
