@@ -1,0 +1,48 @@
+"""MCAP run log of a simulation run: writer, reader and the topic field tables.
+
+See :mod:`quad_vtol.log.schemas` for topics, fields and units.
+"""
+
+from .errors import LogError
+from .reader import RunLog, read_log
+from .schemas import (
+    CONTROL_FIELDS,
+    CONTROL_FLOAT_FIELDS,
+    CONTROL_TOPIC,
+    DISTURBANCE_FIELDS,
+    DISTURBANCE_TOPIC,
+    REFERENCE_FIELDS,
+    REFERENCE_TOPIC,
+    SCENARIO_METADATA_NAME,
+    STATE_FIELDS,
+    STATE_TOPIC,
+    SUMMARY_STATUSES,
+    SUMMARY_TOPIC,
+    TF_FIELDS,
+    TF_TOPIC,
+    TOPICS,
+)
+from .writer import RunLogWriter, sim_time_to_ns
+
+__all__ = [
+    "CONTROL_FIELDS",
+    "CONTROL_FLOAT_FIELDS",
+    "CONTROL_TOPIC",
+    "DISTURBANCE_FIELDS",
+    "DISTURBANCE_TOPIC",
+    "REFERENCE_FIELDS",
+    "REFERENCE_TOPIC",
+    "SCENARIO_METADATA_NAME",
+    "STATE_FIELDS",
+    "STATE_TOPIC",
+    "SUMMARY_STATUSES",
+    "SUMMARY_TOPIC",
+    "TF_FIELDS",
+    "TF_TOPIC",
+    "TOPICS",
+    "LogError",
+    "RunLog",
+    "RunLogWriter",
+    "read_log",
+    "sim_time_to_ns",
+]

@@ -1,0 +1,255 @@
+"""Read a run log back into numpy arrays.
+
+The file is read sequentially with :class:`mcap.stream_reader.StreamReader`,
+so finished and unfinished (killed, truncated) logs go through the same code:
+reading stops at the first broken record, and everything before it is
+returned with ``complete=False``.
+
+Flat messages written by :class:`~quad_vtol.log.writer.RunLogWriter` have a
+fixed layout and are decoded in bulk with :func:`numpy.frombuffer`; any other
+payload on a known topic falls back to the standard protobuf decoder
+(``mcap_protobuf.decoder.DecoderFactory``), so logs written by other protobuf
+writers decode too.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap_protobuf.decoder import DecoderFactory
+
+from .encoding import FlatEncoder
+from .errors import LogError
+from .schemas import FLAT_SPECS, SUMMARY_TOPIC, TF_FIELDS, TF_TOPIC, TOPICS, FlatMessageSpec
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass
+class RunLog:
+    """Contents of one run log.
+
+    :ivar topics: topic -> column -> array, for every topic of
+        :data:`~quad_vtol.log.schemas.TOPICS` (empty arrays when the topic has
+        no messages). Each topic has ``log_time_ns`` (int64 [ns]) plus one
+        array per field: float64, except ``saturated`` (bool). ``/tf`` has
+        ``x, y, z`` [m] and ``qw, qx, qy, qz``. Rows are in file order.
+    :ivar summary: the ``/run/summary`` message (``status``, ``metrics``,
+        maybe ``reason``), or None when the run did not finish.
+    :ivar metadata: metadata record name -> key -> value (``scenario`` ...).
+    :ivar complete: True when the file ends with a valid MCAP footer.
+    :ivar stop_reason: why reading stopped early (None when complete).
+    """
+
+    topics: dict[str, dict[str, np.ndarray]]
+    summary: dict[str, Any] | None
+    metadata: dict[str, dict[str, str]]
+    complete: bool
+    stop_reason: str | None = None
+
+
+class _StrictStream:
+    """File wrapper whose ``read`` raises on a short read (truncated record)."""
+
+    def __init__(self, file: IO[bytes]) -> None:
+        self._file = file
+
+    def read(self, n: int) -> bytes:
+        data = self._file.read(n)
+        if len(data) != n:
+            raise EOFError(f"file ends inside a record ({len(data)} of {n} bytes)")
+        return data
+
+
+@dataclass
+class _TopicData:
+    log_times: list[int] = field(default_factory=list)
+    payloads: list[bytes] = field(default_factory=list)
+    channel_ids: list[int] = field(default_factory=list)
+
+
+def _bulk_dtype(encoder: FlatEncoder) -> np.dtype:
+    """Structured dtype matching the encoder's struct layout (tag, value pairs)."""
+    fmt = encoder.struct_format.lstrip("<")
+    np_code = {"B": "u1", "H": "<u2", "d": "<f8", "?": "u1"}
+    return np.dtype([(f"c{i}", np_code[c]) for i, c in enumerate(fmt)])
+
+
+def _decode_flat_bulk(spec: FlatMessageSpec, payloads: list[bytes]) -> dict | None:
+    """Decode fixed-layout payloads at once; None if any payload differs in layout."""
+    encoder = FlatEncoder(spec)
+    if any(len(p) != encoder.size for p in payloads):
+        return None
+    dtype = _bulk_dtype(encoder)
+    rows = np.frombuffer(b"".join(payloads), dtype=dtype)
+    for k, tag in enumerate(encoder.tags):
+        if not np.all(rows[f"c{2 * k}"] == tag):
+            return None
+    columns: dict[str, np.ndarray] = {}
+    for k, name in enumerate(spec.fields):
+        col = rows[f"c{2 * k + 1}"]
+        if name in spec.bool_fields:
+            if np.any(col > 1):
+                return None
+            columns[name] = col.astype(bool)
+        else:
+            columns[name] = col.astype(np.float64)  # contiguous copy
+    return columns
+
+
+class _Decoders:
+    """Standard protobuf decoders, one per channel."""
+
+    def __init__(self, path: Path, schemas: dict[int, Schema], channels: dict[int, Channel]):
+        self._path = path
+        self._schemas = schemas
+        self._channels = channels
+        self._factory = DecoderFactory()
+        self._cache: dict[int, Callable[[bytes], Any]] = {}
+
+    def __call__(self, channel_id: int, data: bytes) -> Any:
+        decoder = self._cache.get(channel_id)
+        if decoder is None:
+            channel = self._channels[channel_id]
+            schema = self._schemas.get(channel.schema_id)
+            decoder = self._factory.decoder_for(channel.message_encoding, schema)
+            if decoder is None:
+                raise LogError(
+                    f"{str(self._path)!r}: no protobuf decoder for topic {channel.topic!r}"
+                )
+            self._cache[channel_id] = decoder
+        try:
+            return decoder(data)
+        except Exception as exc:
+            raise LogError(f"{str(self._path)!r}: undecodable message: {exc}") from exc
+
+
+def _decode_flat(spec: FlatMessageSpec, data: _TopicData, decoders: _Decoders) -> dict:
+    columns = _decode_flat_bulk(spec, data.payloads)
+    if columns is not None:
+        return columns
+    msgs = [decoders(c, p) for c, p in zip(data.channel_ids, data.payloads, strict=True)]
+    return {
+        name: np.array(
+            [getattr(m, name) for m in msgs],
+            dtype=bool if name in spec.bool_fields else np.float64,
+        )
+        for name in spec.fields
+    }
+
+
+def _decode_tf(data: _TopicData, decoders: _Decoders) -> dict:
+    msgs = [decoders(c, p) for c, p in zip(data.channel_ids, data.payloads, strict=True)]
+    values = np.array(
+        [
+            (m.translation.x, m.translation.y, m.translation.z,
+             m.rotation.w, m.rotation.x, m.rotation.y, m.rotation.z)
+            for m in msgs
+        ],
+        dtype=np.float64,
+    ).reshape(len(msgs), len(TF_FIELDS))
+    return {name: values[:, i].copy() for i, name in enumerate(TF_FIELDS)}
+
+
+def _open_mcap(path: Path) -> IO[bytes]:
+    try:
+        file = open(path, "rb")  # noqa: SIM115 - closed by read_log
+    except OSError as exc:
+        raise LogError(f"cannot open run log {str(path)!r}: {exc}") from exc
+    try:
+        magic = file.read(len(MCAP_MAGIC))
+        file.seek(0)
+    except OSError as exc:
+        file.close()
+        raise LogError(f"cannot read run log {str(path)!r}: {exc}") from exc
+    if magic != MCAP_MAGIC:
+        file.close()
+        raise LogError(f"{str(path)!r} is not an MCAP file (bad magic {magic[:8]!r})")
+    return file
+
+
+def read_log(path: str | os.PathLike[str]) -> RunLog:
+    """Read a run log written by :class:`~quad_vtol.log.writer.RunLogWriter`.
+
+    A truncated or unfinished file does not raise: what precedes the first
+    broken record is returned with ``complete=False``.
+
+    :raises LogError: the file cannot be opened or read, is not MCAP, or holds
+        a message that cannot be decoded.
+    """
+    path = Path(path)
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    by_channel: dict[int, _TopicData] = {}
+    footer = False
+    stop_reason: str | None = None
+    with _open_mcap(path) as file:
+        size = os.fstat(file.fileno()).st_size
+        reader = StreamReader(
+            _StrictStream(file), validate_crcs=True, record_size_limit=size
+        )
+        try:
+            for record in reader.records:
+                if isinstance(record, Message):
+                    d = by_channel.get(record.channel_id)
+                    if d is None:
+                        d = by_channel[record.channel_id] = _TopicData()
+                    d.log_times.append(record.log_time)
+                    d.payloads.append(record.data)
+                elif isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Footer):
+                    footer = True
+        except OSError as exc:
+            raise LogError(f"cannot read run log {str(path)!r}: {exc}") from exc
+        except Exception as exc:  # broken record: keep what was read so far
+            stop_reason = f"{type(exc).__name__}: {exc}"
+            footer = False
+
+    by_topic: dict[str, _TopicData] = {}
+    for channel_id, d in by_channel.items():
+        channel = channels.get(channel_id)
+        if channel is None:
+            continue
+        t = by_topic.setdefault(channel.topic, _TopicData())
+        t.log_times += d.log_times
+        t.payloads += d.payloads
+        t.channel_ids += [channel_id] * len(d.payloads)
+
+    decoders = _Decoders(path, schemas, channels)
+    topics: dict[str, dict[str, np.ndarray]] = {}
+    for topic, names in TOPICS.items():
+        data = by_topic.get(topic, _TopicData())
+        if topic == TF_TOPIC:
+            columns = _decode_tf(data, decoders)
+        else:
+            columns = _decode_flat(FLAT_SPECS[topic], data, decoders)
+        topics[topic] = {
+            "log_time_ns": np.array(data.log_times, dtype=np.int64),
+            **{name: columns[name] for name in names},
+        }
+
+    summary = None
+    summary_data = by_topic.get(SUMMARY_TOPIC)
+    if summary_data is not None and summary_data.payloads:
+        try:
+            summary = json.loads(summary_data.payloads[-1])
+        except ValueError as exc:
+            raise LogError(f"{str(path)!r}: undecodable /run/summary: {exc}") from exc
+    return RunLog(
+        topics=topics, summary=summary, metadata=metadata,
+        complete=footer, stop_reason=stop_reason,
+    )

@@ -1,0 +1,279 @@
+"""MCAP run-log writer (hot path: one call per topic per simulation step).
+
+Layout of a log: the ``scenario`` metadata record, then chunked (zstd)
+messages on ``/quad/state``, ``/quad/reference``, ``/quad/control``,
+``/quad/disturbance`` and ``/tf`` (hand-packed protobuf, see
+:mod:`quad_vtol.log.encoding`), then one JSON message on ``/run/summary``, then
+the MCAP summary section and footer (written by :meth:`RunLogWriter.finish`).
+
+Timestamps: every message has ``log_time = publish_time = t_ns`` where
+``t_ns = round(sim_time * 1e9)`` (see :func:`sim_time_to_ns`); ``/tf`` carries
+the same value in its ``timestamp``.
+
+Durability: the output file is flushed to the OS at most every
+``flush_interval_s`` of wall time (checked with :func:`time.monotonic` every
+:data:`FLUSH_CHECK_EVERY` messages). Messages reach the file one chunk at a
+time, so a SIGKILL loses the current unflushed interval plus the chunk being
+built; :data:`DEFAULT_CHUNK_SIZE` holds about 0.2 s of simulated time at
+1 kHz, so at real-time speed or faster the loss stays about one second.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections.abc import Mapping, Sequence
+from operator import index
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any, Literal
+
+from mcap.writer import CompressionType, Writer
+
+from .encoding import FlatEncoder, encode_frame_transform, encode_summary
+from .errors import LogError
+from .schemas import (
+    CONTROL_TOPIC,
+    DISTURBANCE_TOPIC,
+    FLAT_SPECS,
+    FRAME_TRANSFORM_SCHEMA_NAME,
+    REFERENCE_TOPIC,
+    SCENARIO_METADATA_NAME,
+    STATE_TOPIC,
+    SUMMARY_SCHEMA_NAME,
+    SUMMARY_TOPIC,
+    TF_TOPIC,
+    flat_schema_data,
+    frame_transform_schema_data,
+    summary_schema_data,
+)
+
+#: Uncompressed MCAP chunk size [bytes]; ~0.18 s of simulated time at 1 kHz
+#: (one step of all five topics is ~700 bytes). Chosen by
+#: ``benchmarks/bench_log_encoding.py``.
+DEFAULT_CHUNK_SIZE = 128 * 1024
+_MAX_NS = 2**64 - 1
+#: The wall clock is read once every this many messages.
+FLUSH_CHECK_EVERY = 64
+
+Compression = Literal["zstd", "lz4", "none"]
+_COMPRESSION = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+}
+
+
+def sim_time_to_ns(sim_time: float) -> int:
+    """Log timestamp [ns] of a simulation time [s]: ``round(sim_time * 1e9)``."""
+    return round(sim_time * 1e9)
+
+
+def _open_output(path: Path) -> IO[bytes]:
+    """Open the log file for writing. The one place that decides where bytes go."""
+    try:
+        return open(path, "wb")  # closed by RunLogWriter.finish
+    except OSError as exc:
+        raise LogError(f"cannot create run log {str(path)!r}: {exc}") from exc
+
+
+def _check_metadata(metadata: Mapping[str, str]) -> dict[str, str]:
+    out = dict(metadata)
+    for key, value in out.items():
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise TypeError(
+                f"metadata must map str to str, got {key!r}: {type(value).__name__}"
+            )
+    return out
+
+
+class RunLogWriter:
+    """Write one simulation run to an MCAP file.
+
+    Use as a context manager; leaving the block without :meth:`finish` writes a
+    summary with status ``interrupted`` (KeyboardInterrupt) or ``error``.
+
+    :param path: Output file; created or truncated.
+    :param metadata: Scenario description (``toml``, ``quad_vtol_version``,
+        ``mujoco_version``, ...), stored as the ``scenario`` metadata record.
+    :param flush_interval_s: Maximum wall time between flushes of the file [s].
+    :param chunk_size: Uncompressed MCAP chunk size [bytes].
+    :param compression: Chunk compression.
+    :raises LogError: the file cannot be created or written.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        metadata: Mapping[str, str],
+        *,
+        flush_interval_s: float = 1.0,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        compression: Compression = "zstd",
+    ) -> None:
+        if flush_interval_s <= 0:
+            raise ValueError(f"flush_interval_s must be > 0, got {flush_interval_s}")
+        if compression not in _COMPRESSION:
+            raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}")
+        meta = _check_metadata(metadata)
+        self.path = Path(path)
+        self._flush_interval_s = float(flush_interval_s)
+        self._finished = False
+        self._last_t_ns = 0
+        self._count = 0
+        self._next_check = FLUSH_CHECK_EVERY
+        self._file = _open_output(self.path)
+        try:
+            self._mcap = Writer(
+                self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression]
+            )
+            self._mcap.start()
+            self._mcap.add_metadata(SCENARIO_METADATA_NAME, meta)
+            self._encoders = {t: FlatEncoder(s) for t, s in FLAT_SPECS.items()}
+            self._channels = {
+                t: self._register(t, s.schema_name, "protobuf", flat_schema_data(t))
+                for t, s in FLAT_SPECS.items()
+            }
+            self._channels[TF_TOPIC] = self._register(
+                TF_TOPIC, FRAME_TRANSFORM_SCHEMA_NAME, "protobuf",
+                frame_transform_schema_data(),
+            )
+            self._channels[SUMMARY_TOPIC] = self._register(
+                SUMMARY_TOPIC, SUMMARY_SCHEMA_NAME, "json", summary_schema_data(),
+                schema_encoding="jsonschema",
+            )
+            self._file.flush()
+        except OSError as exc:
+            self._file.close()
+            raise self._error("write", exc) from exc
+        except BaseException:
+            self._file.close()
+            raise
+        self._last_flush = time.monotonic()
+        self._enc_state = self._encoders[STATE_TOPIC].encode
+        self._enc_reference = self._encoders[REFERENCE_TOPIC].encode
+        self._enc_control = self._encoders[CONTROL_TOPIC].encode
+        self._enc_disturbance = self._encoders[DISTURBANCE_TOPIC].encode
+        self._ch_state = self._channels[STATE_TOPIC]
+        self._ch_reference = self._channels[REFERENCE_TOPIC]
+        self._ch_control = self._channels[CONTROL_TOPIC]
+        self._ch_disturbance = self._channels[DISTURBANCE_TOPIC]
+        self._ch_tf = self._channels[TF_TOPIC]
+
+    def _register(
+        self, topic: str, schema_name: str, message_encoding: str, schema: bytes,
+        *, schema_encoding: str | None = None,
+    ) -> int:
+        schema_id = self._mcap.register_schema(
+            schema_name, schema_encoding or message_encoding, schema
+        )
+        return self._mcap.register_channel(topic, message_encoding, schema_id)
+
+    def _error(self, action: str, exc: BaseException) -> LogError:
+        return LogError(f"cannot {action} run log {str(self.path)!r}: {exc}")
+
+    # -- hot path -----------------------------------------------------------
+
+    def _add(self, channel_id: int, t_ns: int, data: bytes) -> None:
+        if self._finished:
+            raise LogError(f"run log {str(self.path)!r} is already finished")
+        t_ns = index(t_ns)  # validate before mcap mutates its chunk state
+        if t_ns < 0 or t_ns > _MAX_NS:
+            raise ValueError(f"t_ns must be in [0, 2**64), got {t_ns}")
+        try:
+            self._mcap.add_message(channel_id, t_ns, data, t_ns)
+        except OSError as exc:
+            raise self._error("write", exc) from exc
+        if t_ns > self._last_t_ns:
+            self._last_t_ns = t_ns
+        self._count += 1
+        if self._count >= self._next_check:
+            self._next_check = self._count + FLUSH_CHECK_EVERY
+            now = time.monotonic()
+            if now - self._last_flush >= self._flush_interval_s:
+                self._last_flush = now
+                self.flush()
+
+    def write_state(self, t_ns: int, values: Sequence[float]) -> None:
+        """Log ``/quad/state``; ``values`` follow ``STATE_FIELDS`` (13 floats, SI)."""
+        self._add(self._ch_state, t_ns, self._enc_state(values))
+
+    def write_reference(self, t_ns: int, values: Sequence[float]) -> None:
+        """Log ``/quad/reference``; ``values`` follow ``REFERENCE_FIELDS`` (10 floats)."""
+        self._add(self._ch_reference, t_ns, self._enc_reference(values))
+
+    def write_control(self, t_ns: int, values: Sequence[float], saturated: bool) -> None:
+        """Log ``/quad/control``; ``values`` follow ``CONTROL_FLOAT_FIELDS`` (21 floats)."""
+        self._add(self._ch_control, t_ns, self._enc_control(values, (saturated,)))
+
+    def write_disturbance(self, t_ns: int, values: Sequence[float]) -> None:
+        """Log ``/quad/disturbance``; ``values`` = fx, fy, fz [N], tx, ty, tz [N m]."""
+        self._add(self._ch_disturbance, t_ns, self._enc_disturbance(values))
+
+    def write_tf(
+        self, t_ns: int, position_xyz: Sequence[float], quat_wxyz: Sequence[float]
+    ) -> None:
+        """Log ``/tf`` world -> base_link: position [m], unit quaternion (w, x, y, z)."""
+        t_ns = index(t_ns)
+        self._add(self._ch_tf, t_ns, encode_frame_transform(t_ns, position_xyz, quat_wxyz))
+
+    # -- lifecycle ------------------------------------------------------------
+
+    def flush(self) -> None:
+        """Hand the completed chunks to the OS (no fsync)."""
+        try:
+            self._file.flush()
+        except OSError as exc:
+            raise self._error("flush", exc) from exc
+
+    @property
+    def finished(self) -> bool:
+        """True once :meth:`finish` has run."""
+        return self._finished
+
+    def finish(self, summary: Mapping[str, Any]) -> None:
+        """Write ``/run/summary``, the MCAP summary section and footer, and close.
+
+        Idempotent: later calls do nothing.
+
+        :param summary: ``{"status": "completed"|"diverged"|"interrupted"|"error",
+            "metrics": {str: float|int|str|bool}, "reason": str}`` (metrics and
+            reason optional).
+        :raises ValueError, TypeError: invalid summary (nothing is written then).
+        :raises LogError: I/O failure; the file is closed anyway.
+        """
+        if self._finished:
+            return
+        data = encode_summary(summary)
+        self._finished = True
+        t_ns = self._last_t_ns
+        try:
+            self._mcap.add_message(self._channels[SUMMARY_TOPIC], t_ns, data, t_ns)
+            self._mcap.finish()
+            self._file.flush()
+        except OSError as exc:
+            raise self._error("finish", exc) from exc
+        finally:
+            with contextlib.suppress(OSError):
+                self._file.close()
+
+    def __enter__(self) -> RunLogWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if self._finished:
+            return
+        if exc is None:
+            self.finish({"status": "error", "reason": "writer closed without finish()"})
+            return
+        status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
+        try:
+            self.finish({"status": status, "reason": f"{exc_type.__name__}: {exc}"})
+        except LogError as log_exc:
+            exc.add_note(f"also failed to finish the run log: {log_exc}")
