@@ -27,7 +27,7 @@ class ModelError(QuadVtolError):
     """The MJCF model cannot be loaded or lacks a named element the testbed needs."""
 
 
-class SimulationDiverged(QuadVtolError):
+class SimulationDivergedError(QuadVtolError):
     """The simulated state left the physically meaningful region (reason and time given)."""
 
     def __init__(self, reason: str, time_s: float) -> None:

@@ -148,9 +148,12 @@ def _set_integrator(spec: mujoco.MjSpec, sim: SimParams) -> None:
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{sim.integrator.upper()}")
 
 
-def build(vehicle: VehicleParams = VehicleParams(), sim: SimParams = SimParams()
+def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
           ) -> tuple[mujoco.MjModel, Vehicle, Handles]:
-    """Compile the scene with the scenario's vehicle and physics options applied."""
+    """Compile the scene with the scenario's vehicle and physics options applied
+    (defaults: the MJCF as it is, RK4 at 1 ms)."""
+    vehicle = vehicle or VehicleParams()
+    sim = sim or SimParams()
     path = resolve_model_path(vehicle.model)
     try:
         spec = mujoco.MjSpec.from_file(str(path))

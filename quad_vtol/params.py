@@ -175,12 +175,16 @@ class WindParams:
 
 @dataclass(frozen=True)
 class DisturbanceParams:
+    """Disturbances; they enter MuJoCo only through xfrc_applied."""
+
     torque: TorqueDisturbanceParams = field(default_factory=TorqueDisturbanceParams)
     wind: WindParams = field(default_factory=WindParams)
 
 
 @dataclass(frozen=True)
 class InitialParams:
+    """Initial state; the vehicle starts at rest."""
+
     position: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
         "start position, m: x, y in the world and z as the height of the landing gear above "
         "the ground (0: standing on the ground)"))
@@ -190,6 +194,8 @@ class InitialParams:
 
 @dataclass(frozen=True)
 class SimParams:
+    """Physics and run settings."""
+
     integrator: Literal["RK4", "Euler", "implicitfast", "implicit"] = field(
         default="RK4", metadata=_doc("MuJoCo integrator"))
     timestep: float = field(default=0.001, metadata=_doc("physics step, s", positive))
@@ -202,6 +208,8 @@ class SimParams:
 
 @dataclass(frozen=True)
 class LogParams:
+    """The MCAP run log."""
+
     enabled: bool = field(default=True, metadata=_doc("write the MCAP log"))
     path: str = field(default="", metadata=_doc(
         "MCAP path; empty: runs/<scenario name>.mcap (the CLI's --out wins)"))
@@ -252,12 +260,12 @@ def _found(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-class _Mismatch(Exception):
+class _MismatchError(Exception):
     pass
 
 
 def _convert(value: Any, tp: Any) -> Any:
-    """Convert a TOML value to the annotated type, or raise _Mismatch."""
+    """Convert a TOML value to the annotated type, or raise _MismatchError."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         for arg in typing.get_args(tp):
@@ -265,39 +273,39 @@ def _convert(value: Any, tp: Any) -> Any:
                 continue
             try:
                 return _convert(value, arg)
-            except _Mismatch:
+            except _MismatchError:
                 continue
-        raise _Mismatch
+        raise _MismatchError
     if tp is bool:
         if isinstance(value, bool):
             return value
-        raise _Mismatch
+        raise _MismatchError
     if tp is int:
         if isinstance(value, int) and not isinstance(value, bool):
             return value
-        raise _Mismatch
+        raise _MismatchError
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             if not math.isfinite(value):
-                raise _Mismatch
+                raise _MismatchError
             return float(value)
-        raise _Mismatch
+        raise _MismatchError
     if tp is str:
         if isinstance(value, str):
             return value
-        raise _Mismatch
+        raise _MismatchError
     if origin is Literal:
         if isinstance(value, str) and value in typing.get_args(tp):
             return value
-        raise _Mismatch
+        raise _MismatchError
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list):
-            raise _Mismatch
+            raise _MismatchError
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(v, args[0]) for v in value)
         if len(value) != len(args):
-            raise _Mismatch
+            raise _MismatchError
         return tuple(_convert(v, a) for v, a in zip(value, args, strict=True))
     raise TypeError(f"unsupported annotation {tp!r}")
 
@@ -332,7 +340,7 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
             continue
         try:
             converted = _convert(_broadcast_vec3(value, tp), tp)
-        except _Mismatch:
+        except _MismatchError:
             extra = " (finite numbers only)" if isinstance(value, float) else ""
             raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
                                 f"found {_found(value)}") from None
@@ -361,7 +369,8 @@ def validate(scenario: Scenario, source: str) -> Scenario:
             raise ScenarioError(source, "reference.waypoints",
                                 "expected one (x, y, z, psi) row per entry of reference.times, "
                                 f"found {len(ref.waypoints)} rows for {len(ref.times)} times")
-        if ref.times[0] != 0.0 or any(b <= a for a, b in zip(ref.times, ref.times[1:])):
+        pairs = zip(ref.times, ref.times[1:], strict=False)
+        if ref.times[0] != 0.0 or any(b <= a for a, b in pairs):
             raise ScenarioError(source, "reference.times",
                                 f"expected increasing times starting at 0, found {ref.times}")
     if scenario.initial.position[2] < 0:
@@ -453,3 +462,50 @@ def to_dict(obj: Any) -> dict[str, Any]:
         else:
             out[f.name] = value
     return out
+
+
+# ----------------------------------------------------------------------------- docs
+def _default_text(f: dataclasses.Field) -> str:
+    if f.default is not dataclasses.MISSING:
+        value = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        return ""
+    else:
+        return ""
+    if value is None:
+        return "from the MJCF"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, tuple):
+        return "[" + ", ".join(str(list(v)) if isinstance(v, tuple) else f"{v:g}"
+                               for v in value) + "]"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def scenario_key_table() -> str:
+    """Markdown tables of every scenario key (the body of docs/scenarios.md)."""
+    lines: list[str] = []
+
+    def walk(cls: type, prefix: str) -> None:
+        hints = typing.get_type_hints(cls)
+        rows = []
+        nested = []
+        for f in dataclasses.fields(cls):
+            if dataclasses.is_dataclass(hints[f.name]):
+                nested.append((hints[f.name], f"{prefix}{f.name}."))
+                continue
+            rows.append(f"| `{prefix}{f.name}` | {_type_name(hints[f.name])} | "
+                        f"{_default_text(f)} | {f.metadata.get('doc', '')} |")
+        if rows:
+            title = prefix.rstrip(".") or "top level"
+            lines.extend([f"### `[{title}]`" if prefix else "### top level", "",
+                          (cls.__doc__ or "").strip().splitlines()[0],
+                          "", "| key | type | default | meaning |", "|---|---|---|---|",
+                          *rows, ""])
+        for sub, sub_prefix in nested:
+            walk(sub, sub_prefix)
+
+    walk(Scenario, "")
+    return "\n".join(lines)

@@ -1,0 +1,131 @@
+"""The ``quad-vtol`` command: parse, call the library, print, choose the exit code.
+
+Exit codes: 0 completed; 1 the run diverged or crashed (log kept); 2 bad input (one-line
+message, no traceback unless --debug); 130 interrupted (log finished).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+from pathlib import Path
+
+from quad_vtol.errors import QuadVtolError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+#: Metrics shown in the table after a run, with their labels.
+TABLE = (
+    ("max_ex_m", "max |e_x|", "m"), ("max_ey_m", "max |e_y|", "m"),
+    ("max_ez_m", "max |e_z|", "m"), ("rms_ex_m", "RMS e_x", "m"), ("rms_ey_m", "RMS e_y", "m"),
+    ("rms_ez_m", "RMS e_z", "m"), ("max_lateral_m", "max lateral error", "m"),
+    ("final_error_m", "final position error", "m"),
+    ("rms_ephi_rad", "RMS e_phi", "rad"), ("rms_etheta_rad", "RMS e_theta", "rad"),
+    ("rms_epsi_rad", "RMS e_psi", "rad"), ("rms_attitude_error_rad", "RMS attitude error", "rad"),
+    ("max_tilt_rad", "max tilt", "rad"), ("saturation_fraction", "time saturated", "-"),
+    ("effort_Ns", "control effort (sum |f| dt)", "N s"),
+    ("chattering_Nm_per_s", "chattering (RMS torque rate)", "N m/s"),
+    ("sim_time_s", "simulated time", "s"), ("wall_s", "wall time", "s"),
+    ("real_time_factor", "real-time factor", "x"),
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that exits 2 with a one-line message (its default is 2 as well)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"quad-vtol: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="quad-vtol", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="fly a scenario in MuJoCo and log it to MCAP")
+    run.add_argument("scenario", help="scenario TOML file")
+    run.add_argument("--out", help="MCAP log path (default: runs/<name>.mcap)")
+    run.add_argument("--set", dest="overrides", action="append", default=[],
+                     metavar="KEY=VALUE", help="override a scenario key (TOML value)")
+    run.add_argument("--duration", type=float, help="simulated seconds (overrides sim.duration)")
+    run.add_argument("--no-log", action="store_true", help="do not write a log")
+    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    return parser
+
+
+def format_metrics(metrics: dict[str, float]) -> str:
+    """The metrics as an aligned text table."""
+    rows = [(label, f"{metrics[key]:.6g}", unit) for key, label, unit in TABLE if key in metrics]
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"  {label:<{width}}  {value:>12}  {unit}" for label, value, unit in rows)
+
+
+def _progress_bar(total: float):
+    """A tqdm bar on a terminal, nothing otherwise. Returns (callback, close)."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(total, 3), unit="sim s", leave=False, dynamic_ncols=True,
+               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
+
+    def update(t: float) -> None:
+        bar.update(round(t - bar.n, 3))
+
+    return update, bar.close
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from quad_vtol.params import load_scenario
+    from quad_vtol.runner import run_scenario
+
+    if args.duration is not None and not args.duration > 0:
+        raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
+    scenario = load_scenario(args.scenario, args.overrides)
+    out = None
+    if not args.no_log and scenario.log.enabled:
+        out = Path(args.out or scenario.log.path or Path("runs") / f"{scenario.name}.mcap")
+        if args.out is None and not scenario.log.path:
+            out.parent.mkdir(parents=True, exist_ok=True)
+    duration = args.duration if args.duration is not None else scenario.sim.duration
+    progress, close = _progress_bar(duration)
+    try:
+        result = run_scenario(scenario, out, duration=args.duration, progress=progress)
+    finally:
+        close()
+    print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
+    print(format_metrics(result.metrics))
+    if out is not None:
+        print(f"log: {out}")
+    if result.error is not None:
+        if args.debug:
+            traceback.print_exception(result.error)
+        return EXIT_FAILED
+    return {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(result.status, EXIT_FAILED)
+
+
+def raise_bad(key: str, problem: str) -> None:
+    from quad_vtol.errors import ScenarioError
+
+    raise ScenarioError("", key, problem)
+
+
+COMMANDS = {"run": cmd_run}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except QuadVtolError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"quad-vtol: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("quad-vtol: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,53 @@
+"""Run metrics, computed from a :class:`~quad_vtol.trajectory.Trajectory` after the run.
+
+Names carry their unit. Tracking errors are position - reference (world frame); attitude
+errors are the Euler angles minus the filtered desired angles the inner loop tracks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quad_vtol.kinematics import tilt
+from quad_vtol.trajectory import Trajectory
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x * x))) if len(x) else 0.0
+
+
+def _max_abs(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x))) if len(x) else 0.0
+
+
+def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]:
+    """Per-axis max and RMS tracking error, final error, attitude error, tilt, saturation,
+    control effort and a chattering index."""
+    n = traj.n
+    out: dict[str, float] = {"samples": float(n)}
+    if n == 0:
+        return out
+    pos = traj.state[:n, 1:4]
+    ref = traj.reference[:n, 0:3]
+    err = pos - ref
+    for i, axis in enumerate("xyz"):
+        out[f"max_e{axis}_m"] = _max_abs(err[:, i])
+        out[f"rms_e{axis}_m"] = _rms(err[:, i])
+    out["max_lateral_m"] = float(np.max(np.hypot(err[:, 0], err[:, 1])))
+    out["final_error_m"] = float(np.linalg.norm(err[-1]))
+    euler = traj.state[:n, 7:10]
+    att_d = traj.control[:n, 4:7]
+    att_err = (euler - att_d + np.pi) % (2 * np.pi) - np.pi
+    for i, axis in enumerate(("phi", "theta", "psi")):
+        out[f"rms_e{axis}_rad"] = _rms(att_err[:, i])
+        out[f"max_e{axis}_rad"] = _max_abs(att_err[:, i])
+    out["rms_attitude_error_rad"] = float(np.sqrt(np.mean(np.sum(att_err**2, axis=1))))
+    out["max_tilt_rad"] = float(max(tilt(e) for e in euler))
+    out["saturation_fraction"] = float(np.mean(traj.saturated[:n]))
+    applied = traj.control[:n, 17:21]
+    out["effort_Ns"] = float(np.sum(np.abs(applied)) * control_period)
+    torque = traj.control[:n, 1:4]
+    if n > 1:
+        rate = np.diff(torque, axis=0) / control_period
+        out["chattering_Nm_per_s"] = float(np.sqrt(np.mean(np.sum(rate**2, axis=1))))
+    return out

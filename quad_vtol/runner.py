@@ -1,0 +1,82 @@
+"""A whole run as the CLI does it: scenario -> MuJoCo flight -> finished MCAP log.
+
+The log is finished with ``/run/summary`` whatever ends the run: completion, divergence,
+an exception or Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import signal
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import tomli_w
+
+from quad_vtol import __version__
+from quad_vtol.log import RunLogWriter
+from quad_vtol.model import Vehicle
+from quad_vtol.params import Scenario, to_dict
+from quad_vtol.sim import MujocoRunner, Progress, RunResult
+
+
+def resolved_scenario(scenario: Scenario, vehicle: Vehicle) -> dict[str, Any]:
+    """The scenario with every vehicle value the model actually used filled in."""
+    data = to_dict(scenario)
+    data["vehicle"].update(
+        mass=vehicle.mass, inertia=vehicle.inertia.tolist(), arm=vehicle.arm,
+        yaw_moment_coeff=vehicle.yaw_moment_coeff,
+        translational_drag=vehicle.translational_drag.tolist(),
+        rotational_drag=vehicle.rotational_drag.tolist())
+    return data
+
+
+def log_metadata(scenario: Scenario, vehicle: Vehicle) -> dict[str, str]:
+    """The MCAP ``scenario`` metadata record: resolved TOML and versions."""
+    return {"toml": tomli_w.dumps(resolved_scenario(scenario, vehicle)),
+            "quad_vtol_version": __version__, "mujoco_version": mujoco.__version__}
+
+
+def summary_record(result: RunResult) -> dict[str, Any]:
+    """The /run/summary message: status, reason and every metric (names carry units)."""
+    return {"status": result.status, "reason": result.reason, "metrics": dict(result.metrics)}
+
+
+class _TerminateAsInterrupt:
+    """Within the block, SIGTERM ends the run like Ctrl-C (log finished, status interrupted)."""
+
+    def __enter__(self) -> None:
+        try:
+            self._previous = signal.signal(signal.SIGTERM, self._raise)
+        except ValueError:  # not in the main thread
+            self._previous = None
+
+    @staticmethod
+    def _raise(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+
+def run_scenario(scenario: Scenario, out: str | Path | None, *, duration: float | None = None,
+                 progress: Progress | None = None) -> RunResult:
+    """Fly ``scenario`` in MuJoCo, logging to ``out`` (None: no log)."""
+    if duration is not None:
+        scenario = replace(scenario, sim=replace(scenario.sim, duration=duration))
+    runner = MujocoRunner(scenario)
+    if out is None:
+        return runner.run(progress=progress)
+    with _TerminateAsInterrupt():
+        writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle),
+                              flush_interval_s=scenario.log.flush_interval)
+        result: RunResult | None = None
+        try:
+            result = runner.run(writer=writer, progress=progress)
+        finally:
+            # also when a second Ctrl-C arrives outside the loop's own handler
+            writer.finish(summary_record(result) if result is not None else
+                          {"status": "interrupted", "reason": "interrupted"})
+    return result
