@@ -1,0 +1,211 @@
+"""The controller's equations against hand derivations and their Lyapunov claims."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quad_vtol.control import backstepping as bs
+from quad_vtol.control import intsm
+from quad_vtol.control.command_filter import CommandFilter, expm
+from quad_vtol.kinematics import rotation_matrix
+
+ALPHA, R, BETA, PQ = np.full(3, 2.0), np.full(3, 4.0), np.full(3, 1.0), 5.0 / 3.0
+
+
+def test_backstepping_virtual_control_by_hand():
+    # z axis: z = 0.3, z_d = 0.5, z' = -0.1, z_d' = 0.2, z_d'' = 0.05, k1 = 5, k2 = 3,
+    # K/m = 0.01/1.5
+    xi1, xi2 = bs.tracking_errors(np.array([0.0, 0.0, 0.3]), np.array([0.0, 0.0, -0.1]),
+                                  np.array([0.0, 0.0, 0.5]), np.array([0.0, 0.0, 0.2]),
+                                  np.full(3, 5.0))
+    assert xi1[2] == pytest.approx(-0.2)              # eq. 6
+    assert xi2[2] == pytest.approx(-0.3 + 5 * -0.2)   # eq. 7: -1.3
+    u = bs.virtual_control(np.array([0.0, 0.0, -0.1]), np.array([0.0, 0.0, 0.05]), xi1, xi2,
+                           np.full(3, 5.0), np.full(3, 3.0), np.full(3, 0.01 / 1.5), 9.81)
+    # eq. 10: K/m z' + g + z_d'' - (k1+k2) xi2 + (k1^2-1) xi1
+    #       = -0.000667 + 9.81 + 0.05 + 10.4 - 4.8 = 15.459333
+    assert u[2] == pytest.approx(-0.1 * 0.01 / 1.5 + 9.81 + 0.05 + 8 * 1.3 - 24 * 0.2)
+    assert u[2] == pytest.approx(15.4593333, abs=1e-6)
+    assert u[0] == 0.0 and u[1] == 0.0
+
+
+@pytest.mark.parametrize("euler", [(0.2, -0.3, 0.0), (-0.4, 0.1, 0.7), (0.05, 0.6, -2.5),
+                                   (-0.3, -0.5, 3.0)])
+def test_attitude_command_inverts_eq16_for_any_yaw(euler):
+    """Erratum 1: U = R e_z T/m for a known attitude gives back phi, theta and T."""
+    mass, thrust = 1.5, 20.0
+    u = rotation_matrix(np.array(euler))[:, 2] * thrust / mass
+    t, phi_d, theta_d = bs.thrust_and_attitude(u, euler[2], mass)
+    assert t == pytest.approx(thrust)
+    assert phi_d == pytest.approx(euler[0], abs=1e-12)
+    assert theta_d == pytest.approx(euler[1], abs=1e-12)
+
+
+def test_printed_eq18_would_mix_up_axes():
+    """With psi_d = 0 a pure +y request needs roll -arcsin(U_y/|U|); the printed eq. 18 (R_13,
+    the x channel) would command no roll at all."""
+    u = np.array([0.0, 1.0, 9.81])
+    _, phi_d, theta_d = bs.thrust_and_attitude(u, 0.0, 1.5)
+    assert phi_d == pytest.approx(-np.arcsin(1.0 / np.linalg.norm(u)))
+    assert phi_d < 0 and theta_d == 0.0
+    printed = -np.arcsin(u[0] / np.linalg.norm(u))
+    assert printed == 0.0
+
+
+def test_sig_is_the_real_odd_power():
+    assert intsm.sig(np.array(-8.0), 1.0 / 3.0) == pytest.approx(-2.0)
+    assert intsm.sig(np.array(8.0), 1.0 / 3.0) == pytest.approx(2.0)
+    assert intsm.sig(np.array(-0.0), 5.0 / 3.0) == 0.0
+
+
+def test_sliding_variable_and_gammas_by_hand():
+    e1, e2 = np.full(3, -0.1), np.full(3, 0.2)
+    s = intsm.sliding_variable(e1, e2, ALPHA, R, BETA, PQ)
+    # eq. 24: -0.1 + (-(0.1^5))/2 + 0.2^(5/3) = -0.1 - 0.000005 + 0.0683990379 = -0.0316059621
+    np.testing.assert_allclose(s, -0.0316059621, atol=1e-10)
+    g1, g2, g3 = intsm.gammas(e1, e2, ALPHA, R, BETA, PQ)
+    np.testing.assert_allclose(g1, 1.0 + 2.5 * 1e-4)                 # 1 + (r+1)/alpha |e1|^r
+    np.testing.assert_allclose(g2, 0.6 * 0.2 ** (1.0 / 3.0))         # (beta q/p) e2^(2-p/q)
+    np.testing.assert_allclose(g3, (5.0 / 3.0) * 0.2 ** (2.0 / 3.0))  # p/(beta q) |e2|^(p/q-1)
+    # negative e2: Gamma_2 odd, Gamma_3 even
+    _, g2n, g3n = intsm.gammas(e1, -e2, ALPHA, R, BETA, PQ)
+    np.testing.assert_allclose(g2n, -g2)
+    np.testing.assert_allclose(g3n, g3)
+
+
+def test_gamma3_gamma2_is_e2_erratum_2():
+    e2 = np.array([-0.7, 1e-4, 2.3])
+    _, g2, g3 = intsm.gammas(np.zeros(3), e2, ALPHA, R, np.array([0.5, 1.0, 3.0]), PQ)
+    np.testing.assert_allclose(g3 * g2, e2, rtol=1e-12)
+
+
+def test_sliding_variable_rate_is_gamma1_e2_plus_gamma3_e2dot():
+    """d/dt of eq. 24 along e1(t), e2 = e1'(t) equals Gamma_1 e_2 + Gamma_3 e_2'."""
+    t, h = 0.3, 1e-6
+
+    def e1(t):
+        return np.array([-0.2 + np.sin(3 * t), 0.1 * np.cos(t), -0.05 * t])
+
+    def e2(t):
+        return (e1(t + 1e-7) - e1(t - 1e-7)) / 2e-7
+
+    ds = (intsm.sliding_variable(e1(t + h), e2(t + h), ALPHA, R, BETA, PQ)
+          - intsm.sliding_variable(e1(t - h), e2(t - h), ALPHA, R, BETA, PQ)) / (2 * h)
+    g1, _, g3 = intsm.gammas(e1(t), e2(t), ALPHA, R, BETA, PQ)
+    e2dot = (e2(t + h) - e2(t - h)) / (2 * h)
+    np.testing.assert_allclose(ds, g1 * e2(t) + g3 * e2dot, rtol=1e-4, atol=1e-6)
+
+
+def _nominal_attitude_run(switching: str, duration: float = 1.5, dt: float = 1e-4):
+    """Eq. 20 integrated with the eq. 21 torque (desired attitude 0, no disturbance)."""
+    inertia = np.array([0.075, 0.075, 0.13])
+    damping = np.array([0.33 * 0.012, 0.33 * 0.012, 0.012])
+    ks = np.full(3, 3.0)
+    angle, rate = np.array([0.3, -0.2, 0.1]), np.array([-0.5, 0.4, 0.0])
+    v, vdot_claim, s_hist = [], [], []
+    for _ in range(int(duration / dt)):
+        s = intsm.sliding_variable(angle, rate, ALPHA, R, BETA, PQ)
+        g1, g2, g3 = intsm.gammas(angle, rate, ALPHA, R, BETA, PQ)
+        sw = intsm.switching_term(s, ks, switching, np.full(3, 0.01))
+        tau = intsm.torque(rate, np.zeros(3), g1, g2, sw, np.zeros(3), inertia, damping)
+        v.append(intsm.sliding_lyapunov(s, inertia))
+        vdot_claim.append(intsm.sliding_lyapunov_rate(s, g3, ks))
+        s_hist.append(s)
+        acc = (-damping * rate + tau) / inertia
+        rate = rate + dt * acc
+        angle = angle + dt * rate
+    return np.array(v), np.array(vdot_claim), np.array(s_hist), angle
+
+
+def test_sliding_lyapunov_decreases_on_the_nominal_system():
+    dt, ks, inertia = 1e-4, 3.0, np.array([0.075, 0.075, 0.13])
+    v, vdot, s, angle = _nominal_attitude_run("sgn", dt=dt)
+    assert np.all(vdot <= 0.0)                                        # eq. 28
+    gamma3 = np.divide(-vdot, ks * np.abs(s), out=np.zeros_like(s), where=s != 0)
+    # a discrete sgn chatters in a band |s| <~ K_s Gamma_3 dt / I around the surface; outside
+    # it (and where s keeps its sign over the step) V_1 falls at the rate eq. 28 claims
+    outside = (np.abs(s[:-1]) > 2.0 * ks * gamma3[:-1] * dt / inertia) & (s[:-1] * s[1:] > 0)
+    rate = np.diff(v, axis=0) / dt
+    assert outside.sum() > 100
+    assert np.all(rate[outside] <= 0.0)
+    claim = 0.5 * (vdot[:-1] + vdot[1:])  # trapezoid over the step
+    for axis in range(3):  # the decrease of V_1 outside the band, summed, is what eq. 28 says
+        mask = outside[:, axis]
+        assert rate[mask, axis].sum() == pytest.approx(claim[mask, axis].sum(), rel=0.03)
+    assert np.all(v[-1] < 1e-3 * v[0])                               # on the surface at the end
+    assert np.all(np.abs(angle) < 0.05)                               # sliding towards 0
+
+
+def test_estimator_moves_d_hat_towards_a_constant_disturbance():
+    """Eq. 32 with tau's -D_hat: a positive constant d makes s, hence D_hat, grow positive."""
+    inertia, d = 0.075, 0.05
+    angle, rate, d_hat = 0.0, 0.0, 0.0
+    dt = 1e-3
+    for _ in range(5000):
+        s = intsm.sliding_variable(np.array(angle), np.array(rate), 2.0, 4.0, 1.0, PQ)
+        g1, g2, g3 = intsm.gammas(np.array(angle), np.array(rate), 2.0, 4.0, 1.0, PQ)
+        sw = intsm.switching_term(s, 0.02, "sat", 0.05)
+        tau = intsm.torque(np.array(rate), 0.0, g1, g2, sw, d_hat, inertia, 0.0)
+        d_hat = d_hat + dt * intsm.estimator_rate(s, g3, 50.0)
+        rate += dt * (tau + d) / inertia
+        angle += dt * rate
+    assert 0.0 < float(d_hat) <= 1.5 * d
+
+
+def test_backstepping_lyapunov_rate_is_eq15_along_a_trajectory():
+    """Point mass x'' = -K/m x' + U - g e_z with U of eq. 10 (ideal inner loop): V_2 decays at
+    exactly -k1 xi1^2 - k2 xi2^2 (finite difference), including negative errors."""
+    k1, k2, drag, g, dt = np.full(3, 5.0), np.full(3, 3.0), np.full(3, 0.01 / 1.5), 9.81, 1e-4
+    pos, vel = np.array([0.4, -0.3, -0.2]), np.array([0.0, 0.5, 0.0])
+
+    def ref(t):
+        return (np.array([0.0, 0.0, 0.1 * t]), np.array([0.0, 0.0, 0.1]), np.zeros(3))
+
+    def accel(t, pos, vel):
+        p_d, v_d, a_d = ref(t)
+        xi1, xi2 = bs.tracking_errors(pos, vel, p_d, v_d, k1)
+        u = bs.virtual_control(vel, a_d, xi1, xi2, k1, k2, drag, g)
+        return -drag * vel + u - g * bs.E_Z, xi1, xi2
+
+    t = 0.0
+    for _ in range(2000):
+        a, xi1, xi2 = accel(t, pos, vel)
+        v0 = bs.lyapunov(xi1, xi2)
+        claim = bs.lyapunov_rate(xi1, xi2, k1, k2)
+        assert np.all(claim <= 0.0)
+        # RK2 step, then compare the change of V with eq. 15
+        pm, vm = pos + 0.5 * dt * vel, vel + 0.5 * dt * a
+        am, _, _ = accel(t + 0.5 * dt, pm, vm)
+        pos, vel, t = pos + dt * vm, vel + dt * am, t + dt
+        _, xi1n, xi2n = accel(t, pos, vel)
+        rate = (bs.lyapunov(xi1n, xi2n) - v0) / dt
+        np.testing.assert_allclose(rate, claim, rtol=2e-3, atol=1e-9)
+
+
+def test_command_filter_matches_the_critically_damped_step_response():
+    w, h = 40.0, 1e-3
+    filt = CommandFilter(w, 1.0, h)
+    state = filt.reset(np.zeros(1))
+    u = np.ones(1)
+    for k in range(1, 101):
+        state = filt.advance(state, u)
+        t = k * h
+        assert state[0, 0] == pytest.approx(1 - (1 + w * t) * np.exp(-w * t), abs=1e-12)
+        assert state[0, 1] == pytest.approx(w * w * t * np.exp(-w * t), abs=1e-10)
+    y, dy, ddy = filt.outputs(state, u)
+    assert ddy[0] == pytest.approx(w * w * (1 - y[0]) - 2 * w * dy[0])
+
+
+def test_expm_against_closed_forms():
+    a = np.array([[0.0, 1.0], [-4.0, 0.0]])  # harmonic oscillator, w = 2
+    t = 0.7
+    expected = np.array([[np.cos(2 * t), np.sin(2 * t) / 2], [-2 * np.sin(2 * t), np.cos(2 * t)]])
+    np.testing.assert_allclose(expm(a * t), expected, atol=1e-13)
+
+
+def test_sliding_time_bound_eq31():
+    # p = 5, q = 3, beta = 1: t <= 5/2 |e(0)|^(2/5); e(0) = 0.01 -> 2.5 * 0.01^0.4 = 0.39622
+    assert intsm.sliding_time_bound(np.array(0.01), 1.0, 5, 3) == pytest.approx(
+        2.5 * 0.01**0.4)
+    assert intsm.sliding_time_bound(np.array(-0.01), 1.0, 5, 3) == pytest.approx(0.3962, abs=1e-4)

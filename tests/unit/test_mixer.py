@@ -1,0 +1,117 @@
+"""Eq. 4: the mixer, its exact inverse, MuJoCo's actuator wrench, hover, saturation."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from quad_vtol.kinematics import euler_to_quat_wxyz, rotation_matrix
+from quad_vtol.mixer import Mixer, allocation_matrix, inverse_allocation_matrix
+from quad_vtol.model import build
+from quad_vtol.params import VehicleParams
+
+L, C = 0.33, 0.016
+
+
+def test_allocation_matrix_is_eq4_written_out():
+    f1, f2, f3, f4 = 1.0, 2.0, 3.0, 5.0
+    wrench = allocation_matrix(L, C) @ np.array([f1, f2, f3, f4])
+    assert wrench[0] == pytest.approx(f1 + f2 + f3 + f4)
+    assert wrench[1] == pytest.approx(L * (-f1 - f2 + f3 + f4))
+    assert wrench[2] == pytest.approx(L * (-f1 + f2 + f3 - f4))
+    assert wrench[3] == pytest.approx(C * (-f1 + f2 - f3 + f4))
+
+
+def test_inverse_is_exact():
+    m = allocation_matrix(L, C)
+    np.testing.assert_allclose(inverse_allocation_matrix(L, C) @ m, np.eye(4), atol=1e-14)
+    np.testing.assert_allclose(m @ inverse_allocation_matrix(L, C), np.eye(4), atol=1e-14)
+    rng = np.random.default_rng(1)
+    mixer = Mixer(L, C)
+    for _ in range(20):
+        wrench = rng.normal(size=4) * [10, 1, 1, 0.1]
+        f, saturated = mixer.forces(wrench)
+        assert not saturated
+        np.testing.assert_allclose(mixer.wrench(f), wrench, rtol=1e-13, atol=1e-13)
+
+
+def test_hover_thrust_is_mg_over_4_per_rotor():
+    model, vehicle, _ = build()
+    f, _ = Mixer(vehicle.arm, vehicle.yaw_moment_coeff).forces(
+        np.array([vehicle.mass * vehicle.gravity, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(f, 1.5 * 9.81 / 4.0, rtol=1e-14)
+    # the MJCF's hover keyframe holds the same forces and keeps the vehicle still
+    key = model.key("hover")
+    np.testing.assert_allclose(key.ctrl, f, rtol=1e-12)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, key.id)
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(data.qacc, 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("euler", [(0.0, 0.0, 0.0), (0.3, -0.2, 1.1), (-0.5, 0.4, -2.0)])
+def test_mujoco_wrench_matches_eq4(euler):
+    """Known f1..f4 into MuJoCo: the generalised actuator force on the free joint is eq. 4."""
+    model, vehicle, h = build()
+    data = mujoco.MjData(model)
+    data.qpos[h.qpos_adr + 2] = 2.0
+    data.qpos[h.qpos_adr + 3:h.qpos_adr + 7] = euler_to_quat_wxyz(np.array(euler))
+    f = np.array([1.0, 2.5, 4.0, 0.5])
+    data.ctrl[h.actuators] = f
+    mujoco.mj_forward(model, data)
+    force_world = data.qfrc_actuator[h.qvel_adr:h.qvel_adr + 3]
+    torque_body = data.qfrc_actuator[h.qvel_adr + 3:h.qvel_adr + 6]  # free joint: body frame
+    expected = allocation_matrix(vehicle.arm, vehicle.yaw_moment_coeff) @ f
+    np.testing.assert_allclose(force_world, rotation_matrix(np.array(euler)) @ [0, 0, expected[0]],
+                               atol=1e-12)
+    np.testing.assert_allclose(torque_body, expected[1:], atol=1e-12)
+
+
+def test_model_values_follow_the_scenario():
+    _, vehicle, _ = build(VehicleParams(mass=2.0, arm=0.25, yaw_moment_coeff=0.02,
+                                        inertia=(0.1, 0.11, 0.2)))
+    assert (vehicle.mass, vehicle.arm, vehicle.yaw_moment_coeff) == (2.0, 0.25, 0.02)
+    np.testing.assert_allclose(vehicle.inertia, [0.1, 0.11, 0.2])
+
+
+def test_saturation_keeps_feasible_requests_and_priorities():
+    lo, hi = 0.0, 7.0
+    mixer = Mixer(L, C, lo, hi)
+    feasible = np.array([14.0, 0.2, -0.1, 0.01])
+    f, saturated = mixer.forces(feasible)
+    assert not saturated
+    np.testing.assert_allclose(mixer.wrench(f), feasible, atol=1e-12)
+    # yaw far beyond authority: thrust and roll/pitch kept exactly, yaw reduced
+    yaw_heavy = np.array([14.0, 0.2, -0.1, 3.0])
+    f, saturated = mixer.forces(yaw_heavy)
+    assert saturated
+    assert np.all(f >= lo - 1e-12) and np.all(f <= hi + 1e-12)
+    w = mixer.wrench(f)
+    np.testing.assert_allclose(w[:3], yaw_heavy[:3], atol=1e-12)
+    assert 0.0 < w[3] < 3.0
+    # roll beyond authority: thrust kept, roll reduced, yaw dropped first
+    roll_heavy = np.array([14.0, 5.0, 0.0, 0.1])
+    f, _ = mixer.forces(roll_heavy)
+    w = mixer.wrench(f)
+    assert w[0] == pytest.approx(14.0)
+    assert 0.0 < w[1] < 5.0
+    assert np.all(f >= lo - 1e-12) and np.all(f <= hi + 1e-12)
+    # negative collective thrust: clipped to zero thrust
+    f, _ = mixer.forces(np.array([-3.0, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(f, 0.0)
+
+
+def test_real_rotor_has_first_order_lag_and_limits():
+    model, vehicle, h = build(VehicleParams(rotor="real", thrust_max=7.0,
+                                            motor_time_constant=0.03))
+    assert (vehicle.thrust_min, vehicle.thrust_max) == (0.0, 7.0)
+    assert vehicle.motor_time_constant == pytest.approx(0.03)
+    data = mujoco.MjData(model)
+    data.qpos[h.qpos_adr + 2] = 5.0
+    data.ctrl[h.actuators] = [5.0, 5.0, 50.0, -3.0]  # beyond the limits on rotors 3 and 4
+    for _ in range(30):  # 30 ms = one time constant
+        mujoco.mj_step(model, data)
+    force = data.actuator_force[h.actuators]
+    assert force[0] == pytest.approx(5.0 * (1 - np.exp(-1.0)), rel=0.02)
+    assert force[2] <= 7.0 and force[3] == 0.0
