@@ -7,6 +7,7 @@ message, no traceback unless --debug); 130 interrupted (log finished).
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import traceback
 from pathlib import Path
@@ -38,6 +39,11 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"quad-vtol: error: {message}\n")
 
 
+#: Modules that add a subcommand: each has ``register(subparsers)``, which adds its parser and
+#: sets ``func`` (args -> exit code) with ``set_defaults``. ``run`` lives in this module.
+COMMAND_MODULES: tuple[str, ...] = ()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="quad-vtol", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -49,8 +55,17 @@ def build_parser() -> argparse.ArgumentParser:
                      metavar="KEY=VALUE", help="override a scenario key (TOML value)")
     run.add_argument("--duration", type=float, help="simulated seconds (overrides sim.duration)")
     run.add_argument("--no-log", action="store_true", help="do not write a log")
-    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    add_debug_flag(run)
+    run.set_defaults(func=cmd_run)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
     return parser
+
+
+def add_debug_flag(parser: argparse.ArgumentParser) -> None:
+    """Let ``--debug`` also follow the subcommand (``quad-vtol run X --debug``)."""
+    parser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help=argparse.SUPPRESS)
 
 
 def format_metrics(metrics: dict[str, float]) -> str:
@@ -110,13 +125,10 @@ def raise_bad(key: str, problem: str) -> None:
     raise ScenarioError("", key, problem)
 
 
-COMMANDS = {"run": cmd_run}
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        return args.func(args)
     except QuadVtolError as exc:
         if args.debug:
             traceback.print_exc()

@@ -170,22 +170,28 @@ class MujocoRunner:
         return RunResult(status=status, metrics=metrics, trajectory=traj, reason=reason,
                          error=error)
 
+    def hold_and_step(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Hold rotor commands ``forces`` (N) for one control period of physics steps, with
+        the disturbance rewritten before each step. Returns the rotor forces MuJoCo applied
+        (N, first step) and the disturbance [force world N, torque body N m] at the start."""
+        data, adr = self.data, self._h.qpos_adr
+        self.actuate(forces)
+        dist = self.apply_disturbance(data.time, data.qpos[adr + 3:adr + 7])
+        mujoco.mj_step(self.model, data)
+        applied = data.actuator_force[self._h.actuators].copy()
+        for _ in range(self.substeps - 1):
+            self.apply_disturbance(data.time, data.qpos[adr + 3:adr + 7])
+            mujoco.mj_step(self.model, data)
+        return applied, dist
+
     def _period(self, k: int, traj: Trajectory, cstate: ControllerState) -> ControllerState:
         """One control period: record the state at t, command, hold it for the substeps."""
-        data = self.data
-        t = data.time
+        t = self.data.time
         obs, quat, omega = self.observe()
         ref = self.reference(t)
         out, cstate = self.controller.step(t, cstate, obs, ref)
         forces, saturated = self.mixer.forces(out.wrench)
-        self.actuate(forces)
-        dist = self.apply_disturbance(t, quat)
-        mujoco.mj_step(self.model, data)
-        applied = data.actuator_force[self._h.actuators].copy()
-        for _ in range(self.substeps - 1):
-            self.apply_disturbance(data.time, data.qpos[self._h.qpos_adr + 3:
-                                                         self._h.qpos_adr + 7])
-            mujoco.mj_step(self.model, data)
+        applied, dist = self.hold_and_step(forces)
         _record(traj, k, t, obs, quat, omega, ref, out, forces, applied, saturated, dist)
         return cstate
 
