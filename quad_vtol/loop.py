@@ -1,0 +1,219 @@
+"""The closed loop shared by every plant: observe -> control -> mix -> hold -> record -> log.
+
+:class:`ClosedLoopRunner` owns the loop; a subclass supplies the plant (MuJoCo in
+:mod:`quad_vtol.sim`, the paper's ideal model in :mod:`quad_vtol.analytic`) through five
+methods: ``reset``, ``observe``, ``hold_and_step``, ``check`` and the ``time`` property. The
+controller is called once per control period and its output is held for ``substeps``
+physics steps (zero-order hold), so its internal state advances once per period whatever
+the integrator.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from quad_vtol.control.controller import (
+    ControllerState,
+    ControlOutput,
+    Observation,
+    PaperController,
+    ReferenceSample,
+)
+from quad_vtol.disturbances import make_disturbances
+from quad_vtol.errors import SimulationDivergedError
+from quad_vtol.metrics import compute_metrics
+from quad_vtol.mixer import Mixer
+from quad_vtol.model import Vehicle
+from quad_vtol.params import Scenario
+from quad_vtol.references import make_reference
+from quad_vtol.trajectory import Trajectory
+
+Progress = Callable[[float], None]
+
+#: How many control periods are recorded between two hand-overs to the log writer.
+LOG_BATCH = 250
+
+
+@dataclass
+class RunResult:
+    """Outcome of a run: status (completed, diverged, interrupted, error), metrics, rows."""
+
+    status: str
+    metrics: dict[str, Any]
+    trajectory: Trajectory
+    reason: str = ""
+    error: BaseException | None = field(default=None, repr=False)
+
+
+def make_controller(scenario: Scenario, vehicle: Vehicle) -> PaperController:
+    """The paper's controller with the vehicle's physical values as its model."""
+    return PaperController(scenario.controller, mass=vehicle.mass, inertia=vehicle.inertia,
+                           translational_drag=vehicle.translational_drag,
+                           angular_damping=vehicle.angular_damping, gravity=vehicle.gravity)
+
+
+def steps_per_period(scenario: Scenario) -> int:
+    """Physics steps per control period (validated to be a whole number)."""
+    return round(1.0 / (scenario.controller.rate * scenario.sim.timestep))
+
+
+def tilt_divergence(quat_wxyz: np.ndarray, cos_limit: float) -> float | None:
+    """The tilt (rad) if it is beyond the limit whose cosine is ``cos_limit``, else None.
+
+    cos(tilt) = R_33 = 1 - 2 (q_x^2 + q_y^2) for a unit quaternion (w, x, y, z).
+    """
+    qx, qy = quat_wxyz[1], quat_wxyz[2]
+    r33 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    return math.acos(max(-1.0, min(1.0, r33))) if r33 < cos_limit else None
+
+
+class ClosedLoopRunner:
+    """Flies one scenario on a plant supplied by a subclass.
+
+    Attributes set here: scenario, vehicle, controller, mixer, disturbance, reference,
+    substeps, period (s), start_position (world CoM, m).
+    """
+
+    def __init__(self, scenario: Scenario, vehicle: Vehicle, start_position: np.ndarray
+                 ) -> None:
+        self.scenario = scenario
+        self.vehicle = vehicle
+        self.controller = make_controller(scenario, vehicle)
+        self.mixer = Mixer(vehicle.arm, vehicle.yaw_moment_coeff, vehicle.thrust_min,
+                           vehicle.thrust_max)
+        self.disturbance = make_disturbances(scenario.disturbance)
+        self.substeps = steps_per_period(scenario)
+        self.period = self.substeps * scenario.sim.timestep
+        self.start_position = np.asarray(start_position, dtype=float)
+        self.reference = make_reference(scenario.reference, self.start_position)
+        self._cos_tilt_limit = math.cos(scenario.sim.tilt_limit)
+
+    # -------------------------------------------------------------- the plant (subclass)
+    @property
+    def time(self) -> float:
+        """Simulation time, s."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Put the plant in the scenario's initial state."""
+        raise NotImplementedError
+
+    def observe(self) -> tuple[Observation, np.ndarray, np.ndarray]:
+        """(controller observation, quaternion (w, x, y, z), body rates (rad/s))."""
+        raise NotImplementedError
+
+    def hold_and_step(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Hold rotor commands (N) for one period; return (applied forces at the start (N),
+        disturbance [force world N, torque body N m] at the start)."""
+        raise NotImplementedError
+
+    def check(self, k: int) -> None:
+        """Raise SimulationDivergedError if the state after period k is not physical."""
+        raise NotImplementedError
+
+    # -------------------------------------------------------------- the loop
+    def run(self, writer: Any = None, progress: Progress | None = None,
+            duration: float | None = None) -> RunResult:
+        """Fly the scenario from the current (initial) state; rows go to ``writer`` (a
+        RunLogWriter) in batches if given.
+
+        KeyboardInterrupt ends the run with status 'interrupted'; divergence with
+        'diverged'; any other exception with 'error'. In every case the writer receives the
+        rows recorded so far and is *not* finished here (the caller adds the summary).
+        """
+        duration = self.scenario.sim.duration if duration is None else duration
+        n_periods = math.floor(duration / self.period + 1e-9)
+        traj = Trajectory(n_periods)
+        status, reason, error = "completed", "", None
+        wall0 = time.perf_counter()
+        logged = 0
+        try:
+            obs, _, _ = self.observe()
+            cstate = self.controller.initial_state(obs, self.reference(self.time))
+            for k in range(n_periods):
+                cstate = self._period(k, traj, cstate)
+                if writer is not None and traj.n - logged >= LOG_BATCH:
+                    logged = write_rows(writer, traj, logged)
+                if progress is not None and k % 100 == 0:
+                    progress(self.time)
+                self.check(k)
+        except SimulationDivergedError as exc:
+            status, reason = "diverged", str(exc)
+        except KeyboardInterrupt:
+            status, reason = "interrupted", "interrupted by the user"
+        except Exception as exc:  # recorded in the log; the caller reports it
+            status, reason, error = "error", f"{type(exc).__name__}: {exc}", exc
+        wall = time.perf_counter() - wall0
+        if writer is not None:
+            write_rows(writer, traj, logged)
+        metrics = compute_metrics(traj, self.period)
+        sim_time = traj.n * self.period
+        metrics.update(wall_s=wall, sim_time_s=sim_time,
+                       real_time_factor=sim_time / wall if wall > 0 else 0.0)
+        return RunResult(status=status, metrics=metrics, trajectory=traj, reason=reason,
+                         error=error)
+
+    def _period(self, k: int, traj: Trajectory, cstate: ControllerState) -> ControllerState:
+        """One control period: record the state at t, command, hold it for the substeps."""
+        t = self.time
+        obs, quat, omega = self.observe()
+        ref = self.reference(t)
+        out, cstate = self.controller.step(t, cstate, obs, ref)
+        forces, saturated = self.mixer.forces(out.wrench)
+        applied, dist = self.hold_and_step(forces)
+        _record(traj, k, t, obs, quat, omega, ref, out, forces, applied, saturated, dist)
+        return cstate
+
+    def check_pose(self, quat: np.ndarray) -> None:
+        """The divergence checks every plant shares (tilt beyond sim.tilt_limit)."""
+        angle = tilt_divergence(quat, self._cos_tilt_limit)
+        if angle is not None:
+            raise SimulationDivergedError(
+                f"tilt {angle:.3f} rad beyond sim.tilt_limit = {self.scenario.sim.tilt_limit} rad",
+                self.time)
+
+
+def _record(traj: Trajectory, k: int, t: float, obs: Observation, quat: np.ndarray,
+            omega: np.ndarray, ref: ReferenceSample, out: ControlOutput, forces: np.ndarray,
+            applied: np.ndarray, saturated: bool, dist: np.ndarray) -> None:
+    s = traj.state[k]
+    s[0] = t
+    s[1:4] = obs.position
+    s[4:7] = obs.velocity
+    s[7:10] = obs.euler
+    s[10:13] = omega
+    traj.quat[k] = quat
+    r = traj.reference[k]
+    r[0:3] = ref.position
+    r[3:6] = ref.velocity
+    r[6:9] = ref.acceleration
+    r[9] = ref.psi
+    c = traj.control[k]
+    c[0] = out.thrust
+    c[1:4] = out.torque
+    c[4:7] = out.attitude_d
+    c[7:10] = out.sliding
+    c[10:13] = out.d_hat
+    c[13:17] = forces
+    c[17:21] = applied
+    traj.saturated[k] = saturated
+    traj.disturbance[k] = dist
+    traj.n = k + 1
+
+
+def write_rows(writer: Any, traj: Trajectory, start: int) -> int:
+    """Hand rows [start, traj.n) to the log writer; returns the new start."""
+    for k in range(start, traj.n):
+        t_ns = round(traj.state[k, 0] * 1e9)
+        writer.write_state(t_ns, traj.state[k])
+        writer.write_reference(t_ns, traj.reference[k])
+        writer.write_control(t_ns, traj.control[k], bool(traj.saturated[k]))
+        writer.write_disturbance(t_ns, traj.disturbance[k])
+        writer.write_tf(t_ns, traj.state[k, 1:4], traj.quat[k])
+    return traj.n
