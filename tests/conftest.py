@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
+import numpy as np
 import pytest
+
+from quad_vtol.kinematics import euler_to_quat_wxyz
+from quad_vtol.model import Handles
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
@@ -20,3 +25,18 @@ def write_scenario(tmp_path):
         return path
 
     return write
+
+
+def free_joint_wrench(model: mujoco.MjModel, h: Handles, forces: np.ndarray,
+                      euler: np.ndarray, height: float = 2.0
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Command rotor forces ``forces`` (N) at attitude ``euler`` (ZYX, rad), ``height`` m up,
+    and read MuJoCo's generalised actuator force on the free joint: (force, world frame, N;
+    torque, body frame, N m; the rotor forces MuJoCo applied, N)."""
+    data = mujoco.MjData(model)
+    data.qpos[h.qpos_adr + 2] = height
+    data.qpos[h.qpos_adr + 3:h.qpos_adr + 7] = euler_to_quat_wxyz(np.asarray(euler, float))
+    data.ctrl[h.actuators] = forces
+    mujoco.mj_forward(model, data)
+    qfrc = data.qfrc_actuator[h.qvel_adr:h.qvel_adr + 6]  # free joint: world force, body torque
+    return qfrc[:3].copy(), qfrc[3:].copy(), data.actuator_force[h.actuators].copy()

@@ -6,10 +6,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from quad_vtol.kinematics import euler_to_quat_wxyz, rotation_matrix
+from quad_vtol.kinematics import rotation_matrix
 from quad_vtol.mixer import Mixer, allocation_matrix, inverse_allocation_matrix
 from quad_vtol.model import build
 from quad_vtol.params import VehicleParams
+
+from ..conftest import free_joint_wrench
 
 L, C = 0.33, 0.016
 
@@ -54,14 +56,8 @@ def test_hover_thrust_is_mg_over_4_per_rotor():
 def test_mujoco_wrench_matches_eq4(euler):
     """Known f1..f4 into MuJoCo: the generalised actuator force on the free joint is eq. 4."""
     model, vehicle, h = build()
-    data = mujoco.MjData(model)
-    data.qpos[h.qpos_adr + 2] = 2.0
-    data.qpos[h.qpos_adr + 3:h.qpos_adr + 7] = euler_to_quat_wxyz(np.array(euler))
     f = np.array([1.0, 2.5, 4.0, 0.5])
-    data.ctrl[h.actuators] = f
-    mujoco.mj_forward(model, data)
-    force_world = data.qfrc_actuator[h.qvel_adr:h.qvel_adr + 3]
-    torque_body = data.qfrc_actuator[h.qvel_adr + 3:h.qvel_adr + 6]  # free joint: body frame
+    force_world, torque_body, _ = free_joint_wrench(model, h, f, np.array(euler))
     expected = allocation_matrix(vehicle.arm, vehicle.yaw_moment_coeff) @ f
     np.testing.assert_allclose(force_world, rotation_matrix(np.array(euler)) @ [0, 0, expected[0]],
                                atol=1e-12)

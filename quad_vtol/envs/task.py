@@ -1,0 +1,154 @@
+"""The VTOL tracking task: the scenario's reference, actions, reward and termination.
+
+Observation at step k (an ordered dict, float64) is the state at the *start* of control
+period k, so a policy that reads it and holds its action for the period is the runner's
+zero-order hold:
+
+==========================  =====  ==========================================================
+key                         shape  meaning
+==========================  =====  ==========================================================
+``position``                3      CoM position, world frame, m
+``velocity``                3      CoM velocity, world frame, m/s
+``attitude_wxyz``           4      attitude quaternion (w, x, y, z), body FLU -> world
+``body_rates``              3      angular velocity (p, q, r), body frame, rad/s
+``reference_position``      3      desired position at ``time``, world frame, m
+``reference_velocity``      3      its derivative, m/s
+``reference_acceleration``  3      its second derivative, m/s^2
+``reference_yaw``           1      desired yaw psi_d, rad
+``time``                    1      simulation time, s
+==========================  =====  ==========================================================
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+from typing import Literal
+
+import mujoco
+import numpy as np
+from dm_control.rl import control
+from dm_env import specs
+
+from quad_vtol.envs.physics import QuadrotorPhysics
+from quad_vtol.envs.variants import Randomization
+from quad_vtol.errors import ScenarioError, SimulationDivergedError
+from quad_vtol.params import Scenario
+from quad_vtol.sim import MujocoRunner
+
+ActionKind = Literal["rotor_forces", "wrench"]
+ACTION_KINDS: tuple[str, ...] = ("rotor_forces", "wrench")
+
+#: Length scale sigma of the reward exp(-(|p - p_d| / sigma)^2 / 2), m.
+REWARD_LENGTH_SCALE = 0.2
+
+#: Bound used for unlimited (ideal) rotors, as dm_control's ``mujoco.action_spec`` does.
+UNBOUNDED = float(mujoco.mjMAXVAL)
+
+_SHAPES = (("position", 3), ("velocity", 3), ("attitude_wxyz", 4), ("body_rates", 3),
+           ("reference_position", 3), ("reference_velocity", 3),
+           ("reference_acceleration", 3), ("reference_yaw", 1), ("time", 1))
+
+
+class VtolTask(control.Task):
+    """Track the scenario's reference with rotor forces or (T, tau) through eq. 4.
+
+    Args:
+        scenario: the flight (vehicle, reference, disturbances, initial state, sim).
+        action: 'rotor_forces' (f1..f4, N) or 'wrench' ([T (N), tau_1..3 (N m, body)],
+            mixed by the plant's eq. 4 Mixer with its saturation priorities).
+        rng: source of the per-episode vehicle draws.
+        randomization: vehicle fields drawn at each episode start (None: the scenario's).
+    """
+
+    def __init__(self, scenario: Scenario, *, action: ActionKind, rng: np.random.Generator,
+                 randomization: Randomization | None = None) -> None:
+        if action not in ACTION_KINDS:
+            raise ScenarioError("quad_vtol.envs.load", "action",
+                                f"expected one of {', '.join(ACTION_KINDS)}, found {action!r}")
+        self.scenario = scenario
+        self.action_kind = action
+        self.random = rng
+        self.randomization = randomization
+        self.steps = 0
+        self.divergence: SimulationDivergedError | None = None
+
+    # ------------------------------------------------------------------ episode
+    def initialize_episode(self, physics: QuadrotorPhysics) -> None:
+        """Draw a vehicle variant (if randomised), then the scenario's initial state."""
+        if self.randomization is not None:
+            vehicle = self.randomization.draw(self.random)
+            physics.use_plant(MujocoRunner(dataclasses.replace(self.scenario, vehicle=vehicle)))
+        physics.plant.reset()
+        self.steps = 0
+        self.divergence = None
+
+    # ------------------------------------------------------------------ actions
+    def action_spec(self, physics: QuadrotorPhysics) -> specs.BoundedArray:
+        """Bounds of the rotor forces (the actuators' ctrlrange) or of the wrench (the box
+        eq. 4 maps the rotor box to); +-UNBOUNDED for ideal rotors. With randomised
+        thrust_max, arm or c the bounds are the largest in range (MuJoCo clamps to the
+        episode's)."""
+        v = physics.vehicle
+        upper = self.randomization.upper if self.randomization else (lambda _k, x: x)
+        f_max = upper("thrust_max", v.thrust_max) if np.isfinite(v.thrust_max) else UNBOUNDED
+        f_min = v.thrust_min if np.isfinite(v.thrust_min) else -UNBOUNDED
+        if self.action_kind == "rotor_forces":
+            return specs.BoundedArray((4,), float, np.full(4, f_min), np.full(4, f_max),
+                                      name="rotor_forces")
+        if not np.isfinite(v.thrust_max):
+            lo, hi = np.full(4, -UNBOUNDED), np.full(4, UNBOUNDED)
+        else:
+            span = f_max - f_min
+            arm = upper("arm", v.arm)
+            c = upper("yaw_moment_coeff", v.yaw_moment_coeff)
+            hi = np.array([4.0 * f_max, 2.0 * arm * span, 2.0 * arm * span, 2.0 * c * span])
+            lo = np.array([4.0 * f_min, -hi[1], -hi[2], -hi[3]])
+        return specs.BoundedArray((4,), float, lo, hi, name="wrench")
+
+    def before_step(self, action: np.ndarray, physics: QuadrotorPhysics) -> None:
+        """Hold ``action`` for the control period (the physics writes the disturbances)."""
+        action = np.asarray(action, dtype=float)
+        if self.action_kind == "wrench":
+            action, _ = physics.plant.mixer.forces(action)
+        physics.set_rotor_forces(action)
+
+    def after_step(self, physics: QuadrotorPhysics) -> None:
+        self.steps += 1
+
+    # ------------------------------------------------------------------ readouts
+    def observation_spec(self, physics: QuadrotorPhysics) -> collections.OrderedDict:
+        return collections.OrderedDict(
+            (key, specs.Array((n,), np.float64, name=key)) for key, n in _SHAPES)
+
+    def get_observation(self, physics: QuadrotorPhysics) -> collections.OrderedDict:
+        """The state at the current time and the reference there (see the module table)."""
+        t = physics.time()
+        ref = physics.plant.reference(t)
+        return collections.OrderedDict((
+            ("position", physics.com_position()),
+            ("velocity", physics.com_velocity()),
+            ("attitude_wxyz", physics.attitude_wxyz()),
+            ("body_rates", physics.body_rates()),
+            ("reference_position", np.array(ref.position, dtype=float)),
+            ("reference_velocity", np.array(ref.velocity, dtype=float)),
+            ("reference_acceleration", np.array(ref.acceleration, dtype=float)),
+            ("reference_yaw", np.array([ref.psi], dtype=float)),
+            ("time", np.array([t])),
+        ))
+
+    def get_reward(self, physics: QuadrotorPhysics) -> float:
+        """exp(-(e / REWARD_LENGTH_SCALE)^2 / 2) in (0, 1], e = |p - p_d(t)| (m)."""
+        error = physics.com_position() - physics.plant.reference(physics.time()).position
+        return float(np.exp(-0.5 * float(error @ error) / REWARD_LENGTH_SCALE**2))
+
+    def get_termination(self, physics: QuadrotorPhysics) -> float | None:
+        """0.0 (a terminal discount) when the runner's divergence checks fail, else None;
+        the reason is kept in ``self.divergence``."""
+        try:
+            physics.plant.check(self.steps - 1)
+        except SimulationDivergedError as exc:
+            self.divergence = exc
+            return 0.0
+        self.divergence = None
+        return None

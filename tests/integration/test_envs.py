@@ -1,0 +1,245 @@
+"""quad_vtol.envs: dm_env conformance, determinism, specs, the paper policy against the
+runner, vehicle variants (eq. 4 allocation on each) and the docs' examples."""
+
+from __future__ import annotations
+
+import re
+import unittest
+
+import dm_env
+import numpy as np
+import pytest
+from dm_env import test_utils
+
+from quad_vtol.envs import PaperController, load, variant
+from quad_vtol.errors import ScenarioError
+from quad_vtol.kinematics import rotation_matrix
+from quad_vtol.mixer import allocation_matrix
+from quad_vtol.model import build
+from quad_vtol.params import VehicleParams, load_scenario
+from quad_vtol.sim import MujocoRunner
+
+from ..conftest import ROOT, SCENARIOS, free_joint_wrench
+
+CASE2 = SCENARIOS / "case2_vtol.toml"
+REALISTIC = SCENARIOS / "case2_vtol_realistic.toml"
+HOVER_FORCE = 1.5 * 9.81 / 4.0  # N per rotor, Table I mass
+
+
+def _scenario(path=CASE2, *overrides: str):
+    return load_scenario(path, list(overrides))
+
+
+def _fly(env, policy):
+    """Positions (world, m) observed at the start of every control period, and the last step."""
+    timestep = env.reset()
+    positions = []
+    while True:
+        positions.append(timestep.observation["position"])
+        timestep = env.step(policy(timestep))
+        if timestep.last():
+            return np.array(positions), timestep
+
+
+# ----------------------------------------------------------------------------- conformance
+class RotorForcesConformanceTest(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """dm_env's contract on ideal rotors; 20-period episodes so LAST and the reset after it
+    are exercised."""
+
+    def make_object_under_test(self):
+        return load(_scenario(CASE2, "sim.duration=0.02"))
+
+    def make_action_sequence(self):
+        for _ in range(25):
+            yield np.full(4, HOVER_FORCE)
+
+
+class WrenchConformanceTest(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """The same on real rotors with the wrench action and a randomised vehicle; hover thrust
+    with the largest roll torque in the spec flips the vehicle and the episode ends on
+    divergence (discount 0) before its 1 s time limit."""
+
+    def make_object_under_test(self):
+        return load(_scenario(REALISTIC, "sim.duration=1"), action="wrench", seed=3,
+                    randomize={"mass": (1.3, 1.7), "thrust_max": (6.0, 8.0)})
+
+    def make_action_sequence(self):
+        roll = self.environment.action_spec().maximum[1]
+        for _ in range(400):
+            yield np.array([4.0 * HOVER_FORCE, roll, 0.0, 0.0])
+
+    def test_rolling_ends_on_divergence(self):
+        timestep = self.reset_environment()
+        for action in self.make_action_sequence():
+            timestep = self.step_environment(action)
+            if timestep.last():
+                break
+        self.assertEqual(timestep.discount, 0.0)
+        self.assertIn("tilt", str(self.environment.task.divergence))
+
+
+def test_divergence_terminates_with_discount_zero_and_the_runners_reason():
+    env = load(_scenario(REALISTIC, "sim.duration=2"))
+    timestep = env.reset()
+    flip = np.array([7.0, 0.0, 0.0, 7.0])  # rotors 1 and 4 only: full roll/pitch torque
+    steps = 0
+    while not timestep.last():
+        timestep = env.step(flip)
+        steps += 1
+    assert timestep.discount == 0.0
+    assert steps < 1000
+    assert "sim.tilt_limit" in str(env.task.divergence)
+    assert env.step(flip).first()
+
+
+# ----------------------------------------------------------------------------- determinism, specs
+def test_same_seed_and_actions_give_the_same_observations_and_vehicles():
+    randomize = {"mass": (1.2, 1.8), "arm": (0.25, 0.4), "inertia": (0.05, 0.1)}
+
+    def rollout(seed):
+        env = load(_scenario(CASE2, "sim.duration=0.05"), seed=seed, randomize=randomize)
+        rng = np.random.default_rng(0)
+        rows, masses = [], []
+        for _ in range(2):
+            timestep = env.reset()
+            masses.append(env.physics.vehicle.mass)
+            assert env.physics.model.body_mass[env.physics.plant.handles.body] == masses[-1]
+            while not timestep.last():
+                timestep = env.step(HOVER_FORCE + rng.normal(0.0, 0.5, 4))
+                rows.append(np.concatenate(list(timestep.observation.values())))
+        return np.array(rows), masses
+
+    first, masses = rollout(7)
+    again, masses_again = rollout(7)
+    other, masses_other = rollout(8)
+    np.testing.assert_array_equal(first, again)
+    assert masses == masses_again and masses[0] != masses[1]
+    assert all(1.2 <= m <= 1.8 for m in masses + masses_other)
+    assert masses_other != masses
+    assert not np.array_equal(first, other)
+
+
+def test_observations_validate_and_are_the_state_at_the_start_of_each_period():
+    env = load(_scenario(CASE2, "sim.duration=0.2"))
+    spec = env.observation_spec()
+    policy = PaperController(env)
+    timestep = env.reset()
+    plant = env.physics.plant
+    for k in range(200):
+        obs = timestep.observation
+        assert list(obs) == list(spec)
+        for key, value in obs.items():
+            spec[key].validate(value)
+        assert obs["time"][0] == pytest.approx(k * plant.period, abs=1e-12)
+        ref = plant.reference(obs["time"][0])
+        np.testing.assert_array_equal(obs["reference_position"], ref.position)
+        np.testing.assert_array_equal(obs["reference_velocity"], ref.velocity)
+        assert np.linalg.norm(obs["attitude_wxyz"]) == pytest.approx(1.0)
+        if k:
+            error = np.linalg.norm(obs["position"] - obs["reference_position"])
+            assert timestep.reward == pytest.approx(np.exp(-0.5 * (error / 0.2) ** 2))
+        timestep = env.step(policy(timestep))
+    assert timestep.last() and timestep.discount == 1.0
+
+
+def test_bad_arguments_raise_scenario_errors():
+    with pytest.raises(ScenarioError, match=r"action.*rotor_forces, wrench"):
+        load(CASE2, action="thrust")
+    with pytest.raises(ScenarioError, match="cannot be randomised"):
+        load(CASE2, randomize={"thrust_scale": (0.5, 1.0)})
+    with pytest.raises(ScenarioError, match="real rotors only"):
+        load(CASE2, randomize={"thrust_max": (6.0, 8.0)})
+    with pytest.raises(ScenarioError, match="lo <= hi"):
+        load(CASE2, randomize={"mass": (2.0, 1.0)})
+    with pytest.raises(ScenarioError, match="positive"):
+        load(CASE2, randomize={"mass": (-1.0, 1.0)})
+    with pytest.raises(ScenarioError, match="unknown key"):
+        variant(VehicleParams(), wingspan=1.0)
+    with pytest.raises(TypeError):
+        load(CASE2, seeds=1)  # keyword-only options: a misspelt one is an error
+
+
+# ----------------------------------------------------------------------------- the paper policy
+@pytest.mark.parametrize(("action", "overrides"), [
+    ("rotor_forces", ("sim.duration=5",)),
+    ("wrench", ("sim.duration=2", "controller.rate=250")),  # 4 physics steps per action
+])
+def test_paper_policy_flies_the_runners_trajectory(action, overrides):
+    """Same controller, same plant: positions per control period equal MujocoRunner's. At
+    250 Hz this also checks that the gusts and d(t) are rewritten before every physics step."""
+    scenario = _scenario(CASE2, *overrides)
+    result = MujocoRunner(scenario).run()
+    assert result.status == "completed"
+    env = load(scenario, action=action)
+    positions, last = _fly(env, PaperController(env))
+    expected = result.trajectory.state[:result.trajectory.n, 1:4]
+    assert positions.shape == expected.shape
+    assert np.max(np.abs(positions - expected)) <= 1e-6
+    assert last.discount == 1.0
+
+
+def test_paper_policy_climbs_and_hovers_case2():
+    env = load(_scenario(CASE2, "sim.duration=12"))
+    positions, last = _fly(env, PaperController(env))
+    z = positions[:, 2] - positions[0, 2]
+    t = np.arange(len(z)) * env.control_timestep()
+    assert last.discount == 1.0 and env.task.divergence is None
+    np.testing.assert_allclose(z[t <= 10.0], 0.1 * t[t <= 10.0], atol=0.02)  # Table III climb
+    np.testing.assert_allclose(z[t >= 10.0], 1.0, atol=0.02)  # then hover at 1 m
+    assert np.max(np.abs(positions[:, :2])) < 0.05
+
+
+# ----------------------------------------------------------------------------- variants
+VARIANTS = {
+    "nominal": {},
+    "heavy_long_arm": {"mass": 2.5, "inertia": (0.1, 0.12, 0.2), "arm": 0.45,
+                       "yaw_moment_coeff": 0.02},
+    "small": {"mass": 0.8, "inertia": 0.02, "arm": 0.2, "yaw_moment_coeff": 0.01},
+    "real_rotors": {"rotor": "real", "thrust_max": 9.0, "motor_time_constant": 0.05,
+                    "arm": 0.3},
+}
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_allocation_self_test_passes_for_every_variant(name):
+    """Known f1..f4 into each variant: MuJoCo's free-joint force is eq. 4 with the variant's
+    l and c, and the model carries the variant's values."""
+    params = variant(VehicleParams(), **VARIANTS[name])
+    model, vehicle, h = build(params)
+    for key in ("mass", "arm", "yaw_moment_coeff"):
+        if key in VARIANTS[name]:
+            assert getattr(vehicle, key) == pytest.approx(VARIANTS[name][key])
+    euler = np.array([0.3, -0.2, 1.1])
+    forces = np.array([1.0, 2.5, 4.0, 0.5])
+    force_world, torque_body, applied = free_joint_wrench(model, h, forces, euler)
+    if vehicle.motor_time_constant > 0:  # first-order lag: the first step applies a part
+        lag = 1.0 - np.exp(-model.opt.timestep / vehicle.motor_time_constant)
+        np.testing.assert_allclose(applied, lag * forces, rtol=1e-9)
+    else:
+        np.testing.assert_array_equal(applied, forces)
+    expected = allocation_matrix(vehicle.arm, vehicle.yaw_moment_coeff) @ applied
+    np.testing.assert_allclose(force_world, rotation_matrix(euler) @ [0, 0, expected[0]],
+                               atol=1e-12)
+    np.testing.assert_allclose(torque_body, expected[1:], atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- docs
+def test_docs_examples_run(monkeypatch, capsys):
+    """Every python block of docs/envs.md runs from the repository root."""
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "docs" / "envs.md").read_text(), re.S)
+    assert len(blocks) == 2
+    monkeypatch.chdir(ROOT)
+    for block in blocks:
+        exec(compile(block, "docs/envs.md", "exec"), {})
+    out = capsys.readouterr().out
+    random_return = float(re.search(r"return (\S+),", out).group(1))
+    assert 0.0 < random_return < 0.8 * 2000  # 2000 periods; perfect tracking earns ~1 each
+    climbed = float(re.search(r"climbed (\S+) m", out).group(1))
+    assert climbed == pytest.approx(0.3, abs=0.02)
+
+
+def test_steps_are_dm_env_timesteps():
+    env = load(_scenario(CASE2, "sim.duration=0.01"))
+    timestep = env.reset()
+    assert isinstance(timestep, dm_env.TimeStep) and timestep.first()
+    assert env.control_timestep() == pytest.approx(1e-3)
