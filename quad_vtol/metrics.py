@@ -44,10 +44,27 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
     out["rms_attitude_error_rad"] = float(np.sqrt(np.mean(np.sum(att_err**2, axis=1))))
     out["max_tilt_rad"] = float(max(tilt(e) for e in euler))
     out["saturation_fraction"] = float(np.mean(traj.saturated[:n]))
+    out["saturated_time_s"] = float(np.sum(traj.saturated[:n]) * control_period)
     applied = traj.control[:n, 17:21]
     out["effort_Ns"] = float(np.sum(np.abs(applied)) * control_period)
     torque = traj.control[:n, 1:4]
     if n > 1:
         rate = np.diff(torque, axis=0) / control_period
         out["chattering_Nm_per_s"] = float(np.sqrt(np.mean(np.sum(rate**2, axis=1))))
+    out.update(estimator_convergence(traj, control_period))
+    return out
+
+
+def estimator_convergence(traj: Trajectory, control_period: float,
+                          window_s: float = 1.0) -> dict[str, float]:
+    """D-hat (eq. 32) against the true torque disturbance over the last ``window_s``:
+    the mean of each per axis (N m) and the largest gap |mean D-hat - mean d|."""
+    n = traj.n
+    k = max(1, min(n, round(window_s / control_period)))
+    d_hat = traj.control[n - k:n, 10:13].mean(axis=0)
+    d_true = traj.disturbance[n - k:n, 3:6].mean(axis=0)
+    out = {f"dhat_final_{a}_Nm": float(v) for a, v in zip(("phi", "theta", "psi"), d_hat,
+                                                          strict=True)}
+    out["disturbance_mean_final_Nm"] = float(np.mean(d_true))
+    out["dhat_gap_Nm"] = float(np.max(np.abs(d_hat - d_true)))
     return out

@@ -132,20 +132,23 @@ def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams) -> None:
             act.ctrlrange = [0.0, vehicle.thrust_max]
             act.forcelimited = 1
             act.forcerange = [0.0, vehicle.thrust_max]
-            act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
-            dynprm = np.zeros(len(act.dynprm))
-            dynprm[0] = vehicle.motor_time_constant
-            act.dynprm = dynprm
-            act.actearly = 1
+            if vehicle.motor_time_constant > 0:
+                act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+                dynprm = np.zeros(len(act.dynprm))
+                dynprm[0] = vehicle.motor_time_constant
+                act.dynprm = dynprm
+                act.actearly = 1
     for key, value in (("translational_drag", vehicle.translational_drag),
                        ("rotational_drag", vehicle.rotational_drag)):
         if value is not None:
             _find(spec.numerics, key, "numeric").data = list(value)
 
 
-def _set_integrator(spec: mujoco.MjSpec, sim: SimParams) -> None:
+def _set_options(spec: mujoco.MjSpec, sim: SimParams) -> None:
     spec.option.timestep = sim.timestep
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{sim.integrator.upper()}")
+    if not sim.contacts:
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
 
 
 def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
@@ -160,14 +163,17 @@ def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
     except ValueError as exc:
         raise ModelError(f"{path}: {exc}") from None
     _apply_vehicle(spec, vehicle)
-    _set_integrator(spec, sim)
+    _set_options(spec, sim)
     try:
         model = spec.compile()
     except ValueError as exc:
         raise ModelError(f"{path}: {exc}") from None
     handles = _handles(model)
     _apply_drag(model, handles)
-    return model, read_vehicle(model, handles), handles
+    vehicle_values = read_vehicle(model, handles)
+    if sim.rotational_drag_frame == "euler":  # the runner applies eq. 2's Euler-rate drag
+        model.dof_damping[handles.qvel_adr + 3:handles.qvel_adr + 6] = 0.0
+    return model, vehicle_values, handles
 
 
 def _handles(model: mujoco.MjModel) -> Handles:

@@ -75,7 +75,7 @@ class VehicleParams:
         "maximum thrust per rotor, N, real rotors only (assumption: thrust-to-weight 2)",
         positive))
     motor_time_constant: float = field(default=0.03, metadata=_doc(
-        "first-order thrust lag, s, real rotors only (assumption)", positive))
+        "first-order thrust lag, s, real rotors only (assumption); 0: no lag", non_negative))
     thrust_scale: tuple[float, float, float, float] = field(
         default=(1.0, 1.0, 1.0, 1.0), metadata=_doc(
             "per-rotor efficiency (f_applied = scale * f), e.g. a weak rotor at 0.7",
@@ -204,6 +204,14 @@ class SimParams:
     seed: int = field(default=0, metadata=_doc("seed of every random draw", non_negative))
     tilt_limit: float = field(default=1.4, metadata=_doc(
         "tilt (angle of body z from world z) beyond which the run has diverged, rad", positive))
+    contacts: bool = field(default=True, metadata=_doc(
+        "MuJoCo: ground contact (false: the paper's model, which has no ground)"))
+    rotational_drag_frame: Literal["body", "euler"] = field(default="body", metadata=_doc(
+        "MuJoCo: damp body rates (rigid body) or Euler-angle rates (eq. 2, applied as a body "
+        "torque)"))
+    gyroscopic: bool = field(default=True, metadata=_doc(
+        "MuJoCo: keep the gyroscopic torque omega x I omega (false: cancel it, as eq. 2 "
+        "omits it)"))
 
 
 @dataclass(frozen=True)

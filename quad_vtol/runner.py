@@ -16,9 +16,10 @@ import tomli_w
 
 from quad_vtol import __version__
 from quad_vtol.log import RunLogWriter
+from quad_vtol.loop import ClosedLoopRunner, Progress, RunResult
 from quad_vtol.model import Vehicle
 from quad_vtol.params import Scenario, to_dict
-from quad_vtol.sim import MujocoRunner, Progress, RunResult
+from quad_vtol.sim import MujocoRunner
 
 
 def resolved_scenario(scenario: Scenario, vehicle: Vehicle) -> dict[str, Any]:
@@ -61,6 +62,23 @@ class _TerminateAsInterrupt:
             signal.signal(signal.SIGTERM, self._previous)
 
 
+def run_with_log(runner: ClosedLoopRunner, out: str | Path, *,
+                 progress: Progress | None = None, duration: float | None = None) -> RunResult:
+    """Run ``runner`` logging to ``out``; the log is finished whatever ends the run."""
+    scenario = runner.scenario
+    with _TerminateAsInterrupt():
+        writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle),
+                              flush_interval_s=scenario.log.flush_interval)
+        result: RunResult | None = None
+        try:
+            result = runner.run(writer=writer, progress=progress, duration=duration)
+        finally:
+            # also when a second Ctrl-C arrives outside the loop's own handler
+            writer.finish(summary_record(result) if result is not None else
+                          {"status": "interrupted", "reason": "interrupted"})
+    return result
+
+
 def run_scenario(scenario: Scenario, out: str | Path | None, *, duration: float | None = None,
                  progress: Progress | None = None) -> RunResult:
     """Fly ``scenario`` in MuJoCo, logging to ``out`` (None: no log)."""
@@ -69,14 +87,4 @@ def run_scenario(scenario: Scenario, out: str | Path | None, *, duration: float 
     runner = MujocoRunner(scenario)
     if out is None:
         return runner.run(progress=progress)
-    with _TerminateAsInterrupt():
-        writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle),
-                              flush_interval_s=scenario.log.flush_interval)
-        result: RunResult | None = None
-        try:
-            result = runner.run(writer=writer, progress=progress)
-        finally:
-            # also when a second Ctrl-C arrives outside the loop's own handler
-            writer.finish(summary_record(result) if result is not None else
-                          {"status": "interrupted", "reason": "interrupted"})
-    return result
+    return run_with_log(runner, out, progress=progress)

@@ -47,6 +47,8 @@ class MujocoRunner(ClosedLoopRunner):
         super().__init__(scenario, vehicle, initial_com_position(self.model, self.handles,
                                                                  scenario))
         self._h: Handles = self.handles
+        self._euler_drag = scenario.sim.rotational_drag_frame == "euler"
+        self._cancel_gyroscopic = not scenario.sim.gyroscopic
         self.reset()
 
     # -------------------------------------------------------------- crossing points
@@ -76,13 +78,29 @@ class MujocoRunner(ClosedLoopRunner):
         return obs, quat, omega
 
     def apply_disturbance(self, t: float, quat: np.ndarray) -> np.ndarray:
-        """Write force (world) and torque (body, rotated to world) into xfrc_applied."""
+        """Write force (world) and torque (body, rotated to world) into xfrc_applied, plus the
+        paper-model switches of [sim] when set. Returns the disturbance [F world, d body]."""
         force, torque_body = self.disturbance(t)
+        dist = np.concatenate([force, torque_body])
+        if self._euler_drag:
+            torque_body = torque_body + self._euler_rate_drag(quat)
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, quat)
         self.data.xfrc_applied[self._h.body, :3] = force
         self.data.xfrc_applied[self._h.body, 3:] = rot.reshape(3, 3) @ torque_body
-        return np.concatenate([force, torque_body])
+        if self._cancel_gyroscopic:
+            vadr = self._h.qvel_adr
+            omega = self.data.qvel[vadr + 3:vadr + 6]
+            self.data.qfrc_applied[vadr + 3:vadr + 6] = np.cross(omega,
+                                                                 self.vehicle.inertia * omega)
+        return dist
+
+    def _euler_rate_drag(self, quat: np.ndarray) -> np.ndarray:
+        """Eq. 2's drag -D eta' on the Euler rates, as a body torque (N m)."""
+        vadr = self._h.qvel_adr
+        euler = _quat_to_euler(quat)
+        rates = body_rates_to_euler_rates(euler, self.data.qvel[vadr + 3:vadr + 6])
+        return -self.vehicle.angular_damping * rates
 
     def actuate(self, forces: np.ndarray) -> None:
         """Rotor force commands (N) into ctrl; MuJoCo applies limits and motor lag."""

@@ -1,0 +1,74 @@
+"""``quad-vtol compare`` (MuJoCo vs the analytic model) and ``quad-vtol plot`` (figures)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from quad_vtol.cli import add_debug_flag
+
+    compare = sub.add_parser("compare", help="MuJoCo against the paper's analytic model")
+    compare.add_argument("scenario", help="scenario TOML file")
+    compare.add_argument("--out", required=True, help="output folder (logs, report, plots)")
+    compare.add_argument("--set", dest="overrides", action="append", default=[],
+                         metavar="KEY=VALUE", help="override a scenario key (TOML value)")
+    compare.add_argument("--duration", type=float, help="simulated seconds")
+    compare.add_argument("--no-attribution", action="store_true",
+                         help="skip the runs that attribute the deviation to effects")
+    add_debug_flag(compare)
+    compare.set_defaults(func=cmd_compare)
+
+    plot = sub.add_parser("plot", help="the paper's figures from a run log")
+    plot.add_argument("log", help="MCAP run log")
+    plot.add_argument("--out", required=True, help="output folder for the PNG figures")
+    add_debug_flag(plot)
+    plot.set_defaults(func=cmd_plot)
+
+
+def _say(text: str) -> None:
+    print(f"  {text} ...", file=sys.stderr, flush=True)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from quad_vtol.cli import EXIT_OK, raise_bad
+    from quad_vtol.compare import compare
+    from quad_vtol.params import load_scenario
+
+    overrides = list(args.overrides)
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
+        overrides.append(f"sim.duration={args.duration!r}")
+    scenario = load_scenario(args.scenario, overrides)
+    out = Path(args.out)
+    result = compare(scenario, out, with_attribution=not args.no_attribution,
+                     notify=_say if sys.stderr.isatty() else None)
+    report = result.report
+    print(f"{scenario.name}: MuJoCo {report['status']['mujoco']}, analytic "
+          f"{report['status']['analytic']}")
+    print(f"  max position deviation  {report['max_position_deviation_m']:.4g} m")
+    print(f"  max attitude deviation  {report['max_attitude_deviation_rad']:.4g} rad")
+    for row in report.get("attribution", []):
+        if "max_position_deviation_m" in row:
+            print(f"  {row['effect']:<28} {row['max_position_deviation_m']:.4g} m  "
+                  f"{row['max_attitude_deviation_rad']:.4g} rad")
+    print(f"report: {out / 'report.md'}")
+    return EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from quad_vtol.cli import EXIT_OK, raise_bad
+    from quad_vtol.log import read_log
+    from quad_vtol.plots import plot_log
+
+    log = read_log(args.log)
+    if not len(log.topics["/quad/state"]["t"]):
+        raise_bad(args.log, "the log holds no /quad/state messages to plot")
+    for path in plot_log(log, Path(args.out)):
+        print(path)
+    if not log.complete:
+        print(f"note: {args.log} is unfinished; plotted what it holds", file=sys.stderr)
+    return EXIT_OK

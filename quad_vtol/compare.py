@@ -1,0 +1,199 @@
+"""MuJoCo against the paper's ideal analytic model on the same work, and what the
+difference is made of.
+
+Both plants run the same controller, reference and disturbances (quad_vtol.loop); the
+deviation is measured per control period. Attribution: MuJoCo is switched to each of the
+paper's assumptions (no ground, drag on Euler rates, no gyroscopic torque, no motor lag), all
+at once ("paper-matched"), and then each effect is put back alone: the deviation that run
+shows is the deviation that effect causes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quad_vtol.analytic import AnalyticRunner
+from quad_vtol.loop import RunResult
+from quad_vtol.params import Scenario
+from quad_vtol.runner import run_with_log
+from quad_vtol.sim import MujocoRunner
+from quad_vtol.trajectory import Trajectory
+
+Notify = Callable[[str], None]
+
+
+def _wrap(x: np.ndarray) -> np.ndarray:
+    return (x + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def deviations(a: Trajectory, b: Trajectory) -> dict[str, float]:
+    """How far trajectory b is from a, over their common control periods.
+
+    max_position_deviation_m: max over time of |p_a - p_b| (Euclidean); max_attitude_deviation_rad:
+    max over time of the largest Euler-angle difference; per axis max and RMS; rotor forces
+    (applied) max and RMS difference over the four rotors.
+    """
+    n = min(a.n, b.n)
+    dp = a.state[:n, 1:4] - b.state[:n, 1:4]
+    de = _wrap(a.state[:n, 7:10] - b.state[:n, 7:10])
+    df = a.control[:n, 17:21] - b.control[:n, 17:21]
+    out: dict[str, float] = {
+        "compared_s": float(n and a.state[n - 1, 0]),
+        "max_position_deviation_m": float(np.max(np.linalg.norm(dp, axis=1))) if n else 0.0,
+        "max_attitude_deviation_rad": float(np.max(np.abs(de))) if n else 0.0,
+    }
+    for i, axis in enumerate("xyz"):
+        out[f"max_d{axis}_m"] = float(np.max(np.abs(dp[:, i]))) if n else 0.0
+        out[f"rms_d{axis}_m"] = float(np.sqrt(np.mean(dp[:, i] ** 2))) if n else 0.0
+    for i, axis in enumerate(("phi", "theta", "psi")):
+        out[f"max_d{axis}_rad"] = float(np.max(np.abs(de[:, i]))) if n else 0.0
+        out[f"rms_d{axis}_rad"] = float(np.sqrt(np.mean(de[:, i] ** 2))) if n else 0.0
+    out["max_rotor_force_deviation_N"] = float(np.max(np.abs(df))) if n else 0.0
+    out["rms_rotor_force_deviation_N"] = float(np.sqrt(np.mean(df**2))) if n else 0.0
+    return out
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One physical effect MuJoCo has and the paper's eq. 1-2 lack."""
+
+    name: str
+    description: str
+    present: Callable[[Scenario], bool]      # does the scenario's MuJoCo run have it?
+    remove: Callable[[Scenario], Scenario]   # MuJoCo switched to the paper's assumption
+
+
+def _sim(scenario: Scenario, **changes: Any) -> Scenario:
+    return dataclasses.replace(scenario, sim=dataclasses.replace(scenario.sim, **changes))
+
+
+def _vehicle(scenario: Scenario, **changes: Any) -> Scenario:
+    return dataclasses.replace(scenario, vehicle=dataclasses.replace(scenario.vehicle, **changes))
+
+
+EFFECTS = (
+    Effect("ground contact", "landing gear on a ground plane (eq. 1-2 have no ground)",
+           lambda s: s.sim.contacts, lambda s: _sim(s, contacts=False)),
+    Effect("drag on body rates", "rigid-body damping of (p, q, r) instead of eq. 2's Euler "
+           "rates", lambda s: s.sim.rotational_drag_frame == "body",
+           lambda s: _sim(s, rotational_drag_frame="euler")),
+    Effect("gyroscopic coupling", "omega x I omega of the rigid body (absent in eq. 2)",
+           lambda s: s.sim.gyroscopic, lambda s: _sim(s, gyroscopic=False)),
+    Effect("motor lag", "first-order rotor thrust lag (the paper applies u, tau at once)",
+           lambda s: s.vehicle.rotor == "real" and s.vehicle.motor_time_constant > 0,
+           lambda s: _vehicle(s, motor_time_constant=0.0)),
+)
+
+
+def paper_matched(scenario: Scenario) -> Scenario:
+    """MuJoCo with every effect of :data:`EFFECTS` switched to the paper's assumption."""
+    for effect in EFFECTS:
+        if effect.present(scenario):
+            scenario = effect.remove(scenario)
+    return scenario
+
+
+def attribution(scenario: Scenario, analytic: Trajectory, notify: Notify | None = None
+                ) -> list[dict[str, Any]]:
+    """Rows: paper-matched MuJoCo, then each effect put back alone, with its deviation."""
+    matched = paper_matched(scenario)
+    rows = []
+
+    def run(label: str, description: str, sc: Scenario) -> None:
+        if notify:
+            notify(f"attribution: {label}")
+        result = MujocoRunner(sc).run()
+        row = {"effect": label, "description": description, "status": result.status}
+        row.update(deviations(analytic, result.trajectory))
+        rows.append(row)
+
+    run("none (paper-matched MuJoCo)", "every effect below switched to the paper's assumption",
+        matched)
+    for effect in EFFECTS:
+        if not effect.present(scenario):
+            rows.append({"effect": effect.name, "description": effect.description,
+                         "status": "not in this scenario"})
+            continue
+        alone = scenario
+        for other in EFFECTS:
+            if other is not effect and other.present(scenario):
+                alone = other.remove(alone)
+        run(effect.name, effect.description, alone)
+    return rows
+
+
+@dataclass
+class Comparison:
+    report: dict[str, Any]
+    mujoco: RunResult
+    analytic: RunResult
+
+
+def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
+            notify: Notify | None = None) -> Comparison:
+    """Run both models on ``scenario``, write logs, report.json, report.md and plots."""
+    from quad_vtol.log import read_log
+    from quad_vtol.plots import overlay
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if notify:
+        notify("MuJoCo run")
+    mujoco = run_with_log(MujocoRunner(scenario), out_dir / "mujoco.mcap")
+    if notify:
+        notify("analytic run")
+    analytic = run_with_log(AnalyticRunner(scenario), out_dir / "analytic.mcap")
+    report: dict[str, Any] = {"scenario": scenario.name,
+                              "status": {"mujoco": mujoco.status, "analytic": analytic.status}}
+    report.update(deviations(analytic.trajectory, mujoco.trajectory))
+    report["metrics"] = {"mujoco": mujoco.metrics, "analytic": analytic.metrics}
+    if with_attribution:
+        report["attribution"] = attribution(scenario, analytic.trajectory, notify)
+    (out_dir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    (out_dir / "report.md").write_text(report_markdown(report))
+    overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
+             "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
+    return Comparison(report=report, mujoco=mujoco, analytic=analytic)
+
+
+def report_markdown(report: dict[str, Any]) -> str:
+    """The report as Markdown tables."""
+    lines = [f"# MuJoCo vs the paper's analytic model: {report['scenario']}", "",
+             f"Runs: MuJoCo {report['status']['mujoco']}, analytic "
+             f"{report['status']['analytic']}; compared over {report['compared_s']:.3f} s.", "",
+             "| deviation (analytic − MuJoCo) | max | RMS |", "|---|---|---|"]
+    for axis in "xyz":
+        lines.append(f"| {axis} (m) | {report[f'max_d{axis}_m']:.3g} | "
+                     f"{report[f'rms_d{axis}_m']:.3g} |")
+    for axis in ("phi", "theta", "psi"):
+        lines.append(f"| {axis} (rad) | {report[f'max_d{axis}_rad']:.3g} | "
+                     f"{report[f'rms_d{axis}_rad']:.3g} |")
+    lines += [f"| rotor force, applied (N) | {report['max_rotor_force_deviation_N']:.3g} | "
+              f"{report['rms_rotor_force_deviation_N']:.3g} |", "",
+              f"Max position deviation (Euclidean): **{report['max_position_deviation_m']:.3g} m**;"
+              f" max attitude deviation (largest Euler angle): "
+              f"**{report['max_attitude_deviation_rad']:.3g} rad**.", ""]
+    if "attribution" in report:
+        lines += ["## Attribution", "",
+                  "Each row: MuJoCo with every effect switched to the paper's assumption except "
+                  "the one named, against the analytic model.", "",
+                  "| effect present | max position deviation (m) | max attitude deviation (rad) |"
+                  " what it is |", "|---|---|---|---|"]
+        for row in report["attribution"]:
+            if "max_position_deviation_m" not in row:
+                lines.append(f"| {row['effect']} | n/a | n/a | {row['status']} |")
+                continue
+            lines.append(f"| {row['effect']} | {row['max_position_deviation_m']:.3g} | "
+                         f"{row['max_attitude_deviation_rad']:.3g} | {row['description']} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+__all__ = ["EFFECTS", "Comparison", "attribution", "compare", "deviations",
+           "paper_matched", "report_markdown"]
