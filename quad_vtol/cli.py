@@ -41,7 +41,9 @@ class _Parser(argparse.ArgumentParser):
 
 #: Modules that add a subcommand: each has ``register(subparsers)``, which adds its parser and
 #: sets ``func`` (args -> exit code) with ``set_defaults``. ``run`` lives in this module.
-COMMAND_MODULES: tuple[str, ...] = ()
+COMMAND_MODULES: tuple[str, ...] = (
+    "quad_vtol.cli_render",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

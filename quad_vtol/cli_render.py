@@ -1,0 +1,81 @@
+"""``quad-vtol render (SCENARIO.toml | RUN.mcap) --out VIDEO.mp4``: offscreen H.264 video.
+
+Thin: parse, call :mod:`quad_vtol.render`, print. Options and defaults: ``docs/render.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+
+from quad_vtol.cli import EXIT_OK, add_debug_flag
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``render`` subcommand."""
+    p = subparsers.add_parser("render", help="offscreen H.264 video of a scenario or a run log")
+    p.add_argument("input", help="scenario TOML file (simulated first) or MCAP run log (replayed)")
+    p.add_argument("--out", required=True, help="MP4 file to write")
+    p.add_argument("--duration", type=float, help="seconds of flight to show (default: all; "
+                   "for a scenario also the simulated time, default sim.duration)")
+    p.add_argument("--fps", type=int, default=30, help="frames per second (default 30)")
+    p.add_argument("--width", type=int, default=640, help="frame width, px (even; default 640)")
+    p.add_argument("--height", type=int, default=480,
+                   help="frame height, px (even; default 480)")
+    p.add_argument("--camera", default="chase",
+                   help="chase (follows the vehicle), side (fixed) or split (both); default chase")
+    p.add_argument("--quality", default="fast", choices=("draft", "fast", "full"),
+                   help="draft: no anti-aliasing; fast (default): anti-aliased, no shadows or "
+                        "reflections; full: the scene's shadows and floor reflection")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key (TOML value); scenario input only")
+    add_debug_flag(p)
+    p.set_defaults(func=cmd_render)
+
+
+def _bar(total: float, unit: str, fmt: str) -> tuple[Callable[[float], None] | None,
+                                                     Callable[[], None]]:
+    """A tqdm bar on a terminal, nothing otherwise: (update(done), close)."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit=unit, leave=False, dynamic_ncols=True,
+               bar_format="{l_bar}{bar}| " + fmt + " [{elapsed}<{remaining}]")
+
+    def update(done: float) -> None:
+        bar.update(done - bar.n)
+
+    return update, bar.close
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from quad_vtol import render
+
+    options = render.VideoOptions(width=args.width, height=args.height, fps=args.fps,
+                                  camera=args.camera, duration=args.duration,
+                                  quality=args.quality)
+    progress, close = None, (lambda: None)
+    if args.input.lower().endswith(".toml"):
+        from quad_vtol.params import load_scenario
+
+        scenario = load_scenario(args.input, args.overrides)  # bad input fails before the run
+        total = args.duration if args.duration is not None else scenario.sim.duration
+        progress, close = _bar(round(total, 3), "sim s", "{n:.1f}/{total:.1f} sim s")
+    try:
+        source = render.load_source(args.input, args.overrides, args.duration, progress,
+                                    options.camera)
+    finally:
+        close()
+    frames = render.FramePlan.make(source.recording, options.fps, options.duration).n
+    progress, close = _bar(frames, "frame", "{n}/{total} frames")
+    try:
+        stats = render.render_video(source, args.out, options, progress)
+    finally:
+        close()
+    note = "" if source.status == "completed" else f" (run {source.status})"
+    print(f"{source.name}{note}: {stats.frames} frames, {stats.duration_s:.2f} s at "
+          f"{options.fps} frames/s, {stats.width}x{stats.height} {options.camera}, "
+          f"{stats.codec} -> {stats.path}")
+    return EXIT_OK

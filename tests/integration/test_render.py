@@ -1,0 +1,131 @@
+"""``quad-vtol render``: offscreen EGL video of Case 2, from a scenario and from a run log.
+
+Small frames and low frame rates keep the module at a few tens of seconds on 2 CPU cores
+(Mesa llvmpipe). The take-off test locates the vehicle in the fixed side view by the hull's
+blue, which nothing else in the scene has.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import av
+import numpy as np
+import pytest
+
+from quad_vtol.cli import main
+from quad_vtol.log import read_log
+from quad_vtol.params import load_scenario
+from quad_vtol.render import FramePlan, Recording
+from quad_vtol.sim import MujocoRunner
+from tests.conftest import SCENARIOS
+
+pytestmark = pytest.mark.render
+
+CASE2 = str(SCENARIOS / "case2_vtol.toml")
+
+
+def decode(path) -> tuple[list[np.ndarray], av.video.stream.VideoStream]:
+    """All frames of an MP4 as RGB arrays, and its video stream."""
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        frames = [f.to_ndarray(format="rgb24") for f in container.decode(stream)]
+        return frames, stream
+
+
+def hull_row(frame: np.ndarray) -> float:
+    """Mean image row (px, 0 at the top) of the hull's blue pixels."""
+    rgb = frame.astype(float)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    mask = (b > 60) & (r < 0.4 * b) & (g < 0.75 * b)
+    rows = np.nonzero(mask)[0]
+    assert len(rows) >= 4, "the hull is not visible"
+    return float(rows.mean())
+
+
+def assert_video(path, n_frames: int, width: int, height: int) -> list[np.ndarray]:
+    frames, stream = decode(path)
+    assert stream.codec_context.name == "h264"
+    assert stream.codec_context.pix_fmt == "yuv420p"
+    assert len(frames) == n_frames
+    assert all(f.shape == (height, width, 3) for f in frames)
+    for f in frames:  # not blank: sky, floor and vehicle give a wide spread of values
+        assert f.std() > 10 and np.ptp(f) > 100
+    for a, b in itertools.pairwise(frames):
+        assert np.abs(a.astype(int) - b.astype(int)).sum() > 0
+    return frames
+
+
+def test_side_view_shows_the_take_off(tmp_path):
+    out = tmp_path / "case2.mp4"
+    fps, seconds = 5, 8
+    code = main(["render", CASE2, "--out", str(out), "--duration", str(seconds), "--fps",
+                 str(fps), "--width", "320", "--height", "240", "--camera", "side"])
+    assert code == 0
+    frames = assert_video(out, fps * seconds, 320, 240)
+    # Case 2 climbs 0.1 m/s; gusts blow 5..6 s. The side camera looks horizontally, so the
+    # hull moves up the image: 0.7 m at 4.5 m is about 45 px at 240 px.
+    times = [0.0, 1.0, 2.0, 3.0, 4.0, 4.8, 6.4, 7.8]
+    rows = [hull_row(frames[round(t * fps)]) for t in times]
+    assert all(b < a for a, b in itertools.pairwise(rows)), rows
+    assert rows[0] - rows[-1] > 25, rows
+
+
+def test_replay_from_log_matches_the_simulation(tmp_path):
+    log_path = tmp_path / "run.mcap"
+    assert main(["run", CASE2, "--out", str(log_path), "--duration", "3"]) == 0
+    from_log = Recording.from_log(read_log(log_path).topics, str(log_path))
+    fresh = MujocoRunner(load_scenario(CASE2)).run(duration=3.0)
+    from_sim = Recording.from_trajectory(fresh.trajectory)
+    for name in ("time_s", "position_m", "quat_wxyz", "reference_m", "rotor_force_n",
+                 "wind_force_n"):
+        np.testing.assert_array_equal(getattr(from_log, name), getattr(from_sim, name), name)
+
+    out = tmp_path / "replay.mp4"
+    code = main(["render", str(log_path), "--out", str(out), "--fps", "10", "--width", "160",
+                 "--height", "120", "--camera", "split", "--quality", "draft"])
+    assert code == 0
+    assert_video(out, 30, 160, 120)
+
+
+def test_frames_sample_recorded_rows_at_frame_times():
+    n = 2001  # 2 s at 1 kHz
+    t = np.arange(n) * 1e-3
+    forces = np.column_stack([np.where(np.arange(n) % 2, 10.0, -10.0)] * 4)  # chattering
+    rec = Recording(time_s=t, position_m=np.zeros((n, 3)), quat_wxyz=np.tile([1, 0, 0, 0], (n, 1)),
+                    reference_m=np.zeros((n, 3)), rotor_force_n=forces + 3.0,
+                    wind_force_n=np.zeros((n, 3)))
+    plan = FramePlan.make(rec, fps=25)
+    assert plan.n == 50
+    np.testing.assert_allclose(plan.time_s, np.arange(50) / 25)
+    np.testing.assert_array_equal(plan.rows, np.arange(50) * 40)
+    # mean over the 40 rows since the previous frame: the chattering cancels
+    np.testing.assert_allclose(plan.rotor_force_n[1:], 3.0)
+    assert FramePlan.make(rec, fps=25, duration=1.0).n == 25
+    assert FramePlan.make(rec, fps=25, duration=60.0).n == 50  # clamped to what was recorded
+
+
+@pytest.mark.parametrize(("args", "says"), [
+    (["--camera", "top"], "valid cameras: side, chase, split"),
+    (["--fps", "0"], "--fps"),
+    (["--width", "321"], "--width"),
+    (["--height", "100000"], "--height"),
+])
+def test_bad_options_exit_2(tmp_path, capsys, args, says):
+    out = tmp_path / "x.mp4"
+    assert main(["render", CASE2, "--out", str(out), *args]) == 2
+    assert says in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_input_neither_scenario_nor_log_exits_2(tmp_path, capsys):
+    bad = tmp_path / "notes.txt"
+    bad.write_text("not a log")
+    assert main(["render", str(bad), "--out", str(tmp_path / "x.mp4")]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
+
+
+def test_unusable_gl_backend_exits_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "nonsense")
+    assert main(["render", CASE2, "--out", str(tmp_path / "x.mp4"), "--duration", "0.1"]) == 2
+    assert "MUJOCO_GL='nonsense'" in capsys.readouterr().err
