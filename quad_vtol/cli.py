@@ -42,6 +42,7 @@ class _Parser(argparse.ArgumentParser):
 #: Modules that add a subcommand: each has ``register(subparsers)``, which adds its parser and
 #: sets ``func`` (args -> exit code) with ``set_defaults``. ``run`` lives in this module.
 COMMAND_MODULES: tuple[str, ...] = (
+    "quad_vtol.cli_analysis",
     "quad_vtol.cli_render",
 )
 

@@ -26,6 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     plot.add_argument("--out", required=True, help="output folder for the PNG figures")
     add_debug_flag(plot)
     plot.set_defaults(func=cmd_plot)
+    register_reproduce(sub)
 
 
 def _say(text: str) -> None:
@@ -71,4 +72,26 @@ def cmd_plot(args: argparse.Namespace) -> int:
         print(path)
     if not log.complete:
         print(f"note: {args.log} is unfinished; plotted what it holds", file=sys.stderr)
+    return EXIT_OK
+
+
+def register_reproduce(sub: argparse._SubParsersAction) -> None:
+    from quad_vtol.cli import add_debug_flag
+    from quad_vtol.reproduce import STUDIES
+
+    rep = sub.add_parser("reproduce", help="measure the paper's claims (docs/reproduction.md)")
+    rep.add_argument("--out", required=True, help="output folder")
+    rep.add_argument("--only", action="append", choices=sorted(STUDIES),
+                     help="run only this study (repeatable)")
+    add_debug_flag(rep)
+    rep.set_defaults(func=cmd_reproduce)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from quad_vtol.cli import EXIT_OK
+    from quad_vtol.reproduce import STUDIES, markdown, reproduce
+
+    results = reproduce(Path(args.out), args.only or tuple(STUDIES),
+                        notify=_say if sys.stderr.isatty() else None)
+    print(markdown(results))
     return EXIT_OK

@@ -1,0 +1,228 @@
+"""The paper's claims, measured: the studies behind docs/reproduction.md.
+
+``quad-vtol reproduce --out DIR`` runs every study and writes ``DIR/reproduction.json`` and
+``DIR/reproduction.md`` (the tables quoted in docs/reproduction.md).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quad_vtol.analytic import AnalyticRunner
+from quad_vtol.control import intsm
+from quad_vtol.params import load_scenario
+from quad_vtol.sim import MujocoRunner
+from quad_vtol.trajectory import Trajectory
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+Notify = Callable[[str], None]
+
+
+def _attitude_error(traj: Trajectory) -> np.ndarray:
+    n = traj.n
+    return intsm.wrap_angle(traj.state[:n, 7:10] - traj.control[:n, 4:7])
+
+
+def _window_stats(t: np.ndarray, e: np.ndarray, lo: float, hi: float) -> dict[str, list[float]]:
+    mask = (t >= lo) & (t < hi)
+    return {"rms_rad": np.sqrt(np.mean(e[mask] ** 2, axis=0)).tolist(),
+            "max_rad": np.max(np.abs(e[mask]), axis=0).tolist()}
+
+
+def case1_study(gains: Sequence[float] = (1.0, 100.0, 1e4)) -> dict[str, Any]:
+    """Case 1 attitude errors before (10-40 s) and after (50-60 s) the estimator is switched
+    on at 40 s, for the paper's adaptation gain (1) and larger ones."""
+    base = SCENARIOS / "case1_attitude.toml"
+    rows = []
+    for gain in gains:
+        sc = load_scenario(base, [f"controller.adaptation_gain={gain!r}"])
+        result = MujocoRunner(sc).run()
+        traj = result.trajectory
+        t, e = traj.time, _attitude_error(traj)
+        before = _window_stats(t, e, 10.0, 40.0)
+        after = _window_stats(t, e, 50.0, 60.0)
+        rows.append({"adaptation_gain": gain, "status": result.status, "before": before,
+                     "after": after,
+                     "reduction": (np.array(before["rms_rad"]) / np.array(after["rms_rad"])
+                                   ).tolist(),
+                     "dhat_final_Nm": traj.control[traj.n - 1, 10:13].tolist()})
+    return {"rows": rows}
+
+
+def case2_study() -> dict[str, Any]:
+    """Case 2 static errors (hover away from gusts) and errors during and after each gust."""
+    sc = load_scenario(SCENARIOS / "case2_vtol.toml")
+    result = MujocoRunner(sc).run()
+    traj = result.trajectory
+    n, t = traj.n, traj.time
+    err = traj.state[:n, 1:4] - traj.reference[:n, 0:3]
+    lateral = np.hypot(err[:, 0], err[:, 1])
+    calm_hover = (t >= 15.0) & (t < 20.0)   # hover, 2 s after the 12-13 s gust
+    out: dict[str, Any] = {
+        "status": result.status,
+        "hover_static_error_m": {"x": float(np.max(np.abs(err[calm_hover, 0]))),
+                                 "y": float(np.max(np.abs(err[calm_hover, 1]))),
+                                 "z": float(np.max(np.abs(err[calm_hover, 2])))},
+        "hover_height_m": sc.reference.hover_height,
+        "gusts": [],
+        "metrics": result.metrics,
+    }
+    wind = sc.disturbance.wind
+    for start in wind.gust_times:
+        during = (t >= start) & (t < start + wind.gust_duration)
+        after = (t >= start + wind.gust_duration + 2.0) & (t < start + wind.gust_duration + 3.0)
+        out["gusts"].append({"start_s": start,
+                             "max_lateral_during_m": float(lateral[during].max()),
+                             "max_abs_ez_during_m": float(np.abs(err[during, 2]).max()),
+                             "max_lateral_2_to_3s_after_m": float(lateral[after].max())
+                             if after.any() else None})
+    return out
+
+
+def eq31_study(initial_errors: Sequence[float] = (0.005, 0.01, 0.05, 0.1, 0.3),
+               rate: float = 10000.0, fraction: float = 0.01, duration: float = 4.0
+               ) -> list[dict[str, float]]:
+    """Eq. 31 on the analytic nominal attitude system (no disturbance, desired attitude 0,
+    the paper's gains), at ``rate`` Hz control and physics.
+
+    For each initial error e0 (all three angles, zero rates): the reaching time t_r (first
+    sign change of s_phi), e1 at t_r, the time at which |e_phi| first falls below
+    eps = fraction * e0, and eq. 31's bound on the sliding phase from e1(t_r) down to eps:
+    T(e1(t_r)) - T(eps) with T(e) the right side of eq. 31 (the same integral, stopped at eps).
+    Also T(e0), the bound as the paper states it."""
+    base = SCENARIOS / "case1_attitude.toml"
+    q, p = 3, 5
+    rows = []
+    for e0 in initial_errors:
+        sc = load_scenario(base, [
+            "disturbance.torque.kind=none", "controller.estimator=false",
+            f"initial.attitude=[{e0!r},{e0!r},{e0!r}]", f"controller.rate={rate!r}",
+            f"sim.timestep={1.0 / rate!r}", f"sim.duration={duration!r}"])
+        traj = AnalyticRunner(sc).run().trajectory
+        t = traj.time
+        s = traj.control[:traj.n, 7]
+        e1 = _attitude_error(traj)[:, 0]
+        crossing = np.nonzero(np.sign(s[1:]) != np.sign(s[0]))[0]
+        k_r = int(crossing[0]) + 1 if len(crossing) else traj.n - 1
+        eps = fraction * e0
+        below = np.nonzero(np.abs(e1) <= eps)[0]
+        t_conv = float(t[below[0]]) if len(below) else float("nan")
+        beta = sc.controller.beta[0]
+
+        def bound(e: float, beta: float = beta) -> float:
+            return float(intsm.sliding_time_bound(np.array(e), beta, p, q))
+
+        rows.append({"e0_rad": e0, "eps_rad": eps, "reaching_time_s": float(t[k_r]),
+                     "e1_at_reaching_rad": float(e1[k_r]),
+                     "convergence_time_s": t_conv,
+                     "sliding_time_s": t_conv - float(t[k_r]),
+                     "bound_from_e0_s": bound(e0),
+                     "bound_sliding_to_eps_s": bound(float(e1[k_r])) - bound(eps)})
+    return rows
+
+
+def real_rotor_study(duration: float = 30.0) -> dict[str, Any]:
+    """The paper's gains on one-sided, limited, lagged rotors vs the realistic scenario."""
+    out = {}
+    for label, path, overrides in (
+            ("paper gains, ideal rotors", "case2_vtol.toml", []),
+            ("paper gains, real rotors", "case2_vtol.toml", ["vehicle.rotor=real"]),
+            ("paper gains + sat law, real rotors", "case2_vtol.toml",
+             ["vehicle.rotor=real", "controller.switching=sat"]),
+            ("realistic scenario", "case2_vtol_realistic.toml", [])):
+        sc = load_scenario(SCENARIOS / path, [*overrides, f"sim.duration={duration!r}"])
+        result = MujocoRunner(sc).run()
+        m = result.metrics
+        out[label] = {"status": result.status, "reason": result.reason,
+                      "flown_s": m["sim_time_s"], "saturation_fraction": m["saturation_fraction"],
+                      "max_tilt_rad": m["max_tilt_rad"], "max_lateral_m": m["max_lateral_m"],
+                      "max_ez_m": m["max_ez_m"],
+                      "max_rotor_force_N": float(np.max(np.abs(
+                          result.trajectory.control[:result.trajectory.n, 13:17]))),
+                      "chattering_Nm_per_s": m.get("chattering_Nm_per_s", 0.0)}
+    return out
+
+
+STUDIES: dict[str, Callable[[], Any]] = {
+    "case1": case1_study, "case2": case2_study, "eq31": eq31_study,
+    "real_rotors": real_rotor_study,
+}
+
+
+def run_studies(names: Sequence[str], notify: Notify | None = None) -> dict[str, Any]:
+    results = {}
+    for name in names:
+        if notify:
+            notify(name)
+        results[name] = STUDIES[name]()
+    return results
+
+
+def _fmt(values: Sequence[float]) -> str:
+    return ", ".join(f"{v:.3g}" for v in values)
+
+
+def markdown(results: dict[str, Any]) -> str:
+    """The studies' tables as Markdown."""
+    lines: list[str] = []
+    if "case1" in results:
+        lines += ["### Case 1: attitude error before / after the estimator (on at 40 s)", "",
+                  "| γ (eq. 32) | RMS e (φ, θ, ψ), 10–40 s (rad) | RMS e, 50–60 s (rad) | "
+                  "reduction | D̂ at 60 s (N m) |", "|---|---|---|---|---|"]
+        for row in results["case1"]["rows"]:
+            lines.append(f"| {row['adaptation_gain']:g} | {_fmt(row['before']['rms_rad'])} | "
+                         f"{_fmt(row['after']['rms_rad'])} | {_fmt(row['reduction'])} | "
+                         f"{_fmt(row['dhat_final_Nm'])} |")
+        lines.append("")
+    if "case2" in results:
+        r = results["case2"]
+        st = r["hover_static_error_m"]
+        lines += ["### Case 2: static and gust errors", "",
+                  f"Hover (15–20 s, no gust): max |e_x| = {st['x']:.3g} m, max |e_y| = "
+                  f"{st['y']:.3g} m, max |e_z| = {st['z']:.3g} m "
+                  f"({100 * st['z'] / r['hover_height_m']:.3g} % of the 1 m hover height).", "",
+                  "| gust start (s) | max lateral error during (m) | max |e_z| during (m) | "
+                  "max lateral error 2–3 s after (m) |", "|---|---|---|---|"]
+        for g in r["gusts"]:
+            after = "n/a" if g["max_lateral_2_to_3s_after_m"] is None else (
+                f"{g['max_lateral_2_to_3s_after_m']:.3g}")
+            lines.append(f"| {g['start_s']:g} | {g['max_lateral_during_m']:.3g} | "
+                         f"{g['max_abs_ez_during_m']:.3g} | {after} |")
+        lines.append("")
+    if "eq31" in results:
+        lines += ["### Eq. 31 on the nominal analytic system (10 kHz)", "",
+                  "| e0 (rad) | reaching time t_r (s) | e1(t_r) (rad) | time to |e1| < e0/100 (s) "
+                  "| sliding time (s) | eq. 31 bound, e1(t_r) to e0/100 (s) | eq. 31 at e0 (s) |",
+                  "|---|---|---|---|---|---|---|"]
+        for row in results["eq31"]:
+            lines.append(f"| {row['e0_rad']:g} | {row['reaching_time_s']:.4g} | "
+                         f"{row['e1_at_reaching_rad']:.3g} | {row['convergence_time_s']:.4g} | "
+                         f"{row['sliding_time_s']:.4g} | {row['bound_sliding_to_eps_s']:.4g} | "
+                         f"{row['bound_from_e0_s']:.4g} |")
+        lines.append("")
+    if "real_rotors" in results:
+        lines += ["### The paper's gains on rotors that only push and saturate", "",
+                  "| configuration | status | flown (s) | time saturated | max tilt (rad) | "
+                  "max lateral (m) | max |f_i| commanded (N) |", "|---|---|---|---|---|---|---|"]
+        for label, r in results["real_rotors"].items():
+            lines.append(f"| {label} | {r['status']} | {r['flown_s']:.3g} | "
+                         f"{100 * r['saturation_fraction']:.3g} % | {r['max_tilt_rad']:.3g} | "
+                         f"{r['max_lateral_m']:.3g} | {r['max_rotor_force_N']:.3g} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
+              notify: Notify | None = None) -> dict[str, Any]:
+    """Run the studies; write reproduction.json and reproduction.md into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results = run_studies(names, notify)
+    (out_dir / "reproduction.json").write_text(
+        json.dumps(results, indent=2, sort_keys=True, default=float) + "\n")
+    (out_dir / "reproduction.md").write_text(markdown(results))
+    return results
