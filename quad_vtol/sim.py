@@ -49,6 +49,14 @@ class MujocoRunner(ClosedLoopRunner):
         self._h: Handles = self.handles
         self._euler_drag = scenario.sim.rotational_drag_frame == "euler"
         self._cancel_gyroscopic = not scenario.sim.gyroscopic
+        # views into MjData, made once (each attribute access builds a new view)
+        adr, vadr = self.handles.qpos_adr, self.handles.qvel_adr
+        self._xfrc = self.data.xfrc_applied[self.handles.body]
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        self._pos, self._quat = self._qpos[adr:adr + 3], self._qpos[adr + 3:adr + 7]
+        self._vel, self._omega = self._qvel[vadr:vadr + 3], self._qvel[vadr + 3:vadr + 6]
+        self._ctrl, self._force = self.data.ctrl, self.data.actuator_force
+        self._rotors = self.handles.actuators
         self.reset()
 
     # -------------------------------------------------------------- crossing points
@@ -68,26 +76,25 @@ class MujocoRunner(ClosedLoopRunner):
 
     def observe(self) -> tuple[Observation, np.ndarray, np.ndarray]:
         """The controller's observation, the quaternion (w, x, y, z) and body rates (rad/s)."""
-        adr, vadr = self._h.qpos_adr, self._h.qvel_adr
-        qpos, qvel = self.data.qpos, self.data.qvel
-        quat = qpos[adr + 3:adr + 7].copy()
-        omega = qvel[vadr + 3:vadr + 6].copy()
+        quat = self._quat.copy()
+        omega = self._omega.copy()
         euler = _quat_to_euler(quat)
-        obs = Observation(position=qpos[adr:adr + 3].copy(), velocity=qvel[vadr:vadr + 3].copy(),
-                          euler=euler, euler_rate=body_rates_to_euler_rates(euler, omega))
+        obs = Observation(position=self._pos.copy(), velocity=self._vel.copy(), euler=euler,
+                          euler_rate=body_rates_to_euler_rates(euler, omega))
         return obs, quat, omega
 
     def apply_disturbance(self, t: float, quat: np.ndarray) -> np.ndarray:
         """Write force (world) and torque (body, rotated to world) into xfrc_applied, plus the
         paper-model switches of [sim] when set. Returns the disturbance [F world, d body]."""
         force, torque_body = self.disturbance(t)
-        dist = np.concatenate([force, torque_body])
+        dist = np.empty(6)
+        dist[:3] = force
+        dist[3:] = torque_body
         if self._euler_drag:
             torque_body = torque_body + self._euler_rate_drag(quat)
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, quat)
-        self.data.xfrc_applied[self._h.body, :3] = force
-        self.data.xfrc_applied[self._h.body, 3:] = rot.reshape(3, 3) @ torque_body
+        xfrc = self._xfrc
+        xfrc[:3] = force
+        mujoco.mju_rotVecQuat(xfrc[3:], torque_body, quat)  # body -> world
         if self._cancel_gyroscopic:
             vadr = self._h.qvel_adr
             omega = self.data.qvel[vadr + 3:vadr + 6]
@@ -104,20 +111,20 @@ class MujocoRunner(ClosedLoopRunner):
 
     def actuate(self, forces: np.ndarray) -> None:
         """Rotor force commands (N) into ctrl; MuJoCo applies limits and motor lag."""
-        self.data.ctrl[self._h.actuators] = forces
+        self._ctrl[self._rotors] = forces
 
     def hold_and_step(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Hold rotor commands ``forces`` (N) for one control period of physics steps, with
         the disturbance rewritten before each step. Returns the rotor forces MuJoCo applied
         (N, first step) and the disturbance [force world N, torque body N m] at the start."""
-        data, adr = self.data, self._h.qpos_adr
+        data, model = self.data, self.model
         self.actuate(forces)
-        dist = self.apply_disturbance(data.time, data.qpos[adr + 3:adr + 7])
-        mujoco.mj_step(self.model, data)
-        applied = data.actuator_force[self._h.actuators].copy()
+        dist = self.apply_disturbance(data.time, self._quat)
+        mujoco.mj_step(model, data)
+        applied = self._force[self._rotors]
         for _ in range(self.substeps - 1):
-            self.apply_disturbance(data.time, data.qpos[adr + 3:adr + 7])
-            mujoco.mj_step(self.model, data)
+            self.apply_disturbance(data.time, self._quat)
+            mujoco.mj_step(model, data)
         return applied, dist
 
     def check(self, k: int) -> None:
@@ -127,7 +134,7 @@ class MujocoRunner(ClosedLoopRunner):
         ground."""
         data = self.data
         t = data.time
-        if not math.isfinite(float(data.qpos.sum() + data.qvel.sum())):
+        if not math.isfinite(float(self._qpos.sum() + self._qvel.sum())):
             raise SimulationDivergedError("non-finite state", t)
         if t < (k + 0.5) * self.period or k % WARNING_CHECK_EVERY == 0:
             warnings = int(np.sum(data.warning.number))
@@ -135,11 +142,10 @@ class MujocoRunner(ClosedLoopRunner):
                 kinds = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning)
                          if w.number > 0]
                 raise SimulationDivergedError(f"MuJoCo warning {', '.join(kinds)}", t)
-        adr = self._h.qpos_adr
-        self.check_pose(data.qpos[adr + 3:adr + 7])
-        if data.qpos[adr + 2] < -GROUND_PENETRATION_LIMIT:
+        self.check_pose(self._quat)
+        if self._pos[2] < -GROUND_PENETRATION_LIMIT:
             raise SimulationDivergedError(
-                f"fell through the ground (z = {data.qpos[adr + 2]:.3f} m)", t)
+                f"fell through the ground (z = {self._pos[2]:.3f} m)", t)
 
 
 def initial_com_position(model: mujoco.MjModel, handles: Handles, scenario: Scenario

@@ -61,7 +61,7 @@ def thrust_and_attitude(u: np.ndarray, psi_d: np.ndarray | float, mass: float
     norm = np.sqrt(ux * ux + uy * uy + uz * uz)
     s, c = np.sin(psi_d), np.cos(psi_d)
     ratio = (ux * s - uy * c) / np.maximum(norm, 1e-12)
-    phi_d = np.arcsin(np.clip(ratio, -1.0, 1.0))
+    phi_d = np.arcsin(np.minimum(np.maximum(ratio, -1.0), 1.0))  # |ratio| <= 1 up to rounding
     theta_d = np.arctan2(ux * c + uy * s, uz)
     return mass * norm, phi_d, theta_d
 

@@ -7,7 +7,7 @@ control period by every runner (MuJoCo, the analytic model), which hold its outp
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,8 +17,7 @@ from quad_vtol.control.command_filter import CommandFilter
 from quad_vtol.params import ControllerParams
 
 
-@dataclass(frozen=True)
-class Observation:
+class Observation(NamedTuple):
     """What the controller sees (world frame, ZYX Euler angles).
 
     position: m; velocity: m/s; euler: (phi, theta, psi), rad; euler_rate: d(euler)/dt, rad/s.
@@ -30,8 +29,7 @@ class Observation:
     euler_rate: np.ndarray
 
 
-@dataclass(frozen=True)
-class ReferenceSample:
+class ReferenceSample(NamedTuple):
     """Desired motion at one instant, world frame: m, m/s, m/s^2, rad.
 
     ``attitude`` is set only by attitude references (Case 1): then the position loop runs
@@ -45,24 +43,22 @@ class ReferenceSample:
     attitude: np.ndarray | None = None
 
 
-@dataclass(frozen=True)
-class ControllerState:
+class ControllerState(NamedTuple):
     """filter: (3, 2) command-filter state (angle, rate) per axis; d_hat: eq. 32 estimate, N m."""
 
     filter: np.ndarray
     d_hat: np.ndarray
 
 
-@dataclass(frozen=True)
-class ControlOutput:
+class ControlOutput(NamedTuple):
     """One control period's command and the internals worth logging.
 
-    thrust: T, N; torque: (tau_1, tau_2, tau_3), body frame, N m; attitude_d: filtered
-    desired angles, rad; sliding: s of eq. 24; d_hat: estimate used, N m; xi1, xi2: eq. 6-7.
+    wrench: [T, tau_1, tau_2, tau_3], the input of the eq. 4 mixer (N, N m, body frame);
+    attitude_d: filtered desired angles, rad; sliding: s of eq. 24; d_hat: estimate used,
+    N m; xi1, xi2: eq. 6-7; gamma3: Gamma_3 of eq. 21.
     """
 
-    thrust: float
-    torque: np.ndarray
+    wrench: np.ndarray
     attitude_d: np.ndarray
     sliding: np.ndarray
     d_hat: np.ndarray
@@ -71,9 +67,14 @@ class ControlOutput:
     gamma3: np.ndarray
 
     @property
-    def wrench(self) -> np.ndarray:
-        """[T, tau_1, tau_2, tau_3], the input of the eq. 4 mixer."""
-        return np.concatenate(([self.thrust], self.torque))
+    def thrust(self) -> float:
+        """Collective thrust T, N."""
+        return float(self.wrench[0])
+
+    @property
+    def torque(self) -> np.ndarray:
+        """(tau_1, tau_2, tau_3), body frame, N m."""
+        return self.wrench[1:]
 
 
 class PaperController:
@@ -105,6 +106,7 @@ class PaperController:
         self.width = np.asarray(params.boundary_layer)
         self.gain = np.asarray(params.adaptation_gain)
         self.filter = CommandFilter(params.filter_frequency, params.filter_damping, self.period)
+        self._no_estimate = np.zeros(3)
 
     def attitude_command(self, obs: Observation, ref: ReferenceSample
                          ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
@@ -134,17 +136,19 @@ class PaperController:
         angle_d, rate_d, accel_d = self.filter.outputs(state.filter, attitude_cmd)
         e1 = intsm.wrap_angle(obs.euler - angle_d)                       # eq. 22
         e2 = obs.euler_rate - rate_d                                     # eq. 23
-        s = intsm.sliding_variable(e1, e2, self.alpha, self.r, self.beta, self.p_over_q)
-        g1, g2, g3 = intsm.gammas(e1, e2, self.alpha, self.r, self.beta, self.p_over_q)
+        s, g1, g2, g3 = intsm.sliding_terms(e1, e2, self.alpha, self.r, self.beta,
+                                            self.p_over_q)
         switching = intsm.switching_term(s, self.ks, self.params.switching, self.width)
         estimating = self.params.estimator and t >= self.params.estimator_start - 1e-12
-        d_hat = state.d_hat if estimating else np.zeros(3)
-        tau = intsm.torque(obs.euler_rate, accel_d, g1, g2, switching, d_hat, self.inertia,
-                           self.angular_damping)
+        d_hat = state.d_hat if estimating else self._no_estimate
+        wrench = np.empty(4)
+        wrench[0] = thrust
+        wrench[1:] = intsm.torque(obs.euler_rate, accel_d, g1, g2, switching, d_hat,
+                                  self.inertia, self.angular_damping)
         next_d_hat = (d_hat + self.period * intsm.estimator_rate(s, g3, self.gain)
                       if estimating else d_hat)
-        out = ControlOutput(thrust=thrust, torque=tau, attitude_d=angle_d, sliding=s,
-                            d_hat=d_hat, xi1=xi1, xi2=xi2, gamma3=g3)
+        out = ControlOutput(wrench=wrench, attitude_d=angle_d, sliding=s, d_hat=d_hat,
+                            xi1=xi1, xi2=xi2, gamma3=g3)
         next_state = ControllerState(filter=self.filter.advance(state.filter, attitude_cmd),
                                      d_hat=next_d_hat)
         return out, next_state

@@ -24,27 +24,41 @@ def wrap_angle(x: np.ndarray) -> np.ndarray:
     return (x + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def sliding_variable(e1: np.ndarray, e2: np.ndarray, alpha: np.ndarray, r: np.ndarray,
-                     beta: np.ndarray, p_over_q: float) -> np.ndarray:
-    """Eq. 24: s = e_1 + sig(e_1)^(r+1) / alpha + sig(e_2)^(p/q) / beta."""
-    return e1 + sig(e1, r + 1.0) / alpha + sig(e2, p_over_q) / beta
+def sliding_terms(e1: np.ndarray, e2: np.ndarray, alpha: np.ndarray, r: np.ndarray,
+                  beta: np.ndarray, p_over_q: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. 24's s and the three Gamma terms after eq. 21 (errata 2 and 5), sharing powers:
 
-
-def gammas(e1: np.ndarray, e2: np.ndarray, alpha: np.ndarray, r: np.ndarray,
-           beta: np.ndarray, p_over_q: float
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The three Gamma terms after eq. 21 (errata 2 and 5).
-
+        s       = e_1 + sig(e_1)^(r+1) / alpha + sig(e_2)^(p/q) / beta    (eq. 24)
         Gamma_1 = 1 + (r+1)/alpha |e_1|^r
         Gamma_2 = (beta q / p) sig(e_2)^(2 - p/q)
         Gamma_3 = p / (beta q) |e_2|^(p/q - 1)
 
     so that ds/dt = Gamma_1 e_2 + Gamma_3 de_2/dt and Gamma_3 Gamma_2 = e_2 exactly.
+    Returns (s, Gamma_1, Gamma_2, Gamma_3).
     """
-    gamma1 = 1.0 + (r + 1.0) / alpha * np.abs(e1) ** r
-    gamma2 = beta / p_over_q * sig(e2, 2.0 - p_over_q)
-    gamma3 = p_over_q / beta * np.abs(e2) ** (p_over_q - 1.0)
-    return gamma1, gamma2, gamma3
+    abs1, abs2 = np.abs(e1), np.abs(e2)
+    sign2 = np.sign(e2)
+    abs1_r = abs1**r
+    abs2_pq1 = abs2 ** (p_over_q - 1.0)
+    s = e1 + e1 * abs1_r / alpha + sign2 * abs2 * abs2_pq1 / beta     # sig(e)^(a+1) = e |e|^a
+    gamma1 = 1.0 + (r + 1.0) / alpha * abs1_r
+    gamma2 = beta / p_over_q * sign2 * abs2 ** (2.0 - p_over_q)
+    gamma3 = p_over_q / beta * abs2_pq1
+    return s, gamma1, gamma2, gamma3
+
+
+def sliding_variable(e1: np.ndarray, e2: np.ndarray, alpha: np.ndarray, r: np.ndarray,
+                     beta: np.ndarray, p_over_q: float) -> np.ndarray:
+    """Eq. 24: s (see :func:`sliding_terms`)."""
+    return sliding_terms(e1, e2, alpha, r, beta, p_over_q)[0]
+
+
+def gammas(e1: np.ndarray, e2: np.ndarray, alpha: np.ndarray, r: np.ndarray,
+           beta: np.ndarray, p_over_q: float
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Gamma_1, Gamma_2, Gamma_3) after eq. 21 (see :func:`sliding_terms`)."""
+    return sliding_terms(e1, e2, alpha, r, beta, p_over_q)[1:]
 
 
 def switching_term(s: np.ndarray, ks: np.ndarray, law: str, width: np.ndarray) -> np.ndarray:
