@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 import traceback
 from pathlib import Path
@@ -44,6 +45,7 @@ class _Parser(argparse.ArgumentParser):
 COMMAND_MODULES: tuple[str, ...] = (
     "quad_vtol.cli_analysis",
     "quad_vtol.cli_render",
+    "quad_vtol.cli_logs",
 )
 
 
@@ -95,15 +97,19 @@ def _progress_bar(total: float):
 
 def cmd_run(args: argparse.Namespace) -> int:
     from quad_vtol.params import load_scenario
+    from quad_vtol.paths import check_output_file
     from quad_vtol.runner import run_scenario
 
-    if args.duration is not None and not args.duration > 0:
+    if args.duration is not None and not 0 < args.duration < math.inf:
         raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
     scenario = load_scenario(args.scenario, args.overrides)
     out = None
     if not args.no_log and scenario.log.enabled:
         out = Path(args.out or scenario.log.path or Path("runs") / f"{scenario.name}.mcap")
-        if args.out is None and not scenario.log.path:
+        default = args.out is None and not scenario.log.path
+        check_output_file(out, option="--out" if args.out else f"{args.scenario}: log.path",
+                          create_parents=default)  # before simulating
+        if default:
             out.parent.mkdir(parents=True, exist_ok=True)
     duration = args.duration if args.duration is not None else scenario.sim.duration
     progress, close = _progress_bar(duration)

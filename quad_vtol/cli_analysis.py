@@ -37,6 +37,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from quad_vtol.cli import EXIT_OK, raise_bad
     from quad_vtol.compare import compare
     from quad_vtol.params import load_scenario
+    from quad_vtol.paths import check_output_dir
 
     overrides = list(args.overrides)
     if args.duration is not None:
@@ -44,7 +45,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
         overrides.append(f"sim.duration={args.duration!r}")
     scenario = load_scenario(args.scenario, overrides)
-    out = Path(args.out)
+    out = check_output_dir(args.out)
     result = compare(scenario, out, with_attribution=not args.no_attribution,
                      notify=_say if sys.stderr.isatty() else None)
     report = result.report
@@ -63,12 +64,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_plot(args: argparse.Namespace) -> int:
     from quad_vtol.cli import EXIT_OK, raise_bad
     from quad_vtol.log import read_log
+    from quad_vtol.paths import check_output_dir
     from quad_vtol.plots import plot_log
 
+    out = check_output_dir(args.out)
     log = read_log(args.log)
     if not len(log.topics["/quad/state"]["t"]):
         raise_bad(args.log, "the log holds no /quad/state messages to plot")
-    for path in plot_log(log, Path(args.out)):
+    for path in plot_log(log, out):
         print(path)
     if not log.complete:
         print(f"note: {args.log} is unfinished; plotted what it holds", file=sys.stderr)

@@ -52,7 +52,9 @@ def _bar(total: float, unit: str, fmt: str) -> tuple[Callable[[float], None] | N
 
 def cmd_render(args: argparse.Namespace) -> int:
     from quad_vtol import render
+    from quad_vtol.paths import check_output_file
 
+    check_output_file(args.out, create_parents=True)  # the video writer creates folders
     options = render.VideoOptions(width=args.width, height=args.height, fps=args.fps,
                                   camera=args.camera, duration=args.duration,
                                   quality=args.quality)

@@ -20,7 +20,15 @@ class ScenarioError(QuadVtolError):
         self.problem = problem
         where = f"{source}: " if source else ""
         at = f"{key}: " if key else ""
-        super().__init__(f"{where}{at}{problem}")
+        super().__init__(_one_line(f"{where}{at}{problem}"))
+
+
+def _one_line(text: str) -> str:
+    """Line breaks and other control characters in echoed input (a key, a file name) escaped
+    as in Python literals (``\\n``), so the message stays one printable line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class ModelError(QuadVtolError):

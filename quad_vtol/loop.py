@@ -131,6 +131,7 @@ class ClosedLoopRunner:
         n_periods = math.floor(duration / self.period + 1e-9)
         traj = Trajectory(n_periods)
         status, reason, error = "completed", "", None
+        diverged_at: float | None = None
         wall0 = time.perf_counter()
         logged = 0
         try:
@@ -144,7 +145,7 @@ class ClosedLoopRunner:
                     progress(self.time)
                 self.check(k)
         except SimulationDivergedError as exc:
-            status, reason = "diverged", str(exc)
+            status, reason, diverged_at = "diverged", str(exc), exc.time_s
         except KeyboardInterrupt:
             status, reason = "interrupted", "interrupted by the user"
         except Exception as exc:  # recorded in the log; the caller reports it
@@ -156,6 +157,8 @@ class ClosedLoopRunner:
         sim_time = traj.n * self.period
         metrics.update(wall_s=wall, sim_time_s=sim_time,
                        real_time_factor=sim_time / wall if wall > 0 else 0.0)
+        if diverged_at is not None:
+            metrics["diverged_at_s"] = diverged_at  # simulation time of the failed check
         return RunResult(status=status, metrics=metrics, trajectory=traj, reason=reason,
                          error=error)
 
@@ -195,8 +198,7 @@ def _record(traj: Trajectory, k: int, t: float, obs: Observation, quat: np.ndarr
     r[6:9] = ref.acceleration
     r[9] = ref.psi
     c = traj.control[k]
-    c[0] = out.thrust
-    c[1:4] = out.torque
+    c[0:4] = out.wrench
     c[4:7] = out.attitude_d
     c[7:10] = out.sliding
     c[10:13] = out.d_hat

@@ -45,6 +45,11 @@ def positive_odd(value: Any) -> str | None:
     return None if value > 0 and value % 2 == 1 else "expected a positive odd integer (eq. 25)"
 
 
+def tilt_angle(value: Any) -> str | None:
+    """An angle from the vertical in (0, pi] rad (beyond pi every attitude is within it)."""
+    return None if 0 < value <= math.pi else "expected an angle in (0, pi] rad"
+
+
 def _doc(text: str, check: Check | None = None) -> dict[str, Any]:
     return {"doc": text, "check": check}
 
@@ -203,7 +208,8 @@ class SimParams:
         "simulated time, s (Case 2: 30, Table III)", positive))
     seed: int = field(default=0, metadata=_doc("seed of every random draw", non_negative))
     tilt_limit: float = field(default=1.4, metadata=_doc(
-        "tilt (angle of body z from world z) beyond which the run has diverged, rad", positive))
+        "tilt (angle of body z from world z) beyond which the run has diverged, rad",
+        tilt_angle))
     contacts: bool = field(default=True, metadata=_doc(
         "MuJoCo: ground contact (false: the paper's model, which has no ground)"))
     rotational_drag_frame: Literal["body", "euler"] = field(default="body", metadata=_doc(
@@ -294,9 +300,13 @@ def _convert(value: Any, tp: Any) -> Any:
         raise _MismatchError
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if not math.isfinite(value):
+            try:
+                number = float(value)  # an integer beyond 1.8e308 overflows
+            except OverflowError:
+                raise _MismatchError from None
+            if not math.isfinite(number):
                 raise _MismatchError
-            return float(value)
+            return number
         raise _MismatchError
     if tp is str:
         if isinstance(value, str):
@@ -349,7 +359,8 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
         try:
             converted = _convert(_broadcast_vec3(value, tp), tp)
         except _MismatchError:
-            extra = " (finite numbers only)" if isinstance(value, float) else ""
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            extra = " (finite numbers only)" if number else ""
             raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
                                 f"found {_found(value)}") from None
         check = fields[name].metadata.get("check")
@@ -363,11 +374,17 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
 def validate(scenario: Scenario, source: str) -> Scenario:
     """Checks that join several keys (eq. 25, rates, reference tables)."""
     c = scenario.controller
-    if not 1.0 < c.p / c.q < 2.0:
-        raise ScenarioError(source, "controller.p",
-                            f"eq. 25 needs 1 < p/q < 2, found p/q = {c.p}/{c.q} = {c.p / c.q:.4g}")
-    steps = 1.0 / (c.rate * scenario.sim.timestep)
-    if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
+    if not c.q < c.p < 2 * c.q:  # 1 < p/q < 2 in integers: no float overflow
+        ratio = f" = {c.p / c.q:.4g}" if max(c.p, c.q) < 2**53 else ""
+        raise ScenarioError(source, "controller.p", "eq. 25 needs 1 < p/q < 2, found p/q = "
+                            f"{_found(c.p)}/{_found(c.q)}{ratio}")
+    period = 1.0 / c.rate  # s
+    steps = period / scenario.sim.timestep
+    if steps < 1.0 - 1e-9:
+        raise ScenarioError(source, "sim.timestep",
+                            f"the physics step {scenario.sim.timestep:g} s is longer than the "
+                            f"control period 1/controller.rate = {period:g} s")
+    if not math.isfinite(steps) or abs(steps - round(steps)) > 1e-9 * steps:
         raise ScenarioError(source, "controller.rate",
                             f"the control period 1/{c.rate:g} s must be a whole multiple of "
                             f"sim.timestep = {scenario.sim.timestep:g} s")
@@ -399,6 +416,8 @@ def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw
+    except RecursionError:
+        raise ScenarioError(source, key, "the value is nested too deeply") from None
     return key, value
 
 
@@ -429,15 +448,18 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     if not raw.strip():
         raise ScenarioError(str(p), "", "is empty, expected a TOML scenario")
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")  # a byte-order mark is tolerated
     except UnicodeDecodeError as exc:
         raise ScenarioError(str(p), "", f"is not UTF-8 text (byte {exc.start})") from None
     if "\x00" in text:
         raise ScenarioError(str(p), "", "is binary, expected a TOML text file")
     try:
         return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except tomllib.TOMLDecodeError as exc:  # tomllib's message ends "(at line L, column C)"
         raise ScenarioError(str(p), "", f"TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(str(p), "", "TOML syntax error: arrays or tables nested too "
+                            "deeply") from None
 
 
 def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Scenario:

@@ -136,12 +136,14 @@ class MujocoRunner(ClosedLoopRunner):
         t = data.time
         if not math.isfinite(float(self._qpos.sum() + self._qvel.sum())):
             raise SimulationDivergedError("non-finite state", t)
-        if t < (k + 0.5) * self.period or k % WARNING_CHECK_EVERY == 0:
+        reset = t < (k + 0.5) * self.period  # MuJoCo reset the data (and its clock)
+        if reset or k % WARNING_CHECK_EVERY == 0:
             warnings = int(np.sum(data.warning.number))
             if warnings > self._warnings0:
                 kinds = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning)
                          if w.number > 0]
-                raise SimulationDivergedError(f"MuJoCo warning {', '.join(kinds)}", t)
+                raise SimulationDivergedError(f"MuJoCo warning {', '.join(kinds)}",
+                                              (k + 1) * self.period if reset else t)
         self.check_pose(self._quat)
         if self._pos[2] < -GROUND_PENETRATION_LIMIT:
             raise SimulationDivergedError(

@@ -10,12 +10,15 @@ Timestamps: every message has ``log_time = publish_time = t_ns`` where
 ``t_ns = round(sim_time * 1e9)`` (see :func:`sim_time_to_ns`); ``/tf`` carries
 the same value in its ``timestamp``.
 
-Durability: the output file is flushed to the OS at most every
-``flush_interval_s`` of wall time (checked with :func:`time.monotonic` every
-:data:`FLUSH_CHECK_EVERY` messages). Messages reach the file one chunk at a
-time, so a SIGKILL loses the current unflushed interval plus the chunk being
-built; :data:`DEFAULT_CHUNK_SIZE` holds about 0.2 s of simulated time at
-1 kHz, so at real-time speed or faster the loss stays about one second.
+Durability: bytes go to ``<path>.partial`` (:func:`partial_path`), which is
+renamed over ``path`` (:func:`os.replace`) only when :meth:`RunLogWriter.finish`
+has written the footer, so an earlier log at ``path`` stays intact until the new
+one is complete. At most every ``flush_interval_s`` of wall time (checked with
+:func:`time.monotonic` every :data:`FLUSH_CHECK_EVERY` messages) the chunk in
+progress is closed and handed to the OS, so a SIGKILL loses at most that
+interval's messages (and never more than one chunk, :data:`DEFAULT_CHUNK_SIZE`,
+about 0.2 s of simulated time at 1 kHz); the ``.partial`` file is left behind
+for ``quad-vtol recover``.
 """
 
 from __future__ import annotations
@@ -56,6 +59,9 @@ DEFAULT_CHUNK_SIZE = 128 * 1024
 _MAX_NS = 2**64 - 1
 #: The wall clock is read once every this many messages.
 FLUSH_CHECK_EVERY = 64
+#: ``mcap.writer.Writer.flush`` (recent mcap releases) closes the chunk in progress;
+#: without it a flush can only push the chunks already closed.
+_WRITER_CLOSES_CHUNKS = hasattr(Writer, "flush")
 
 Compression = Literal["zstd", "lz4", "none"]
 _COMPRESSION = {
@@ -70,12 +76,33 @@ def sim_time_to_ns(sim_time: float) -> int:
     return round(sim_time * 1e9)
 
 
+#: Suffix of the file a log is written to until it is finished.
+PARTIAL_SUFFIX = ".partial"
+
+
+def partial_path(path: str | os.PathLike[str]) -> Path:
+    """Where the log for ``path`` is written until finished: ``<path>.partial``."""
+    p = Path(path)
+    return p.with_name(p.name + PARTIAL_SUFFIX)
+
+
 def _open_output(path: Path) -> IO[bytes]:
-    """Open the log file for writing. The one place that decides where bytes go."""
+    """Open ``<path>.partial`` for writing. The one place that decides where bytes go.
+
+    :meth:`RunLogWriter.finish` renames it over ``path`` (:func:`_commit_output`).
+    """
     try:
-        return open(path, "wb")  # closed by RunLogWriter.finish
+        return open(partial_path(path), "wb")  # closed by RunLogWriter.finish
     except OSError as exc:
         raise LogError(f"cannot create run log {str(path)!r}: {exc}") from exc
+
+
+def _commit_output(file: IO[bytes], path: Path) -> None:
+    """Make the finished ``<path>.partial`` durable (fsync) and rename it over ``path``."""
+    file.flush()
+    os.fsync(file.fileno())
+    file.close()
+    os.replace(partial_path(path), path)
 
 
 def _check_metadata(metadata: Mapping[str, str]) -> dict[str, str]:
@@ -94,7 +121,8 @@ class RunLogWriter:
     Use as a context manager; leaving the block without :meth:`finish` writes a
     summary with status ``interrupted`` (KeyboardInterrupt) or ``error``.
 
-    :param path: Output file; created or truncated.
+    :param path: Output file. Written as ``<path>.partial`` and renamed over
+        ``path`` by :meth:`finish`; an existing file at ``path`` is untouched until then.
     :param metadata: Scenario description (``toml``, ``quad_vtol_version``,
         ``mujoco_version``, ...), stored as the ``scenario`` metadata record.
     :param flush_interval_s: Maximum wall time between flushes of the file [s].
@@ -145,10 +173,10 @@ class RunLogWriter:
             )
             self._file.flush()
         except OSError as exc:
-            self._file.close()
+            self._discard()
             raise self._error("write", exc) from exc
         except BaseException:
-            self._file.close()
+            self._discard()
             raise
         self._last_flush = time.monotonic()
         self._enc_state = self._encoders[STATE_TOPIC].encode
@@ -169,6 +197,13 @@ class RunLogWriter:
             schema_name, schema_encoding or message_encoding, schema
         )
         return self._mcap.register_channel(topic, message_encoding, schema_id)
+
+    def _discard(self) -> None:
+        """Close and delete the partial file (the writer could not even start)."""
+        with contextlib.suppress(OSError):
+            self._file.close()
+        with contextlib.suppress(OSError):
+            partial_path(self.path).unlink()
 
     def _error(self, action: str, exc: BaseException) -> LogError:
         return LogError(f"cannot {action} run log {str(self.path)!r}: {exc}")
@@ -221,9 +256,12 @@ class RunLogWriter:
     # -- lifecycle ------------------------------------------------------------
 
     def flush(self) -> None:
-        """Hand the completed chunks to the OS (no fsync)."""
+        """Close the chunk in progress and hand everything written to the OS (no fsync)."""
         try:
-            self._file.flush()
+            if _WRITER_CLOSES_CHUNKS:
+                self._mcap.flush()
+            else:
+                self._file.flush()
         except OSError as exc:
             raise self._error("flush", exc) from exc
 
@@ -233,7 +271,8 @@ class RunLogWriter:
         return self._finished
 
     def finish(self, summary: Mapping[str, Any]) -> None:
-        """Write ``/run/summary``, the MCAP summary section and footer, and close.
+        """Write ``/run/summary``, the MCAP summary section and footer, close, and rename
+        ``<path>.partial`` over ``path``.
 
         Idempotent: later calls do nothing.
 
@@ -251,7 +290,7 @@ class RunLogWriter:
         try:
             self._mcap.add_message(self._channels[SUMMARY_TOPIC], t_ns, data, t_ns)
             self._mcap.finish()
-            self._file.flush()
+            _commit_output(self._file, self.path)
         except OSError as exc:
             raise self._error("finish", exc) from exc
         finally:

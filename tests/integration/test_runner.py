@@ -13,6 +13,7 @@ import pytest
 from quad_vtol.cli import main
 from quad_vtol.control.controller import PaperController
 from quad_vtol.log import read_log
+from quad_vtol.log.writer import partial_path
 from quad_vtol.params import load_scenario
 from quad_vtol.sim import MujocoRunner
 
@@ -57,8 +58,9 @@ def test_ctrl_c_exits_130_with_a_finished_log(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "quad_vtol.cli", "run",
                              str(SCENARIOS / "case2_vtol.toml"), "--out", str(out)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    live = partial_path(out)  # the log is written here until it is finished
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 200_000):
+    while time.monotonic() < deadline and (not live.exists() or live.stat().st_size < 200_000):
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGINT)
     proc.communicate(timeout=60)

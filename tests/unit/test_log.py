@@ -28,6 +28,7 @@ from quad_vtol.log import (
 )
 from quad_vtol.log.encoding import FlatEncoder, encode_frame_transform
 from quad_vtol.log.schemas import FLAT_SPECS, flat_schema_data
+from quad_vtol.log.writer import partial_path
 
 METADATA = {
     "toml": '[scenario]\nname = "hover"\nduration_s = 0.05\n',
@@ -308,17 +309,52 @@ def test_unfinished_file_after_periodic_flush(tmp_path: Path) -> None:
     write_steps(w, 0, 100)
     time.sleep(0.02)
     write_steps(w, 100, 200)  # the flush check runs every 64 messages
-    log = read_log(path)
+    assert not path.exists()  # written to <path>.partial until finished
+    log = read_log(partial_path(path))
     assert log.complete is False
     assert log.summary is None
     assert log.metadata == {"scenario": METADATA}
     n = len(log.topics["/quad/state"]["log_time_ns"])
     assert 100 < n < 200
     w.finish({"status": "interrupted"})
+    assert not partial_path(path).exists()
     done = read_log(path)
     assert done.complete is True
     assert done.summary == {"status": "interrupted", "metrics": {}}
     assert len(done.topics["/tf"]["x"]) == 200
+
+
+def test_flush_closes_the_chunk_in_progress(tmp_path: Path) -> None:
+    """After flush() every message written so far is in the file (a SIGKILL loses none)."""
+    path = tmp_path / "flushed.mcap"
+    w = RunLogWriter(path, METADATA)  # default 128 KiB chunks: 37 steps fill no chunk
+    write_steps(w, 0, 37)
+    assert len(read_log(partial_path(path)).topics["/quad/state"]["x"]) == 0
+    w.flush()
+    log = read_log(partial_path(path))
+    for topic in TOPICS:
+        assert len(log.topics[topic]["log_time_ns"]) == 37, topic
+    write_steps(w, 37, 40)
+    w.finish(SUMMARY)
+    assert len(read_log(path).topics["/tf"]["x"]) == 40
+
+
+def test_previous_log_is_kept_until_the_new_one_is_finished(tmp_path: Path) -> None:
+    path = write_log(tmp_path / "run.mcap", n_steps=10)
+    before = path.read_bytes()
+    w = RunLogWriter(path, METADATA, flush_interval_s=1e-9)
+    write_steps(w, 0, 300)
+    assert path.read_bytes() == before  # the old, finished log is intact
+    assert partial_path(path).stat().st_size > 0
+    w.finish(SUMMARY)
+    assert not partial_path(path).exists()
+    assert len(read_log(path).topics["/quad/state"]["x"]) == 300
+
+
+def test_failed_start_leaves_no_partial_file(tmp_path: Path) -> None:
+    with pytest.raises(TypeError):
+        RunLogWriter(tmp_path / "bad.mcap", METADATA, chunk_size="big")  # type: ignore[arg-type]
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("content", [b"", b"\x89MC", b"not an mcap file at all" * 10,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from quad_vtol.cli import main
@@ -29,6 +31,41 @@ BAD = [
     ("[disturbance.wind]\nforce = [1, 2, 'x']\n", "disturbance.wind.force", "expected"),
     ("controller = 3\n", "controller", "expected a table"),
     ("[controller\n", "", "TOML syntax error"),
+    # every gain, frequency, step and duration positive; angles in range; finite numbers only
+    ("[controller]\nk1 = 0.0\n", "controller.k1", "positive"),
+    ("[controller]\nk2 = [3.0, -3.0, 3.0]\n", "controller.k2", "positive"),
+    ("[controller]\nalpha = -2.0\n", "controller.alpha", "positive"),
+    ("[controller]\nr = 0\n", "controller.r", "positive"),
+    ("[controller]\nbeta = [1.0, 1.0, 0.0]\n", "controller.beta", "positive"),
+    ("[controller]\nfilter_frequency = 0.0\n", "controller.filter_frequency", "positive"),
+    ("[controller]\nrate = -1000.0\n", "controller.rate", "positive"),
+    ("[controller]\nk1 = [1.0, nan, 1.0]\n", "controller.k1", "expected a list of 3"),
+    ("[controller]\np = 1" + "0" * 399 + "1\n", "controller.p", "1 < p/q < 2"),
+    ("[controller]\nrate = 1e-300\n[sim]\ntimestep = 1e-300\n", "controller.rate",
+     "whole multiple"),
+    ("[vehicle]\nmass = 1" + "0" * 400 + "\n", "vehicle.mass", "finite numbers only"),
+    ("[vehicle]\nmass = -inf\n", "vehicle.mass", "finite"),
+    ("[vehicle]\ninertia = [0.075, -0.075, 0.13]\n", "vehicle.inertia", "positive"),
+    ("[vehicle]\nthrust_max = 0.0\n", "vehicle.thrust_max", "positive"),
+    ("[sim]\ntimestep = 0.0\n", "sim.timestep", "positive"),
+    ("[sim]\ntimestep = 0.002\n", "sim.timestep", "longer than the control period"),
+    ("[sim]\nduration = -1.0\n", "sim.duration", "positive"),
+    ("[sim]\nduration = nan\n", "sim.duration", "finite"),
+    ("[sim]\ntilt_limit = 0.0\n", "sim.tilt_limit", "(0, pi]"),
+    ("[sim]\ntilt_limit = 3.5\n", "sim.tilt_limit", "(0, pi]"),
+    ("[sim]\nseed = -1\n", "sim.seed", ">= 0"),
+    ("[disturbance.wind]\ngust_duration = 0.0\n", "disturbance.wind.gust_duration",
+     "positive"),
+    ("[log]\nflush_interval = 0.0\n", "log.flush_interval", "positive"),
+    # structure: unknown keys with the nearest name, tables where values belong and back
+    ("[sim]\ndurration = 1.0\n", "sim.durration", "did you mean 'sim.duration'"),
+    ("[disturbance.wnd]\n", "disturbance.wnd", "did you mean 'disturbance.wind'"),
+    ("[[sim]]\nduration = 1.0\n", "sim", "expected a table"),
+    ("[vehicle.mass]\nx = 1\n", "vehicle.mass", "expected"),
+    # TOML syntax: tomllib's line and column stay in the one-line message
+    ("a = 1\nb = [1,,2]\n", "", "(at line 2, column 8)"),
+    ("name = 'x'\nname = 'y'\n", "", "line 2"),
+    ("a = " + "[" * 3000 + "\n", "", "nested too deeply"),
 ]
 
 
@@ -50,6 +87,55 @@ def test_empty_binary_and_directory_inputs(tmp_path, capsys):
                           (tmp_path / "missing.toml", "no such file")):
         assert main(["run", str(path), "--no-log"]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_byte_order_mark_is_tolerated(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbfname = 'bom'\n")
+    assert load_scenario(path).name == "bom"
+
+
+CASE2 = str(SCENARIOS / "case2_vtol.toml")
+BAD_ARGUMENTS = [
+    (["run", CASE2, "--no-log", "--duration", "inf"], "--duration"),
+    (["run", CASE2, "--no-log", "--duration", "nan"], "--duration"),
+    (["run", CASE2, "--no-log", "--duration", "-1"], "--duration"),
+    (["run", CASE2, "--no-log", "--set", "=1"], "dotted key"),
+    (["run", CASE2, "--no-log", "--set", "sim..duration=1"], "dotted key"),
+    (["run", CASE2, "--no-log", "--set", "sim.duration.x=1"], "sim.duration"),
+    (["run", CASE2, "--no-log", "--set", "sim.duration=" + "[" * 3000], "nested too deeply"),
+    (["run", CASE2, "--no-log", "--set", "a\nb"], "a\\nb: expected KEY=VALUE"),
+    (["run", CASE2, "--out", "{tmp}/missing/run.mcap"], "folder '{tmp}/missing' does not exist"),
+    (["run", CASE2, "--out", "{tmp}"], "is a folder"),
+    (["run", CASE2, "--out", "{tmp}/file.txt/run.mcap"], "is a file, not a folder"),
+    (["compare", CASE2, "--out", "{tmp}/file.txt"], "is a file"),
+    (["plot", "{tmp}/file.txt", "--out", "{tmp}/file.txt/plots"], "is a file"),
+    (["render", CASE2, "--out", "{tmp}"], "is a folder"),
+    (["recover", "{tmp}/file.txt", "--out", "{tmp}/missing/fixed.mcap"], "does not exist"),
+    (["inspect", "{tmp}"], "is a folder"),
+    (["inspect", "{tmp}/file.txt"], "not an MCAP file"),
+    (["recover", "{tmp}/file.txt", "--out", "{tmp}/fixed.mcap"], "not an MCAP file"),
+    (["inspect", "{tmp}/run.mcap"], "no such file"),
+]
+
+
+@pytest.mark.parametrize(("argv", "message"), BAD_ARGUMENTS)
+def test_bad_arguments_exit_2_before_any_work(tmp_path, capsys, argv, message):
+    (tmp_path / "file.txt").write_text("not a log\n")
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert message.replace("{tmp}", str(tmp_path)) in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]  # nothing written
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into any folder")
+def test_unwritable_output_folder_exits_2(tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    assert main(["run", CASE2, "--out", str(locked / "run.mcap")]) == 2
+    assert "not writable" in capsys.readouterr().err
 
 
 def test_set_overrides_are_validated_like_the_file(capsys):

@@ -1,0 +1,53 @@
+"""``quad-vtol inspect RUN.mcap`` and ``quad-vtol recover RUN.mcap --out FIXED.mcap``.
+
+Thin: parse, call :mod:`quad_vtol.log.inspect` / :mod:`quad_vtol.log.recover`, print.
+``inspect`` exits 0 for any readable MCAP file, finished or not (the report says which); a
+file that is not MCAP, or missing, exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``inspect`` and ``recover`` subcommands."""
+    from quad_vtol.cli import add_debug_flag
+
+    inspect = sub.add_parser("inspect", help="topics, message counts, duration, status and "
+                             "metrics of a run log (finished or not)")
+    inspect.add_argument("log", help="MCAP run log (or a killed run's RUN.mcap.partial)")
+    add_debug_flag(inspect)
+    inspect.set_defaults(func=cmd_inspect)
+
+    recover = sub.add_parser("recover", help="a finished copy of an unfinished (killed) run "
+                             "log, with every complete record")
+    recover.add_argument("log", help="MCAP run log, usually a killed run's RUN.mcap.partial")
+    recover.add_argument("--out", required=True, help="MCAP file to write")
+    add_debug_flag(recover)
+    recover.set_defaults(func=cmd_recover)
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from quad_vtol.cli import EXIT_OK
+    from quad_vtol.log.inspect import format_info, inspect_log
+
+    print(format_info(inspect_log(args.log)))
+    return EXIT_OK
+
+
+def cmd_recover(args: argparse.Namespace) -> int:
+    from quad_vtol.cli import EXIT_OK
+    from quad_vtol.log.recover import recover_log
+    from quad_vtol.paths import check_output_file
+
+    check_output_file(args.out)
+    result = recover_log(args.log, args.out)
+    if result.source_complete:
+        state = "was already finished; copied"
+    else:
+        state = f"was unfinished ({result.stop_reason})"
+    added = "; added /run/summary (status interrupted)" if result.summary_added else ""
+    print(f"{result.source} {state}: {result.messages} messages up to "
+          f"{result.last_time_ns / 1e9:.3f} s{added} -> {result.out}")
+    return EXIT_OK

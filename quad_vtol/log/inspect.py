@@ -1,0 +1,222 @@
+"""What a run log holds, finished or not: topics, message counts, duration, status, metrics.
+
+One sequential pass with :class:`mcap.stream_reader.StreamReader` (CRCs checked), so an
+unfinished file (killed run: ``<path>.partial``) or a truncated one is described up to its
+first broken record instead of failing. :class:`RecordStream` is that pass, shared with
+:mod:`quad_vtol.log.recover`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mcap.records import Channel, Footer, McapRecord, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from .errors import LogError
+from .reader import _open_mcap, _StrictStream
+from .schemas import SUMMARY_TOPIC
+from .writer import partial_path
+
+
+def require_log_file(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a Path if it is a file; otherwise a LogError that points at
+    ``<path>.partial`` when a run writing ``path`` did not finish."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    if p.is_dir():
+        raise LogError(f"{str(p)!r} is a folder, expected an MCAP run log")
+    partial = partial_path(p)
+    if partial.is_file():
+        raise LogError(f"no run log {str(p)!r}, but {str(partial)!r} exists: the run writing "
+                       "it did not finish (killed?); inspect or recover that file")
+    raise LogError(f"no run log {str(p)!r}: no such file")
+
+
+class RecordStream:
+    """The records of an MCAP file in file order, up to the first broken one.
+
+    Iterate once; afterwards ``complete`` (a valid footer was read), ``stop_reason`` (why
+    reading stopped early, None when complete), ``bytes_read`` and ``size_bytes`` describe
+    how far it got.
+
+    :raises LogError: (when iterated) the file cannot be opened or read, or is not MCAP.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = require_log_file(path)
+        self.complete = False
+        self.stop_reason: str | None = None
+        self.bytes_read = 0
+        self.size_bytes = 0
+
+    def __iter__(self) -> Iterator[McapRecord]:
+        with _open_mcap(self.path) as file:
+            self.size_bytes = os.fstat(file.fileno()).st_size
+            reader = StreamReader(_StrictStream(file), validate_crcs=True,
+                                  record_size_limit=self.size_bytes)
+            try:
+                for record in reader.records:
+                    self.bytes_read = file.tell()  # end of the last whole record (or chunk)
+                    if isinstance(record, Footer):
+                        self.complete = True
+                    yield record
+            except OSError as exc:
+                raise LogError(f"cannot read run log {str(self.path)!r}: {exc}") from exc
+            except Exception as exc:  # broken record: what came before it stands
+                self.complete = False
+                self.stop_reason = f"{type(exc).__name__}: {exc}"
+            if self.complete:
+                self.bytes_read = self.size_bytes
+
+
+@dataclass
+class TopicInfo:
+    """One channel: its messages and their time span (log times, ns)."""
+
+    topic: str
+    schema_name: str
+    message_encoding: str
+    count: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+
+
+@dataclass
+class LogInfo:
+    """What :func:`inspect_log` found.
+
+    :ivar topics: one entry per channel, in channel-id order.
+    :ivar summary: the last ``/run/summary`` message (status, reason, metrics), or None.
+    :ivar complete: the file ends with a valid MCAP footer.
+    :ivar stop_reason: why reading stopped before a footer (None when complete).
+    :ivar bytes_read: where the last whole record (or chunk) ends, bytes (== size when
+        complete).
+    :ivar partial: ``<path>.partial`` when such a file lies next to ``path`` (a later run
+        writing ``path`` did not finish), else None.
+    :ivar problems: other oddities (an undecodable summary, messages of unknown channels).
+    """
+
+    path: Path
+    size_bytes: int
+    bytes_read: int
+    complete: bool
+    stop_reason: str | None
+    topics: list[TopicInfo]
+    metadata: dict[str, dict[str, str]]
+    summary: dict[str, Any] | None
+    partial: Path | None = None
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def status(self) -> str:
+        """The summary's status, or ``unfinished`` when the log has no summary."""
+        return str(self.summary.get("status", "?")) if self.summary else "unfinished"
+
+    @property
+    def time_span_ns(self) -> tuple[int, int] | None:
+        """(first, last) log time over all messages, ns; None without messages."""
+        firsts = [t.first_ns for t in self.topics if t.first_ns is not None]
+        lasts = [t.last_ns for t in self.topics if t.last_ns is not None]
+        return (min(firsts), max(lasts)) if firsts else None
+
+
+def inspect_log(path: str | os.PathLike[str]) -> LogInfo:
+    """Describe a run log (any MCAP file); never fails on a truncated or unfinished one.
+
+    :raises LogError: the file is missing (pointing at ``<path>.partial`` if that exists),
+        cannot be read, or is not MCAP.
+    """
+    stream = RecordStream(path)
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, TopicInfo] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    summary_data: bytes | None = None
+    unknown = 0
+    for record in stream:
+        if isinstance(record, Message):
+            info = channels.get(record.channel_id)
+            if info is None:
+                unknown += 1
+                continue
+            info.count += 1
+            t = record.log_time
+            info.first_ns = t if info.first_ns is None else min(info.first_ns, t)
+            info.last_ns = t if info.last_ns is None else max(info.last_ns, t)
+            if info.topic == SUMMARY_TOPIC:
+                summary_data = record.data
+        elif isinstance(record, Schema):
+            schemas.setdefault(record.id, record)
+        elif isinstance(record, Channel) and record.id not in channels:
+            schema = schemas.get(record.schema_id)
+            channels[record.id] = TopicInfo(record.topic, schema.name if schema else "",
+                                            record.message_encoding)
+        elif isinstance(record, Metadata):
+            metadata[record.name] = dict(record.metadata)
+    info = LogInfo(path=stream.path, size_bytes=stream.size_bytes, bytes_read=stream.bytes_read,
+                   complete=stream.complete, stop_reason=stream.stop_reason,
+                   topics=[channels[k] for k in sorted(channels)], metadata=metadata,
+                   summary=None)
+    if summary_data is not None:
+        try:
+            info.summary = json.loads(summary_data)
+        except ValueError as exc:
+            info.problems.append(f"undecodable {SUMMARY_TOPIC}: {exc}")
+    if unknown:
+        info.problems.append(f"{unknown} messages on channels never declared (skipped)")
+    partial = partial_path(stream.path)
+    if partial.is_file():
+        info.partial = partial
+    return info
+
+
+def _seconds(t_ns: int | None) -> str:
+    return "-" if t_ns is None else f"{t_ns / 1e9:.3f}"
+
+
+def _value(v: Any) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def format_info(info: LogInfo) -> str:
+    """The report ``quad-vtol inspect`` prints (plain text, one fact per line)."""
+    name = str(info.path)
+    lines = []
+    if info.complete:
+        lines.append(f"{name}: finished MCAP file, {info.size_bytes} bytes")
+    else:
+        lines.append(f"{name}: UNFINISHED: no MCAP footer; complete records end at byte "
+                     f"{info.bytes_read} of {info.size_bytes} ({info.stop_reason}). Everything "
+                     "below was read from complete records; 'quad-vtol recover "
+                     f"{name} --out FIXED.mcap' writes a finished copy.")
+    if info.partial is not None:
+        lines.append(f"note: {str(info.partial)!r} exists too: a later run writing this log "
+                     "did not finish (killed?); inspect or recover that file")
+    reason = (info.summary or {}).get("reason")
+    lines.append(f"status: {info.status}" + (f" ({reason})" if reason else "")
+                 + ("" if info.summary else " (no /run/summary)"))
+    span = info.time_span_ns
+    if span is not None:
+        lines.append(f"duration: {(span[1] - span[0]) / 1e9:.3f} s "
+                     f"(log time {_seconds(span[0])} .. {_seconds(span[1])} s)")
+    lines.append("topics:" if info.topics else "topics: none readable")
+    width = max((len(t.topic) for t in info.topics), default=0)
+    swidth = max((len(t.schema_name) for t in info.topics), default=0)
+    for t in info.topics:
+        lines.append(f"  {t.topic:<{width}}  {t.schema_name:<{swidth}}  {t.count:>8} messages  "
+                     f"{_seconds(t.first_ns)} .. {_seconds(t.last_ns)} s")
+    for record, values in info.metadata.items():
+        lines.append(f"metadata {record}: " + ", ".join(values))
+    metrics = (info.summary or {}).get("metrics") or {}
+    if metrics:
+        lines.append("metrics:")
+        mwidth = max(len(k) for k in metrics)
+        lines.extend(f"  {k:<{mwidth}}  {_value(v)}" for k, v in metrics.items())
+    lines.extend(f"problem: {p}" for p in info.problems)
+    return "\n".join(lines)

@@ -1,0 +1,164 @@
+"""A finished copy of an unfinished run log (a killed run's ``<path>.partial``).
+
+Every complete record is re-written, in file order, into a new MCAP file with the same
+header, schemas, channels, metadata and attachments (new, dense ids) and the same message
+bytes, times and sequence numbers; a ``/run/summary`` with status ``interrupted`` is added
+when the original has none. The copy is written next to the output and renamed over it only
+when finished, so a failed recovery never leaves a half-written output.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+from mcap.writer import CompressionType, Writer
+
+from .encoding import encode_summary
+from .errors import LogError
+from .inspect import RecordStream
+from .schemas import STATE_TOPIC, SUMMARY_SCHEMA_NAME, SUMMARY_TOPIC, summary_schema_data
+from .writer import DEFAULT_CHUNK_SIZE
+
+#: The reason of the summary added to a log that had none.
+RECOVERED_REASON = "recovered from an unfinished log"
+
+
+@dataclass(frozen=True)
+class RecoverResult:
+    """What :func:`recover_log` wrote.
+
+    :ivar messages: messages copied (the added summary not counted).
+    :ivar source_complete: the source already had a footer (the copy is then just a copy).
+    :ivar stop_reason: why reading the source stopped early (None when complete).
+    :ivar summary_added: the source had no ``/run/summary`` and one was added.
+    :ivar last_time_ns: the latest log time copied, ns (0 without messages).
+    """
+
+    source: Path
+    out: Path
+    messages: int
+    source_complete: bool
+    stop_reason: str | None
+    summary_added: bool
+    last_time_ns: int
+
+
+class _Copier:
+    """Re-writes records of one MCAP file into a Writer, mapping schema and channel ids."""
+
+    def __init__(self, writer: Writer) -> None:
+        self.writer = writer
+        self.started = False
+        self.schemas: dict[int, int] = {0: 0}  # source id -> output id (0: no schema)
+        self.channels: dict[int, int] = {}
+        self.topics: dict[int, str] = {}
+        self.messages = 0
+        self.state_messages = 0
+        self.has_summary = False
+        self.last_time_ns = 0
+        self.skipped = 0
+
+    def start(self, header: Header | None = None) -> None:
+        if not self.started:
+            self.started = True
+            if header is None:
+                self.writer.start()
+            else:
+                self.writer.start(profile=header.profile, library=header.library)
+
+    def copy(self, record: object) -> None:
+        """Copy one record; the summary section's repeats of schemas and channels are
+        skipped by id, index and statistics records are rebuilt by the writer."""
+        if isinstance(record, Header):
+            self.start(record)
+            return
+        self.start()
+        w = self.writer
+        if isinstance(record, Message):
+            channel = self.channels.get(record.channel_id)
+            if channel is None:
+                self.skipped += 1
+                return
+            w.add_message(channel, record.log_time, record.data, record.publish_time,
+                          record.sequence)
+            self.messages += 1
+            self.last_time_ns = max(self.last_time_ns, record.log_time)
+            topic = self.topics[record.channel_id]
+            self.has_summary |= topic == SUMMARY_TOPIC
+            self.state_messages += topic == STATE_TOPIC
+        elif isinstance(record, Schema) and record.id not in self.schemas:
+            self.schemas[record.id] = w.register_schema(record.name, record.encoding,
+                                                        record.data)
+        elif isinstance(record, Channel) and record.id not in self.channels:
+            self.channels[record.id] = w.register_channel(
+                record.topic, record.message_encoding, self.schemas.get(record.schema_id, 0),
+                dict(record.metadata))
+            self.topics[record.id] = record.topic
+        elif isinstance(record, Metadata):
+            w.add_metadata(record.name, dict(record.metadata))
+        elif isinstance(record, Attachment):
+            w.add_attachment(record.create_time, record.log_time, record.name,
+                             record.media_type, record.data)
+
+    def add_summary(self) -> None:
+        """Add ``/run/summary`` (status interrupted) on the first channel of that topic, or
+        on a new one."""
+        channel = next((out for src, out in self.channels.items()
+                        if self.topics[src] == SUMMARY_TOPIC), None)
+        if channel is None:
+            schema = self.writer.register_schema(SUMMARY_SCHEMA_NAME, "jsonschema",
+                                                 summary_schema_data())
+            channel = self.writer.register_channel(SUMMARY_TOPIC, "json", schema)
+        data = encode_summary({
+            "status": "interrupted", "reason": RECOVERED_REASON,
+            "metrics": {"samples": self.state_messages,
+                        "last_log_time_s": self.last_time_ns / 1e9}})
+        self.writer.add_message(channel, self.last_time_ns, data, self.last_time_ns)
+
+
+def recover_log(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
+                chunk_size: int = DEFAULT_CHUNK_SIZE) -> RecoverResult:
+    """Write a finished copy of run log ``source`` (finished or not) to ``out``.
+
+    :param chunk_size: uncompressed chunk size of the copy, bytes (zstd).
+    :raises LogError: ``source`` is missing, unreadable or not MCAP; ``out`` is ``source``;
+        or ``out`` cannot be written.
+    """
+    out = Path(out)
+    stream = RecordStream(source)
+    with contextlib.suppress(OSError):
+        if out.exists() and out.samefile(stream.path):
+            raise LogError(f"recover: the output {str(out)!r} is the input file; choose "
+                           "another path")
+    try:
+        tmp = tempfile.NamedTemporaryFile(  # noqa: SIM115 - closed below
+            dir=out.parent if str(out.parent) else ".", prefix=out.name + ".",
+            suffix=".partial", delete=False)
+    except OSError as exc:
+        raise LogError(f"cannot create {str(out)!r}: {exc}") from exc
+    try:
+        with tmp:
+            copier = _Copier(Writer(tmp, chunk_size=chunk_size,
+                                    compression=CompressionType.ZSTD))
+            for record in stream:
+                copier.copy(record)
+            copier.start()
+            if not copier.has_summary:
+                copier.add_summary()
+            copier.writer.finish()
+            tmp.flush()
+            os.fsync(tmp.fileno())
+        os.replace(tmp.name, out)
+    except OSError as exc:
+        raise LogError(f"cannot write {str(out)!r}: {exc}") from exc
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp.name)  # gone already after os.replace
+    return RecoverResult(source=stream.path, out=out, messages=copier.messages,
+                         source_complete=stream.complete, stop_reason=stream.stop_reason,
+                         summary_added=not copier.has_summary, last_time_ns=copier.last_time_ns)
