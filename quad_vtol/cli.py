@@ -45,6 +45,7 @@ class _Parser(argparse.ArgumentParser):
 COMMAND_MODULES: tuple[str, ...] = (
     "quad_vtol.cli_analysis",
     "quad_vtol.cli_render",
+    "quad_vtol.cli_sweep",
     "quad_vtol.cli_logs",
 )
 

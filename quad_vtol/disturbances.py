@@ -73,9 +73,9 @@ def make_disturbances(params: DisturbanceParams) -> Combined:
     if params.torque.kind == "paper":
         parts.append(PaperTorque(np.asarray(params.torque.scale, dtype=float)))
     wind = params.wind
+    wind_force = wind.scale * np.asarray(wind.force, dtype=float)
     if wind.kind == "gusts":
-        parts.append(SquareGusts(np.asarray(wind.force, dtype=float), tuple(wind.gust_times),
-                                 wind.gust_duration))
+        parts.append(SquareGusts(wind_force, tuple(wind.gust_times), wind.gust_duration))
     elif wind.kind == "constant":
-        parts.append(ConstantWind(np.asarray(wind.force, dtype=float)))
+        parts.append(ConstantWind(wind_force))
     return Combined(tuple(parts))

@@ -172,6 +172,8 @@ class WindParams:
         "gusts: square pulses (Case 2); constant: a steady force; none"))
     force: Vec3 = field(default=(1.0, 1.0, 0.0), metadata=_doc(
         "gust or constant force in the world frame, N (assumption: 1 N along +x and +y)"))
+    scale: float = field(default=1.0, metadata=_doc(
+        "factor on force (its amplitude; one number to vary in a sweep)", non_negative))
     gust_times: tuple[float, ...] = field(default=(5.0, 12.0, 24.0), metadata=_doc(
         "gust start times, s (Case 2: 5, 12, 24)", non_negative))
     gust_duration: float = field(default=1.0, metadata=_doc(

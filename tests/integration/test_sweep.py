@@ -1,0 +1,200 @@
+"""quad-vtol sweep: expansion, members equal single runs, failures recorded, executors agree."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from quad_vtol.cli import main
+from quad_vtol.log import read_log
+from quad_vtol.sweep import WALL_CLOCK_METRICS, expand, load_sweep
+
+from ..conftest import SCENARIOS
+
+BASE = SCENARIOS / "case2_vtol_realistic.toml"
+
+#: Short flights with one gust inside them (the base's gusts start at 5 s).
+SHORT = '[set]\nsim.duration = 1.0\ndisturbance.wind.gust_times = [0.5]\n'
+
+
+@pytest.fixture
+def write_sweep(tmp_path):
+    """Write a sweep file on BASE with the given body; return its path."""
+
+    def write(body: str, head: str = f'base = "{BASE}"\n', name: str = "sweep.toml"):
+        path = tmp_path / name
+        path.write_text(head + body)
+        return path
+
+    return write
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def sweep(path, out, *extra: str) -> int:
+    return main(["sweep", str(path), "--out", str(out), "--no-plots", *extra])
+
+
+# ----------------------------------------------------------------------------- expansion
+def test_grid_is_the_full_factorial_in_sorted_key_order(write_sweep):
+    spec = load_sweep(write_sweep('[vary]\n"vehicle.mass" = [1.4, 1.6]\n'
+                                  'controller.ks = [0.2, 0.3, 0.4]\n'
+                                  'disturbance.wind.scale = [0.5, 1.5]\n'))
+    tasks = expand(spec)
+    assert spec.runs == 12 and [t.index for t in tasks] == list(range(12))
+    keys = ("controller.ks", "disturbance.wind.scale", "vehicle.mass")   # sorted; last fastest
+    expected = list(itertools.product([0.2, 0.3, 0.4], [0.5, 1.5], [1.4, 1.6]))
+    assert [tuple(t.values[k] for k in keys) for t in tasks] == expected
+    assert tasks[5].overrides[:3] == ("controller.ks=0.3", "disturbance.wind.scale=0.5",
+                                      "vehicle.mass=1.6")
+    seeds = [t.seed for t in tasks]
+    assert len(set(seeds)) == 12
+    assert all(t.overrides[-1] == f"sim.seed={t.seed}" for t in tasks)
+    assert seeds == [t.seed for t in expand(spec)]
+
+
+def test_random_draws_are_reproducible_from_the_seed_and_within_bounds(write_sweep):
+    body = ('[vary]\nvehicle.mass = { uniform = [1.2, 1.8] }\n'
+            'disturbance.wind.scale = { normal = [1.0, 0.1] }\n')
+    a = expand(load_sweep(write_sweep("runs = 400\nseed = 7\n" + body, name="a.toml")))
+    again = expand(load_sweep(write_sweep("runs = 400\nseed = 7\n" + body, name="b.toml")))
+    other = expand(load_sweep(write_sweep("runs = 400\nseed = 8\n" + body, name="c.toml")))
+    assert a == again
+    mass = np.array([t.values["vehicle.mass"] for t in a])
+    scale = np.array([t.values["disturbance.wind.scale"] for t in a])
+    assert mass.min() >= 1.2 and mass.max() <= 1.8
+    assert mass.min() < 1.22 and mass.max() > 1.78                # it covers the interval
+    assert abs(scale.mean() - 1.0) < 0.02 and abs(scale.std() - 0.1) < 0.02
+    assert not np.allclose(mass, [t.values["vehicle.mass"] for t in other])
+    assert [t.seed for t in a] != [t.seed for t in other]
+    # the draws are numpy's default_rng(seed), key by key in sorted order
+    rng = np.random.default_rng(7)
+    assert scale.tolist() == rng.normal(1.0, 0.1, 400).tolist()
+    assert mass.tolist() == rng.uniform(1.2, 1.8, 400).tolist()
+
+
+def test_grid_times_random_gives_each_grid_point_its_share_of_the_draws(write_sweep):
+    tasks = expand(load_sweep(write_sweep(
+        "runs = 6\n[vary]\nsim.tilt_limit = [0.5, 1.4]\nvehicle.mass = { uniform = [1, 2] }\n")))
+    assert [t.values["sim.tilt_limit"] for t in tasks] == [0.5] * 3 + [1.4] * 3
+    assert len({t.values["vehicle.mass"] for t in tasks}) == 6
+
+
+# ----------------------------------------------------------------------------- running
+def test_a_sweep_member_equals_the_single_run_with_its_set_values(write_sweep, tmp_path):
+    path = write_sweep("runs = 2\nseed = 3\n" + SHORT + "[vary]\n"
+                       "vehicle.mass = { uniform = [1.2, 1.8] }\n"
+                       "disturbance.wind.scale = [0.5, 1.5]\n")
+    assert sweep(path, tmp_path / "out", "--workers", "1", "--logs") == 0
+    rows = read_csv(tmp_path / "out" / "runs.csv")
+    assert [r["status"] for r in rows] == ["completed", "completed"]
+    for row in rows:
+        log = tmp_path / f"single_{row['index']}.mcap"
+        code = main(["run", str(BASE), "--out", str(log),
+                     "--set", "sim.duration=1.0", "--set", "disturbance.wind.gust_times=[0.5]",
+                     "--set", f"vehicle.mass={row['vehicle.mass']}",
+                     "--set", f"disturbance.wind.scale={row['disturbance.wind.scale']}",
+                     "--set", f"sim.seed={row['seed']}"])
+        assert code == 0
+        single = read_log(log).summary["metrics"]
+        compared = [k for k in single if k not in WALL_CLOCK_METRICS]
+        assert len(compared) > 20
+        assert {k: float(row[k]) for k in compared} == {k: single[k] for k in compared}
+        # the member's own log holds the same summary, and the gust at the varied amplitude
+        member = read_log(tmp_path / "out" / "logs" / f"run_{int(row['index']):04d}.mcap")
+        assert {k: member.summary["metrics"][k] for k in compared} == \
+            {k: single[k] for k in compared}
+        fx = member.topics["/quad/disturbance"]["fx"]
+        assert fx.max() == pytest.approx(float(row["disturbance.wind.scale"]) * 1.0)
+    assert rows[0]["max_lateral_m"] != rows[1]["max_lateral_m"]   # the gust amplitude matters
+
+
+def test_diverging_and_failing_members_are_recorded_and_the_rest_complete(write_sweep,
+                                                                          tmp_path):
+    path = write_sweep(SHORT + '[vary]\nsim.tilt_limit = [0.001, 1.4]\n'
+                       'vehicle.model = ["scene.xml", "no_such_model.xml"]\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "2"]) == 0
+    rows = read_csv(out / "runs.csv")
+    assert [r["index"] for r in rows] == ["0", "1", "2", "3"]          # sorted by index
+    assert [r["status"] for r in rows] == ["diverged", "error", "completed", "error"]
+    assert "tilt" in rows[0]["reason"] and "no_such_model" in rows[1]["reason"]
+    assert float(rows[2]["sim_time_s"]) == pytest.approx(1.0)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs"] == 4 and summary["completed"] == 1
+    assert summary["success_rate"] == 0.25
+    assert summary["statuses"] == {"completed": 1, "diverged": 1, "error": 2}
+    assert summary["physics_steps"] == 1000 + int(rows[0]["physics_steps"])
+    assert summary["quad_steps_per_s"] == pytest.approx(summary["physics_steps"]
+                                                        / summary["wall_s"])
+    q = summary["quantiles"]["max_ez_m"]                              # completed run only
+    assert q["p0"] == q["p100"] == float(rows[2]["max_ez_m"])
+    plots = sorted(p.name for p in (out / "plots").iterdir())
+    assert len(plots) == 8 and "max_ez_m_vs_sim.tilt_limit.png" in plots
+
+
+def test_dask_executor_gives_the_same_csv_as_the_local_one(write_sweep, tmp_path):
+    pytest.importorskip("dask.distributed")
+    path = write_sweep("runs = 4\nseed = 11\n" + SHORT +
+                       "[vary]\nvehicle.mass = { uniform = [1.2, 1.8] }\n")
+    assert sweep(path, tmp_path / "local", "--workers", "1") == 0
+    assert sweep(path, tmp_path / "dask", "--executor", "dask", "--workers", "2") == 0
+
+    def table(name):
+        return [{k: v for k, v in row.items() if k not in WALL_CLOCK_METRICS}
+                for row in read_csv(tmp_path / name / "runs.csv")]
+
+    local = table("local")
+    assert [r["status"] for r in local] == ["completed"] * 4
+    assert table("dask") == local
+
+
+# ----------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize(("body", "named"), [
+    ("rusn = 3\n[vary]\nvehicle.mass = [1.5]\n", "rusn: unknown key"),
+    ("[vary]\nvehicle.mas = [1.5]\n", "vary.vehicle.mas"),
+    ("[vary]\nvehicle = [1.5]\n", "vary.vehicle"),
+    ("runs = 4\n[vary]\nvehicle.mass = { uniform = [1.8, 1.2] }\n", "vary.vehicle.mass.uniform"),
+    ("runs = 0\n[vary]\nvehicle.mass = { uniform = [1.2, 1.8] }\n", "runs"),
+    ("runs = 3\n[vary]\nvehicle.mass = [1.4, 1.6]\n", "runs: the grid has 2 points"),
+    ("[vary]\nvehicle.mass = { uniform = [1.2, 1.8] }\n", "runs"),
+    ("runs = 2\n[vary]\ncontroller.p = { uniform = [3, 7] }\n", "vary.controller.p: run 0"),
+    ("[vary]\nvehicle.mass = [1.5, -1.0]\n", "vary.vehicle.mass: run 1"),
+    ("[vary]\nsim.seed = [1, 2]\n", "vary.sim.seed"),
+])
+def test_bad_sweep_files_exit_2_naming_the_key(write_sweep, tmp_path, capsys, body, named):
+    path = write_sweep(body)
+    assert sweep(path, tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{path}: {named}" in err
+    assert not (tmp_path / "out").exists()                  # nothing ran, nothing written
+
+
+def test_a_missing_base_and_a_non_empty_out_are_refused(write_sweep, tmp_path, capsys):
+    assert sweep(write_sweep("[vary]\nvehicle.mass = [1.5]\n", head='base = "nope.toml"\n'),
+                 tmp_path / "out") == 2
+    assert "base: " in capsys.readouterr().err
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    path = write_sweep("[vary]\nsim.duration = [0.05]\n")
+    assert sweep(path, out) == 2
+    assert "--force" in capsys.readouterr().err
+    assert sweep(path, out, "--force") == 0
+    assert (out / "notes.txt").read_text() == "keep me" and (out / "runs.csv").exists()
+
+
+def test_dask_executor_without_dask_names_the_extra(write_sweep, tmp_path, capsys,
+                                                    monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)     # import fails
+    path = write_sweep("[vary]\nvehicle.mass = [1.5]\n")
+    assert sweep(path, tmp_path / "out", "--executor", "dask") == 2
+    assert "pip install 'quad-vtol[dask]'" in capsys.readouterr().err
