@@ -7,6 +7,7 @@ body-frame torque into the world frame). A new disturbance is one small class wi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,7 @@ class PaperTorque:
     scale: np.ndarray
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        d = 0.05 * np.sin(20.0 * t) + 0.05 * np.cos(10.0 * t) + 0.02
+        d = 0.05 * math.sin(20.0 * t) + 0.05 * math.cos(10.0 * t) + 0.02
         return _ZERO, d * self.scale
 
 
@@ -60,6 +61,8 @@ class Combined:
     parts: tuple
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        if len(self.parts) == 1:
+            return self.parts[0](t)
         force, torque = _ZERO, _ZERO
         for part in self.parts:
             f, tau = part(t)
