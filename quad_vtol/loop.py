@@ -29,8 +29,8 @@ from quad_vtol.disturbances import make_disturbances
 from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.metrics import compute_metrics
 from quad_vtol.mixer import Mixer
-from quad_vtol.model import Vehicle
-from quad_vtol.params import Scenario
+from quad_vtol.model import Vehicle, build
+from quad_vtol.params import Scenario, VehicleParams
 from quad_vtol.references import make_reference
 from quad_vtol.trajectory import Trajectory
 
@@ -49,6 +49,17 @@ class RunResult:
     trajectory: Trajectory
     reason: str = ""
     error: BaseException | None = field(default=None, repr=False)
+
+
+def known_vehicle(scenario: Scenario, vehicle: Vehicle) -> Vehicle:
+    """The vehicle the controller is designed for (``controller.plant_model``): the simulated
+    one (exact), or the MJCF's nominal values with the scenario's rotor type and limits."""
+    if scenario.controller.plant_model == "exact":
+        return vehicle
+    v = scenario.vehicle
+    nominal = VehicleParams(model=v.model, rotor=v.rotor, thrust_max=v.thrust_max,
+                            motor_time_constant=v.motor_time_constant)
+    return build(nominal, scenario.sim)[1]
 
 
 def make_controller(scenario: Scenario, vehicle: Vehicle) -> PaperController:
@@ -76,7 +87,8 @@ def tilt_divergence(quat_wxyz: np.ndarray, cos_limit: float) -> float | None:
 class ClosedLoopRunner:
     """Flies one scenario on a plant supplied by a subclass.
 
-    Attributes set here: scenario, vehicle, controller, mixer, disturbance, reference,
+    Attributes set here: scenario, vehicle (the simulated one), known (the one the controller
+    is designed for, see :func:`known_vehicle`), controller, mixer, disturbance, reference,
     substeps, period (s), start_position (world CoM, m).
     """
 
@@ -84,9 +96,10 @@ class ClosedLoopRunner:
                  ) -> None:
         self.scenario = scenario
         self.vehicle = vehicle
-        self.controller = make_controller(scenario, vehicle)
-        self.mixer = Mixer(vehicle.arm, vehicle.yaw_moment_coeff, vehicle.thrust_min,
-                           vehicle.thrust_max)
+        self.known = known_vehicle(scenario, vehicle)
+        self.controller = make_controller(scenario, self.known)
+        self.mixer = Mixer(self.known.arm, self.known.yaw_moment_coeff, self.known.thrust_min,
+                           self.known.thrust_max)
         self.disturbance = make_disturbances(scenario.disturbance)
         self.substeps = steps_per_period(scenario)
         self.period = self.substeps * scenario.sim.timestep

@@ -123,6 +123,10 @@ class ControllerParams:
     position_loop: Literal["xyz", "z"] = field(default="xyz", metadata=_doc(
         "xyz: eq. 6-10 on all axes and eq. 17-19; z: altitude only, attitude from the "
         "reference (Case 1)"))
+    plant_model: Literal["nominal", "exact"] = field(default="nominal", metadata=_doc(
+        "what the controller (and its mixer) knows of the vehicle: nominal = the MJCF's values "
+        "(Table I), so [vehicle] changes of mass, inertia, arm, c or drag are model "
+        "uncertainty; exact = the simulated vehicle's own values"))
     rate: float = field(default=1000.0, metadata=_doc(
         "control rate, Hz (assumption); its period must be a whole number of physics steps",
         positive))
@@ -264,7 +268,9 @@ def _type_name(tp: Any) -> str:
     if origin is tuple:
         args = typing.get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
-            return f"a list of {_type_name(args[0])}s"
+            element = _type_name(args[0])
+            plural = {"a number": "numbers", "an integer": "integers", "a string": "strings"}
+            return "a list of " + plural.get(element, element.replace("a list", "lists"))
         return f"a list of {len(args)} numbers"
     if origin in (typing.Union, types.UnionType):
         return " or ".join(_type_name(a) for a in typing.get_args(tp) if a is not type(None))

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless: dm_control and the renderer need no X
+
 from pathlib import Path
 
 import mujoco
