@@ -45,6 +45,7 @@ class AnalyticRunner(ClosedLoopRunner):
         self._inv_inertia = 1.0 / vehicle.inertia
         self._drag_per_mass = vehicle.translational_drag / vehicle.mass
         self._damping = vehicle.angular_damping
+        self._gravity = np.array([0.0, 0.0, vehicle.gravity])
         self.reset()
 
     @property
@@ -58,25 +59,27 @@ class AnalyticRunner(ClosedLoopRunner):
         self.x[0:3] = self.start_position
         self.x[6:9] = self.scenario.initial.attitude
 
-    def derivative(self, x: np.ndarray, thrust: float, torque: np.ndarray,
-                   force: np.ndarray, torque_d: np.ndarray) -> np.ndarray:
-        """x' of eq. 1-2 for held inputs: thrust T (N), torque tau (N m), disturbance force
-        F (world, N) and torque d (N m)."""
+    def hold_inputs(self, torque: np.ndarray, force: np.ndarray, torque_d: np.ndarray) -> None:
+        """Inputs held over the next step: torque tau (N m), disturbance force F (world, N) and
+        torque d (N m); they enter x' as F/m - g e_z and tau + d."""
+        self._accel_offset = force / self.vehicle.mass - self._gravity
+        self._torque_sum = torque + torque_d
+
+    def derivative(self, x: np.ndarray, thrust: float) -> np.ndarray:
+        """x' of eq. 1-2 at state x with thrust T (N) and the inputs of :meth:`hold_inputs`."""
         phi, theta, psi = x[6], x[7], x[8]
         cphi, sphi = math.cos(phi), math.sin(phi)
         ctheta, stheta = math.cos(theta), math.sin(theta)
         cpsi, spsi = math.cos(psi), math.sin(psi)
-        thrust_per_mass = thrust / self.vehicle.mass
-        r_ez = np.array([cphi * stheta * cpsi + sphi * spsi,                  # eq. 16
-                         cphi * stheta * spsi - sphi * cpsi,
-                         cphi * ctheta])
+        a = thrust / self.vehicle.mass
         dx = np.empty(12)
         dx[0:3] = x[3:6]
-        dx[3:6] = (-self._drag_per_mass * x[3:6] + r_ez * thrust_per_mass + force
-                   / self.vehicle.mass)
-        dx[5] -= self.vehicle.gravity
+        dx[3:6] = self._accel_offset - self._drag_per_mass * x[3:6]
+        dx[3] += (cphi * stheta * cpsi + sphi * spsi) * a                     # eq. 16
+        dx[4] += (cphi * stheta * spsi - sphi * cpsi) * a
+        dx[5] += cphi * ctheta * a
         dx[6:9] = x[9:12]
-        dx[9:12] = (-self._damping * x[9:12] + torque + torque_d) * self._inv_inertia
+        dx[9:12] = (self._torque_sum - self._damping * x[9:12]) * self._inv_inertia
         return dx
 
     def observe(self) -> tuple[Observation, np.ndarray, np.ndarray]:
@@ -99,10 +102,11 @@ class AnalyticRunner(ClosedLoopRunner):
             if dist is None:
                 dist = np.concatenate([force, torque_d])
             x = self.x
-            k1 = self.derivative(x, thrust, torque, force, torque_d)
-            k2 = self.derivative(x + 0.5 * h * k1, thrust, torque, force, torque_d)
-            k3 = self.derivative(x + 0.5 * h * k2, thrust, torque, force, torque_d)
-            k4 = self.derivative(x + h * k3, thrust, torque, force, torque_d)
+            self.hold_inputs(torque, force, torque_d)
+            k1 = self.derivative(x, thrust)
+            k2 = self.derivative(x + 0.5 * h * k1, thrust)
+            k3 = self.derivative(x + 0.5 * h * k2, thrust)
+            k4 = self.derivative(x + h * k3, thrust)
             self.x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             self._t += h  # accumulated like MuJoCo's data.time, so both see the same instants
         return forces.copy(), dist

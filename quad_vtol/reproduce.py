@@ -148,18 +148,50 @@ def real_rotor_study(duration: float = 30.0) -> dict[str, Any]:
     return out
 
 
-STUDIES: dict[str, Callable[[], Any]] = {
+#: What "copes" means in the robustness tables: the Case 2 acceptance numbers.
+COPES = {"max_lateral_m": 0.10, "max_ez_m": 0.10, "max_tilt_rad": 0.5}
+ROBUSTNESS_FACTORS = ("mass", "inertia", "gust", "torque", "rotor")
+
+
+def robustness_study(out_dir: Path, configs: Sequence[str] = ("ideal", "realistic"),
+                     factors: Sequence[str] = ROBUSTNESS_FACTORS, workers: int | None = None
+                     ) -> dict[str, Any]:
+    """One-factor-at-a-time sweeps of scenarios/sweeps/robustness/<config>_<factor>.toml:
+    per member the status, the tracking metrics and whether it copes (:data:`COPES`)."""
+    from quad_vtol.sweep import load_sweep, run_sweep
+
+    out: dict[str, Any] = {"copes_if": COPES, "tables": {}}
+    for config in configs:
+        for factor in factors:
+            name = f"{config}_{factor}"
+            spec = load_sweep(SCENARIOS / "sweeps" / "robustness" / f"{name}.toml")
+            result = run_sweep(spec, out_dir / name, workers=workers, force=True, plots=False)
+            rows = []
+            for row in result.rows:
+                copes = row["status"] == "completed" and all(
+                    row.get(k, float("inf")) < v for k, v in COPES.items())
+                rows.append({"value": row[spec.varied[0]], "status": row["status"],
+                             "copes": copes, **{k: row.get(k) for k in (
+                                 "max_lateral_m", "max_ez_m", "max_tilt_rad",
+                                 "saturation_fraction", "diverged_at_s")}})
+            out["tables"][name] = rows
+    return out
+
+
+STUDIES: dict[str, Callable[..., Any]] = {
     "case1": case1_study, "case2": case2_study, "eq31": eq31_study,
-    "real_rotors": real_rotor_study,
+    "real_rotors": real_rotor_study, "robustness": robustness_study,
 }
 
 
-def run_studies(names: Sequence[str], notify: Notify | None = None) -> dict[str, Any]:
+def run_studies(names: Sequence[str], out_dir: Path, notify: Notify | None = None
+                ) -> dict[str, Any]:
     results = {}
     for name in names:
         if notify:
             notify(name)
-        results[name] = STUDIES[name]()
+        study = STUDIES[name]
+        results[name] = study(out_dir / "robustness") if name == "robustness" else study()
     return results
 
 
@@ -205,6 +237,23 @@ def markdown(results: dict[str, Any]) -> str:
                          f"{row['sliding_time_s']:.4g} | {row['bound_sliding_to_eps_s']:.4g} | "
                          f"{row['bound_from_e0_s']:.4g} |")
         lines.append("")
+    if "robustness" in results:
+        r = results["robustness"]
+        crit = ", ".join(f"{k} < {v:g}" for k, v in r["copes_if"].items())
+        lines += ["### Robustness (one factor at a time)", "",
+                  f"Copes = completed and {crit}.", "",
+                  "| sweep | value | status | max lateral (m) | max \\|e_z\\| (m) | max tilt (rad) "
+                  "| time saturated | copes |", "|---|---|---|---|---|---|---|---|"]
+        for name, rows in r["tables"].items():
+            for row in rows:
+                def num(key: str, row: dict = row) -> str:
+                    value = row.get(key)
+                    return "n/a" if value is None or value == "" else f"{float(value):.3g}"
+                lines.append(f"| {name} | {row['value']} | {row['status']} | "
+                             f"{num('max_lateral_m')} | {num('max_ez_m')} | "
+                             f"{num('max_tilt_rad')} | {num('saturation_fraction')} | "
+                             f"{'yes' if row['copes'] else 'NO'} |")
+        lines.append("")
     if "real_rotors" in results:
         lines += ["### The paper's gains on rotors that only push and saturate", "",
                   "| configuration | status | flown (s) | time saturated | max tilt (rad) | "
@@ -221,7 +270,7 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
               notify: Notify | None = None) -> dict[str, Any]:
     """Run the studies; write reproduction.json and reproduction.md into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    results = run_studies(names, notify)
+    results = run_studies(names, out_dir, notify)
     (out_dir / "reproduction.json").write_text(
         json.dumps(results, indent=2, sort_keys=True, default=float) + "\n")
     (out_dir / "reproduction.md").write_text(markdown(results))

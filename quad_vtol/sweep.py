@@ -255,7 +255,13 @@ def _runs(runs: Any, grid: Mapping[str, tuple], has_random: bool, source: str) -
 
 # ----------------------------------------------------------------------------- expansion
 def toml_value(value: Any) -> str:
-    """``value`` as the TOML text ``--set`` takes (floats round-trip exactly)."""
+    """``value`` as the one-line TOML text ``--set`` takes (floats round-trip exactly)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, (int, float)):
+        return repr(value)
     return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
 
 
