@@ -53,7 +53,9 @@ COMMAND_MODULES: tuple[str, ...] = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="quad-vtol", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="quad-vtol", description=(
+        "MuJoCo testbed for the backstepping + INTSM quadrotor VTOL controller: fly scenarios, "
+        "compare with the paper's model, plot, render, sweep, inspect logs."))
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="fly a scenario in MuJoCo and log it to MCAP")
