@@ -3,7 +3,8 @@ difference is made of.
 
 Both plants run the same controller, reference and disturbances (quad_vtol.loop); the
 deviation is measured per control period. Attribution: MuJoCo is switched to each of the
-paper's assumptions (no ground, drag on Euler rates, no gyroscopic torque, no motor lag), all
+paper's assumptions (no ground, drag on Euler rates, no gyroscopic torque, rotors without
+limits and without lag: the "ideal rotors"), all
 at once ("paper-matched"), and then each effect is put back alone: the deviation that run
 shows is the deviation that effect causes.
 """
@@ -86,6 +87,10 @@ EFFECTS = (
            lambda s: _sim(s, rotational_drag_frame="euler")),
     Effect("gyroscopic coupling", "omega x I omega of the rigid body (absent in eq. 2)",
            lambda s: s.sim.gyroscopic, lambda s: _sim(s, gyroscopic=False)),
+    Effect("rotor limits", "actuators clamp the force to [0, f_max] (the paper's rotors have no "
+           "limit; the mixer keeps to it in both models)",
+           lambda s: s.vehicle.rotor == "real" and s.sim.actuator_limits,
+           lambda s: _sim(s, actuator_limits=False)),
     Effect("motor lag", "first-order rotor thrust lag (the paper applies u, tau at once)",
            lambda s: s.vehicle.rotor == "real" and s.vehicle.motor_time_constant > 0,
            lambda s: _vehicle(s, motor_time_constant=0.0)),

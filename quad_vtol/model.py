@@ -100,7 +100,8 @@ def _find(spec_list, name: str, what: str):
     raise ModelError(f"the MJCF has no {what} named '{name}'")
 
 
-def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams) -> None:
+def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams, actuator_limits: bool = True
+                   ) -> None:
     body = _find(spec.bodies, BODY, "body")
     if vehicle.mass is not None:
         body.mass = vehicle.mass
@@ -128,9 +129,10 @@ def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams) -> None:
             gear[5] = np.sign(gear[5]) * vehicle.yaw_moment_coeff
             act.gear = gear
         if vehicle.rotor == "real":
-            act.ctrllimited = 1
+            # the range is always recorded (the mixer reads it); MuJoCo clamps only if asked
+            act.ctrllimited = 1 if actuator_limits else 0
             act.ctrlrange = [0.0, vehicle.thrust_max]
-            act.forcelimited = 1
+            act.forcelimited = 1 if actuator_limits else 0
             act.forcerange = [0.0, vehicle.thrust_max]
             if vehicle.motor_time_constant > 0:
                 act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
@@ -162,7 +164,7 @@ def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
         raise ModelError(f"{path}: {exc}") from None
-    _apply_vehicle(spec, vehicle)
+    _apply_vehicle(spec, vehicle, sim.actuator_limits)
     _set_options(spec, sim)
     try:
         model = spec.compile()
@@ -214,8 +216,9 @@ def read_vehicle(model: mujoco.MjModel, h: Handles) -> Vehicle:
                          f"(expected {expected.tolist()}, found {pos[:, :2].tolist()})")
     c = float(abs(model.actuator_gear[h.actuators[0], 5]))
     acts = h.actuators
-    limited = bool(model.actuator_ctrllimited[acts[0]])
-    lo, hi = (model.actuator_ctrlrange[acts[0]] if limited else (-np.inf, np.inf))
+    lo, hi = model.actuator_ctrlrange[acts[0]]
+    if not hi > lo:  # no range given: the paper's ideal, unlimited rotor
+        lo, hi = -np.inf, np.inf
     tau = float(model.actuator_dynprm[acts[0], 0]) if model.actuator_dyntype[acts[0]] else 0.0
     feet = [model.geom(n) for n in FEET]
     rest = max(-(model.geom_pos[f.id][2]) + model.geom_size[f.id][0] for f in feet)

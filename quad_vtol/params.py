@@ -221,6 +221,9 @@ class SimParams:
     rotational_drag_frame: Literal["body", "euler"] = field(default="body", metadata=_doc(
         "MuJoCo: damp body rates (rigid body) or Euler-angle rates (eq. 2, applied as a body "
         "torque)"))
+    actuator_limits: bool = field(default=True, metadata=_doc(
+        "MuJoCo: real rotors' actuators clamp force to [0, thrust_max] (false: they apply what "
+        "the mixer commands; the mixer still keeps to the range)"))
     gyroscopic: bool = field(default=True, metadata=_doc(
         "MuJoCo: keep the gyroscopic torque omega x I omega (false: cancel it, as eq. 2 "
         "omits it)"))
