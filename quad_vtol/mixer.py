@@ -61,7 +61,7 @@ class Mixer:
     def forces(self, wrench: np.ndarray) -> tuple[np.ndarray, bool]:
         """Rotor forces f (N, shape (4,)) for [T, tau_1, tau_2, tau_3]; and whether the
         limits changed the request (saturated)."""
-        f = self.inverse @ wrench
+        f = _apply(self.inverse, wrench)
         if not self.limited:
             return f, False
         lo, hi = self.thrust_min, self.thrust_max
@@ -76,9 +76,30 @@ class Mixer:
         kappa = _largest_feasible_scale(base, f_yaw, lo, hi)
         return np.clip(base + kappa * f_yaw, lo, hi), True
 
+    def forces_batch(self, wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forces` for a batch of requests, shape (n, 4): forces (n, 4) and the
+        saturated flag per row. Rows inside the limits take the same arithmetic as
+        :meth:`forces`; the (rare) saturated rows go through it one by one."""
+        f = _apply(self.inverse, wrench)
+        saturated = np.zeros(len(wrench), dtype=bool)
+        if self.limited:
+            bad = np.any((f < self.thrust_min) | (f > self.thrust_max), axis=-1)
+            for i in np.nonzero(bad)[0]:
+                f[i], saturated[i] = self.forces(wrench[i])
+        return f, saturated
+
     def wrench(self, forces: np.ndarray) -> np.ndarray:
         """Eq. 4 forward: [T, tau_1, tau_2, tau_3] for rotor forces f."""
         return allocation_matrix(self.arm, self.yaw_moment_coeff) @ forces
+
+
+def _apply(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """matrix @ v for v of shape (4,) or each row of (n, 4), summed column by column so that
+    one request and a batch of requests give bit-identical forces."""
+    out = matrix[:, 0] * vectors[..., 0:1]
+    for j in range(1, matrix.shape[1]):
+        out = out + matrix[:, j] * vectors[..., j:j + 1]
+    return out
 
 
 def _largest_feasible_scale(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:

@@ -59,5 +59,12 @@ class CommandFilter:
         return y, dy, ddy
 
     def advance(self, state: np.ndarray, command: np.ndarray) -> np.ndarray:
-        """State after one period with ``command`` held (exact for the ZOH input)."""
-        return state @ self.a_d.T + command[..., None] * self.b_d
+        """State after one period with ``command`` held (exact for the ZOH input).
+
+        Written out elementwise (not as a matrix product) so that one run and a batch of
+        runs get bit-identical results."""
+        (a00, a01), (a10, a11) = self.a_d
+        b0, b1 = self.b_d
+        y, dy = state[..., 0], state[..., 1]
+        return np.stack([a00 * y + a01 * dy + b0 * command,
+                         a10 * y + a11 * dy + b1 * command], axis=-1)

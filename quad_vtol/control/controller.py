@@ -67,14 +67,14 @@ class ControlOutput(NamedTuple):
     gamma3: np.ndarray
 
     @property
-    def thrust(self) -> float:
+    def thrust(self) -> np.ndarray:
         """Collective thrust T, N."""
-        return float(self.wrench[0])
+        return self.wrench[..., 0]
 
     @property
     def torque(self) -> np.ndarray:
         """(tau_1, tau_2, tau_3), body frame, N m."""
-        return self.wrench[1:]
+        return self.wrench[..., 1:]
 
 
 class PaperController:
@@ -110,24 +110,29 @@ class PaperController:
 
     def attitude_command(self, obs: Observation, ref: ReferenceSample
                          ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """Outer loop: thrust (N), desired (phi, theta, psi) (rad), xi_1, xi_2."""
+        """Outer loop: thrust (N), desired (phi, theta, psi) (rad), xi_1, xi_2 (arrays; a
+        leading batch dimension, if the controller is stacked, runs through)."""
         xi1, xi2 = bs.tracking_errors(obs.position, obs.velocity, ref.position, ref.velocity,
                                       self.k1)
         u = bs.virtual_control(obs.velocity, ref.acceleration, xi1, xi2, self.k1, self.k2,
                                self.drag_per_mass, self.gravity)
         if ref.attitude is not None or self.params.position_loop == "z":
             attitude = ref.attitude if ref.attitude is not None else np.array([0.0, 0.0, ref.psi])
-            thrust = bs.altitude_thrust(u[2], obs.euler[0], obs.euler[1], self.mass)
-            return float(thrust), np.asarray(attitude, dtype=float), xi1, xi2
+            thrust = bs.altitude_thrust(u[..., 2], obs.euler[..., 0], obs.euler[..., 1],
+                                        self.mass)
+            return thrust, np.broadcast_to(attitude, u.shape).astype(float), xi1, xi2
         thrust, phi_d, theta_d = bs.thrust_and_attitude(u, ref.psi, self.mass)
-        return float(thrust), np.array([phi_d, theta_d, ref.psi]), xi1, xi2
+        return thrust, np.stack([phi_d, theta_d, np.broadcast_to(ref.psi, np.shape(phi_d))],
+                                axis=-1), xi1, xi2
 
     def initial_state(self, obs: Observation, ref: ReferenceSample) -> ControllerState:
         """Filter at rest on the first command; D_hat = 0."""
         _, attitude, _, _ = self.attitude_command(obs, ref)
         attitude = attitude.copy()
-        attitude[2] = obs.euler[2] + intsm.wrap_angle(attitude[2] - obs.euler[2])
-        return ControllerState(filter=self.filter.reset(attitude), d_hat=np.zeros(3))
+        attitude[..., 2] = obs.euler[..., 2] + intsm.wrap_angle(attitude[..., 2]
+                                                                - obs.euler[..., 2])
+        return ControllerState(filter=self.filter.reset(attitude),
+                               d_hat=np.zeros_like(attitude))
 
     def step(self, t: float, state: ControllerState, obs: Observation, ref: ReferenceSample
              ) -> tuple[ControlOutput, ControllerState]:
@@ -141,9 +146,9 @@ class PaperController:
         switching = intsm.switching_term(s, self.ks, self.params.switching, self.width)
         estimating = self.params.estimator and t >= self.params.estimator_start - 1e-12
         d_hat = state.d_hat if estimating else self._no_estimate
-        wrench = np.empty(4)
-        wrench[0] = thrust
-        wrench[1:] = intsm.torque(obs.euler_rate, accel_d, g1, g2, switching, d_hat,
+        wrench = np.empty((*np.shape(thrust), 4))
+        wrench[..., 0] = thrust
+        wrench[..., 1:] = intsm.torque(obs.euler_rate, accel_d, g1, g2, switching, d_hat,
                                   self.inertia, self.angular_damping)
         next_d_hat = (d_hat + self.period * intsm.estimator_rate(s, g3, self.gain)
                       if estimating else d_hat)

@@ -209,3 +209,25 @@ def test_sliding_time_bound_eq31():
     assert intsm.sliding_time_bound(np.array(0.01), 1.0, 5, 3) == pytest.approx(
         2.5 * 0.01**0.4)
     assert intsm.sliding_time_bound(np.array(-0.01), 1.0, 5, 3) == pytest.approx(0.3962, abs=1e-4)
+
+
+def test_kinematics_round_trip_and_batch_rows_equal_single_rows():
+    from quad_vtol.kinematics import (
+        body_rates_to_euler_rates,
+        euler_rates_to_body_rates,
+        euler_to_quat_wxyz,
+        quat_wxyz_to_euler,
+    )
+
+    rng = np.random.default_rng(7)
+    eulers = rng.uniform([-3.0, -1.4, -3.0], [3.0, 1.4, 3.0], size=(20, 3))
+    quats = np.stack([euler_to_quat_wxyz(e) for e in eulers])
+    np.testing.assert_allclose(quat_wxyz_to_euler(quats), eulers, atol=1e-12)
+    omegas = rng.normal(size=(20, 3))
+    rates = body_rates_to_euler_rates(eulers, omegas)
+    back = np.stack([euler_rates_to_body_rates(e, r) for e, r in zip(eulers, rates,
+                                                                       strict=True)])
+    np.testing.assert_allclose(back, omegas, atol=1e-12)
+    for i in range(20):  # one row alone gives the bits of that row in the batch
+        np.testing.assert_array_equal(quat_wxyz_to_euler(quats[i]), quat_wxyz_to_euler(quats)[i])
+        np.testing.assert_array_equal(body_rates_to_euler_rates(eulers[i], omegas[i]), rates[i])
