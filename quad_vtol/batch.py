@@ -28,7 +28,6 @@ import numpy as np
 
 from quad_vtol.control.controller import ControllerState, Observation, PaperController
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.kinematics import body_rates_to_euler_rates, quat_wxyz_to_euler
 from quad_vtol.loop import RunResult
 from quad_vtol.metrics import compute_metrics
 from quad_vtol.params import Scenario
@@ -82,13 +81,11 @@ class BatchRunner:
         self.threads = max(1, min(threads, self.n))
 
     def _observe(self, live: np.ndarray) -> tuple[Observation, np.ndarray, np.ndarray]:
-        quat = np.stack([self.runners[i]._quat for i in live])
-        omega = np.stack([self.runners[i]._omega for i in live])
-        euler = quat_wxyz_to_euler(quat)
-        obs = Observation(position=np.stack([self.runners[i]._pos for i in live]),
-                          velocity=np.stack([self.runners[i]._vel for i in live]), euler=euler,
-                          euler_rate=body_rates_to_euler_rates(euler, omega))
-        return obs, quat, omega
+        """Every live member's MujocoRunner.observe(), stacked along a member axis."""
+        views = [self.runners[i].observe() for i in live]
+        obs = Observation(*(np.stack(field) for field in zip(*(v[0] for v in views),
+                                                               strict=True)))
+        return obs, np.stack([v[1] for v in views]), np.stack([v[2] for v in views])
 
     def run(self, duration: float | None = None) -> list[RunResult]:
         """Fly every member; one RunResult per member, in order."""

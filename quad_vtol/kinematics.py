@@ -12,13 +12,12 @@ import numpy as np
 
 
 def quat_wxyz_to_euler(q: np.ndarray) -> np.ndarray:
-    """(phi, theta, psi) in rad from unit quaternions (w, x, y, z), body -> world; the last
-    axis holds the quaternion, leading axes broadcast (one vehicle or a batch)."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    phi = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    sin_theta = np.minimum(np.maximum(2.0 * (w * y - z * x), -1.0), 1.0)
-    psi = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.stack([phi, np.arcsin(sin_theta), psi], axis=-1)
+    """(phi, theta, psi) in rad from a unit quaternion (w, x, y, z), body -> world."""
+    w, x, y, z = (float(v) for v in q)
+    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return np.array([phi, theta, psi])
 
 
 def euler_to_quat_wxyz(euler: np.ndarray) -> np.ndarray:
@@ -31,13 +30,13 @@ def euler_to_quat_wxyz(euler: np.ndarray) -> np.ndarray:
 
 
 def body_rates_to_euler_rates(euler: np.ndarray, omega_body: np.ndarray) -> np.ndarray:
-    """(phi', theta', psi') in rad/s from body rates (p, q, r) in rad/s (ZYX kinematics);
-    the last axis holds the three components, leading axes broadcast."""
-    phi, theta = euler[..., 0], euler[..., 1]
-    p, q, r = omega_body[..., 0], omega_body[..., 1], omega_body[..., 2]
-    sphi, cphi = np.sin(phi), np.cos(phi)
+    """(phi', theta', psi') in rad/s from body rates (p, q, r) in rad/s (ZYX kinematics)."""
+    phi, theta = float(euler[0]), float(euler[1])
+    p, q, r = (float(v) for v in omega_body)
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    ctheta = math.cos(theta)
     a = q * sphi + r * cphi
-    return np.stack([p + a * np.tan(theta), q * cphi - r * sphi, a / np.cos(theta)], axis=-1)
+    return np.array([p + a * math.tan(theta), q * cphi - r * sphi, a / ctheta])
 
 
 def euler_rates_to_body_rates(euler: np.ndarray, euler_rate: np.ndarray) -> np.ndarray:

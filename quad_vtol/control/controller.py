@@ -122,8 +122,9 @@ class PaperController:
                                         self.mass)
             return thrust, np.broadcast_to(attitude, u.shape).astype(float), xi1, xi2
         thrust, phi_d, theta_d = bs.thrust_and_attitude(u, ref.psi, self.mass)
-        return thrust, np.stack([phi_d, theta_d, np.broadcast_to(ref.psi, np.shape(phi_d))],
-                                axis=-1), xi1, xi2
+        attitude = np.empty(u.shape)
+        attitude[..., 0], attitude[..., 1], attitude[..., 2] = phi_d, theta_d, ref.psi
+        return thrust, attitude, xi1, xi2
 
     def initial_state(self, obs: Observation, ref: ReferenceSample) -> ControllerState:
         """Filter at rest on the first command; D_hat = 0."""

@@ -211,23 +211,24 @@ def test_sliding_time_bound_eq31():
     assert intsm.sliding_time_bound(np.array(-0.01), 1.0, 5, 3) == pytest.approx(0.3962, abs=1e-4)
 
 
-def test_kinematics_round_trip_and_batch_rows_equal_single_rows():
+def test_kinematics_round_trip():
     from quad_vtol.kinematics import (
         body_rates_to_euler_rates,
         euler_rates_to_body_rates,
         euler_to_quat_wxyz,
         quat_wxyz_to_euler,
+        rotation_matrix,
     )
 
     rng = np.random.default_rng(7)
-    eulers = rng.uniform([-3.0, -1.4, -3.0], [3.0, 1.4, 3.0], size=(20, 3))
-    quats = np.stack([euler_to_quat_wxyz(e) for e in eulers])
-    np.testing.assert_allclose(quat_wxyz_to_euler(quats), eulers, atol=1e-12)
-    omegas = rng.normal(size=(20, 3))
-    rates = body_rates_to_euler_rates(eulers, omegas)
-    back = np.stack([euler_rates_to_body_rates(e, r) for e, r in zip(eulers, rates,
-                                                                       strict=True)])
-    np.testing.assert_allclose(back, omegas, atol=1e-12)
-    for i in range(20):  # one row alone gives the bits of that row in the batch
-        np.testing.assert_array_equal(quat_wxyz_to_euler(quats[i]), quat_wxyz_to_euler(quats)[i])
-        np.testing.assert_array_equal(body_rates_to_euler_rates(eulers[i], omegas[i]), rates[i])
+    for euler in rng.uniform([-3.0, -1.4, -3.0], [3.0, 1.4, 3.0], size=(20, 3)):
+        quat = euler_to_quat_wxyz(euler)
+        np.testing.assert_allclose(quat_wxyz_to_euler(quat), euler, atol=1e-12)
+        w, x, y, z = quat   # the quaternion's rotation matrix is Rz Ry Rx
+        r_quat = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                           [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                           [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        np.testing.assert_allclose(r_quat, rotation_matrix(euler), atol=1e-12)
+        omega = rng.normal(size=3)
+        rates = body_rates_to_euler_rates(euler, omega)
+        np.testing.assert_allclose(euler_rates_to_body_rates(euler, rates), omega, atol=1e-12)
