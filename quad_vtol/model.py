@@ -77,10 +77,6 @@ class Vehicle:
         k = self.rotational_drag
         return np.array([self.arm * k[0], self.arm * k[1], k[2]])
 
-    @property
-    def ideal_rotors(self) -> bool:
-        return not np.isfinite(self.thrust_max)
-
 
 @dataclass(frozen=True)
 class Handles:
