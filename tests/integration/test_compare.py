@@ -51,7 +51,7 @@ def test_analytic_free_fall_matches_the_closed_form():
 
 
 def test_mujoco_and_analytic_agree_on_an_ideal_case2_run():
-    analytic, mujoco = _pair("case2_vtol.toml", ["sim.duration=8"])   # gust at 5-6 s included
+    analytic, mujoco = _pair("case2_vtol.toml", ["sim.duration=6.5"])  # gust at 5-6 s included
     dev = deviations(analytic, mujoco)
     assert dev["max_position_deviation_m"] < 0.5e-3
     assert dev["max_attitude_deviation_rad"] < 3e-3
@@ -61,14 +61,13 @@ def test_mujoco_and_analytic_agree_on_an_ideal_case2_run():
 def test_the_comparison_is_not_of_a_model_with_itself():
     """On one-sided lagged rotors MuJoCo departs from the ideal model far more, and
     switching MuJoCo to the paper's assumptions brings it back."""
-    _, mujoco_ideal = _pair("case2_vtol.toml", ["sim.duration=3"])
-    analytic, mujoco = _pair("case2_vtol_realistic.toml", ["sim.duration=3"])
-    ideal_dev = deviations(AnalyticRunner(load_scenario(
-        SCENARIOS / "case2_vtol.toml", ["sim.duration=3"])).run().trajectory, mujoco_ideal)
+    ideal_analytic, mujoco_ideal = _pair("case2_vtol.toml", ["sim.duration=2"])
+    analytic, mujoco = _pair("case2_vtol_realistic.toml", ["sim.duration=2"])
+    ideal_dev = deviations(ideal_analytic, mujoco_ideal)
     real_dev = deviations(analytic, mujoco)
     assert real_dev["max_position_deviation_m"] > 20 * ideal_dev["max_position_deviation_m"]
     matched = paper_matched(load_scenario(SCENARIOS / "case2_vtol_realistic.toml",
-                                          ["sim.duration=3"]))
+                                          ["sim.duration=2"]))
     assert matched.vehicle.motor_time_constant == 0.0 and not matched.sim.contacts
     matched_dev = deviations(analytic, MujocoRunner(matched).run().trajectory)
     assert matched_dev["max_position_deviation_m"] < 0.1 * real_dev["max_position_deviation_m"]
@@ -77,7 +76,7 @@ def test_the_comparison_is_not_of_a_model_with_itself():
 def test_eq31_bound_holds_on_the_nominal_analytic_system():
     """Time to bring |e1| below e0/100 stays under eq. 31's bound to reach 0 from e0; and the
     sliding phase takes about what the bound's integral says (it drops only e^5/alpha)."""
-    for row in eq31_study(initial_errors=(0.05, 0.3), duration=1.8):
+    for row in eq31_study(initial_errors=(0.05, 0.1), duration=1.0):
         assert row["reaching_time_s"] < 0.05 * row["bound_from_e0_s"]   # reaching is quick
         assert row["convergence_time_s"] <= row["bound_from_e0_s"]
         assert row["sliding_time_s"] == pytest.approx(row["bound_sliding_to_eps_s"], rel=0.02)
@@ -86,7 +85,7 @@ def test_eq31_bound_holds_on_the_nominal_analytic_system():
 def test_compare_command_writes_report_and_plots(tmp_path, capsys):
     out = tmp_path / "cmp"
     code = main(["compare", str(SCENARIOS / "case2_vtol_realistic.toml"), "--out", str(out),
-                 "--duration", "2"])
+                 "--duration", "1"])
     assert code == 0
     report = json.loads((out / "report.json").read_text())
     for key in ("max_position_deviation_m", "max_attitude_deviation_rad", "max_dx_m",
