@@ -28,7 +28,7 @@ import numpy as np
 
 from quad_vtol.control.controller import ControllerState, Observation, PaperController
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.loop import RunResult
+from quad_vtol.loop import RunResult, fill_rows
 from quad_vtol.metrics import compute_metrics
 from quad_vtol.params import Scenario
 from quad_vtol.sim import MujocoRunner
@@ -100,12 +100,12 @@ class BatchRunner:
         wall0 = time.perf_counter()
         obs, _, _ = self._observe(live)
         cstate = self.controller.initial_state(obs, self.reference(first.time))
+        controller, groups = self.controller, self._thread_groups(len(live))
         with ThreadPoolExecutor(self.threads) as pool:
             for k in range(n_periods):
                 t = self.runners[live[0]].time
                 obs, quat, omega = self._observe(live)
                 ref = self.reference(t)
-                controller = self._subset(live)
                 out, cstate = controller.step(t, cstate, obs, ref)
                 forces, saturated = self.mixer.forces_batch(out.wrench)
                 applied = np.empty_like(forces)
@@ -117,8 +117,6 @@ class BatchRunner:
                     for j in group:
                         applied[j], dist[j] = self.runners[live[j]].hold_and_step(forces[j])
 
-                groups = [g for g in ([j for j in range(len(live)) if j % self.threads == i]
-                                      for i in range(self.threads)) if g]
                 list(pool.map(hold, groups))
                 rows.record(live, k, t, obs, quat, omega, ref, out, forces, applied,
                             saturated, dist)
@@ -133,10 +131,10 @@ class BatchRunner:
                 if failed:
                     keep = np.setdiff1d(np.arange(len(live)), failed)
                     live = live[keep]
-                    cstate = ControllerState(filter=cstate.filter[keep], d_hat=(
-                        cstate.d_hat[keep] if cstate.d_hat.ndim == 2 else cstate.d_hat))
                     if len(live) == 0:
                         break
+                    cstate = ControllerState(filter=cstate.filter[keep], d_hat=cstate.d_hat[keep])
+                    controller, groups = self._subset(live), self._thread_groups(len(live))
         wall = time.perf_counter() - wall0
         results = []
         for i in range(self.n):
@@ -150,6 +148,10 @@ class BatchRunner:
             results.append(RunResult(status=status[i], metrics=metrics, trajectory=traj,
                                      reason=reasons[i]))
         return results
+
+    def _thread_groups(self, n: int) -> list[list[int]]:
+        """Member positions 0..n-1 dealt round-robin to the threads (empty groups dropped)."""
+        return [g for g in (list(range(i, n, self.threads)) for i in range(self.threads)) if g]
 
     def _suspects(self, live: np.ndarray, k: int) -> np.ndarray:
         """Members whose full divergence check (MujocoRunner.check) must run after period k:
@@ -199,28 +201,15 @@ class _BatchRows:
     def record(self, live: np.ndarray, k: int, t: float, obs: Observation, quat: np.ndarray,
                omega: np.ndarray, ref: Any, out: Any, forces: np.ndarray, applied: np.ndarray,
                saturated: np.ndarray, dist: np.ndarray) -> None:
-        s = self.state[live, k]
-        s[:, 0] = t
-        s[:, 1:4] = obs.position
-        s[:, 4:7] = obs.velocity
-        s[:, 7:10] = obs.euler
-        s[:, 10:13] = omega
-        self.state[live, k] = s
+        m = len(live)
+        state = np.empty((m, self.state.shape[2]))
+        reference = np.empty((m, self.reference.shape[2]))
+        control = np.empty((m, self.control.shape[2]))
+        fill_rows(state, reference, control, t, obs, omega, ref, out, forces, applied)
+        self.state[live, k] = state
+        self.reference[live, k] = reference
+        self.control[live, k] = control
         self.quat[live, k] = quat
-        r = np.empty((len(live), self.reference.shape[2]))
-        r[:, 0:3] = ref.position
-        r[:, 3:6] = ref.velocity
-        r[:, 6:9] = ref.acceleration
-        r[:, 9] = ref.psi
-        self.reference[live, k] = r
-        c = np.empty((len(live), self.control.shape[2]))
-        c[:, 0:4] = out.wrench
-        c[:, 4:7] = out.attitude_d
-        c[:, 7:10] = out.sliding
-        c[:, 10:13] = out.d_hat
-        c[:, 13:17] = forces
-        c[:, 17:21] = applied
-        self.control[live, k] = c
         self.saturated[live, k] = saturated
         self.disturbance[live, k] = dist
         self.count[live] = k + 1

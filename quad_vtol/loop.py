@@ -198,28 +198,35 @@ class ClosedLoopRunner:
 def _record(traj: Trajectory, k: int, t: float, obs: Observation, quat: np.ndarray,
             omega: np.ndarray, ref: ReferenceSample, out: ControlOutput, forces: np.ndarray,
             applied: np.ndarray, saturated: bool, dist: np.ndarray) -> None:
-    s = traj.state[k]
-    s[0] = t
-    s[1:4] = obs.position
-    s[4:7] = obs.velocity
-    s[7:10] = obs.euler
-    s[10:13] = omega
+    fill_rows(traj.state[k], traj.reference[k], traj.control[k], t, obs, omega, ref, out,
+              forces, applied)
     traj.quat[k] = quat
-    r = traj.reference[k]
-    r[0:3] = ref.position
-    r[3:6] = ref.velocity
-    r[6:9] = ref.acceleration
-    r[9] = ref.psi
-    c = traj.control[k]
-    c[0:4] = out.wrench
-    c[4:7] = out.attitude_d
-    c[7:10] = out.sliding
-    c[10:13] = out.d_hat
-    c[13:17] = forces
-    c[17:21] = applied
     traj.saturated[k] = saturated
     traj.disturbance[k] = dist
     traj.n = k + 1
+
+
+def fill_rows(state: np.ndarray, reference: np.ndarray, control: np.ndarray, t: float,
+              obs: Observation, omega: np.ndarray, ref: ReferenceSample, out: ControlOutput,
+              forces: np.ndarray, applied: np.ndarray) -> None:
+    """Write one period into state/reference/control rows in the log topics' field order
+    (STATE_FIELDS, REFERENCE_FIELDS, CONTROL_FIELDS without 'saturated'); the rows may carry
+    a leading member axis (the batch runner)."""
+    state[..., 0] = t
+    state[..., 1:4] = obs.position
+    state[..., 4:7] = obs.velocity
+    state[..., 7:10] = obs.euler
+    state[..., 10:13] = omega
+    reference[..., 0:3] = ref.position
+    reference[..., 3:6] = ref.velocity
+    reference[..., 6:9] = ref.acceleration
+    reference[..., 9] = ref.psi
+    control[..., 0:4] = out.wrench
+    control[..., 4:7] = out.attitude_d
+    control[..., 7:10] = out.sliding
+    control[..., 10:13] = out.d_hat
+    control[..., 13:17] = forces
+    control[..., 17:21] = applied
 
 
 def write_rows(writer: Any, traj: Trajectory, start: int) -> int:
