@@ -20,14 +20,13 @@ Integrated with fixed-step RK4 at the scenario's physics step, inputs held over 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
-import numpy as np
-
-from quad_vtol.control.controller import Observation
+from quad_vtol.control.controller import Observation, axes
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.kinematics import euler_rates_to_body_rates, euler_to_quat_wxyz
+from quad_vtol.kinematics import body_rates, euler_to_quat
 from quad_vtol.loop import ClosedLoopRunner
-from quad_vtol.mixer import allocation_matrix
+from quad_vtol.mixer import combine
 from quad_vtol.model import build
 from quad_vtol.params import Scenario
 from quad_vtol.sim import initial_com_position
@@ -35,17 +34,17 @@ from quad_vtol.sim import initial_com_position
 
 class AnalyticRunner(ClosedLoopRunner):
     """Flies one scenario on the paper's eq. 1-2 (the vehicle's values read from the MJCF,
-    so both plants use the same numbers)."""
+    so both plants use the same numbers). The state is a tuple of 12 Python floats."""
 
     def __init__(self, scenario: Scenario) -> None:
         model, vehicle, handles = build(scenario.vehicle, scenario.sim)
         super().__init__(scenario, vehicle, initial_com_position(model, handles, scenario))
         self.timestep = scenario.sim.timestep
-        self._allocation = allocation_matrix(vehicle.arm, vehicle.yaw_moment_coeff)
-        self._inv_inertia = 1.0 / vehicle.inertia
-        self._drag_per_mass = vehicle.translational_drag / vehicle.mass
-        self._damping = vehicle.angular_damping
-        self._gravity = np.array([0.0, 0.0, vehicle.gravity])
+        self._mass = float(vehicle.mass)
+        self._inv_inertia = axes(1.0 / vehicle.inertia)
+        self._drag_per_mass = axes(vehicle.translational_drag / vehicle.mass)
+        self._damping = axes(vehicle.angular_damping)
+        self._gravity = float(vehicle.gravity)
         self.reset()
 
     @property
@@ -55,63 +54,67 @@ class AnalyticRunner(ClosedLoopRunner):
     def reset(self) -> None:
         """At rest at the start position and the initial attitude, t = 0."""
         self._t = 0.0
-        self.x = np.zeros(12)
-        self.x[0:3] = self.start_position
-        self.x[6:9] = self.scenario.initial.attitude
+        self.x = (*axes(self.start_position), 0.0, 0.0, 0.0,
+                  *axes(self.scenario.initial.attitude), 0.0, 0.0, 0.0)
 
-    def hold_inputs(self, torque: np.ndarray, force: np.ndarray, torque_d: np.ndarray) -> None:
+    def hold_inputs(self, torque: Sequence[float], force: Sequence[float],
+                    torque_d: Sequence[float]) -> None:
         """Inputs held over the next step: torque tau (N m), disturbance force F (world, N) and
         torque d (N m); they enter x' as F/m - g e_z and tau + d."""
-        self._accel_offset = force / self.vehicle.mass - self._gravity
-        self._torque_sum = torque + torque_d
+        m = self._mass
+        self._accel_offset = (force[0] / m, force[1] / m, force[2] / m - self._gravity)
+        self._torque_sum = tuple(a + b for a, b in zip(torque, torque_d, strict=True))
 
-    def derivative(self, x: np.ndarray, thrust: float) -> np.ndarray:
+    def derivative(self, x: Sequence[float], thrust: float) -> tuple[float, ...]:
         """x' of eq. 1-2 at state x with thrust T (N) and the inputs of :meth:`hold_inputs`."""
-        phi, theta, psi = x[6], x[7], x[8]
+        _, _, _, vx, vy, vz, phi, theta, psi, dphi, dtheta, dpsi = x
         cphi, sphi = math.cos(phi), math.sin(phi)
         ctheta, stheta = math.cos(theta), math.sin(theta)
         cpsi, spsi = math.cos(psi), math.sin(psi)
-        a = thrust / self.vehicle.mass
-        dx = np.empty(12)
-        dx[0:3] = x[3:6]
-        dx[3:6] = self._accel_offset - self._drag_per_mass * x[3:6]
-        dx[3] += (cphi * stheta * cpsi + sphi * spsi) * a                     # eq. 16
-        dx[4] += (cphi * stheta * spsi - sphi * cpsi) * a
-        dx[5] += cphi * ctheta * a
-        dx[6:9] = x[9:12]
-        dx[9:12] = (self._torque_sum - self._damping * x[9:12]) * self._inv_inertia
-        return dx
+        a = thrust / self._mass
+        ax, ay, az = self._accel_offset
+        kx, ky, kz = self._drag_per_mass
+        t1, t2, t3 = self._torque_sum
+        d1, d2, d3 = self._damping
+        i1, i2, i3 = self._inv_inertia
+        return (vx, vy, vz,
+                ax - kx * vx + (cphi * stheta * cpsi + sphi * spsi) * a,          # eq. 1, 16
+                ay - ky * vy + (cphi * stheta * spsi - sphi * cpsi) * a,
+                az - kz * vz + cphi * ctheta * a,
+                dphi, dtheta, dpsi,
+                (t1 - d1 * dphi) * i1, (t2 - d2 * dtheta) * i2, (t3 - d3 * dpsi) * i3)  # eq. 2
 
-    def observe(self) -> tuple[Observation, np.ndarray, np.ndarray]:
+    def observe(self) -> tuple[Observation, tuple, tuple]:
         x = self.x
-        euler = x[6:9].copy()
-        euler[2] = (euler[2] + math.pi) % (2.0 * math.pi) - math.pi
-        rates = x[9:12].copy()
-        obs = Observation(position=x[0:3].copy(), velocity=x[3:6].copy(), euler=euler,
-                          euler_rate=rates)
-        return obs, euler_to_quat_wxyz(euler), euler_rates_to_body_rates(euler, rates)
+        phi, theta, psi = x[6], x[7], (x[8] + math.pi) % (2.0 * math.pi) - math.pi
+        dphi, dtheta, dpsi = x[9:12]
+        obs = Observation(position=x[0:3], velocity=x[3:6], euler=(phi, theta, psi),
+                          euler_rate=(dphi, dtheta, dpsi))
+        return (obs, euler_to_quat(phi, theta, psi),
+                body_rates(phi, theta, dphi, dtheta, dpsi))
 
-    def hold_and_step(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def hold_and_step(self, forces: Sequence[float]) -> tuple[tuple, tuple]:
         """Eq. 4 forward on the commanded forces (applied at once), then RK4 steps."""
-        wrench = self._allocation @ forces
-        thrust, torque = float(wrench[0]), wrench[1:]
+        thrust, *torque = combine(*forces, self.vehicle.arm, self.vehicle.yaw_moment_coeff)
         dist = None
         h = self.timestep
+        half, sixth = 0.5 * h, h / 6.0
         for _ in range(self.substeps):
             force, torque_d = self.disturbance(self._t)
             if dist is None:
-                dist = np.concatenate([force, torque_d])
+                dist = (*force, *torque_d)
             x = self.x
             self.hold_inputs(torque, force, torque_d)
             k1 = self.derivative(x, thrust)
-            k2 = self.derivative(x + 0.5 * h * k1, thrust)
-            k3 = self.derivative(x + 0.5 * h * k2, thrust)
-            k4 = self.derivative(x + h * k3, thrust)
-            self.x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            k2 = self.derivative([a + half * b for a, b in zip(x, k1, strict=True)], thrust)
+            k3 = self.derivative([a + half * b for a, b in zip(x, k2, strict=True)], thrust)
+            k4 = self.derivative([a + h * b for a, b in zip(x, k3, strict=True)], thrust)
+            self.x = tuple(a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                           for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True))
             self._t += h  # accumulated like MuJoCo's data.time, so both see the same instants
-        return forces.copy(), dist
+        return tuple(forces), dist
 
     def check(self, k: int) -> None:
-        if not np.all(np.isfinite(self.x)):
+        if not math.isfinite(sum(self.x)):
             raise SimulationDivergedError("non-finite state", self._t)
-        self.check_pose(euler_to_quat_wxyz(self.x[6:9]))
+        self.check_pose(euler_to_quat(*self.x[6:9]))

@@ -1,4 +1,5 @@
-"""External disturbances: each is a callable t -> (force_world (N), torque_body (N m)).
+"""External disturbances: each is a callable t -> (force_world (N), torque_body (N m)),
+each a tuple of three floats.
 
 They reach MuJoCo only through ``xfrc_applied`` (written by the runner, which rotates the
 body-frame torque into the world frame). A new disturbance is one small class with
@@ -10,11 +11,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
+from quad_vtol.control.controller import Axes, axes
 from quad_vtol.params import DisturbanceParams
 
-_ZERO = np.zeros(3)
+_ZERO = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -22,22 +22,23 @@ class PaperTorque:
     """Table I: d(t) = 0.05 sin(20 t) + 0.05 cos(10 t) + 0.02 N m on each body axis, times
     ``scale`` per axis (roll, pitch, yaw)."""
 
-    scale: np.ndarray
+    scale: Axes
 
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: float) -> tuple[Axes, Axes]:
         d = 0.05 * math.sin(20.0 * t) + 0.05 * math.cos(10.0 * t) + 0.02
-        return _ZERO, d * self.scale
+        sx, sy, sz = self.scale
+        return _ZERO, (d * sx, d * sy, d * sz)
 
 
 @dataclass(frozen=True)
 class SquareGusts:
     """Case 2's wind 'square signals': force F (world, N) during [t_i, t_i + duration)."""
 
-    force: np.ndarray
+    force: Axes
     times: tuple[float, ...]
     duration: float
 
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: float) -> tuple[Axes, Axes]:
         for start in self.times:
             if start <= t < start + self.duration:
                 return self.force, _ZERO
@@ -48,9 +49,9 @@ class SquareGusts:
 class ConstantWind:
     """A steady world-frame force, N."""
 
-    force: np.ndarray
+    force: Axes
 
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: float) -> tuple[Axes, Axes]:
         return self.force, _ZERO
 
 
@@ -60,23 +61,23 @@ class Combined:
 
     parts: tuple
 
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: float) -> tuple[Axes, Axes]:
         if len(self.parts) == 1:
             return self.parts[0](t)
-        force, torque = _ZERO, _ZERO
+        fx = fy = fz = tx = ty = tz = 0.0
         for part in self.parts:
-            f, tau = part(t)
-            force, torque = force + f, torque + tau
-        return force, torque
+            (a, b, c), (d, e, f) = part(t)
+            fx, fy, fz, tx, ty, tz = fx + a, fy + b, fz + c, tx + d, ty + e, tz + f
+        return (fx, fy, fz), (tx, ty, tz)
 
 
 def make_disturbances(params: DisturbanceParams) -> Combined:
     """The scenario's disturbances as one callable."""
     parts: list = []
     if params.torque.kind == "paper":
-        parts.append(PaperTorque(np.asarray(params.torque.scale, dtype=float)))
+        parts.append(PaperTorque(axes(params.torque.scale)))
     wind = params.wind
-    wind_force = wind.scale * np.asarray(wind.force, dtype=float)
+    wind_force = tuple(wind.scale * f for f in axes(wind.force))
     if wind.kind == "gusts":
         parts.append(SquareGusts(wind_force, tuple(wind.gust_times), wind.gust_duration))
     elif wind.kind == "constant":

@@ -11,42 +11,62 @@ import math
 import numpy as np
 
 
-def quat_wxyz_to_euler(q: np.ndarray) -> np.ndarray:
+def quat_to_euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
     """(phi, theta, psi) in rad from a unit quaternion (w, x, y, z), body -> world."""
-    w, x, y, z = (float(v) for v in q)
     phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([phi, theta, psi])
+    return phi, theta, psi
+
+
+def quat_wxyz_to_euler(q: np.ndarray) -> np.ndarray:
+    """:func:`quat_to_euler` of a quaternion array (w, x, y, z), as an array."""
+    return np.array(quat_to_euler(*(float(v) for v in q)))
+
+
+def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z) of R = Rz(psi) Ry(theta) Rx(phi), angles in rad."""
+    hr, hp, hy = 0.5 * phi, 0.5 * theta, 0.5 * psi
+    cr, sr, cp, sp, cy, sy = (math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp),
+                              math.cos(hy), math.sin(hy))
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
 def euler_to_quat_wxyz(euler: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of R = Rz(psi) Ry(theta) Rx(phi)."""
-    hr, hp, hy = (0.5 * float(a) for a in euler)
-    cr, sr, cp, sp, cy, sy = (math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp),
-                              math.cos(hy), math.sin(hy))
-    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+    """:func:`euler_to_quat` of an array (phi, theta, psi), as an array."""
+    return np.array(euler_to_quat(*(float(a) for a in euler)))
 
 
-def body_rates_to_euler_rates(euler: np.ndarray, omega_body: np.ndarray) -> np.ndarray:
-    """(phi', theta', psi') in rad/s from body rates (p, q, r) in rad/s (ZYX kinematics)."""
-    phi, theta = float(euler[0]), float(euler[1])
-    p, q, r = (float(v) for v in omega_body)
+def euler_rates(phi: float, theta: float, p: float, q: float, r: float
+                ) -> tuple[float, float, float]:
+    """(phi', theta', psi') in rad/s from body rates (p, q, r) in rad/s at roll phi and
+    pitch theta (ZYX kinematics)."""
     sphi, cphi = math.sin(phi), math.cos(phi)
     ctheta = math.cos(theta)
     a = q * sphi + r * cphi
-    return np.array([p + a * math.tan(theta), q * cphi - r * sphi, a / ctheta])
+    return p + a * math.tan(theta), q * cphi - r * sphi, a / ctheta
+
+
+def body_rates_to_euler_rates(euler: np.ndarray, omega_body: np.ndarray) -> np.ndarray:
+    """:func:`euler_rates` for arrays: euler (phi, theta, psi) rad, omega_body (p, q, r)."""
+    p, q, r = (float(v) for v in omega_body)
+    return np.array(euler_rates(float(euler[0]), float(euler[1]), p, q, r))
+
+
+def body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float
+               ) -> tuple[float, float, float]:
+    """Inverse of :func:`euler_rates`: (p, q, r) in rad/s from the Euler rates (rad/s)."""
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    stheta, ctheta = math.sin(theta), math.cos(theta)
+    return (dphi - dpsi * stheta, dtheta * cphi + dpsi * sphi * ctheta,
+            -dtheta * sphi + dpsi * cphi * ctheta)
 
 
 def euler_rates_to_body_rates(euler: np.ndarray, euler_rate: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`body_rates_to_euler_rates`: (p, q, r) in rad/s."""
-    phi, theta = float(euler[0]), float(euler[1])
+    """:func:`body_rates` for arrays: euler (phi, theta, psi) rad, euler_rate rad/s."""
     dphi, dtheta, dpsi = (float(v) for v in euler_rate)
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    stheta, ctheta = math.sin(theta), math.cos(theta)
-    return np.array([dphi - dpsi * stheta, dtheta * cphi + dpsi * sphi * ctheta,
-                     -dtheta * sphi + dpsi * cphi * ctheta])
+    return np.array(body_rates(float(euler[0]), float(euler[1]), dphi, dtheta, dpsi))
 
 
 def rotation_matrix(euler: np.ndarray) -> np.ndarray:
@@ -64,3 +84,16 @@ def rotation_matrix(euler: np.ndarray) -> np.ndarray:
 def tilt(euler: np.ndarray) -> float:
     """Angle between body z and world z, rad: arccos(c phi c theta)."""
     return math.acos(max(-1.0, min(1.0, math.cos(euler[0]) * math.cos(euler[1]))))
+
+
+def rotate(quat_wxyz: tuple[float, float, float, float], v: tuple[float, float, float]
+           ) -> tuple[float, float, float]:
+    """v rotated by the unit quaternion (w, x, y, z): body -> world for the body's attitude.
+
+    v' = v + 2 w (u x v) + 2 u x (u x v) with u = (x, y, z).
+    """
+    w, x, y, z = quat_wxyz
+    vx, vy, vz = v
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx          # u x v
+    ddx, ddy, ddz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx      # u x (u x v)
+    return (vx + 2.0 * (w * cx + ddx), vy + 2.0 * (w * cy + ddy), vz + 2.0 * (w * cz + ddz))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -183,7 +183,9 @@ class ClosedLoopRunner:
         out, cstate = self.controller.step(t, cstate, obs, ref)
         forces, saturated = self.mixer.forces(out.wrench)
         applied, dist = self.hold_and_step(forces)
-        _record(traj, k, t, obs, quat, omega, ref, out, forces, applied, saturated, dist)
+        traj.table[k] = period_row(t, obs, quat, omega, ref, out, forces, applied, saturated,
+                                   dist)
+        traj.n = k + 1
         return cstate
 
     def check_pose(self, quat: np.ndarray) -> None:
@@ -195,47 +197,25 @@ class ClosedLoopRunner:
                 self.time)
 
 
-def _record(traj: Trajectory, k: int, t: float, obs: Observation, quat: np.ndarray,
-            omega: np.ndarray, ref: ReferenceSample, out: ControlOutput, forces: np.ndarray,
-            applied: np.ndarray, saturated: bool, dist: np.ndarray) -> None:
-    fill_rows(traj.state[k], traj.reference[k], traj.control[k], t, obs, omega, ref, out,
-              forces, applied)
-    traj.quat[k] = quat
-    traj.saturated[k] = saturated
-    traj.disturbance[k] = dist
-    traj.n = k + 1
-
-
-def fill_rows(state: np.ndarray, reference: np.ndarray, control: np.ndarray, t: float,
-              obs: Observation, omega: np.ndarray, ref: ReferenceSample, out: ControlOutput,
-              forces: np.ndarray, applied: np.ndarray) -> None:
-    """Write one period into state/reference/control rows in the log topics' field order
-    (STATE_FIELDS, REFERENCE_FIELDS, CONTROL_FIELDS without 'saturated'); the rows may carry
-    a leading member axis (the batch runner)."""
-    state[..., 0] = t
-    state[..., 1:4] = obs.position
-    state[..., 4:7] = obs.velocity
-    state[..., 7:10] = obs.euler
-    state[..., 10:13] = omega
-    reference[..., 0:3] = ref.position
-    reference[..., 3:6] = ref.velocity
-    reference[..., 6:9] = ref.acceleration
-    reference[..., 9] = ref.psi
-    control[..., 0:4] = out.wrench
-    control[..., 4:7] = out.attitude_d
-    control[..., 7:10] = out.sliding
-    control[..., 10:13] = out.d_hat
-    control[..., 13:17] = forces
-    control[..., 17:21] = applied
+def period_row(t: float, obs: Observation, quat: Sequence[float], omega: Sequence[float],
+               ref: ReferenceSample, out: ControlOutput, forces: Sequence[float],
+               applied: Sequence[float], saturated: bool, dist: Sequence[float]) -> tuple:
+    """One period as one row of :attr:`Trajectory.table` (the BLOCKS order: state, quat,
+    reference, control, saturated, disturbance; each block in its log topic's field order).
+    Per-axis values that are arrays (a stack of runs) give a row of arrays."""
+    return (t, *obs.position, *obs.velocity, *obs.euler, *omega, *quat,
+            *ref.position, *ref.velocity, *ref.acceleration, ref.psi,
+            *out.wrench, *out.attitude_d, *out.sliding, *out.d_hat, *forces, *applied,
+            1.0 if saturated else 0.0, *dist)
 
 
 def write_rows(writer: Any, traj: Trajectory, start: int) -> int:
-    """Hand rows [start, traj.n) to the log writer; returns the new start."""
-    for k in range(start, traj.n):
-        t_ns = round(traj.state[k, 0] * 1e9)
-        writer.write_state(t_ns, traj.state[k])
-        writer.write_reference(t_ns, traj.reference[k])
-        writer.write_control(t_ns, traj.control[k], bool(traj.saturated[k]))
-        writer.write_disturbance(t_ns, traj.disturbance[k])
-        writer.write_tf(t_ns, traj.state[k, 1:4], traj.quat[k])
-    return traj.n
+    """Hand rows [start, traj.n) to the log writer (one block); returns the new start."""
+    end = traj.n
+    if end > start:
+        rows = slice(start, end)
+        t_ns = np.rint(traj.state[rows, 0] * 1e9)   # round(t * 1e9), as sim_time_to_ns
+        writer.write_periods(t_ns, traj.state[rows], traj.reference[rows], traj.control[rows],
+                             traj.saturated[rows] != 0.0, traj.disturbance[rows],
+                             traj.quat[rows])
+    return end

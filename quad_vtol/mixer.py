@@ -13,7 +13,11 @@ inverse is exact in closed form: M^-1 = M^T diag(1/4, 1/(4 l^2), 1/(4 l^2), 1/(4
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+
+from quad_vtol.control.elementwise import Value
 
 _SIGNS = np.array([
     [1.0, 1.0, 1.0, 1.0],
@@ -34,6 +38,28 @@ def inverse_allocation_matrix(arm: float, yaw_moment_coeff: float) -> np.ndarray
     return allocation_matrix(arm, yaw_moment_coeff).T * scale[None, :]
 
 
+def split(thrust: Value, tau_1: Value, tau_2: Value, tau_3: Value, arm: float,
+          yaw_moment_coeff: float) -> tuple[Value, Value, Value, Value]:
+    """Eq. 4 inverted, elementwise: (f1, f2, f3, f4) in N for (T, tau_1, tau_2, tau_3).
+
+    With a = T/4, b = tau_1/(4 l), c = tau_2/(4 l), d = tau_3/(4 c) (the rows of
+    M^-1 = M^T diag(1/4, 1/(4 l^2), 1/(4 l^2), 1/(4 c^2))):
+    f1 = a - b - c - d, f2 = a - b + c + d, f3 = a + b + c - d, f4 = a + b - c + d.
+    """
+    a = 0.25 * thrust
+    b = tau_1 / (4.0 * arm)
+    c = tau_2 / (4.0 * arm)
+    d = tau_3 / (4.0 * yaw_moment_coeff)
+    return a - b - c - d, a - b + c + d, a + b + c - d, a + b - c + d
+
+
+def combine(f1: Value, f2: Value, f3: Value, f4: Value, arm: float, yaw_moment_coeff: float
+            ) -> tuple[Value, Value, Value, Value]:
+    """Eq. 4 forward, elementwise: (T, tau_1, tau_2, tau_3) for rotor forces f1..f4 (N)."""
+    return (f1 + f2 + f3 + f4, arm * (-f1 - f2 + f3 + f4), arm * (-f1 + f2 + f3 - f4),
+            yaw_moment_coeff * (-f1 + f2 - f3 + f4))
+
+
 class Mixer:
     """Maps (T, tau) to rotor forces through eq. 4, respecting rotor limits if finite.
 
@@ -51,36 +77,40 @@ class Mixer:
 
     def __init__(self, arm: float, yaw_moment_coeff: float,
                  thrust_min: float = -np.inf, thrust_max: float = np.inf) -> None:
-        self.arm = arm
-        self.yaw_moment_coeff = yaw_moment_coeff
-        self.thrust_min = thrust_min
-        self.thrust_max = thrust_max
+        self.arm = float(arm)
+        self.yaw_moment_coeff = float(yaw_moment_coeff)
+        self.thrust_min = float(thrust_min)
+        self.thrust_max = float(thrust_max)
         self.limited = bool(np.isfinite(thrust_min) or np.isfinite(thrust_max))
         self.inverse = inverse_allocation_matrix(arm, yaw_moment_coeff)
 
-    def forces(self, wrench: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Rotor forces f (N, shape (4,)) for [T, tau_1, tau_2, tau_3]; and whether the
-        limits changed the request (saturated)."""
-        f = _apply(self.inverse, wrench)
+    def forces(self, wrench: Sequence[float]) -> tuple[tuple[float, float, float, float], bool]:
+        """Rotor forces (f1..f4, N) for (T, tau_1, tau_2, tau_3); and whether the limits
+        changed the request (saturated)."""
+        thrust, tau_1, tau_2, tau_3 = wrench
+        arm, c = self.arm, self.yaw_moment_coeff
+        f = split(thrust, tau_1, tau_2, tau_3, arm, c)
         if not self.limited:
             return f, False
         lo, hi = self.thrust_min, self.thrust_max
-        if np.all(f >= lo) and np.all(f <= hi):
+        if min(f) >= lo and max(f) <= hi:
             return f, False
-        thrust = min(max(wrench[0], 4.0 * lo), 4.0 * hi)
-        base = np.full(4, thrust / 4.0)
-        f_rp = self.inverse[:, 1:3] @ wrench[1:3]
-        lam = _largest_feasible_scale(base, f_rp, lo, hi)
-        base = base + lam * f_rp
-        f_yaw = self.inverse[:, 3] * wrench[3]
-        kappa = _largest_feasible_scale(base, f_yaw, lo, hi)
-        return np.clip(base + kappa * f_yaw, lo, hi), True
+        base = min(max(thrust, 4.0 * lo), 4.0 * hi) / 4.0
+        f_rp = split(0.0, tau_1, tau_2, 0.0, arm, c)
+        lam = _largest_feasible_scale((base,) * 4, f_rp, lo, hi)
+        with_rp = tuple(base + lam * df for df in f_rp)
+        f_yaw = split(0.0, 0.0, 0.0, tau_3, arm, c)
+        kappa = _largest_feasible_scale(with_rp, f_yaw, lo, hi)
+        f1, f2, f3, f4 = (min(max(b + kappa * df, lo), hi)
+                          for b, df in zip(with_rp, f_yaw, strict=True))
+        return (f1, f2, f3, f4), True
 
     def forces_batch(self, wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`forces` for a batch of requests, shape (n, 4): forces (n, 4) and the
         saturated flag per row. Rows inside the limits take the same arithmetic as
         :meth:`forces`; the (rare) saturated rows go through it one by one."""
-        f = _apply(self.inverse, wrench)
+        wrench = np.asarray(wrench, dtype=float)
+        f = np.stack(split(*wrench.T, self.arm, self.yaw_moment_coeff), axis=-1)
         saturated = np.zeros(len(wrench), dtype=bool)
         if self.limited:
             bad = np.any((f < self.thrust_min) | (f > self.thrust_max), axis=-1)
@@ -88,23 +118,18 @@ class Mixer:
                 f[i], saturated[i] = self.forces(wrench[i])
         return f, saturated
 
-    def wrench(self, forces: np.ndarray) -> np.ndarray:
+    def wrench(self, forces: Sequence[float]) -> np.ndarray:
         """Eq. 4 forward: [T, tau_1, tau_2, tau_3] for rotor forces f."""
-        return allocation_matrix(self.arm, self.yaw_moment_coeff) @ forces
+        return np.array(combine(*forces, self.arm, self.yaw_moment_coeff))
 
 
-def _apply(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """matrix @ v for v of shape (4,) or each row of (n, 4), summed column by column so that
-    one request and a batch of requests give bit-identical forces."""
-    out = matrix[:, 0] * vectors[..., 0:1]
-    for j in range(1, matrix.shape[1]):
-        out = out + matrix[:, j] * vectors[..., j:j + 1]
-    return out
-
-
-def _largest_feasible_scale(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
+def _largest_feasible_scale(base: Sequence[float], delta: Sequence[float], lo: float,
+                            hi: float) -> float:
     """Largest k in [0, 1] with lo <= base + k delta <= hi, for base already feasible."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(delta > 0, (hi - base) / delta, np.inf)
-        down = np.where(delta < 0, (lo - base) / delta, np.inf)
-    return float(np.clip(min(up.min(), down.min(), 1.0), 0.0, 1.0))
+    k = 1.0
+    for b, d in zip(base, delta, strict=True):
+        if d > 0.0:
+            k = min(k, (hi - b) / d)
+        elif d < 0.0:
+            k = min(k, (lo - b) / d)
+    return min(max(k, 0.0), 1.0)

@@ -6,14 +6,15 @@ vehicle stands. Each reference is a callable t -> ReferenceSample.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
 
-from quad_vtol.control.controller import ReferenceSample
+from quad_vtol.control.controller import Axes, ReferenceSample, axes
 from quad_vtol.params import ReferenceParams
 
-_ZERO = np.zeros(3)
+_ZERO = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,7 @@ class VtolProfile:
     The corners make z_d'' a Dirac impulse, which is dropped (z_d'' = 0 everywhere).
     """
 
-    origin: np.ndarray
+    origin: Axes
     climb_rate: float = 0.1
     height: float = 1.0
     hover_duration: float = 10.0
@@ -43,55 +44,57 @@ class VtolProfile:
             z, vz = self.height - self.climb_rate * (t - t_descend), -self.climb_rate
         else:
             z, vz = 0.0, 0.0
-        return ReferenceSample(position=self.origin + np.array([0.0, 0.0, max(z, 0.0)]),
-                               velocity=np.array([0.0, 0.0, vz]), acceleration=_ZERO,
-                               psi=self.psi)
+        x0, y0, z0 = self.origin
+        return ReferenceSample(position=(x0, y0, z0 + max(z, 0.0)), velocity=(0.0, 0.0, vz),
+                               acceleration=_ZERO, psi=self.psi)
 
 
 @dataclass(frozen=True)
 class Hover:
     """Hold a point (relative to the origin) at yaw psi."""
 
-    origin: np.ndarray
-    position: np.ndarray
+    origin: Axes
+    position: Axes
     psi: float = 0.0
 
     def __call__(self, t: float) -> ReferenceSample:
-        return ReferenceSample(position=self.origin + self.position, velocity=_ZERO,
-                               acceleration=_ZERO, psi=self.psi)
+        position = tuple(o + p for o, p in zip(self.origin, self.position, strict=True))
+        return ReferenceSample(position=position, velocity=_ZERO, acceleration=_ZERO,
+                               psi=self.psi)
 
 
 @dataclass(frozen=True)
 class Waypoints:
     """Piecewise waypoints (x, y, z, psi) in time: held (step) or ramped (linear)."""
 
-    origin: np.ndarray
-    times: np.ndarray
-    rows: np.ndarray
+    origin: Axes
+    times: tuple[float, ...]
+    rows: tuple[tuple[float, float, float, float], ...]
     interpolation: str = "step"
 
     def __call__(self, t: float) -> ReferenceSample:
-        i = int(np.searchsorted(self.times, t, side="right")) - 1
+        i = bisect.bisect_right(self.times, t) - 1
         i = min(max(i, 0), len(self.times) - 1)
-        row, rate = self.rows[i], np.zeros(4)
+        row, rate = self.rows[i], (0.0, 0.0, 0.0, 0.0)
         if self.interpolation == "linear" and i + 1 < len(self.times):
             span = self.times[i + 1] - self.times[i]
-            rate = (self.rows[i + 1] - self.rows[i]) / span
-            row = row + rate * (t - self.times[i])
-        return ReferenceSample(position=self.origin + row[:3], velocity=rate[:3],
-                               acceleration=_ZERO, psi=float(row[3]))
+            rate = tuple((b - a) / span for a, b in zip(row, self.rows[i + 1], strict=True))
+            row = tuple(a + v * (t - self.times[i]) for a, v in zip(row, rate, strict=True))
+        position = tuple(o + p for o, p in zip(self.origin, row[:3], strict=True))
+        return ReferenceSample(position=position, velocity=rate[:3], acceleration=_ZERO,
+                               psi=row[3])
 
 
 @dataclass(frozen=True)
 class AttitudeHold:
     """Case 1: constant desired attitude (phi, theta, psi) while holding the start altitude."""
 
-    origin: np.ndarray
-    attitude: np.ndarray
+    origin: Axes
+    attitude: Axes
 
     def __call__(self, t: float) -> ReferenceSample:
         return ReferenceSample(position=self.origin, velocity=_ZERO, acceleration=_ZERO,
-                               psi=float(self.attitude[2]), attitude=self.attitude)
+                               psi=self.attitude[2], attitude=self.attitude)
 
 
 Reference = VtolProfile | Hover | Waypoints | AttitudeHold
@@ -99,13 +102,14 @@ Reference = VtolProfile | Hover | Waypoints | AttitudeHold
 
 def make_reference(params: ReferenceParams, origin: np.ndarray) -> Reference:
     """The reference named by ``params.kind``, anchored at ``origin`` (world, m)."""
-    origin = np.asarray(origin, dtype=float)
+    origin = axes(origin)
     if params.kind == "vtol":
-        return VtolProfile(origin, params.climb_rate, params.hover_height,
-                           params.hover_duration, params.psi)
+        return VtolProfile(origin, float(params.climb_rate), float(params.hover_height),
+                           float(params.hover_duration), float(params.psi))
     if params.kind == "hover":
-        return Hover(origin, np.asarray(params.position, dtype=float), params.psi)
+        return Hover(origin, axes(params.position), float(params.psi))
     if params.kind == "waypoints":
-        return Waypoints(origin, np.asarray(params.times, dtype=float),
-                         np.asarray(params.waypoints, dtype=float), params.interpolation)
-    return AttitudeHold(origin, np.asarray(params.attitude, dtype=float))
+        rows = tuple(tuple(row) for row in np.asarray(params.waypoints, dtype=float).tolist())
+        return Waypoints(origin, tuple(float(t) for t in params.times), rows,
+                         params.interpolation)
+    return AttitudeHold(origin, axes(params.attitude))

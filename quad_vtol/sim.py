@@ -15,8 +15,7 @@ import numpy as np
 
 from quad_vtol.control.controller import Observation
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.kinematics import body_rates_to_euler_rates, euler_to_quat_wxyz
-from quad_vtol.kinematics import quat_wxyz_to_euler as _quat_to_euler
+from quad_vtol.kinematics import euler_rates, euler_to_quat_wxyz, quat_to_euler, rotate
 from quad_vtol.loop import (  # re-exported: the runner's public names live here too
     ClosedLoopRunner,
     Progress,
@@ -53,10 +52,14 @@ class MujocoRunner(ClosedLoopRunner):
         adr, vadr = self.handles.qpos_adr, self.handles.qvel_adr
         self._xfrc = self.data.xfrc_applied[self.handles.body]
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
-        self._pos, self._quat = self._qpos[adr:adr + 3], self._qpos[adr + 3:adr + 7]
-        self._vel, self._omega = self._qvel[vadr:vadr + 3], self._qvel[vadr + 3:vadr + 6]
-        self._ctrl, self._force = self.data.ctrl, self.data.actuator_force
-        self._rotors = self.handles.actuators
+        self._body_qpos = self._qpos[adr:adr + 7]      # position, quaternion (w, x, y, z)
+        self._body_qvel = self._qvel[vadr:vadr + 6]    # world velocity, body rates
+        rotors = list(self.handles.actuators)
+        if rotors == list(range(rotors[0], rotors[0] + len(rotors))):
+            rotors = slice(rotors[0], rotors[0] + len(rotors))   # a view, not a copy
+        self._ctrl = self.data.ctrl[rotors] if isinstance(rotors, slice) else None
+        self._force = self.data.actuator_force[rotors] if isinstance(rotors, slice) else None
+        self._rotors = rotors
         self.reset()
 
     # -------------------------------------------------------------- crossing points
@@ -74,27 +77,26 @@ class MujocoRunner(ClosedLoopRunner):
         mujoco.mj_forward(self.model, self.data)
         self._warnings0 = int(np.sum(self.data.warning.number))
 
-    def observe(self) -> tuple[Observation, np.ndarray, np.ndarray]:
-        """The controller's observation, the quaternion (w, x, y, z) and body rates (rad/s)."""
-        quat = self._quat.copy()
-        omega = self._omega.copy()
-        euler = _quat_to_euler(quat)
-        obs = Observation(position=self._pos.copy(), velocity=self._vel.copy(), euler=euler,
-                          euler_rate=body_rates_to_euler_rates(euler, omega))
-        return obs, quat, omega
+    def observe(self) -> tuple[Observation, tuple, tuple]:
+        """The controller's observation, the quaternion (w, x, y, z) and body rates (rad/s),
+        as Python floats."""
+        x, y, z, qw, qx, qy, qz = self._body_qpos.tolist()
+        vx, vy, vz, p, q, r = self._body_qvel.tolist()
+        phi, theta, psi = quat_to_euler(qw, qx, qy, qz)
+        obs = Observation(position=(x, y, z), velocity=(vx, vy, vz), euler=(phi, theta, psi),
+                          euler_rate=euler_rates(phi, theta, p, q, r))
+        return obs, (qw, qx, qy, qz), (p, q, r)
 
-    def apply_disturbance(self, t: float, quat: np.ndarray) -> np.ndarray:
+    def apply_disturbance(self, t: float) -> tuple[float, ...]:
         """Write force (world) and torque (body, rotated to world) into xfrc_applied, plus the
-        paper-model switches of [sim] when set. Returns the disturbance [F world, d body]."""
+        paper-model switches of [sim] when set. Returns the disturbance (F world, d body)."""
         force, torque_body = self.disturbance(t)
-        dist = np.empty(6)
-        dist[:3] = force
-        dist[3:] = torque_body
+        quat = tuple(self._body_qpos[3:7].tolist())
+        dist = (*force, *torque_body)
         if self._euler_drag:
-            torque_body = torque_body + self._euler_rate_drag(quat)
-        xfrc = self._xfrc
-        xfrc[:3] = force
-        mujoco.mju_rotVecQuat(xfrc[3:], torque_body, quat)  # body -> world
+            drag = self._euler_rate_drag(quat)
+            torque_body = tuple(a + b for a, b in zip(torque_body, drag, strict=True))
+        self._xfrc[:] = (*force, *rotate(quat, torque_body))  # torque body -> world
         if self._cancel_gyroscopic:
             vadr = self._h.qvel_adr
             omega = self.data.qvel[vadr + 3:vadr + 6]
@@ -102,28 +104,38 @@ class MujocoRunner(ClosedLoopRunner):
                                                                  self.vehicle.inertia * omega)
         return dist
 
-    def _euler_rate_drag(self, quat: np.ndarray) -> np.ndarray:
+    def _euler_rate_drag(self, quat: tuple) -> tuple[float, float, float]:
         """Eq. 2's drag -D eta' on the Euler rates, as a body torque (N m)."""
-        vadr = self._h.qvel_adr
-        euler = _quat_to_euler(quat)
-        rates = body_rates_to_euler_rates(euler, self.data.qvel[vadr + 3:vadr + 6])
-        return -self.vehicle.angular_damping * rates
+        phi, theta, _ = quat_to_euler(*quat)
+        p, q, r = self._body_qvel[3:6].tolist()
+        rates = euler_rates(phi, theta, p, q, r)
+        damping = self.vehicle.angular_damping.tolist()
+        return tuple(-d * rate for d, rate in zip(damping, rates, strict=True))
 
-    def actuate(self, forces: np.ndarray) -> None:
+    def actuate(self, forces: tuple) -> None:
         """Rotor force commands (N) into ctrl; MuJoCo applies limits and motor lag."""
-        self._ctrl[self._rotors] = forces
+        if self._ctrl is not None:
+            self._ctrl[:] = forces
+        else:
+            self.data.ctrl[self._rotors] = forces
 
-    def hold_and_step(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def applied_forces(self) -> tuple:
+        """The rotor forces MuJoCo applies now (N), after limits and lag."""
+        if self._force is not None:
+            return tuple(self._force.tolist())
+        return tuple(self.data.actuator_force[self._rotors].tolist())
+
+    def hold_and_step(self, forces: tuple) -> tuple[tuple, tuple]:
         """Hold rotor commands ``forces`` (N) for one control period of physics steps, with
         the disturbance rewritten before each step. Returns the rotor forces MuJoCo applied
-        (N, first step) and the disturbance [force world N, torque body N m] at the start."""
+        (N, first step) and the disturbance (force world N, torque body N m) at the start."""
         data, model = self.data, self.model
         self.actuate(forces)
-        dist = self.apply_disturbance(data.time, self._quat)
+        dist = self.apply_disturbance(data.time)
         mujoco.mj_step(model, data)
-        applied = self._force[self._rotors]
+        applied = self.applied_forces()
         for _ in range(self.substeps - 1):
-            self.apply_disturbance(data.time, self._quat)
+            self.apply_disturbance(data.time)
             mujoco.mj_step(model, data)
         return applied, dist
 
@@ -134,7 +146,8 @@ class MujocoRunner(ClosedLoopRunner):
         ground."""
         data = self.data
         t = data.time
-        if not math.isfinite(float(self._qpos.sum() + self._qvel.sum())):
+        qpos = self._body_qpos.tolist()
+        if not math.isfinite(sum(qpos) + sum(self._body_qvel.tolist())):
             raise SimulationDivergedError("non-finite state", t)
         reset = t < (k + 0.5) * self.period  # MuJoCo reset the data (and its clock)
         if reset or k % WARNING_CHECK_EVERY == 0:
@@ -144,10 +157,9 @@ class MujocoRunner(ClosedLoopRunner):
                          if w.number > 0]
                 raise SimulationDivergedError(f"MuJoCo warning {', '.join(kinds)}",
                                               (k + 1) * self.period if reset else t)
-        self.check_pose(self._quat)
-        if self._pos[2] < -GROUND_PENETRATION_LIMIT:
-            raise SimulationDivergedError(
-                f"fell through the ground (z = {self._pos[2]:.3f} m)", t)
+        self.check_pose(qpos[3:7])
+        if qpos[2] < -GROUND_PENETRATION_LIMIT:
+            raise SimulationDivergedError(f"fell through the ground (z = {qpos[2]:.3f} m)", t)
 
 
 def initial_com_position(model: mujoco.MjModel, handles: Handles, scenario: Scenario

@@ -1,4 +1,4 @@
-"""Batched sweeps: one base scenario, many members that differ in a few keys.
+"""Sweeps: one base scenario, many members that differ in a few keys.
 
 A sweep file (TOML, format in ``docs/sweeps.md``) names a base scenario, the keys to vary and
 how, a run count and a seed. :func:`load_sweep` parses and validates it into a
@@ -433,54 +433,7 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
 
 
 #: Executors by name; each is ``execute(tasks, base_path, workers, log_dir, progress)``.
-#: Members flown together by the batch executor (memory: each member keeps its rows, about
-#: 13 MB per 30 s at 1 kHz).
-BATCH_SIZE = 32
-
-
-def execute_batch(tasks: Sequence[Task], base_path: Path, workers: int,
-                  log_dir: Path | None, progress: Progress | None) -> list[dict[str, Any]]:
-    """Fly compatible members together (quad_vtol.batch: one controller call per control
-    period for the whole batch, physics on ``workers`` threads). Members with per-run logs go
-    through :func:`execute_local`."""
-    from quad_vtol.batch import BatchRunner, group_key
-
-    if log_dir is not None:
-        return execute_local(tasks, base_path, workers, log_dir, progress)
-    rows: list[dict[str, Any]] = []
-
-    def done(row: dict[str, Any]) -> None:
-        rows.append(row)
-        if progress is not None:
-            progress(row)
-
-    groups: dict[tuple, list[tuple[Task, Any]]] = {}
-    for task in tasks:
-        try:
-            scenario = load_scenario(base_path, task.overrides)
-        except Exception as exc:
-            done(error_row(task, f"{type(exc).__name__}: {exc}"))
-            continue
-        groups.setdefault(group_key(scenario), []).append((task, scenario))
-    for members in groups.values():
-        for start in range(0, len(members), BATCH_SIZE):
-            chunk = members[start:start + BATCH_SIZE]
-            try:
-                runner = BatchRunner([scenario for _, scenario in chunk], threads=workers)
-                results = runner.run()
-            except Exception:  # the batch failed as a whole: fly its members one by one
-                for task, _ in chunk:
-                    done(run_task(base_path, task))
-                continue
-            for (task, _), result, member in zip(chunk, results, runner.runners, strict=True):
-                done({"index": task.index, "seed": task.seed, **task.values,
-                      "status": result.status, "reason": result.reason,
-                      "physics_steps": result.trajectory.n * member.substeps, **result.metrics})
-    return rows
-
-
-EXECUTORS: dict[str, Executor] = {"local": execute_local, "dask": execute_dask,
-                                  "batch": execute_batch}
+EXECUTORS: dict[str, Executor] = {"local": execute_local, "dask": execute_dask}
 
 
 # ----------------------------------------------------------------------------- the sweep
@@ -505,7 +458,7 @@ def prepare_out_dir(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
+def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "local",
               workers: int | None = None, logs: bool = False, force: bool = False,
               scheduler: str | None = None, progress: Progress | None = None,
               plots: bool = True) -> SweepResult:

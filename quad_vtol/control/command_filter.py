@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from quad_vtol.control.elementwise import Value
+
 
 def expm(a: np.ndarray) -> np.ndarray:
     """Matrix exponential by scaling and squaring with a Taylor series (small matrices)."""
@@ -32,7 +34,8 @@ def expm(a: np.ndarray) -> np.ndarray:
 
 
 class CommandFilter:
-    """Second-order command filter for n channels, stepped once per control period."""
+    """Second-order command filter, stepped once per control period; its methods are
+    elementwise over channels (floats or arrays)."""
 
     def __init__(self, frequency: float, damping: float, period: float) -> None:
         """frequency: natural frequency w, rad/s; damping: zeta; period: h, s."""
@@ -46,25 +49,24 @@ class CommandFilter:
         phi = expm(augmented)
         self.a_d = phi[:2, :2]
         self.b_d = phi[:2, 2]
+        # as Python floats: the per-period update is float arithmetic in a single run
+        (self._a00, self._a01), (self._a10, self._a11) = self.a_d.tolist()
+        self._b0, self._b1 = self.b_d.tolist()
+        self._w2 = float(frequency**2)
+        self._2zw = float(2.0 * damping * frequency)
 
-    def reset(self, command: np.ndarray) -> np.ndarray:
-        """Filter state at rest on ``command``: shape (..., n, 2) holding (y, y')."""
-        return np.stack([command, np.zeros_like(command)], axis=-1)
+    def reset(self, command: Value) -> tuple[Value, Value]:
+        """Filter state (y, y') at rest on ``command``."""
+        return command, command * 0.0
 
-    def outputs(self, state: np.ndarray, command: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(y, y', y'') of the current state, with y'' from the filter ODE at input ``command``."""
-        y, dy = state[..., 0], state[..., 1]
-        ddy = self.frequency**2 * (command - y) - 2.0 * self.damping * self.frequency * dy
+    def outputs(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value, Value]:
+        """(y, y', y'') of the state (y, y'), with y'' from the filter ODE at input ``command``.
+
+        Elementwise: each argument is one channel's value (float) or an array of channels."""
+        ddy = self._w2 * (command - y) - self._2zw * dy
         return y, dy, ddy
 
-    def advance(self, state: np.ndarray, command: np.ndarray) -> np.ndarray:
-        """State after one period with ``command`` held (exact for the ZOH input).
-
-        Written out elementwise (not as a matrix product) so that one run and a batch of
-        runs get bit-identical results."""
-        (a00, a01), (a10, a11) = self.a_d
-        b0, b1 = self.b_d
-        y, dy = state[..., 0], state[..., 1]
-        return np.stack([a00 * y + a01 * dy + b0 * command,
-                         a10 * y + a11 * dy + b1 * command], axis=-1)
+    def advance(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value]:
+        """State (y, y') after one period with ``command`` held (exact for the ZOH input)."""
+        return (self._a00 * y + self._a01 * dy + self._b0 * command,
+                self._a10 * y + self._a11 * dy + self._b1 * command)

@@ -14,7 +14,20 @@ import numpy as np
 from quad_vtol.control import backstepping as bs
 from quad_vtol.control import intsm
 from quad_vtol.control.command_filter import CommandFilter
+from quad_vtol.control.elementwise import Value
 from quad_vtol.params import ControllerParams
+
+#: Three per-axis values, (x, y, z) or (phi, theta, psi): floats in a single run, arrays
+#: (one entry per run) in a stack of runs.
+Axes = tuple[Value, Value, Value]
+
+_NO_ESTIMATE = (0.0, 0.0, 0.0)
+
+
+def axes(values: object) -> Axes:
+    """Three per-axis Python floats from any length-3 sequence or array."""
+    x, y, z = np.asarray(values, dtype=float).tolist()
+    return x, y, z
 
 
 class Observation(NamedTuple):
@@ -23,10 +36,10 @@ class Observation(NamedTuple):
     position: m; velocity: m/s; euler: (phi, theta, psi), rad; euler_rate: d(euler)/dt, rad/s.
     """
 
-    position: np.ndarray
-    velocity: np.ndarray
-    euler: np.ndarray
-    euler_rate: np.ndarray
+    position: Axes
+    velocity: Axes
+    euler: Axes
+    euler_rate: Axes
 
 
 class ReferenceSample(NamedTuple):
@@ -36,49 +49,53 @@ class ReferenceSample(NamedTuple):
     on z alone and (phi_d, theta_d, psi_d) come from here.
     """
 
-    position: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
+    position: Axes
+    velocity: Axes
+    acceleration: Axes
     psi: float
-    attitude: np.ndarray | None = None
+    attitude: Axes | None = None
 
 
 class ControllerState(NamedTuple):
-    """filter: (3, 2) command-filter state (angle, rate) per axis; d_hat: eq. 32 estimate, N m."""
+    """filter: the command filter's (angle, rate) per axis, rad, rad/s; d_hat: eq. 32
+    estimate per axis, N m."""
 
-    filter: np.ndarray
-    d_hat: np.ndarray
+    filter: tuple[tuple[Value, Value], tuple[Value, Value], tuple[Value, Value]]
+    d_hat: Axes
 
 
 class ControlOutput(NamedTuple):
     """One control period's command and the internals worth logging.
 
-    wrench: [T, tau_1, tau_2, tau_3], the input of the eq. 4 mixer (N, N m, body frame);
+    wrench: (T, tau_1, tau_2, tau_3), the input of the eq. 4 mixer (N, N m, body frame);
     attitude_d: filtered desired angles, rad; sliding: s of eq. 24; d_hat: estimate used,
-    N m; xi1, xi2: eq. 6-7; gamma3: Gamma_3 of eq. 21.
+    N m; xi1, xi2: eq. 6-7; gamma3: Gamma_3 of eq. 21 (all per axis).
     """
 
-    wrench: np.ndarray
-    attitude_d: np.ndarray
-    sliding: np.ndarray
-    d_hat: np.ndarray
-    xi1: np.ndarray
-    xi2: np.ndarray
-    gamma3: np.ndarray
+    wrench: tuple[Value, Value, Value, Value]
+    attitude_d: Axes
+    sliding: Axes
+    d_hat: Axes
+    xi1: Axes
+    xi2: Axes
+    gamma3: Axes
 
     @property
-    def thrust(self) -> np.ndarray:
+    def thrust(self) -> Value:
         """Collective thrust T, N."""
-        return self.wrench[..., 0]
+        return self.wrench[0]
 
     @property
-    def torque(self) -> np.ndarray:
+    def torque(self) -> Axes:
         """(tau_1, tau_2, tau_3), body frame, N m."""
-        return self.wrench[..., 1:]
+        return self.wrench[1:]
 
 
 class PaperController:
     """Backstepping + INTSM + estimator with the scenario's gains and the vehicle's model.
+
+    The laws run axis by axis on Python floats (see :mod:`.elementwise`); gains and vehicle
+    values are kept as per-axis tuples.
 
     Args:
         params: the scenario's [controller] table (Table II and the open settings).
@@ -91,70 +108,76 @@ class PaperController:
                  gravity: float) -> None:
         self.params = params
         self.period = 1.0 / params.rate
-        self.mass = mass
-        self.gravity = gravity
-        self.inertia = np.asarray(inertia, dtype=float)
-        self.angular_damping = np.asarray(angular_damping, dtype=float)
-        self.drag_per_mass = np.asarray(translational_drag, dtype=float) / mass
-        self.k1 = np.asarray(params.k1)
-        self.k2 = np.asarray(params.k2)
-        self.alpha = np.asarray(params.alpha)
-        self.r = np.asarray(params.r)
-        self.beta = np.asarray(params.beta)
+        self.mass = float(mass)
+        self.gravity = float(gravity)
+        self.inertia = axes(inertia)
+        self.angular_damping = axes(angular_damping)
+        self.drag_per_mass = axes(np.asarray(translational_drag, dtype=float) / mass)
+        self.gravity_up = (0.0, 0.0, self.gravity)  # g e_z, per axis
+        self.k1 = axes(np.broadcast_to(params.k1, 3))
+        self.k2 = axes(np.broadcast_to(params.k2, 3))
+        self.alpha = axes(np.broadcast_to(params.alpha, 3))
+        self.r = axes(np.broadcast_to(params.r, 3))
+        self.beta = axes(np.broadcast_to(params.beta, 3))
         self.p_over_q = params.p / params.q
-        self.ks = np.asarray(params.ks)
-        self.width = np.asarray(params.boundary_layer)
-        self.gain = np.asarray(params.adaptation_gain)
+        self.ks = axes(np.broadcast_to(params.ks, 3))
+        self.width = axes(np.broadcast_to(params.boundary_layer, 3))
+        self.gain = axes(np.broadcast_to(params.adaptation_gain, 3))
         self.filter = CommandFilter(params.filter_frequency, params.filter_damping, self.period)
-        self._no_estimate = np.zeros(3)
+        self._attitude_only = params.position_loop == "z"
 
     def attitude_command(self, obs: Observation, ref: ReferenceSample
-                         ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """Outer loop: thrust (N), desired (phi, theta, psi) (rad), xi_1, xi_2 (arrays; a
-        leading batch dimension, if the controller is stacked, runs through)."""
-        xi1, xi2 = bs.tracking_errors(obs.position, obs.velocity, ref.position, ref.velocity,
-                                      self.k1)
-        u = bs.virtual_control(obs.velocity, ref.acceleration, xi1, xi2, self.k1, self.k2,
-                               self.drag_per_mass, self.gravity)
-        if ref.attitude is not None or self.params.position_loop == "z":
-            attitude = ref.attitude if ref.attitude is not None else np.array([0.0, 0.0, ref.psi])
-            thrust = bs.altitude_thrust(u[..., 2], obs.euler[..., 0], obs.euler[..., 1],
-                                        self.mass)
-            return thrust, np.broadcast_to(attitude, u.shape).astype(float), xi1, xi2
-        thrust, phi_d, theta_d = bs.thrust_and_attitude(u, ref.psi, self.mass)
-        attitude = np.empty(u.shape)
-        attitude[..., 0], attitude[..., 1], attitude[..., 2] = phi_d, theta_d, ref.psi
-        return thrust, attitude, xi1, xi2
+                         ) -> tuple[Value, Axes, Axes, Axes]:
+        """Outer loop: thrust (N), desired (phi, theta, psi) (rad), xi_1, xi_2."""
+        xi1, xi2, u = [], [], []
+        for p, v, p_d, v_d, a_d, k1, k2, drag, g in zip(
+                obs.position, obs.velocity, ref.position, ref.velocity, ref.acceleration,
+                self.k1, self.k2, self.drag_per_mass, self.gravity_up, strict=True):
+            e1, e2 = bs.tracking_errors(p, v, p_d, v_d, k1)                  # eq. 6-7
+            u.append(bs.virtual_control(v, a_d, e1, e2, k1, k2, drag, g))   # eq. 10
+            xi1.append(e1)
+            xi2.append(e2)
+        if ref.attitude is not None or self._attitude_only:
+            attitude = ref.attitude if ref.attitude is not None else (0.0, 0.0, ref.psi)
+            thrust = bs.altitude_thrust(u[2], obs.euler[0], obs.euler[1], self.mass)
+            return thrust, tuple(attitude), tuple(xi1), tuple(xi2)
+        thrust, phi_d, theta_d = bs.thrust_and_attitude(u[0], u[1], u[2], ref.psi, self.mass)
+        return thrust, (phi_d, theta_d, ref.psi), tuple(xi1), tuple(xi2)
 
     def initial_state(self, obs: Observation, ref: ReferenceSample) -> ControllerState:
-        """Filter at rest on the first command; D_hat = 0."""
-        _, attitude, _, _ = self.attitude_command(obs, ref)
-        attitude = attitude.copy()
-        attitude[..., 2] = obs.euler[..., 2] + intsm.wrap_angle(attitude[..., 2]
-                                                                - obs.euler[..., 2])
-        return ControllerState(filter=self.filter.reset(attitude),
-                               d_hat=np.zeros_like(attitude))
+        """Filter at rest on the first command (its yaw unwrapped next to the current yaw);
+        D_hat = 0."""
+        _, (phi_d, theta_d, psi_d), _, _ = self.attitude_command(obs, ref)
+        psi_d = obs.euler[2] + intsm.wrap_angle(psi_d - obs.euler[2])
+        attitude = (phi_d, theta_d, psi_d)
+        return ControllerState(filter=tuple(self.filter.reset(a) for a in attitude),
+                               d_hat=tuple(a * 0.0 for a in attitude))
 
     def step(self, t: float, state: ControllerState, obs: Observation, ref: ReferenceSample
              ) -> tuple[ControlOutput, ControllerState]:
         """One control period at time t (s): command to hold, and the next state."""
-        thrust, attitude_cmd, xi1, xi2 = self.attitude_command(obs, ref)
-        angle_d, rate_d, accel_d = self.filter.outputs(state.filter, attitude_cmd)
-        e1 = intsm.wrap_angle(obs.euler - angle_d)                       # eq. 22
-        e2 = obs.euler_rate - rate_d                                     # eq. 23
-        s, g1, g2, g3 = intsm.sliding_terms(e1, e2, self.alpha, self.r, self.beta,
-                                            self.p_over_q)
-        switching = intsm.switching_term(s, self.ks, self.params.switching, self.width)
+        thrust, command, xi1, xi2 = self.attitude_command(obs, ref)
         estimating = self.params.estimator and t >= self.params.estimator_start - 1e-12
-        d_hat = state.d_hat if estimating else self._no_estimate
-        wrench = np.empty((*np.shape(thrust), 4))
-        wrench[..., 0] = thrust
-        wrench[..., 1:] = intsm.torque(obs.euler_rate, accel_d, g1, g2, switching, d_hat,
-                                  self.inertia, self.angular_damping)
-        next_d_hat = (d_hat + self.period * intsm.estimator_rate(s, g3, self.gain)
-                      if estimating else d_hat)
-        out = ControlOutput(wrench=wrench, attitude_d=angle_d, sliding=s, d_hat=d_hat,
-                            xi1=xi1, xi2=xi2, gamma3=g3)
-        next_state = ControllerState(filter=self.filter.advance(state.filter, attitude_cmd),
-                                     d_hat=next_d_hat)
-        return out, next_state
+        d_used = state.d_hat if estimating else _NO_ESTIMATE
+        law, p_over_q, period, flt = self.params.switching, self.p_over_q, self.period, self.filter
+        torque, angle_d, sliding, gamma3, filters, d_next = [], [], [], [], [], []
+        for (y, dy), cmd, angle, rate, d_hat, alpha, r, beta, ks, width, gain, inertia, damping \
+                in zip(state.filter, command, obs.euler, obs.euler_rate, d_used, self.alpha,
+                       self.r, self.beta, self.ks, self.width, self.gain, self.inertia,
+                       self.angular_damping, strict=True):
+            y, dy, ddy = flt.outputs(y, dy, cmd)           # desired angle and its derivatives
+            e1 = intsm.wrap_angle(angle - y)               # eq. 22
+            e2 = rate - dy                                 # eq. 23
+            s, g1, g2, g3 = intsm.sliding_terms(e1, e2, alpha, r, beta, p_over_q)
+            switching = intsm.switching_term(s, ks, law, width)
+            torque.append(intsm.torque(rate, ddy, g1, g2, switching, d_hat, inertia, damping))
+            d_next.append(d_hat + period * intsm.estimator_rate(s, g3, gain)
+                          if estimating else d_hat)
+            filters.append(flt.advance(y, dy, cmd))
+            angle_d.append(y)
+            sliding.append(s)
+            gamma3.append(g3)
+        out = ControlOutput(wrench=(thrust, *torque), attitude_d=tuple(angle_d),
+                            sliding=tuple(sliding), d_hat=d_used, xi1=xi1, xi2=xi2,
+                            gamma3=tuple(gamma3))
+        return out, ControllerState(filter=tuple(filters), d_hat=tuple(d_next))

@@ -77,9 +77,9 @@ class QuadrotorPhysics(engine.Physics):
         ``legacy_step`` (dm_control's default) an ``mj_step1`` follows so that derived
         quantities (body poses, contacts) match qpos/qvel; it changes no state."""
         plant = self.plant
-        model, data, adr = plant.model, plant.data, plant.handles.qpos_adr
+        model, data = plant.model, plant.data
         for _ in range(nstep):
-            plant.apply_disturbance(data.time, data.qpos[adr + 3:adr + 7])
+            plant.apply_disturbance(data.time)
             mujoco.mj_step(model, data)
         if self.legacy_step:
             mujoco.mj_step1(model, data)

@@ -13,9 +13,9 @@ import dm_env
 import numpy as np
 from dm_control.rl import control
 
-from quad_vtol.control.controller import ControllerState, ControlOutput, Observation
+from quad_vtol.control.controller import ControllerState, ControlOutput, Observation, axes
 from quad_vtol.errors import ScenarioError
-from quad_vtol.kinematics import body_rates_to_euler_rates, quat_wxyz_to_euler
+from quad_vtol.kinematics import euler_rates, quat_to_euler
 from quad_vtol.mixer import Mixer
 from quad_vtol.sim import make_controller
 
@@ -23,11 +23,18 @@ from quad_vtol.sim import make_controller
 def controller_observation(observation: dict[str, np.ndarray]) -> tuple[float, Observation]:
     """Time (s) and the controller's Observation (world position/velocity, ZYX Euler angles
     and their rates) from an environment observation, as ``MujocoRunner.observe``."""
-    euler = quat_wxyz_to_euler(observation["attitude_wxyz"])
-    obs = Observation(position=observation["position"], velocity=observation["velocity"],
-                      euler=euler,
-                      euler_rate=body_rates_to_euler_rates(euler, observation["body_rates"]))
+    phi, theta, psi = quat_to_euler(*axes4(observation["attitude_wxyz"]))
+    p, q, r = axes(observation["body_rates"])
+    obs = Observation(position=axes(observation["position"]),
+                      velocity=axes(observation["velocity"]), euler=(phi, theta, psi),
+                      euler_rate=euler_rates(phi, theta, p, q, r))
     return float(observation["time"][0]), obs
+
+
+def axes4(values: np.ndarray) -> tuple[float, float, float, float]:
+    """Four Python floats (a quaternion w, x, y, z) from an array."""
+    w, x, y, z = np.asarray(values, dtype=float).tolist()
+    return w, x, y, z
 
 
 class PaperController:
@@ -70,6 +77,6 @@ class PaperController:
             self._state = self.controller.initial_state(obs, ref)
         self.output, self._state = self.controller.step(t, self._state, obs, ref)
         if self.env.task.action_kind == "wrench":
-            return self.output.wrench
+            return np.array(self.output.wrench)
         forces, _ = self.mixer.forces(self.output.wrench)
-        return forces
+        return np.array(forces)

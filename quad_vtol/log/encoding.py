@@ -205,3 +205,73 @@ def encode_summary(summary: Mapping[str, Any]) -> bytes:
         normalize_summary(summary), sort_keys=True, separators=(",", ":"),
         allow_nan=False, ensure_ascii=False,
     ).encode()
+
+
+_STRUCT_TO_DTYPE = {"B": "u1", "H": "<u2", "d": "<f8", "?": "u1"}
+
+
+class FlatRecordBlock:
+    """Many flat messages of several topics per row, encoded at once with numpy.
+
+    Each row of the block holds, for every topic in ``specs`` order, one complete MCAP
+    Message record (header + the :class:`FlatEncoder` bytes of the message), so one
+    ``tobytes()`` of a filled block is the records of ``rows`` periods, interleaved by
+    period. The bytes equal :func:`quad_vtol.log.container.message_record` of
+    :meth:`FlatEncoder.encode` for every message (a test checks it).
+
+    :param specs: The topics of a row, in record order.
+    :param channel_ids: Their MCAP channel ids.
+    """
+
+    def __init__(self, specs: Sequence[FlatMessageSpec], channel_ids: Sequence[int]) -> None:
+        from .container import MESSAGE_FIXED_LENGTH  # the record header layout
+
+        fields: list[tuple[str, str]] = []
+        self._constants: list[tuple[str, int]] = []
+        self._values: list[list[str]] = []
+        self._flags: list[list[str]] = []
+        self._times: list[tuple[str, str]] = []
+        self.offsets: list[int] = []   # record start of each topic within a row, bytes
+        size = 0
+        for i, (spec, channel_id) in enumerate(zip(specs, channel_ids, strict=True)):
+            encoder = FlatEncoder(spec)
+            self.offsets.append(size)
+            p = f"m{i}_"
+            fields += [(p + "op", "u1"), (p + "len", "<u8"), (p + "ch", "<u2"),
+                       (p + "seq", "<u4"), (p + "log", "<u8"), (p + "pub", "<u8")]
+            self._constants += [(p + "op", 0x05), (p + "len", MESSAGE_FIXED_LENGTH + encoder.size),
+                                (p + "ch", channel_id), (p + "seq", 0)]
+            self._times.append((p + "log", p + "pub"))
+            codes = encoder.struct_format.lstrip("<")
+            values, flags = [], []
+            for j, (tag_code, value_code, tag) in enumerate(
+                    zip(codes[0::2], codes[1::2], encoder.tags, strict=True)):
+                fields += [(f"{p}t{j}", _STRUCT_TO_DTYPE[tag_code]),
+                           (f"{p}v{j}", _STRUCT_TO_DTYPE[value_code])]
+                self._constants.append((f"{p}t{j}", tag))
+                (flags if value_code == "?" else values).append(f"{p}v{j}")
+            self._values.append(values)
+            self._flags.append(flags)
+            size += MESSAGE_FIXED_LENGTH + 9 + encoder.size
+        self.dtype = np.dtype(fields)
+        #: Bytes of one row (all topics' records of one period).
+        self.row_size = self.dtype.itemsize
+        if self.row_size != size:
+            raise AssertionError("record layout mismatch")  # packed dtype: no padding
+
+    def encode(self, t_ns: np.ndarray, columns: Sequence[np.ndarray],
+               flags: Sequence[np.ndarray | None]) -> bytes:
+        """Records of len(t_ns) rows: ``columns[i]`` (rows, n_doubles) and ``flags[i]``
+        (rows, n_bools) or None are topic i's values; t_ns (uint64, ns) every timestamp."""
+        block = np.empty(len(t_ns), self.dtype)
+        for name, value in self._constants:
+            block[name] = value
+        for (log, pub), names, bools, values, flag_values in zip(
+                self._times, self._values, self._flags, columns, flags, strict=True):
+            block[log] = t_ns
+            block[pub] = t_ns
+            for j, name in enumerate(names):
+                block[name] = values[:, j]
+            for j, name in enumerate(bools):
+                block[name] = flag_values[:, j]
+        return block.tobytes()

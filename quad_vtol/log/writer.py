@@ -32,9 +32,10 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, Literal
 
-from mcap.writer import CompressionType, Writer
+import numpy as np
 
-from .encoding import FlatEncoder, encode_frame_transform, encode_summary
+from .container import McapContainer, message_record
+from .encoding import FlatEncoder, FlatRecordBlock, encode_frame_transform, encode_summary
 from .errors import LogError
 from .schemas import (
     CONTROL_TOPIC,
@@ -59,16 +60,11 @@ DEFAULT_CHUNK_SIZE = 128 * 1024
 _MAX_NS = 2**64 - 1
 #: The wall clock is read once every this many messages.
 FLUSH_CHECK_EVERY = 64
-#: ``mcap.writer.Writer.flush`` (recent mcap releases) closes the chunk in progress;
-#: without it a flush can only push the chunks already closed.
-_WRITER_CLOSES_CHUNKS = hasattr(Writer, "flush")
 
 Compression = Literal["zstd", "lz4", "none"]
-_COMPRESSION = {
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-    "none": CompressionType.NONE,
-}
+_COMPRESSION = ("zstd", "lz4", "none")
+#: The flat topics of one period, in record order within the period.
+_PERIOD_TOPICS = (STATE_TOPIC, REFERENCE_TOPIC, CONTROL_TOPIC, DISTURBANCE_TOPIC)
 
 
 def sim_time_to_ns(sim_time: float) -> int:
@@ -115,6 +111,13 @@ def _check_metadata(metadata: Mapping[str, str]) -> dict[str, str]:
     return out
 
 
+def _join_u64(parts: list) -> np.ndarray:
+    """Ints and uint64 arrays, in order, as one uint64 array."""
+    if all(isinstance(p, int) for p in parts):
+        return np.asarray(parts, dtype=np.uint64)
+    return np.concatenate([np.atleast_1d(np.asarray(p, dtype=np.uint64)) for p in parts])
+
+
 class RunLogWriter:
     """Write one simulation run to an MCAP file.
 
@@ -152,12 +155,13 @@ class RunLogWriter:
         self._count = 0
         self._next_check = FLUSH_CHECK_EVERY
         self._file = _open_output(self.path)
+        self._pending: list[bytes] = []
+        self._pending_size = 0
+        self._pending_index: dict[int, tuple[list, list]] = {}
         try:
-            self._mcap = Writer(
-                self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression]
-            )
-            self._mcap.start()
+            self._mcap = McapContainer(self._file, compression)
             self._mcap.add_metadata(SCENARIO_METADATA_NAME, meta)
+            self._chunk_size = index(chunk_size)
             self._encoders = {t: FlatEncoder(s) for t, s in FLAT_SPECS.items()}
             self._channels = {
                 t: self._register(t, s.schema_name, "protobuf", flat_schema_data(t))
@@ -171,6 +175,8 @@ class RunLogWriter:
                 SUMMARY_TOPIC, SUMMARY_SCHEMA_NAME, "json", summary_schema_data(),
                 schema_encoding="jsonschema",
             )
+            self._block = FlatRecordBlock([FLAT_SPECS[t] for t in _PERIOD_TOPICS],
+                                          [self._channels[t] for t in _PERIOD_TOPICS])
             self._file.flush()
         except OSError as exc:
             self._discard()
@@ -193,10 +199,9 @@ class RunLogWriter:
         self, topic: str, schema_name: str, message_encoding: str, schema: bytes,
         *, schema_encoding: str | None = None,
     ) -> int:
-        schema_id = self._mcap.register_schema(
-            schema_name, schema_encoding or message_encoding, schema
-        )
-        return self._mcap.register_channel(topic, message_encoding, schema_id)
+        schema_id = self._mcap.add_schema(schema_name, schema_encoding or message_encoding,
+                                          schema)
+        return self._mcap.add_channel(topic, message_encoding, schema_id)
 
     def _discard(self) -> None:
         """Close and delete the partial file (the writer could not even start)."""
@@ -210,25 +215,95 @@ class RunLogWriter:
 
     # -- hot path -----------------------------------------------------------
 
-    def _add(self, channel_id: int, t_ns: int, data: bytes) -> None:
+    def _check_open(self) -> None:
         if self._finished:
             raise LogError(f"run log {str(self.path)!r} is already finished")
-        t_ns = index(t_ns)  # validate before mcap mutates its chunk state
+
+    def _index(self, channel_id: int) -> tuple[list, list]:
+        entry = self._pending_index.get(channel_id)
+        if entry is None:
+            entry = self._pending_index[channel_id] = ([], [])
+        return entry
+
+    def _add(self, channel_id: int, t_ns: int, data: bytes) -> None:
+        """Queue one message for the chunk in progress."""
+        self._check_open()
+        t_ns = index(t_ns)  # validate before anything is queued
         if t_ns < 0 or t_ns > _MAX_NS:
             raise ValueError(f"t_ns must be in [0, 2**64), got {t_ns}")
-        try:
-            self._mcap.add_message(channel_id, t_ns, data, t_ns)
-        except OSError as exc:
-            raise self._error("write", exc) from exc
-        if t_ns > self._last_t_ns:
-            self._last_t_ns = t_ns
-        self._count += 1
+        record = message_record(channel_id, t_ns, data)
+        times, offsets = self._index(channel_id)
+        times.append(t_ns)
+        offsets.append(self._pending_size)
+        self._queued(record, t_ns, 1)
+
+    def _queued(self, records: bytes, last_t_ns: int, messages: int) -> None:
+        """Bookkeeping after records joined the chunk in progress: close it when full, and
+        flush when the wall-clock interval has passed."""
+        self._pending.append(records)
+        self._pending_size += len(records)
+        if last_t_ns > self._last_t_ns:
+            self._last_t_ns = last_t_ns
+        self._count += messages
+        if self._pending_size >= self._chunk_size:
+            self._close_chunk()
         if self._count >= self._next_check:
             self._next_check = self._count + FLUSH_CHECK_EVERY
             now = time.monotonic()
             if now - self._last_flush >= self._flush_interval_s:
                 self._last_flush = now
                 self.flush()
+
+    def _close_chunk(self) -> None:
+        """Write the queued messages as one chunk."""
+        if not self._pending:
+            return
+        index_arrays = {channel: (_join_u64(times), _join_u64(offsets))
+                        for channel, (times, offsets) in self._pending_index.items()}
+        records = b"".join(self._pending)
+        self._pending, self._pending_size, self._pending_index = [], 0, {}
+        try:
+            self._mcap.add_chunk(records, index_arrays)
+        except OSError as exc:
+            raise self._error("write", exc) from exc
+
+    def write_periods(self, t_ns: np.ndarray, state: np.ndarray, reference: np.ndarray,
+                      control: np.ndarray, saturated: np.ndarray, disturbance: np.ndarray,
+                      quat_wxyz: np.ndarray) -> None:
+        """Log many control periods at once: row k of every array is period k (the
+        per-topic layouts of :meth:`write_state` ... :meth:`write_tf`; the /tf translation
+        is state's x, y, z). ``t_ns``: timestamps [ns], non-decreasing, uint64-convertible.
+
+        Same messages (and bytes) as the per-message methods, encoded with numpy."""
+        self._check_open()
+        n = len(t_ns)
+        if n == 0:
+            return
+        times = np.asarray(t_ns, dtype=np.uint64)
+        flat = self._block.encode(times, (state, reference, control, disturbance),
+                                  (None, None, np.asarray(saturated).reshape(n, 1), None))
+        view = memoryview(flat)
+        row = self._block.row_size
+        positions = state[:, 1:4].tolist()
+        quats = quat_wxyz.tolist()
+        tf_channel = self._ch_tf
+        pieces, tf_sizes = [], []
+        for k, t in enumerate(times.tolist()):
+            tf = message_record(tf_channel, t, encode_frame_transform(t, positions[k], quats[k]))
+            pieces.append(view[k * row:(k + 1) * row])
+            pieces.append(tf)
+            tf_sizes.append(len(tf))
+        starts = np.zeros(n, dtype=np.uint64)          # offset of each period in the chunk
+        np.cumsum(np.asarray(tf_sizes[:-1], dtype=np.uint64) + np.uint64(row), out=starts[1:])
+        starts += np.uint64(self._pending_size)
+        for topic, offset in zip(_PERIOD_TOPICS, self._block.offsets, strict=True):
+            t_list, o_list = self._index(self._channels[topic])
+            t_list.append(times)
+            o_list.append(starts + np.uint64(offset))
+        t_list, o_list = self._index(tf_channel)
+        t_list.append(times)
+        o_list.append(starts + np.uint64(row))
+        self._queued(b"".join(pieces), int(times[-1]), 5 * n)
 
     def write_state(self, t_ns: int, values: Sequence[float]) -> None:
         """Log ``/quad/state``; ``values`` follow ``STATE_FIELDS`` (13 floats, SI)."""
@@ -257,11 +332,9 @@ class RunLogWriter:
 
     def flush(self) -> None:
         """Close the chunk in progress and hand everything written to the OS (no fsync)."""
+        self._close_chunk()
         try:
-            if _WRITER_CLOSES_CHUNKS:
-                self._mcap.flush()
-            else:
-                self._file.flush()
+            self._file.flush()
         except OSError as exc:
             raise self._error("flush", exc) from exc
 
@@ -288,7 +361,12 @@ class RunLogWriter:
         self._finished = True
         t_ns = self._last_t_ns
         try:
-            self._mcap.add_message(self._channels[SUMMARY_TOPIC], t_ns, data, t_ns)
+            times, offsets = self._index(self._channels[SUMMARY_TOPIC])
+            times.append(t_ns)
+            offsets.append(self._pending_size)
+            self._pending.append(message_record(self._channels[SUMMARY_TOPIC], t_ns, data))
+            self._pending_size += len(self._pending[-1])
+            self._close_chunk()
             self._mcap.finish()
             _commit_output(self._file, self.path)
         except OSError as exc:

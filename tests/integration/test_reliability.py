@@ -155,8 +155,8 @@ def _huge_push(monkeypatch):
     """From t = 0.2 s a 1e12 N force: MuJoCo's bad-qacc warning resets its data."""
     original = MujocoRunner.apply_disturbance
 
-    def apply_disturbance(self, t, quat):
-        dist = original(self, t, quat)
+    def apply_disturbance(self, t):
+        dist = original(self, t)
         if t >= 0.2:
             self.data.xfrc_applied[self.handles.body, :3] = 1e12
         return dist

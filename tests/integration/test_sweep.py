@@ -198,20 +198,3 @@ def test_dask_executor_without_dask_names_the_extra(write_sweep, tmp_path, capsy
     path = write_sweep("[vary]\nvehicle.mass = [1.5]\n")
     assert sweep(path, tmp_path / "out", "--executor", "dask") == 2
     assert "pip install 'quad-vtol[dask]'" in capsys.readouterr().err
-
-
-def test_batch_executor_gives_the_same_csv_as_the_local_one(write_sweep, tmp_path):
-    """Members stepped together (one controller call per period for all, physics on two
-    threads) give the rows of members flown one by one, bit for bit."""
-    path = write_sweep(
-        'runs = 4\nseed = 3\n[set]\n"sim.duration" = 1.0\n'
-        '[vary]\n"vehicle.mass" = { uniform = [1.3, 1.7] }\n'
-        '"controller.ks" = [[0.3, 0.3, 0.05], [0.5, 0.5, 0.1]]\n')
-    assert sweep(path, tmp_path / "local", "--executor", "local", "--workers", "1") == 0
-    assert sweep(path, tmp_path / "batch", "--executor", "batch", "--workers", "2") == 0
-    local, batch = (read_csv(tmp_path / name / "runs.csv") for name in ("local", "batch"))
-    assert len(local) == len(batch) == 4
-    for a, b in zip(local, batch, strict=True):
-        for key in a:
-            if key not in ("wall_s", "real_time_factor"):
-                assert a[key] == b[key], key

@@ -22,7 +22,8 @@ def test_backstepping_virtual_control_by_hand():
     assert xi1[2] == pytest.approx(-0.2)              # eq. 6
     assert xi2[2] == pytest.approx(-0.3 + 5 * -0.2)   # eq. 7: -1.3
     u = bs.virtual_control(np.array([0.0, 0.0, -0.1]), np.array([0.0, 0.0, 0.05]), xi1, xi2,
-                           np.full(3, 5.0), np.full(3, 3.0), np.full(3, 0.01 / 1.5), 9.81)
+                           np.full(3, 5.0), np.full(3, 3.0), np.full(3, 0.01 / 1.5),
+                           np.array([0.0, 0.0, 9.81]))  # g e_z per axis
     # eq. 10: K/m z' + g + z_d'' - (k1+k2) xi2 + (k1^2-1) xi1
     #       = -0.000667 + 9.81 + 0.05 + 10.4 - 4.8 = 15.459333
     assert u[2] == pytest.approx(-0.1 * 0.01 / 1.5 + 9.81 + 0.05 + 8 * 1.3 - 24 * 0.2)
@@ -36,7 +37,7 @@ def test_attitude_command_inverts_eq16_for_any_yaw(euler):
     """Erratum 1: U = R e_z T/m for a known attitude gives back phi, theta and T."""
     mass, thrust = 1.5, 20.0
     u = rotation_matrix(np.array(euler))[:, 2] * thrust / mass
-    t, phi_d, theta_d = bs.thrust_and_attitude(u, euler[2], mass)
+    t, phi_d, theta_d = bs.thrust_and_attitude(*u, euler[2], mass)
     assert t == pytest.approx(thrust)
     assert phi_d == pytest.approx(euler[0], abs=1e-12)
     assert theta_d == pytest.approx(euler[1], abs=1e-12)
@@ -46,7 +47,7 @@ def test_printed_eq18_would_mix_up_axes():
     """With psi_d = 0 a pure +y request needs roll -arcsin(U_y/|U|); the printed eq. 18 (R_13,
     the x channel) would command no roll at all."""
     u = np.array([0.0, 1.0, 9.81])
-    _, phi_d, theta_d = bs.thrust_and_attitude(u, 0.0, 1.5)
+    _, phi_d, theta_d = bs.thrust_and_attitude(*u, 0.0, 1.5)
     assert phi_d == pytest.approx(-np.arcsin(1.0 / np.linalg.norm(u)))
     assert phi_d < 0 and theta_d == 0.0
     printed = -np.arcsin(u[0] / np.linalg.norm(u))
@@ -156,7 +157,8 @@ def test_estimator_moves_d_hat_towards_a_constant_disturbance():
 def test_backstepping_lyapunov_rate_is_eq15_along_a_trajectory():
     """Point mass x'' = -K/m x' + U - g e_z with U of eq. 10 (ideal inner loop): V_2 decays at
     exactly -k1 xi1^2 - k2 xi2^2 (finite difference), including negative errors."""
-    k1, k2, drag, g, dt = np.full(3, 5.0), np.full(3, 3.0), np.full(3, 0.01 / 1.5), 9.81, 1e-4
+    k1, k2, drag, dt = np.full(3, 5.0), np.full(3, 3.0), np.full(3, 0.01 / 1.5), 1e-4
+    g = np.array([0.0, 0.0, 9.81])  # g e_z
     pos, vel = np.array([0.4, -0.3, -0.2]), np.array([0.0, 0.5, 0.0])
 
     def ref(t):
@@ -166,7 +168,7 @@ def test_backstepping_lyapunov_rate_is_eq15_along_a_trajectory():
         p_d, v_d, a_d = ref(t)
         xi1, xi2 = bs.tracking_errors(pos, vel, p_d, v_d, k1)
         u = bs.virtual_control(vel, a_d, xi1, xi2, k1, k2, drag, g)
-        return -drag * vel + u - g * bs.E_Z, xi1, xi2
+        return -drag * vel + u - g, xi1, xi2
 
     t = 0.0
     for _ in range(2000):
@@ -186,15 +188,15 @@ def test_backstepping_lyapunov_rate_is_eq15_along_a_trajectory():
 def test_command_filter_matches_the_critically_damped_step_response():
     w, h = 40.0, 1e-3
     filt = CommandFilter(w, 1.0, h)
-    state = filt.reset(np.zeros(1))
-    u = np.ones(1)
+    y, dy = filt.reset(0.0)
+    u = 1.0
     for k in range(1, 101):
-        state = filt.advance(state, u)
+        y, dy = filt.advance(y, dy, u)
         t = k * h
-        assert state[0, 0] == pytest.approx(1 - (1 + w * t) * np.exp(-w * t), abs=1e-12)
-        assert state[0, 1] == pytest.approx(w * w * t * np.exp(-w * t), abs=1e-10)
-    y, dy, ddy = filt.outputs(state, u)
-    assert ddy[0] == pytest.approx(w * w * (1 - y[0]) - 2 * w * dy[0])
+        assert y == pytest.approx(1 - (1 + w * t) * np.exp(-w * t), abs=1e-12)
+        assert dy == pytest.approx(w * w * t * np.exp(-w * t), abs=1e-10)
+    _, _, ddy = filt.outputs(y, dy, u)
+    assert ddy == pytest.approx(w * w * (1 - y) - 2 * w * dy)
 
 
 def test_expm_against_closed_forms():
@@ -232,3 +234,36 @@ def test_kinematics_round_trip():
         omega = rng.normal(size=3)
         rates = body_rates_to_euler_rates(euler, omega)
         np.testing.assert_allclose(euler_rates_to_body_rates(euler, rates), omega, atol=1e-12)
+
+
+def test_the_laws_take_floats_and_arrays_alike():
+    """One implementation, two operand kinds: the controller stepped on per-axis arrays of
+    several observations equals the controller stepped on each as Python floats (a single
+    run), to rounding (numpy's and libm's transcendentals may differ in the last bit)."""
+    from quad_vtol.control.controller import Observation, PaperController, ReferenceSample
+    from quad_vtol.params import ControllerParams
+
+    controller = PaperController(ControllerParams(estimator=True, estimator_start=0.0), mass=1.5,
+                                 inertia=np.array([0.075, 0.075, 0.13]),
+                                 translational_drag=np.full(3, 0.01),
+                                 angular_damping=np.array([0.004, 0.004, 0.012]), gravity=9.81)
+    rng = np.random.default_rng(3)
+    n = 5
+    fields = {name: rng.normal(scale=0.3, size=(3, n)) for name in
+              ("position", "velocity", "euler", "euler_rate")}
+    ref = ReferenceSample(position=(0.1, -0.2, 1.0), velocity=(0.0, 0.0, 0.1),
+                          acceleration=(0.0, 0.0, 0.0), psi=0.2)
+    stacked = Observation(**{k: tuple(v) for k, v in fields.items()})
+    state = controller.initial_state(stacked, ref)
+    state = state._replace(d_hat=tuple(rng.normal(scale=0.01, size=(3, n))))
+    out, next_state = controller.step(1.0, state, stacked, ref)
+    for i in range(n):
+        single = Observation(**{k: tuple(v[:, i].tolist()) for k, v in fields.items()})
+        s_i = type(state)(filter=tuple((float(y[i]), float(dy[i])) for y, dy in state.filter),
+                          d_hat=tuple(float(d[i]) for d in state.d_hat))
+        out_i, next_i = controller.step(1.0, s_i, single, ref)
+        assert all(isinstance(v, float) for v in out_i.wrench)
+        for a, b in zip(out, out_i, strict=True):
+            np.testing.assert_allclose([np.broadcast_to(v, n)[i] for v in a], b,
+                                       rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose([d[i] for d in next_state.d_hat], next_i.d_hat, rtol=1e-12)

@@ -504,3 +504,91 @@ def test_exit_without_finish_and_keyboard_interrupt(tmp_path: Path) -> None:
     summary = read_log(tmp_path / "ctrl_c.mcap").summary
     assert summary is not None
     assert summary["status"] == "interrupted"
+
+
+def _messages(path: Path) -> list[tuple[str, int, int, bytes]]:
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        return [(channel.topic, m.log_time, m.publish_time, m.data)
+                for _, channel, m in reader.iter_messages(log_time_order=False)]
+
+
+def test_block_writes_equal_message_by_message_writes(tmp_path: Path) -> None:
+    """write_periods (numpy-encoded blocks) gives the very records, in the same order, as the
+    five per-message calls per period; chunks split anywhere (several blocks, a small chunk
+    size) and the file passes the reader's CRC checks."""
+    steps = [step_values(i) for i in range(N_STEPS)]
+    for v in steps:
+        v["pos"] = v["state"][1:4]            # the block API takes /tf's translation from state
+    one_by_one, blocks = tmp_path / "messages.mcap", tmp_path / "blocks.mcap"
+    with RunLogWriter(one_by_one, METADATA, chunk_size=4096) as w:
+        for v in steps:
+            w.write_state(v["t_ns"], v["state"])
+            w.write_reference(v["t_ns"], v["reference"])
+            w.write_control(v["t_ns"], v["control"], v["saturated"])
+            w.write_disturbance(v["t_ns"], v["disturbance"])
+            w.write_tf(v["t_ns"], v["pos"], v["quat"])
+        w.finish(SUMMARY)
+    with RunLogWriter(blocks, METADATA, chunk_size=4096) as w:
+        for start in (0, 7, 30):
+            part = steps[start:{0: 7, 7: 30, 30: N_STEPS}[start]]
+            w.write_periods(np.array([v["t_ns"] for v in part]),
+                            np.array([v["state"] for v in part]),
+                            np.array([v["reference"] for v in part]),
+                            np.array([v["control"] for v in part]),
+                            np.array([v["saturated"] for v in part]),
+                            np.array([v["disturbance"] for v in part]),
+                            np.array([v["quat"] for v in part]))
+        w.finish(SUMMARY)
+    a, b = _messages(one_by_one), _messages(blocks)
+    assert len(a) == 5 * N_STEPS + 1 and a == b
+    ra, rb = (read_log(p) for p in (one_by_one, blocks))
+    for topic in ra.topics:
+        for name in ra.topics[topic]:
+            np.testing.assert_array_equal(ra.topics[topic][name], rb.topics[topic][name])
+    with open(blocks, "rb") as f:
+        stats = make_reader(f).get_summary().statistics
+    assert stats.message_count == 5 * N_STEPS + 1 and stats.chunk_count >= 3
+
+
+def test_message_indexes_point_at_their_messages(tmp_path: Path) -> None:
+    """Every MessageIndex entry (what indexed readers such as Foxglove seek by) names the
+    offset of a Message record of its channel and log time in the chunk before it, and every
+    message of the chunk is indexed once."""
+    import struct
+
+    import zstandard
+    from mcap.records import Chunk, MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    path = tmp_path / "run.mcap"
+    steps = [step_values(i) for i in range(N_STEPS)]
+    with RunLogWriter(path, METADATA, chunk_size=4096) as w:
+        w.write_periods(np.array([v["t_ns"] for v in steps]),
+                        np.array([v["state"] for v in steps]),
+                        np.array([v["reference"] for v in steps]),
+                        np.array([v["control"] for v in steps]),
+                        np.array([v["saturated"] for v in steps]),
+                        np.array([v["disturbance"] for v in steps]),
+                        np.array([v["quat"] for v in steps]))
+        write_steps(w, N_STEPS, N_STEPS + 3)                 # mixed with single messages
+        w.finish(SUMMARY)
+    indexed, in_chunks = 0, 0
+    with open(path, "rb") as f:
+        for record in StreamReader(f, emit_chunks=True, validate_crcs=True).records:
+            if isinstance(record, Chunk):
+                data = zstandard.decompress(record.data)
+                starts, pos = set(), 0
+                while pos < len(data):
+                    op, length = struct.unpack_from("<BQ", data, pos)
+                    if op == 0x05:
+                        starts.add(pos)
+                    pos += 9 + length
+                in_chunks += len(starts)
+            elif isinstance(record, MessageIndex):
+                for t_ns, offset in record.records:
+                    op, _, channel, _, log_time, _ = struct.unpack_from("<BQHIQQ", data, offset)
+                    assert (op, channel, log_time) == (0x05, record.channel_id, t_ns)
+                    starts.remove(offset)
+                    indexed += 1
+    assert indexed == in_chunks == 5 * (N_STEPS + 3) + 1

@@ -34,6 +34,7 @@ def test_inverse_is_exact():
     for _ in range(20):
         wrench = rng.normal(size=4) * [10, 1, 1, 0.1]
         f, saturated = mixer.forces(wrench)
+        f = np.asarray(f)
         assert not saturated
         np.testing.assert_allclose(mixer.wrench(f), wrench, rtol=1e-13, atol=1e-13)
 
@@ -42,6 +43,7 @@ def test_hover_thrust_is_mg_over_4_per_rotor():
     model, vehicle, _ = build()
     f, _ = Mixer(vehicle.arm, vehicle.yaw_moment_coeff).forces(
         np.array([vehicle.mass * vehicle.gravity, 0.0, 0.0, 0.0]))
+    f = np.asarray(f)
     np.testing.assert_allclose(f, 1.5 * 9.81 / 4.0, rtol=1e-14)
     # the MJCF's hover keyframe holds the same forces and keeps the vehicle still
     key = model.key("hover")
@@ -76,11 +78,13 @@ def test_saturation_keeps_feasible_requests_and_priorities():
     mixer = Mixer(L, C, lo, hi)
     feasible = np.array([14.0, 0.2, -0.1, 0.01])
     f, saturated = mixer.forces(feasible)
+    f = np.asarray(f)
     assert not saturated
     np.testing.assert_allclose(mixer.wrench(f), feasible, atol=1e-12)
     # yaw far beyond authority: thrust and roll/pitch kept exactly, yaw reduced
     yaw_heavy = np.array([14.0, 0.2, -0.1, 3.0])
     f, saturated = mixer.forces(yaw_heavy)
+    f = np.asarray(f)
     assert saturated
     assert np.all(f >= lo - 1e-12) and np.all(f <= hi + 1e-12)
     w = mixer.wrench(f)
@@ -89,12 +93,14 @@ def test_saturation_keeps_feasible_requests_and_priorities():
     # roll beyond authority: thrust kept, roll reduced, yaw dropped first
     roll_heavy = np.array([14.0, 5.0, 0.0, 0.1])
     f, _ = mixer.forces(roll_heavy)
+    f = np.asarray(f)
     w = mixer.wrench(f)
     assert w[0] == pytest.approx(14.0)
     assert 0.0 < w[1] < 5.0
     assert np.all(f >= lo - 1e-12) and np.all(f <= hi + 1e-12)
     # negative collective thrust: clipped to zero thrust
     f, _ = mixer.forces(np.array([-3.0, 0.0, 0.0, 0.0]))
+    f = np.asarray(f)
     np.testing.assert_allclose(f, 0.0)
 
 
