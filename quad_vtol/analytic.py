@@ -34,7 +34,7 @@ from quad_vtol.sim import initial_com_position
 
 class AnalyticRunner(ClosedLoopRunner):
     """Flies one scenario on the paper's eq. 1-2 (the vehicle's values read from the MJCF,
-    so both plants use the same numbers). The state is a tuple of 12 Python floats."""
+    so both plants use the same numbers). The state ``x`` is a list of 12 Python floats."""
 
     def __init__(self, scenario: Scenario) -> None:
         model, vehicle, handles = build(scenario.vehicle, scenario.sim)
@@ -54,8 +54,8 @@ class AnalyticRunner(ClosedLoopRunner):
     def reset(self) -> None:
         """At rest at the start position and the initial attitude, t = 0."""
         self._t = 0.0
-        self.x = (*axes(self.start_position), 0.0, 0.0, 0.0,
-                  *axes(self.scenario.initial.attitude), 0.0, 0.0, 0.0)
+        self.x = [*axes(self.start_position), 0.0, 0.0, 0.0,
+                  *axes(self.scenario.initial.attitude), 0.0, 0.0, 0.0]
 
     def hold_inputs(self, torque: Sequence[float], force: Sequence[float],
                     torque_d: Sequence[float]) -> None:
@@ -63,7 +63,8 @@ class AnalyticRunner(ClosedLoopRunner):
         torque d (N m); they enter x' as F/m - g e_z and tau + d."""
         m = self._mass
         self._accel_offset = (force[0] / m, force[1] / m, force[2] / m - self._gravity)
-        self._torque_sum = tuple(a + b for a, b in zip(torque, torque_d, strict=True))
+        (t1, t2, t3), (d1, d2, d3) = torque, torque_d
+        self._torque_sum = (t1 + d1, t2 + d2, t3 + d3)
 
     def derivative(self, x: Sequence[float], thrust: float) -> tuple[float, ...]:
         """x' of eq. 1-2 at state x with thrust T (N) and the inputs of :meth:`hold_inputs`."""
@@ -109,8 +110,8 @@ class AnalyticRunner(ClosedLoopRunner):
             k2 = self.derivative([a + half * b for a, b in zip(x, k1, strict=True)], thrust)
             k3 = self.derivative([a + half * b for a, b in zip(x, k2, strict=True)], thrust)
             k4 = self.derivative([a + h * b for a, b in zip(x, k3, strict=True)], thrust)
-            self.x = tuple(a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                           for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True))
+            self.x = [a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                      for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]
             self._t += h  # accumulated like MuJoCo's data.time, so both see the same instants
         return tuple(forces), dist
 

@@ -59,6 +59,8 @@ def known_vehicle(scenario: Scenario, vehicle: Vehicle) -> Vehicle:
     v = scenario.vehicle
     nominal = VehicleParams(model=v.model, rotor=v.rotor, thrust_max=v.thrust_max,
                             motor_time_constant=v.motor_time_constant)
+    if nominal == v:
+        return vehicle  # nothing changed from the MJCF: the same values, no second compile
     return build(nominal, scenario.sim)[1]
 
 

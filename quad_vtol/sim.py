@@ -54,6 +54,7 @@ class MujocoRunner(ClosedLoopRunner):
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._body_qpos = self._qpos[adr:adr + 7]      # position, quaternion (w, x, y, z)
         self._body_qvel = self._qvel[vadr:vadr + 6]    # world velocity, body rates
+        self._body_quat = self._qpos[adr + 3:adr + 7]
         rotors = list(self.handles.actuators)
         if rotors == list(range(rotors[0], rotors[0] + len(rotors))):
             rotors = slice(rotors[0], rotors[0] + len(rotors))   # a view, not a copy
@@ -91,7 +92,7 @@ class MujocoRunner(ClosedLoopRunner):
         """Write force (world) and torque (body, rotated to world) into xfrc_applied, plus the
         paper-model switches of [sim] when set. Returns the disturbance (F world, d body)."""
         force, torque_body = self.disturbance(t)
-        quat = tuple(self._body_qpos[3:7].tolist())
+        quat = self._body_quat.tolist()
         dist = (*force, *torque_body)
         if self._euler_drag:
             drag = self._euler_rate_drag(quat)
@@ -104,7 +105,7 @@ class MujocoRunner(ClosedLoopRunner):
                                                                  self.vehicle.inertia * omega)
         return dist
 
-    def _euler_rate_drag(self, quat: tuple) -> tuple[float, float, float]:
+    def _euler_rate_drag(self, quat: list[float]) -> tuple[float, float, float]:
         """Eq. 2's drag -D eta' on the Euler rates, as a body torque (N m)."""
         phi, theta, _ = quat_to_euler(*quat)
         p, q, r = self._body_qvel[3:6].tolist()

@@ -1,10 +1,12 @@
 """MCAP run log of a simulation run: writer, reader and the topic field tables.
 
-See :mod:`quad_vtol.log.schemas` for topics, fields and units.
+See :mod:`quad_vtol.log.schemas` for topics, fields and units. The reader (and its protobuf
+decoder) is imported on first use of ``RunLog`` or ``read_log``: writing a log does not need it.
 """
 
+from typing import Any
+
 from .errors import LogError
-from .reader import RunLog, read_log
 from .schemas import (
     CONTROL_FIELDS,
     CONTROL_FLOAT_FIELDS,
@@ -46,3 +48,11 @@ __all__ = [
     "read_log",
     "sim_time_to_ns",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in ("RunLog", "read_log"):
+        from . import reader
+
+        return getattr(reader, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

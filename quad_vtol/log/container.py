@@ -55,6 +55,10 @@ MESSAGE_HEADER = struct.Struct("<BQHIQQ")
 #: The record length counts everything after opcode and length.
 MESSAGE_FIXED_LENGTH = MESSAGE_HEADER.size - 9
 
+#: zstd level of the chunks. Measured on a Case 2 log (21.3 MB of records): level 1 takes
+#: 84 ms and gives 10.9 MB, level 3 (zstd's default) 129 ms and 10.4 MB.
+ZSTD_LEVEL = 1
+
 _MESSAGE_INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 
 
@@ -76,7 +80,8 @@ class McapContainer:
             raise ValueError("lz4 compression needs the lz4 package")
         self._stream = stream
         self._compression = "" if compression == "none" else compression
-        self._zstd = zstandard.ZstdCompressor() if compression == "zstd" else None
+        self._zstd = (zstandard.ZstdCompressor(level=ZSTD_LEVEL) if compression == "zstd"
+                      else None)
         self._schemas: list[Schema] = []
         self._channels: list[Channel] = []
         self._chunk_indexes: list[ChunkIndex] = []

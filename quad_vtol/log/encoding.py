@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .container import MESSAGE_FIXED_LENGTH
 from .schemas import (
     SUMMARY_STATUSES,
     TF_CHILD_FRAME,
@@ -208,40 +209,63 @@ def encode_summary(summary: Mapping[str, Any]) -> bytes:
 
 
 _STRUCT_TO_DTYPE = {"B": "u1", "H": "<u2", "d": "<f8", "?": "u1"}
+_MAX_SECONDS_VARINT = 10   # bytes of a uint64 varint
+_MAX_NANOS_VARINT = 5      # nanos < 1e9 < 2**35
 
 
-class FlatRecordBlock:
-    """Many flat messages of several topics per row, encoded at once with numpy.
+def _varint_bytes(values: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Protobuf varints of uint64 ``values``, left-aligned in (n, width) uint8, and the mask of
+    the bytes that belong to each varint (the rest is padding)."""
+    shifts = (7 * np.arange(width, dtype=np.uint64))[None, :]
+    rest = values[:, None] >> shifts                       # value >> 7i
+    more = (rest >> np.uint64(7)) > 0                      # another byte follows
+    data = ((rest & np.uint64(0x7F)) | (more * np.uint64(0x80))).astype(np.uint8)
+    valid = rest > 0
+    valid[:, 0] = True                                     # 0 is one byte, 0x00
+    return data, valid
 
-    Each row of the block holds, for every topic in ``specs`` order, one complete MCAP
-    Message record (header + the :class:`FlatEncoder` bytes of the message), so one
-    ``tobytes()`` of a filled block is the records of ``rows`` periods, interleaved by
-    period. The bytes equal :func:`quad_vtol.log.container.message_record` of
-    :meth:`FlatEncoder.encode` for every message (a test checks it).
 
-    :param specs: The topics of a row, in record order.
+class PeriodRecords:
+    """The MCAP Message records of whole control periods, encoded with numpy.
+
+    One period is the records of the flat topics ``specs`` (in that order, each the header of
+    :func:`quad_vtol.log.container.message_record` + :meth:`FlatEncoder.encode`), then the
+    ``/tf`` record (:func:`encode_frame_transform`): the bytes are those of the per-message
+    encoders (a test checks it). Every field sits at a fixed place in one numpy record per
+    period except the /tf timestamp's two varints, which are written padded to their longest
+    form; the padding is dropped with a mask when the rows are joined.
+
+    :param specs: The flat topics of a period, in record order.
     :param channel_ids: Their MCAP channel ids.
+    :param tf_channel_id: The channel of ``/tf``.
     """
 
-    def __init__(self, specs: Sequence[FlatMessageSpec], channel_ids: Sequence[int]) -> None:
-        from .container import MESSAGE_FIXED_LENGTH  # the record header layout
-
-        fields: list[tuple[str, str]] = []
+    def __init__(self, specs: Sequence[FlatMessageSpec], channel_ids: Sequence[int],
+                 tf_channel_id: int) -> None:
+        fields: list[tuple] = []
         self._constants: list[tuple[str, int]] = []
         self._values: list[list[str]] = []
         self._flags: list[list[str]] = []
-        self._times: list[tuple[str, str]] = []
-        self.offsets: list[int] = []   # record start of each topic within a row, bytes
+        self._times: list[str] = []
+        #: Byte offset of each flat topic's record within a period.
+        self.offsets: list[int] = []
+
+        def header(prefix: str, channel_id: int, data_size: int | None) -> None:
+            fields.extend([(prefix + "op", "u1"), (prefix + "len", "<u8"),
+                           (prefix + "ch", "<u2"), (prefix + "seq", "<u4"),
+                           (prefix + "log", "<u8"), (prefix + "pub", "<u8")])
+            self._constants.extend([(prefix + "op", 0x05), (prefix + "ch", channel_id),
+                                    (prefix + "seq", 0)])
+            if data_size is not None:
+                self._constants.append((prefix + "len", MESSAGE_FIXED_LENGTH + data_size))
+            self._times.extend([prefix + "log", prefix + "pub"])
+
         size = 0
         for i, (spec, channel_id) in enumerate(zip(specs, channel_ids, strict=True)):
             encoder = FlatEncoder(spec)
             self.offsets.append(size)
             p = f"m{i}_"
-            fields += [(p + "op", "u1"), (p + "len", "<u8"), (p + "ch", "<u2"),
-                       (p + "seq", "<u4"), (p + "log", "<u8"), (p + "pub", "<u8")]
-            self._constants += [(p + "op", 0x05), (p + "len", MESSAGE_FIXED_LENGTH + encoder.size),
-                                (p + "ch", channel_id), (p + "seq", 0)]
-            self._times.append((p + "log", p + "pub"))
+            header(p, channel_id, encoder.size)
             codes = encoder.struct_format.lstrip("<")
             values, flags = [], []
             for j, (tag_code, value_code, tag) in enumerate(
@@ -252,26 +276,73 @@ class FlatRecordBlock:
                 (flags if value_code == "?" else values).append(f"{p}v{j}")
             self._values.append(values)
             self._flags.append(flags)
-            size += MESSAGE_FIXED_LENGTH + 9 + encoder.size
+            size += 9 + MESSAGE_FIXED_LENGTH + encoder.size
+        #: Byte offset of the /tf record within a period.
+        self.tf_offset = size
+        header("tf_", tf_channel_id, None)
+        fields += [("tf_ts", "u1"), ("tf_tslen", "u1"), ("tf_sectag", "u1"),
+                   ("tf_sec", "u1", (_MAX_SECONDS_VARINT,)), ("tf_nanotag", "u1"),
+                   ("tf_nanos", "u1", (_MAX_NANOS_VARINT,)),
+                   ("tf_frames", "u1", (len(_TF_FRAMES),))]
+        self._constants += [("tf_ts", _TS_FIELD), ("tf_sectag", _SECONDS_TAG[0]),
+                            ("tf_nanotag", _NANOS_TAG[0])]
+        pose_codes = _TF_POSE.format.lstrip("<")
+        self._pose: list[str] = []
+        pose_constants = (0x22, 27, 0x09, None, 0x11, None, 0x19, None,
+                          0x2A, 36, 0x09, None, 0x11, None, 0x19, None, 0x21, None)
+        for j, (code, constant) in enumerate(zip(pose_codes, pose_constants, strict=True)):
+            fields.append((f"tf_p{j}", _STRUCT_TO_DTYPE[code]))
+            if constant is None:
+                self._pose.append(f"tf_p{j}")
+            else:
+                self._constants.append((f"tf_p{j}", constant))
         self.dtype = np.dtype(fields)
-        #: Bytes of one row (all topics' records of one period).
-        self.row_size = self.dtype.itemsize
-        if self.row_size != size:
-            raise AssertionError("record layout mismatch")  # packed dtype: no padding
+        # TF data without the varints: 3 timestamp bytes + nanos tag + frames + pose
+        self._tf_fixed_data = 4 + len(_TF_FRAMES) + _TF_POSE.size
+        self._frames = np.frombuffer(_TF_FRAMES, dtype=np.uint8)
+        start = self.dtype.fields["tf_sec"][1]
+        self._sec_columns = slice(start, start + _MAX_SECONDS_VARINT)
+        start = self.dtype.fields["tf_nanos"][1]
+        self._nanos_columns = slice(start, start + _MAX_NANOS_VARINT)
 
     def encode(self, t_ns: np.ndarray, columns: Sequence[np.ndarray],
-               flags: Sequence[np.ndarray | None]) -> bytes:
-        """Records of len(t_ns) rows: ``columns[i]`` (rows, n_doubles) and ``flags[i]``
-        (rows, n_bools) or None are topic i's values; t_ns (uint64, ns) every timestamp."""
-        block = np.empty(len(t_ns), self.dtype)
+               flags: Sequence[np.ndarray | None], position: np.ndarray, quat_wxyz: np.ndarray
+               ) -> tuple[bytes, np.ndarray]:
+        """Records of len(t_ns) periods and each period's start offset (uint64) in them.
+
+        t_ns: uint64 timestamps [ns]; ``columns[i]`` (n, n_doubles) and ``flags[i]``
+        (n, n_bools) or None: flat topic i's values; position (n, 3) m and quat_wxyz (n, 4):
+        the /tf pose."""
+        n = len(t_ns)
+        block = np.empty(n, self.dtype)
         for name, value in self._constants:
             block[name] = value
-        for (log, pub), names, bools, values, flag_values in zip(
-                self._times, self._values, self._flags, columns, flags, strict=True):
-            block[log] = t_ns
-            block[pub] = t_ns
+        for name in self._times:
+            block[name] = t_ns
+        for names, bools, values, flag_values in zip(self._values, self._flags, columns, flags,
+                                                     strict=True):
             for j, name in enumerate(names):
                 block[name] = values[:, j]
             for j, name in enumerate(bools):
                 block[name] = flag_values[:, j]
-        return block.tobytes()
+        seconds, nanos = np.divmod(t_ns, np.uint64(1_000_000_000))
+        sec_bytes, sec_valid = _varint_bytes(seconds, _MAX_SECONDS_VARINT)
+        nano_bytes, nano_valid = _varint_bytes(nanos, _MAX_NANOS_VARINT)
+        block["tf_sec"] = sec_bytes
+        block["tf_nanos"] = nano_bytes
+        varint_size = sec_valid.sum(axis=1) + nano_valid.sum(axis=1)
+        block["tf_tslen"] = 2 + varint_size
+        block["tf_len"] = MESSAGE_FIXED_LENGTH + self._tf_fixed_data + varint_size
+        block["tf_frames"] = self._frames
+        x, y, z = position.T
+        qw, qx, qy, qz = quat_wxyz.T
+        for name, value in zip(self._pose, (x, y, z, qx, qy, qz, qw), strict=True):
+            block[name] = value
+        rows = block.view(np.uint8).reshape(n, self.dtype.itemsize)
+        keep = np.ones(rows.shape, dtype=bool)
+        keep[:, self._sec_columns] = sec_valid
+        keep[:, self._nanos_columns] = nano_valid
+        period_size = keep.sum(axis=1).astype(np.uint64)
+        starts = np.zeros(n, dtype=np.uint64)
+        np.cumsum(period_size[:-1], out=starts[1:])
+        return rows[keep].tobytes(), starts

@@ -35,7 +35,7 @@ from typing import IO, Any, Literal
 import numpy as np
 
 from .container import McapContainer, message_record
-from .encoding import FlatEncoder, FlatRecordBlock, encode_frame_transform, encode_summary
+from .encoding import FlatEncoder, PeriodRecords, encode_frame_transform, encode_summary
 from .errors import LogError
 from .schemas import (
     CONTROL_TOPIC,
@@ -175,8 +175,9 @@ class RunLogWriter:
                 SUMMARY_TOPIC, SUMMARY_SCHEMA_NAME, "json", summary_schema_data(),
                 schema_encoding="jsonschema",
             )
-            self._block = FlatRecordBlock([FLAT_SPECS[t] for t in _PERIOD_TOPICS],
-                                          [self._channels[t] for t in _PERIOD_TOPICS])
+            self._periods = PeriodRecords([FLAT_SPECS[t] for t in _PERIOD_TOPICS],
+                                          [self._channels[t] for t in _PERIOD_TOPICS],
+                                          self._channels[TF_TOPIC])
             self._file.flush()
         except OSError as exc:
             self._discard()
@@ -280,30 +281,18 @@ class RunLogWriter:
         if n == 0:
             return
         times = np.asarray(t_ns, dtype=np.uint64)
-        flat = self._block.encode(times, (state, reference, control, disturbance),
-                                  (None, None, np.asarray(saturated).reshape(n, 1), None))
-        view = memoryview(flat)
-        row = self._block.row_size
-        positions = state[:, 1:4].tolist()
-        quats = quat_wxyz.tolist()
-        tf_channel = self._ch_tf
-        pieces, tf_sizes = [], []
-        for k, t in enumerate(times.tolist()):
-            tf = message_record(tf_channel, t, encode_frame_transform(t, positions[k], quats[k]))
-            pieces.append(view[k * row:(k + 1) * row])
-            pieces.append(tf)
-            tf_sizes.append(len(tf))
-        starts = np.zeros(n, dtype=np.uint64)          # offset of each period in the chunk
-        np.cumsum(np.asarray(tf_sizes[:-1], dtype=np.uint64) + np.uint64(row), out=starts[1:])
+        records, starts = self._periods.encode(
+            times, (state, reference, control, disturbance),
+            (None, None, np.asarray(saturated).reshape(n, 1), None), state[:, 1:4], quat_wxyz)
         starts += np.uint64(self._pending_size)
-        for topic, offset in zip(_PERIOD_TOPICS, self._block.offsets, strict=True):
+        for topic, offset in zip(_PERIOD_TOPICS, self._periods.offsets, strict=True):
             t_list, o_list = self._index(self._channels[topic])
             t_list.append(times)
             o_list.append(starts + np.uint64(offset))
-        t_list, o_list = self._index(tf_channel)
+        t_list, o_list = self._index(self._ch_tf)
         t_list.append(times)
-        o_list.append(starts + np.uint64(row))
-        self._queued(b"".join(pieces), int(times[-1]), 5 * n)
+        o_list.append(starts + np.uint64(self._periods.tf_offset))
+        self._queued(records, int(times[-1]), 5 * n)
 
     def write_state(self, t_ns: int, values: Sequence[float]) -> None:
         """Log ``/quad/state``; ``values`` follow ``STATE_FIELDS`` (13 floats, SI)."""
