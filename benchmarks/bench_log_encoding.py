@@ -11,8 +11,9 @@ Simulates the logger's hot path of a 30 s run at 1 kHz: five topics per step
   ``struct.Struct`` per message type (what ``quad_vtol.log`` uses).
 
 each with chunk compression none / lz4 / zstd. Also: encode-only costs, a
-chunk-size sweep for the chosen option, the full ``RunLogWriter`` and
-``read_log``. Reports medians of ``--repeats`` runs.
+chunk-size sweep for the chosen option, the full ``RunLogWriter`` message by message and
+block by block (``write_periods``, what runs use), and ``read_log``. Reports medians of
+``--repeats`` runs.
 
 Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_log_encoding.py``
 """
@@ -229,6 +230,27 @@ def run_writer(steps: list[Step], path: str, **kwargs: object) -> float:
     return time.perf_counter() - t0
 
 
+def run_writer_blocks(steps: list[Step], path: str, block: int = 250) -> float:
+    """Seconds for RunLogWriter.write_periods in blocks of ``block`` periods (what a run
+    does: quad_vtol.loop.write_rows every LOG_BATCH periods), arrays built beforehand."""
+    t_ns = np.array([st[0] for st in steps], dtype=np.uint64)
+    state = np.array([st[1] for st in steps])
+    state[:, 1:4] = [st[6] for st in steps]           # /tf's translation is state's x, y, z
+    reference = np.array([st[2] for st in steps])
+    control = np.array([st[3] for st in steps])
+    saturated = np.array([st[4] for st in steps])
+    disturbance = np.array([st[5] for st in steps])
+    quat = np.array([st[7] for st in steps])
+    t0 = time.perf_counter()
+    with RunLogWriter(path, {"toml": "x = 1"}) as w:
+        for a in range(0, len(steps), block):
+            b = slice(a, a + block)
+            w.write_periods(t_ns[b], state[b], reference[b], control[b], saturated[b],
+                            disturbance[b], quat[b])
+        w.finish({"status": "completed", "metrics": {"n": len(steps)}})
+    return time.perf_counter() - t0
+
+
 def median(fn: Callable[[], float], repeats: int) -> float:
     return statistics.median(fn() for _ in range(repeats))
 
@@ -285,6 +307,10 @@ def main() -> None:
         t_r = median(lambda: _time(lambda: read_log(path)), args.repeats)
         print(f"  write {t_w * us:.2f} us/msg ({t_w:.2f} s, {size / 1e6:.2f} MB); "
               f"read_log {t_r * us:.2f} us/msg ({t_r:.2f} s)")
+        t_b = median(lambda: run_writer_blocks(steps, path), args.repeats)
+        print(f"  write_periods, blocks of 250 periods: {t_b * us:.2f} us/msg "
+              f"({t_b * 1e6 / len(steps):.2f} us/period, {t_b:.2f} s, "
+              f"{os.path.getsize(path) / 1e6:.2f} MB)")
 
 
 def _time(fn: Callable[[], object]) -> float:

@@ -10,6 +10,10 @@ Rows (medians of ``--repeats``; each repeat builds its own model):
                    recording)
   closed loop+log  the same writing the full-rate MCAP log (quad_vtol.runner.run_with_log)
   analytic model   AnalyticRunner.run without a log (the paper's eq. 1-2, RK4)
+  batch, per member  BatchRunner of --batch-members copies of the scenario (mass spread
+                   +-20 % so the controller's arrays differ) flown --batch-duration seconds,
+                   wall time / members, scaled to --duration: what one run costs inside the
+                   sweep executor's batches
 Ratios are against the bare loop of the same run of this script; the machine is printed.
 """
 
@@ -27,6 +31,7 @@ from pathlib import Path
 import mujoco
 
 from quad_vtol.analytic import AnalyticRunner
+from quad_vtol.batch import BatchRunner
 from quad_vtol.params import load_scenario
 from quad_vtol.runner import run_with_log
 from quad_vtol.sim import MujocoRunner
@@ -55,6 +60,15 @@ def bare_loop(scenario, steps: int) -> float:
     return time.perf_counter() - start
 
 
+def batch_per_member(path: str, members: int, duration: float) -> float:
+    """Wall seconds per member of a BatchRunner flying ``members`` variants for ``duration``."""
+    masses = [1.5 * (0.8 + 0.4 * i / max(members - 1, 1)) for i in range(members)]
+    scenarios = [load_scenario(path, [f"sim.duration={duration!r}", f"vehicle.mass={m!r}"])
+                 for m in masses]
+    batch = BatchRunner(scenarios)
+    return timed(batch.run) / members
+
+
 def timed(fn) -> float:
     start = time.perf_counter()
     fn()
@@ -67,12 +81,15 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--json", help="write the results here")
+    parser.add_argument("--batch-members", type=int, default=64)
+    parser.add_argument("--batch-duration", type=float, default=3.0)
     args = parser.parse_args()
     scenario = load_scenario(args.scenario, [f"sim.duration={args.duration!r}"])
     steps = round(args.duration / scenario.sim.timestep)
     tmp = Path(tempfile.mkdtemp())
     rows: dict[str, list[float]] = {"bare mj_step": [], "closed loop": [],
-                                    "closed loop + MCAP log": [], "analytic model": []}
+                                    "closed loop + MCAP log": [], "analytic model": [],
+                                    f"batch of {args.batch_members}, per member": []}
     for i in range(args.repeats):
         rows["bare mj_step"].append(bare_loop(scenario, steps))
         runner = MujocoRunner(scenario)
@@ -82,6 +99,9 @@ def main() -> None:
             timed(lambda runner=runner, i=i: run_with_log(runner, tmp / f"run{i}.mcap")))
         analytic = AnalyticRunner(scenario)
         rows["analytic model"].append(timed(analytic.run))
+        rows[f"batch of {args.batch_members}, per member"].append(
+            batch_per_member(args.scenario, args.batch_members, args.batch_duration)
+            * args.duration / args.batch_duration)
     bare = statistics.median(rows["bare mj_step"])
     result = {
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),

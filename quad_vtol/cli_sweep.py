@@ -21,8 +21,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     sweep.add_argument("--out", required=True,
                        help="output folder (runs.csv, summary.json, plots/, logs/)")
     sweep.add_argument("--workers", type=int, help="parallel processes (default: CPU count)")
-    sweep.add_argument("--executor", choices=sorted(EXECUTORS), default="local",
-                       help="local (default: one process per worker) or a Dask cluster")
+    sweep.add_argument("--executor", choices=sorted(EXECUTORS), default="batch",
+                       help="batch (default: compatible members flown together, one batch "
+                            "per worker process), local (one process per member at a time) "
+                            "or a Dask cluster")
     sweep.add_argument("--scheduler", metavar="ADDR",
                        help="Dask scheduler address, e.g. tcp://HOST:8786 (default: a local "
                             "cluster of --workers processes)")

@@ -7,15 +7,21 @@ R = Rz(psi) Ry(theta) Rx(phi) maps body (FLU) to world (z up); its third column 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
+from quad_vtol.control.elementwise import Value, ops
 
-def quat_to_euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """(phi, theta, psi) in rad from a unit quaternion (w, x, y, z), body -> world."""
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+def quat_to_euler(w: Value, x: Value, y: Value, z: Value) -> tuple[Value, Value, Value]:
+    """(phi, theta, psi) in rad from a unit quaternion (w, x, y, z), body -> world.
+
+    Elementwise: floats, or arrays of several quaternions' components."""
+    xp = ops(w)
+    phi = xp.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = xp.arcsin(xp.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    psi = xp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return phi, theta, psi
 
 
@@ -38,14 +44,15 @@ def euler_to_quat_wxyz(euler: np.ndarray) -> np.ndarray:
     return np.array(euler_to_quat(*(float(a) for a in euler)))
 
 
-def euler_rates(phi: float, theta: float, p: float, q: float, r: float
-                ) -> tuple[float, float, float]:
+def euler_rates(phi: Value, theta: Value, p: Value, q: Value, r: Value
+                ) -> tuple[Value, Value, Value]:
     """(phi', theta', psi') in rad/s from body rates (p, q, r) in rad/s at roll phi and
-    pitch theta (ZYX kinematics)."""
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    ctheta = math.cos(theta)
+    pitch theta (ZYX kinematics). Elementwise, like :func:`quat_to_euler`."""
+    xp = ops(phi)
+    sphi, cphi = xp.sin(phi), xp.cos(phi)
+    ctheta = xp.cos(theta)
     a = q * sphi + r * cphi
-    return p + a * math.tan(theta), q * cphi - r * sphi, a / ctheta
+    return p + a * xp.tan(theta), q * cphi - r * sphi, a / ctheta
 
 
 def body_rates_to_euler_rates(euler: np.ndarray, omega_body: np.ndarray) -> np.ndarray:
@@ -81,14 +88,15 @@ def rotation_matrix(euler: np.ndarray) -> np.ndarray:
     ])
 
 
-def tilt(euler: np.ndarray) -> float:
-    """Angle between body z and world z, rad: arccos(c phi c theta)."""
-    return math.acos(max(-1.0, min(1.0, math.cos(euler[0]) * math.cos(euler[1]))))
+def tilt(phi: Value, theta: Value) -> Value:
+    """Angle between body z and world z, rad: arccos(c phi c theta). Elementwise."""
+    xp = ops(phi)
+    return xp.arccos(xp.clip(xp.cos(phi) * xp.cos(theta), -1.0, 1.0))
 
 
-def rotate(quat_wxyz: tuple[float, float, float, float], v: tuple[float, float, float]
-           ) -> tuple[float, float, float]:
+def rotate(quat_wxyz: Sequence[Value], v: Sequence[Value]) -> tuple[Value, Value, Value]:
     """v rotated by the unit quaternion (w, x, y, z): body -> world for the body's attitude.
+    Elementwise (arithmetic only).
 
     v' = v + 2 w (u x v) + 2 u x (u x v) with u = (x, y, z).
     """

@@ -433,7 +433,95 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
 
 
 #: Executors by name; each is ``execute(tasks, base_path, workers, log_dir, progress)``.
-EXECUTORS: dict[str, Executor] = {"local": execute_local, "dask": execute_dask}
+#: Members flown together in one process by the batch executor. Memory: each member keeps
+#: its rows, 13 MB per 30 s at 1 kHz, so a batch of 64 holds about 0.85 GB.
+BATCH_SIZE = 64
+
+
+def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, Any]]:
+    """Fly compatible members together (:class:`quad_vtol.batch.BatchRunner`): the rows
+    :func:`run_task` gives for each, in order. If the batch cannot be formed or fails as a
+    whole, its members are flown one by one."""
+    from quad_vtol.batch import BatchRunner
+
+    try:
+        runner = BatchRunner([load_scenario(base_path, task.overrides) for task in tasks])
+        results = runner.run()
+    except Exception:
+        return [run_task(base_path, task) for task in tasks]
+    return [{"index": task.index, "seed": task.seed, **task.values, "status": result.status,
+             "reason": result.reason, "physics_steps": result.trajectory.n * member.substeps,
+             **result.metrics}
+            for task, result, member in zip(tasks, results, runner.runners, strict=True)]
+
+
+def batches(tasks: Sequence[Task], base_path: Path, workers: int,
+            size: int = BATCH_SIZE) -> tuple[list[list[Task]], list[dict[str, Any]]]:
+    """Tasks grouped by :func:`quad_vtol.batch.group_key` and cut into batches of at most
+    ``size`` (and small enough that every worker gets one); plus the rows of members whose
+    scenario does not load."""
+    from quad_vtol.batch import group_key
+
+    groups: dict[tuple, list[Task]] = {}
+    failed: list[dict[str, Any]] = []
+    for task in tasks:
+        try:
+            key = group_key(load_scenario(base_path, task.overrides))
+        except Exception as exc:
+            failed.append(error_row(task, f"{type(exc).__name__}: {exc}"))
+            continue
+        groups.setdefault(key, []).append(task)
+    out = []
+    for members in groups.values():
+        step = max(1, min(size, math.ceil(len(members) / workers)))
+        out += [members[i:i + step] for i in range(0, len(members), step)]
+    return out, failed
+
+
+def execute_batch(tasks: Sequence[Task], base_path: Path, workers: int,
+                  log_dir: Path | None, progress: Progress | None) -> list[dict[str, Any]]:
+    """Batches of compatible members (:func:`batches`), each flown in one process
+    (:func:`run_batch`), ``workers`` processes at a time. With ``log_dir`` (per-run logs) the
+    members go through :func:`execute_local`."""
+    if log_dir is not None:
+        return execute_local(tasks, base_path, workers, log_dir, progress)
+    rows: list[dict[str, Any]] = []
+
+    def done(row: dict[str, Any]) -> None:
+        rows.append(row)
+        if progress is not None:
+            progress(row)
+
+    work, failed = batches(tasks, base_path, workers)
+    for row in failed:
+        done(row)
+    if workers == 1:
+        for batch in work:
+            for row in run_batch(base_path, batch):
+                done(row)
+        return rows
+    import concurrent.futures as cf
+    import multiprocessing
+
+    with cf.ProcessPoolExecutor(max_workers=workers,
+                                mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(run_batch, base_path, batch): batch for batch in work}
+        try:
+            for future in cf.as_completed(futures):
+                try:
+                    for row in future.result():
+                        done(row)
+                except Exception as exc:  # a worker died (e.g. killed); keep going
+                    for task in futures[future]:
+                        done(error_row(task, f"worker failed: {type(exc).__name__}: {exc}"))
+        except KeyboardInterrupt:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    return rows
+
+
+EXECUTORS: dict[str, Executor] = {"batch": execute_batch, "local": execute_local,
+                                  "dask": execute_dask}
 
 
 # ----------------------------------------------------------------------------- the sweep
@@ -458,7 +546,7 @@ def prepare_out_dir(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "local",
+def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
               workers: int | None = None, logs: bool = False, force: bool = False,
               scheduler: str | None = None, progress: Progress | None = None,
               plots: bool = True) -> SweepResult:

@@ -4,9 +4,16 @@ Every law in :mod:`quad_vtol.control` is written once, on per-axis values that a
 Python floats (one run: a few dozen numbers per control period, where float arithmetic costs
 tens of nanoseconds and a numpy call on a 3-element array about a microsecond, see
 ``docs/performance.md``) or numpy arrays (a test's vector of axes, a stack of runs). The
-operators ``+ - * / ** abs`` and comparisons already work on both; for the rest a law asks
+operators ``+ - * / abs`` and comparisons already work on both; for the rest a law asks
 :func:`ops` for the namespace that matches its operand: :data:`FLOAT_OPS` (``math``) or
 :data:`ARRAY_OPS` (``numpy``), which have the same functions under the same names.
+
+Both give the same bits for the same numbers: +, -, *, /, sqrt, abs and comparisons are exact
+in IEEE arithmetic either way, and the transcendental functions and powers of ARRAY_OPS call
+the C library's, as :mod:`math` and Python's ``**`` do, element by element (numpy's own
+vectorised sin, arctan2, power ... differ from the C library's in the last bit on some CPUs).
+So a run flown as one member of a stack of runs gives exactly the numbers of the run flown
+alone. Laws therefore write powers as ``ops(x).power(a, b)``, not ``a ** b``.
 """
 
 from __future__ import annotations
@@ -29,12 +36,27 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 
 
-#: Functions on Python floats: sqrt, sin, cos, arcsin, arctan2 (rad), sign, clip.
-FLOAT_OPS = SimpleNamespace(sqrt=math.sqrt, sin=math.sin, cos=math.cos, arcsin=math.asin,
-                            arctan2=math.atan2, sign=_sign, clip=_clip)
-#: The same functions on numpy arrays (elementwise, broadcasting).
-ARRAY_OPS = SimpleNamespace(sqrt=np.sqrt, sin=np.sin, cos=np.cos, arcsin=np.arcsin,
-                            arctan2=np.arctan2, sign=np.sign, clip=np.clip)
+def _libm(fn: object, nin: int) -> object:
+    """``fn`` (a :mod:`math` function) applied element by element to arrays, float result."""
+    ufunc = np.frompyfunc(fn, nin, 1)
+
+    def apply(*args: np.ndarray) -> np.ndarray:
+        return np.asarray(ufunc(*args), dtype=float)
+
+    apply.__doc__ = f"math.{fn.__name__} elementwise (the C library's, bit for bit)."
+    return apply
+
+
+#: Functions on Python floats: sqrt, sin, cos, tan, arcsin, arccos, arctan2 (rad), power,
+#: sign, clip.
+FLOAT_OPS = SimpleNamespace(sqrt=math.sqrt, sin=math.sin, cos=math.cos, tan=math.tan,
+                            arcsin=math.asin, arccos=math.acos, arctan2=math.atan2,
+                            power=math.pow, sign=_sign, clip=_clip)
+#: The same functions on numpy arrays (elementwise, broadcasting), with the same results.
+ARRAY_OPS = SimpleNamespace(sqrt=np.sqrt, sin=_libm(math.sin, 1), cos=_libm(math.cos, 1),
+                            tan=_libm(math.tan, 1), arcsin=_libm(math.asin, 1),
+                            arccos=_libm(math.acos, 1), arctan2=_libm(math.atan2, 2),
+                            power=_libm(math.pow, 2), sign=np.sign, clip=np.clip)
 
 
 def ops(x: Value) -> SimpleNamespace:

@@ -19,7 +19,8 @@ from quad_vtol.control.elementwise import Value, ops
 
 def sig(x: Value, a: Value) -> Value:
     """sig(x)^a = sign(x) |x|^a, the real odd power of PAPER_NOTES 5."""
-    return ops(x).sign(x) * abs(x) ** a
+    xp = ops(x)
+    return xp.sign(x) * xp.power(abs(x), a)
 
 
 def wrap_angle(x: Value) -> Value:
@@ -40,13 +41,14 @@ def sliding_terms(e1: Value, e2: Value, alpha: Value, r: Value,
     so that ds/dt = Gamma_1 e_2 + Gamma_3 de_2/dt and Gamma_3 Gamma_2 = e_2 exactly.
     Returns (s, Gamma_1, Gamma_2, Gamma_3).
     """
+    xp = ops(e2)
     abs1, abs2 = abs(e1), abs(e2)
-    sign2 = ops(e2).sign(e2)
-    abs1_r = abs1**r
-    abs2_pq1 = abs2 ** (p_over_q - 1.0)
+    sign2 = xp.sign(e2)
+    abs1_r = xp.power(abs1, r)
+    abs2_pq1 = xp.power(abs2, p_over_q - 1.0)
     s = e1 + e1 * abs1_r / alpha + sign2 * abs2 * abs2_pq1 / beta     # sig(e)^(a+1) = e |e|^a
     gamma1 = 1.0 + (r + 1.0) / alpha * abs1_r
-    gamma2 = beta / p_over_q * sign2 * abs2 ** (2.0 - p_over_q)
+    gamma2 = beta / p_over_q * sign2 * xp.power(abs2, 2.0 - p_over_q)
     gamma3 = p_over_q / beta * abs2_pq1
     return s, gamma1, gamma2, gamma3
 

@@ -198,3 +198,31 @@ def test_dask_executor_without_dask_names_the_extra(write_sweep, tmp_path, capsy
     path = write_sweep("[vary]\nvehicle.mass = [1.5]\n")
     assert sweep(path, tmp_path / "out", "--executor", "dask") == 2
     assert "pip install 'quad-vtol[dask]'" in capsys.readouterr().err
+
+
+def test_batch_executor_gives_the_same_csv_as_the_local_one(write_sweep, tmp_path):
+    """Members flown together (the default executor: one controller call per period for the
+    whole batch, gains differing per member) give the rows of members flown one by one, bit
+    for bit: also a member that diverges mid-batch and drops out, and the batch after it."""
+    path = write_sweep(
+        'runs = 4\nseed = 3\n' + SHORT +
+        '[vary]\n"vehicle.mass" = { uniform = [1.3, 1.7] }\n'
+        '"controller.ks" = [[0.3, 0.3, 0.05], [0.5, 0.5, 0.1]]\n'
+        '"disturbance.torque.scale" = [[1.0, 1.0, 1.0], [60.0, 60.0, 0.0]]\n')  # 2nd flips
+    assert sweep(path, tmp_path / "local", "--executor", "local", "--workers", "1") == 0
+    assert sweep(path, tmp_path / "batch", "--workers", "1") == 0
+    local, batch = (read_csv(tmp_path / name / "runs.csv") for name in ("local", "batch"))
+    assert len(local) == len(batch) == 4
+    assert {r["status"] for r in batch} == {"completed", "diverged"}
+    for a, b in zip(local, batch, strict=True):
+        for key in a:
+            if key not in WALL_CLOCK_METRICS:
+                assert a[key] == b[key], key
+
+
+def test_a_batch_that_cannot_be_formed_flies_its_members_one_by_one(write_sweep, tmp_path):
+    path = write_sweep(SHORT + '[vary]\nvehicle.model = ["scene.xml", "no_such_model.xml"]\n')
+    assert sweep(path, tmp_path / "out", "--workers", "1") == 0
+    rows = read_csv(tmp_path / "out" / "runs.csv")
+    assert [r["status"] for r in rows] == ["completed", "error"]
+    assert "no_such_model" in rows[1]["reason"]

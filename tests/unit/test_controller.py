@@ -267,3 +267,22 @@ def test_the_laws_take_floats_and_arrays_alike():
             np.testing.assert_allclose([np.broadcast_to(v, n)[i] for v in a], b,
                                        rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose([d[i] for d in next_state.d_hat], next_i.d_hat, rtol=1e-12)
+
+
+def test_array_ops_give_the_bits_of_float_ops():
+    """What makes a batch member bit-identical to its single run: every function of
+    ARRAY_OPS returns, element by element, exactly what FLOAT_OPS returns for the float."""
+    from quad_vtol.control.elementwise import ARRAY_OPS, FLOAT_OPS
+
+    rng = np.random.default_rng(11)
+    x = rng.uniform(-0.99, 0.99, 4001)
+    y = rng.uniform(0.0, 3.0, 4001)
+    cases = {"sqrt": (y,), "sin": (x * 9,), "cos": (x * 9,), "tan": (x,), "arcsin": (x,),
+             "arccos": (x,), "arctan2": (x, x[::-1]), "power": (y, 2.0 / 3.0),
+             "sign": (np.r_[x, 0.0],), "clip": (x, -0.5, 0.5)}
+    for name, args in cases.items():
+        got = getattr(ARRAY_OPS, name)(*args)
+        columns = [a if np.ndim(a) else np.full(len(args[0]), a) for a in args]
+        want = np.array([getattr(FLOAT_OPS, name)(*(float(c[i]) for c in columns))
+                         for i in range(len(args[0]))])
+        assert np.array_equal(got, want), name
