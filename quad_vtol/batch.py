@@ -37,7 +37,6 @@ from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.kinematics import euler_rates, quat_to_euler, rotate
 from quad_vtol.loop import RunResult, period_row
 from quad_vtol.metrics import compute_metrics
-from quad_vtol.mixer import split
 from quad_vtol.params import Scenario
 from quad_vtol.sim import GROUND_PENETRATION_LIMIT, WARNING_CHECK_EVERY, MujocoRunner
 from quad_vtol.trajectory import ROW_WIDTH, Trajectory
@@ -131,21 +130,6 @@ class BatchRunner:
                           euler_rate=euler_rates(phi, theta, p, q, r))
         return obs, (qw, qx, qy, qz), (p, q, r)
 
-    def _mix(self, wrench: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """Mixer.forces for every member: forces (m, 4), saturated (m,). Requests outside the
-        limits go through the single-run mixer one by one."""
-        m = self.mixer
-        forces = np.stack(np.broadcast_arrays(*split(*wrench, m.arm, m.yaw_moment_coeff)),
-                          axis=-1).astype(float)
-        saturated = np.zeros(len(forces), dtype=bool)
-        if m.limited:
-            bad = np.any((forces < m.thrust_min) | (forces > m.thrust_max), axis=-1)
-            for j in np.nonzero(bad)[0]:
-                f, saturated[j] = m.forces(tuple(float(np.broadcast_to(w, len(forces))[j])
-                                                for w in wrench))
-                forces[j] = f
-        return forces, saturated
-
     def _hold_and_step(self, runners: Sequence[MujocoRunner], t: float, forces: np.ndarray,
                        quat: tuple) -> tuple[np.ndarray, np.ndarray]:
         """MujocoRunner.hold_and_step of every member: applied forces (m, 4) and disturbances
@@ -188,7 +172,7 @@ class BatchRunner:
             obs, quat, omega = self._observe(qpos, qvel)
             ref = self.reference(t)
             out, cstate = controller.step(t, cstate, obs, ref)
-            forces, saturated = self._mix(out.wrench)
+            forces, saturated = self.mixer.forces_batch(out.wrench, len(runners))
             applied, dist = self._hold_and_step(runners, t, forces, quat)
             values = period_row(t, obs, quat, omega, ref, out, forces.T, applied.T, False,
                                 dist.T)

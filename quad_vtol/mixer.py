@@ -105,17 +105,21 @@ class Mixer:
                           for b, df in zip(with_rp, f_yaw, strict=True))
         return (f1, f2, f3, f4), True
 
-    def forces_batch(self, wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`forces` for a batch of requests, shape (n, 4): forces (n, 4) and the
-        saturated flag per row. Rows inside the limits take the same arithmetic as
-        :meth:`forces`; the (rare) saturated rows go through it one by one."""
-        wrench = np.asarray(wrench, dtype=float)
-        f = np.stack(split(*wrench.T, self.arm, self.yaw_moment_coeff), axis=-1)
-        saturated = np.zeros(len(wrench), dtype=bool)
+    def forces_batch(self, wrench: Sequence[Value], n: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forces` for n requests at once: ``wrench`` is (T, tau_1, tau_2, tau_3), each
+        an array of n values or one number for all. Returns forces (n, 4) and the saturated
+        flag (n,). Requests inside the limits take the same arithmetic as :meth:`forces`
+        (elementwise); the rest go through it one by one, so every row equals :meth:`forces`
+        of its request exactly."""
+        f = np.empty((n, 4))
+        for j, column in enumerate(split(*wrench, self.arm, self.yaw_moment_coeff)):
+            f[:, j] = column                   # a number fills the column
+        saturated = np.zeros(n, dtype=bool)
         if self.limited:
             bad = np.any((f < self.thrust_min) | (f > self.thrust_max), axis=-1)
             for i in np.nonzero(bad)[0]:
-                f[i], saturated[i] = self.forces(wrench[i])
+                request = tuple(float(np.broadcast_to(w, n)[i]) for w in wrench)
+                f[i], saturated[i] = self.forces(request)
         return f, saturated
 
     def wrench(self, forces: Sequence[float]) -> np.ndarray:
