@@ -35,7 +35,7 @@ import numpy as np
 from quad_vtol.control.controller import ControllerState, Observation, PaperController
 from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.kinematics import euler_rates, quat_to_euler, rotate
-from quad_vtol.loop import RunResult, period_row
+from quad_vtol.loop import RunResult, check_row_memory, period_row
 from quad_vtol.metrics import compute_metrics
 from quad_vtol.params import Scenario
 from quad_vtol.sim import GROUND_PENETRATION_LIMIT, WARNING_CHECK_EVERY, MujocoRunner
@@ -155,6 +155,7 @@ class BatchRunner:
         first = self.runners[0]
         duration = first.scenario.sim.duration if duration is None else duration
         n_periods = math.floor(duration / self.period + 1e-9)
+        check_row_memory(n_periods, duration, runs=self.n)
         table = np.zeros((self.n, n_periods, ROW_WIDTH))
         count = np.zeros(self.n, dtype=int)
         status, reasons = ["completed"] * self.n, [""] * self.n

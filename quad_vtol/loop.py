@@ -11,6 +11,7 @@ the integrator.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -26,13 +27,13 @@ from quad_vtol.control.controller import (
     ReferenceSample,
 )
 from quad_vtol.disturbances import make_disturbances
-from quad_vtol.errors import SimulationDivergedError
+from quad_vtol.errors import ScenarioError, SimulationDivergedError
 from quad_vtol.metrics import compute_metrics
 from quad_vtol.mixer import Mixer
 from quad_vtol.model import Vehicle, build
 from quad_vtol.params import Scenario, VehicleParams
 from quad_vtol.references import make_reference
-from quad_vtol.trajectory import Trajectory
+from quad_vtol.trajectory import ROW_WIDTH, Trajectory
 
 Progress = Callable[[float], None]
 
@@ -69,6 +70,21 @@ def make_controller(scenario: Scenario, vehicle: Vehicle) -> PaperController:
     return PaperController(scenario.controller, mass=vehicle.mass, inertia=vehicle.inertia,
                            translational_drag=vehicle.translational_drag,
                            angular_damping=vehicle.angular_damping, gravity=vehicle.gravity)
+
+
+def check_row_memory(n_periods: int, duration: float, runs: int = 1) -> None:
+    """Raise ScenarioError if the rows of ``runs`` runs of ``n_periods`` control periods
+    (recorded in memory for the metrics and the log) would not fit in half of this
+    machine's physical memory."""
+    needed = runs * n_periods * ROW_WIDTH * 8
+    try:
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # not POSIX: let numpy decide
+        return
+    if needed > available / 2:
+        raise ScenarioError("", "sim.duration", f"{duration:g} s is {n_periods} control "
+                            f"periods, whose recorded rows need {needed / 1e9:.3g} GB "
+                            f"(this machine has {available / 1e9:.3g} GB); shorten the run")
 
 
 def steps_per_period(scenario: Scenario) -> int:
@@ -133,6 +149,14 @@ class ClosedLoopRunner:
         raise NotImplementedError
 
     # -------------------------------------------------------------- the loop
+    def periods(self, duration: float | None = None) -> int:
+        """Control periods in ``duration`` s (default sim.duration); ScenarioError if their
+        rows would not fit in memory (:func:`check_row_memory`)."""
+        duration = self.scenario.sim.duration if duration is None else duration
+        n_periods = math.floor(duration / self.period + 1e-9)
+        check_row_memory(n_periods, duration)
+        return n_periods
+
     def run(self, writer: Any = None, progress: Progress | None = None,
             duration: float | None = None) -> RunResult:
         """Fly the scenario from the current (initial) state; rows go to ``writer`` (a
@@ -142,8 +166,7 @@ class ClosedLoopRunner:
         'diverged'; any other exception with 'error'. In every case the writer receives the
         rows recorded so far and is *not* finished here (the caller adds the summary).
         """
-        duration = self.scenario.sim.duration if duration is None else duration
-        n_periods = math.floor(duration / self.period + 1e-9)
+        n_periods = self.periods(duration)
         traj = Trajectory(n_periods)
         status, reason, error = "completed", "", None
         diverged_at: float | None = None

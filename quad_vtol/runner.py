@@ -64,8 +64,10 @@ class _TerminateAsInterrupt:
 
 def run_with_log(runner: ClosedLoopRunner, out: str | Path, *,
                  progress: Progress | None = None, duration: float | None = None) -> RunResult:
-    """Run ``runner`` logging to ``out``; the log is finished whatever ends the run."""
+    """Run ``runner`` logging to ``out``; the log is finished whatever ends the run. A run
+    too long for memory is refused (ScenarioError) before anything is written."""
     scenario = runner.scenario
+    runner.periods(duration)
     with _TerminateAsInterrupt():
         writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle),
                               flush_interval_s=scenario.log.flush_interval)

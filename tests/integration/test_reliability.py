@@ -204,3 +204,15 @@ def test_forced_divergence_ends_with_a_finished_log(tmp_path, capsys, monkeypatc
     assert np.isfinite(log.topics["/quad/state"]["x"]).all() or name == "non-finite"
     assert not partial_path(out).exists()
     assert os.path.getsize(out) > 0
+
+
+def test_a_run_too_long_for_memory_is_refused_before_anything_is_written(tmp_path, capsys):
+    """Rows are recorded in memory (metrics, log blocks): a duration whose rows cannot fit
+    is bad input (exit 2, one line naming the key), and an earlier log at --out stays."""
+    out = tmp_path / "run.mcap"
+    out.write_bytes(b"an earlier log")
+    assert main(["run", CASE2, "--out", str(out), "--duration", "1e9"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("quad-vtol: error: sim.duration: ") and "GB" in err
+    assert len(err.splitlines()) == 1
+    assert out.read_bytes() == b"an earlier log" and not partial_path(out).exists()
