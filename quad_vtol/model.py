@@ -9,6 +9,7 @@ the controller and the analytic model can never disagree with what MuJoCo simula
 from __future__ import annotations
 
 import importlib.resources
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,11 +26,15 @@ GROUND = "floor"
 
 
 def models_dir() -> Path:
-    """The folder holding the shipped MJCF files (the repository's ``models/``)."""
+    """The folder holding the shipped MJCF files: the repository's ``models/`` (a checkout or
+    an editable install), else ``<prefix>/share/quad-vtol/models`` (``pip install .``)."""
     packaged = importlib.resources.files("quad_vtol") / "models"
     if packaged.is_dir():
         return Path(str(packaged))
-    return Path(__file__).resolve().parent.parent / "models"
+    repository = Path(__file__).resolve().parent.parent / "models"
+    if (repository / "quadrotor.xml").is_file():
+        return repository
+    return Path(sys.prefix) / "share" / "quad-vtol" / "models"
 
 
 def resolve_model_path(name: str) -> Path:
