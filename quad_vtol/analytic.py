@@ -89,7 +89,8 @@ class AnalyticRunner(ClosedLoopRunner):
         x = self.x
         phi, theta, psi = x[6], x[7], (x[8] + math.pi) % (2.0 * math.pi) - math.pi
         dphi, dtheta, dpsi = x[9:12]
-        obs = Observation(position=x[0:3], velocity=x[3:6], euler=(phi, theta, psi),
+        obs = Observation(position=tuple(x[0:3]), velocity=tuple(x[3:6]),
+                          euler=(phi, theta, psi),
                           euler_rate=(dphi, dtheta, dpsi))
         return (obs, euler_to_quat(phi, theta, psi),
                 body_rates(phi, theta, dphi, dtheta, dpsi))

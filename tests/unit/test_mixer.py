@@ -133,3 +133,17 @@ def test_batch_rows_equal_single_requests_bit_for_bit():
             t_i = thrust if np.ndim(thrust) == 0 else float(thrust[i])
             single, sat = mixer.forces((t_i, *(float(t[i]) for t in torques)))
             assert tuple(f[i]) == single and saturated[i] == sat
+
+
+def test_the_elementwise_forms_are_the_matrices_of_eq4():
+    """split / combine (what runs use, on floats or per-member arrays) are M^-1 and M."""
+    from quad_vtol.mixer import combine, split
+
+    rng = np.random.default_rng(2)
+    forces = rng.uniform(-5.0, 9.0, size=(4, 50))
+    np.testing.assert_allclose(np.array(combine(*forces, L, C)),
+                               allocation_matrix(L, C) @ forces, rtol=1e-14, atol=1e-14)
+    wrench = rng.normal(size=(4, 50)) * np.array([[10.0], [1.0], [1.0], [0.1]])
+    np.testing.assert_allclose(np.array(split(*wrench, L, C)),
+                               inverse_allocation_matrix(L, C) @ wrench, rtol=1e-13,
+                               atol=1e-13)
