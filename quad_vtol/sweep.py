@@ -433,8 +433,10 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
 
 
 #: Executors by name; each is ``execute(tasks, base_path, workers, log_dir, progress)``.
-#: Members flown together in one process by the batch executor. Memory: each member keeps
-#: its rows, 13 MB per 30 s at 1 kHz, so a batch of 64 holds about 0.85 GB.
+#: Most members flown together in one process by the batch executor. Memory: each member
+#: keeps its rows, 13 MB per 30 s at 1 kHz, so a batch of 64 holds about 0.85 GB; batches
+#: are made smaller where the workers' batches would hold more than a quarter of the
+#: machine's memory (:func:`batches`).
 BATCH_SIZE = 64
 
 
@@ -455,25 +457,51 @@ def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, An
             for task, result, member in zip(tasks, results, runner.runners, strict=True)]
 
 
+def member_row_bytes(scenario: Scenario) -> int:
+    """Memory a batch member's recorded rows take, bytes."""
+    from quad_vtol.loop import steps_per_period
+    from quad_vtol.trajectory import ROW_WIDTH
+
+    period = steps_per_period(scenario) * scenario.sim.timestep
+    return math.floor(scenario.sim.duration / period + 1e-9) * ROW_WIDTH * 8
+
+
+def physical_memory() -> int | None:
+    """This machine's physical memory, bytes (None where the OS does not say)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def batches(tasks: Sequence[Task], base_path: Path, workers: int,
-            size: int = BATCH_SIZE) -> tuple[list[list[Task]], list[dict[str, Any]]]:
+            size: int = BATCH_SIZE, memory: int | None = None
+            ) -> tuple[list[list[Task]], list[dict[str, Any]]]:
     """Tasks grouped by :func:`quad_vtol.batch.group_key` and cut into batches of at most
-    ``size`` (and small enough that every worker gets one); plus the rows of members whose
-    scenario does not load."""
+    ``size``, small enough that every worker gets one and that ``workers`` batches in flight
+    hold at most a quarter of ``memory`` (default: this machine's) in rows; plus the rows of
+    members whose scenario does not load."""
     from quad_vtol.batch import group_key
 
+    memory = physical_memory() if memory is None else memory
     groups: dict[tuple, list[Task]] = {}
+    row_bytes: dict[tuple, int] = {}
     failed: list[dict[str, Any]] = []
     for task in tasks:
         try:
-            key = group_key(load_scenario(base_path, task.overrides))
+            scenario = load_scenario(base_path, task.overrides)
+            key = group_key(scenario)
         except Exception as exc:
             failed.append(error_row(task, f"{type(exc).__name__}: {exc}"))
             continue
         groups.setdefault(key, []).append(task)
+        row_bytes[key] = member_row_bytes(scenario)
     out = []
-    for members in groups.values():
-        step = max(1, min(size, math.ceil(len(members) / workers)))
+    for key, members in groups.items():
+        step = min(size, math.ceil(len(members) / workers))
+        if memory is not None:
+            step = min(step, memory // (4 * workers * max(row_bytes[key], 1)))
+        step = max(1, step)
         out += [members[i:i + step] for i in range(0, len(members), step)]
     return out, failed
 

@@ -226,3 +226,31 @@ def test_a_batch_that_cannot_be_formed_flies_its_members_one_by_one(write_sweep,
     rows = read_csv(tmp_path / "out" / "runs.csv")
     assert [r["status"] for r in rows] == ["completed", "error"]
     assert "no_such_model" in rows[1]["reason"]
+
+
+def test_batches_share_the_work_and_fit_in_memory(write_sweep):
+    """Compatible members are cut into batches that give every worker one, at most
+    BATCH_SIZE, and small enough that the workers' batches in flight hold at most a quarter
+    of the memory; incompatible members never share a batch."""
+    from pathlib import Path
+
+    from quad_vtol.params import load_scenario
+    from quad_vtol.sweep import BATCH_SIZE, batches, member_row_bytes
+
+    spec = load_sweep(write_sweep('runs = 10\nseed = 1\n' + SHORT +
+                                  '[vary]\n"vehicle.mass" = { uniform = [1.3, 1.7] }\n'))
+    tasks = expand(spec)
+    row_bytes = member_row_bytes(load_scenario(Path(spec.base), tasks[0].overrides))
+    plenty = 10**12
+    work, failed = batches(tasks, Path(spec.base), workers=2, memory=plenty)
+    assert failed == [] and [len(b) for b in work] == [5, 5]
+    assert [t.index for b in work for t in b] == list(range(10))
+    assert [len(b) for b in batches(tasks, Path(spec.base), 1, memory=plenty)[0]] == [10]
+    assert BATCH_SIZE >= 10
+    tight = 4 * 2 * row_bytes * 3                       # room for 3 members per worker
+    assert [len(b) for b in batches(tasks, Path(spec.base), 2, memory=tight)[0]] == [3, 3, 3, 1]
+    spec = load_sweep(write_sweep(SHORT + '[vary]\ncontroller.switching = ["sgn", "sat"]\n'
+                                  'vehicle.mass = [1.4, 1.6]\n', name="mixed.toml"))
+    work, _ = batches(expand(spec), Path(spec.base), workers=1, memory=plenty)
+    assert sorted(len(b) for b in work) == [2, 2]
+    assert all(len({t.values["controller.switching"] for t in b}) == 1 for b in work)
