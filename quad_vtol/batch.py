@@ -39,7 +39,7 @@ from quad_vtol.loop import RunResult, check_row_memory, period_row
 from quad_vtol.metrics import compute_metrics
 from quad_vtol.params import Scenario
 from quad_vtol.sim import GROUND_PENETRATION_LIMIT, WARNING_CHECK_EVERY, MujocoRunner
-from quad_vtol.trajectory import ROW_WIDTH, Trajectory
+from quad_vtol.trajectory import ROW_WIDTH, SATURATED_COLUMN, Trajectory
 
 #: PaperController attributes that may differ between members (per-axis tuples; mass a number).
 _PER_AXIS = ("k1", "k2", "alpha", "r", "beta", "ks", "width", "gain", "inertia",
@@ -180,7 +180,7 @@ class BatchRunner:
             m = len(runners)
             for c, value in enumerate(values):
                 row[:m, c] = value
-            row[:m, ROW_WIDTH - 7] = saturated       # the 'saturated' column
+            row[:m, SATURATED_COLUMN] = saturated
             table[live, k] = row[:m]
             count[live] = k + 1
             qpos, qvel = self._state(runners)

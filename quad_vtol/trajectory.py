@@ -29,6 +29,8 @@ def _block_slices() -> dict[str, slice]:
 
 
 _SLICES = _block_slices()
+#: The column of :attr:`Trajectory.table` holding 'saturated' (1.0 or 0.0).
+SATURATED_COLUMN = _SLICES["saturated"].start
 
 
 class Trajectory:
@@ -52,7 +54,7 @@ class Trajectory:
         self.quat = t[:, _SLICES["quat"]]
         self.reference = t[:, _SLICES["reference"]]
         self.control = t[:, _SLICES["control"]]
-        self.saturated = t[:, _SLICES["saturated"].start]
+        self.saturated = t[:, SATURATED_COLUMN]
         self.disturbance = t[:, _SLICES["disturbance"]]
 
     @property
