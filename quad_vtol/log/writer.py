@@ -1,7 +1,12 @@
-"""MCAP run-log writer (hot path: one call per topic per simulation step).
+"""MCAP run-log writer.
 
-Layout of a log: the ``scenario`` metadata record, then chunked (zstd)
-messages on ``/quad/state``, ``/quad/reference``, ``/quad/control``,
+Hot path: :meth:`RunLogWriter.write_periods` takes many control periods at once and
+encodes all their messages with numpy (:class:`~quad_vtol.log.encoding.PeriodRecords`);
+the per-message methods (``write_state`` ... ``write_tf``) give the same bytes one call at
+a time. The file is written by :class:`~quad_vtol.log.container.McapContainer`.
+
+Layout of a log: schemas, channels and the ``scenario`` metadata record, then chunked
+(zstd) messages on ``/quad/state``, ``/quad/reference``, ``/quad/control``,
 ``/quad/disturbance`` and ``/tf`` (hand-packed protobuf, see
 :mod:`quad_vtol.log.encoding`), then one JSON message on ``/run/summary``, then
 the MCAP summary section and footer (written by :meth:`RunLogWriter.finish`).
@@ -15,10 +20,11 @@ renamed over ``path`` (:func:`os.replace`) only when :meth:`RunLogWriter.finish`
 has written the footer, so an earlier log at ``path`` stays intact until the new
 one is complete. At most every ``flush_interval_s`` of wall time (checked with
 :func:`time.monotonic` every :data:`FLUSH_CHECK_EVERY` messages) the chunk in
-progress is closed and handed to the OS, so a SIGKILL loses at most that
-interval's messages (and never more than one chunk, :data:`DEFAULT_CHUNK_SIZE`,
-about 0.2 s of simulated time at 1 kHz); the ``.partial`` file is left behind
-for ``quad-vtol recover``.
+progress is closed and handed to the OS, and a chunk is written as soon as it holds
+:data:`DEFAULT_CHUNK_SIZE` (about 0.2 s of simulated time at 1 kHz; one block of
+:meth:`~RunLogWriter.write_periods` from a run is larger), so a SIGKILL loses at most the
+messages not yet handed over plus one chunk; the ``.partial`` file is left behind for
+``quad-vtol recover``.
 """
 
 from __future__ import annotations
