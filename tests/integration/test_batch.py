@@ -23,6 +23,10 @@ CASES = {
     "two physics steps per control period": (
         "case2_vtol_realistic.toml", ["sim.duration=0.6", "controller.rate=500.0"],
         [["vehicle.mass=1.3"], ["vehicle.mass=1.7"]]),
+    "members that diverge: a MuJoCo warning (and reset), a flip": (
+        "case2_vtol_realistic.toml", ["sim.duration=0.6"],
+        [["disturbance.wind.kind='constant'", "disturbance.wind.force=[1e12,0.0,0.0]"],
+         ["disturbance.torque.scale=[60.0,60.0,0.0]"], ["vehicle.mass=1.6"]]),
 }
 
 
@@ -31,10 +35,13 @@ def test_members_equal_single_runs(name):
     base, shared, members = CASES[name]
     scenarios = [load_scenario(SCENARIOS / base, shared + own) for own in members]
     assert len({group_key(s) for s in scenarios}) == 1
+    if "diverge" in name:
+        statuses = [MujocoRunner(s).run().reason for s in scenarios]
+        assert "MuJoCo warning" in statuses[0] and "tilt" in statuses[1] and not statuses[2]
     results = BatchRunner(scenarios).run()
     for scenario, member in zip(scenarios, results, strict=True):
         alone = MujocoRunner(scenario).run()
-        assert member.status == alone.status == "completed"
+        assert (member.status, member.reason) == (alone.status, alone.reason)
         n = alone.trajectory.n
         assert member.trajectory.n == n > 0
         np.testing.assert_array_equal(member.trajectory.table[:n], alone.trajectory.table[:n])
