@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from quad_vtol.control.controller import ControllerState, Observation, PaperController
+from quad_vtol.disturbances import stack_disturbances, take_disturbance
 from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.kinematics import euler_rates, quat_to_euler, rotate
 from quad_vtol.loop import RunResult, check_row_memory, period_row
@@ -115,6 +116,8 @@ class BatchRunner:
         self._cos_tilt_limit = first._cos_tilt_limit
         self._plain = self.substeps == 1 and not any(
             r._euler_drag or r._cancel_gyroscopic for r in self.runners)
+        self.disturbance = stack_disturbances([r.disturbance for r in self.runners])
+        self._disturbance = self.disturbance   # the live members' (members drop out)
 
     def _state(self, live: Sequence[MujocoRunner]) -> tuple[np.ndarray, np.ndarray]:
         """(qpos, qvel) of the vehicle body of every live member: (m, 7) and (m, 6)."""
@@ -139,7 +142,13 @@ class BatchRunner:
         if not self._plain:
             pairs = [r.hold_and_step(f) for r, f in zip(runners, forces, strict=True)]
             return np.array([a for a, _ in pairs]), np.array([d for _, d in pairs])
-        dist = np.array([(*f, *tau) for f, tau in (r.disturbance(t) for r in runners)])
+        if self._disturbance is not None:     # every member's disturbance in one call
+            force, torque = self._disturbance(t)
+            dist = np.empty((len(runners), 6))
+            for c, value in enumerate((*force, *torque)):
+                dist[:, c] = value
+        else:
+            dist = np.array([(*f, *tau) for f, tau in (r.disturbance(t) for r in runners)])
         world = rotate(quat, (dist[:, 3], dist[:, 4], dist[:, 5]))
         xfrc = np.column_stack((dist[:, :3], *world))
         applied = np.empty_like(forces)
@@ -162,7 +171,7 @@ class BatchRunner:
         diverged_at: list[float | None] = [None] * self.n
         live = np.arange(self.n)
         runners = list(self.runners)
-        controller = self.controller
+        controller, self._disturbance = self.controller, self.disturbance
         wall0 = time.perf_counter()
         qpos, qvel = self._state(runners)
         obs, _, _ = self._observe(qpos, qvel)
@@ -195,6 +204,8 @@ class BatchRunner:
                     filter=tuple((_take(y, keep), _take(dy, keep)) for y, dy in cstate.filter),
                     d_hat=tuple(_take(d, keep) for d in cstate.d_hat))
                 controller = subset_controller(self.controller, live)
+                if self.disturbance is not None:
+                    self._disturbance = take_disturbance(self.disturbance, live)
         wall = time.perf_counter() - wall0
         results = []
         for i in range(self.n):

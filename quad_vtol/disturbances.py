@@ -9,7 +9,11 @@ body-frame torque into the world frame). A new disturbance is one small class wi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
 
 from quad_vtol.control.controller import Axes, axes
 from quad_vtol.params import DisturbanceParams
@@ -83,3 +87,40 @@ def make_disturbances(params: DisturbanceParams) -> Combined:
     elif wind.kind == "constant":
         parts.append(ConstantWind(wind_force))
     return Combined(tuple(parts))
+
+
+def stack_disturbances(members: Sequence[Combined]) -> Combined | None:
+    """One disturbance for a stack of runs: the members' parts with their per-axis numbers
+    as arrays (one entry per member) where members differ. Every class's arithmetic is
+    elementwise, so it gives each member exactly its own values. None where the members
+    differ in anything else (the kinds of disturbance, gust times or durations). Fields
+    annotated ``Axes`` are the per-axis numbers."""
+    first = members[0]
+    if any(len(m.parts) != len(first.parts) or any(type(a) is not type(b) for a, b in
+                                                  zip(m.parts, first.parts, strict=True))
+           for m in members):
+        return None
+    parts = []
+    for k, part in enumerate(first.parts):
+        values = {}
+        for f in fields(part):
+            column = [getattr(m.parts[k], f.name) for m in members]
+            if all(v == column[0] for v in column):
+                values[f.name] = column[0]
+            elif f.type == "Axes":           # a per-axis value: one array per axis
+                values[f.name] = tuple(np.array([v[axis] for v in column]) for axis in range(3))
+            else:
+                return None
+        parts.append(replace(part, **values))
+    return Combined(tuple(parts))
+
+
+def take_disturbance(stacked: Combined, keep: np.ndarray) -> Combined:
+    """The stacked disturbance restricted to the members ``keep``."""
+    def take(value: Any) -> Any:
+        if isinstance(value, tuple):
+            return tuple(v[keep] if isinstance(v, np.ndarray) else v for v in value)
+        return value
+
+    return Combined(tuple(replace(p, **{f.name: take(getattr(p, f.name)) for f in fields(p)})
+                          for p in stacked.parts))

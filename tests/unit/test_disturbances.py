@@ -1,0 +1,50 @@
+"""Disturbances: Table I's torque, the gusts, and their stack for a batch of runs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quad_vtol.disturbances import make_disturbances, stack_disturbances, take_disturbance
+from quad_vtol.params import load_scenario
+
+from ..conftest import SCENARIOS
+
+CASE2 = SCENARIOS / "case2_vtol.toml"
+
+
+def test_table1_torque_and_the_gusts_by_hand():
+    d = make_disturbances(load_scenario(CASE2).disturbance)
+    t = 5.5                                         # inside the first gust (5-6 s)
+    force, torque = d(t)
+    expected = 0.05 * math.sin(20 * t) + 0.05 * math.cos(10 * t) + 0.02
+    assert force == (1.0, 1.0, 0.0) and torque == pytest.approx((expected,) * 3, abs=0)
+    assert d(6.0)[0] == (0.0, 0.0, 0.0)             # [t_i, t_i + 1 s)
+
+
+def test_a_stack_gives_every_member_exactly_its_own_disturbance():
+    members = [make_disturbances(load_scenario(CASE2, [
+        f"disturbance.wind.scale={s}", f"disturbance.torque.scale=[{s},1.0,{2 * s}]"]).disturbance)
+        for s in (0.5, 1.0, 1.7, 3.0)]
+    stacked = stack_disturbances(members)
+    assert stacked is not None
+    for t in np.linspace(0.0, 30.0, 301):
+        force, torque = stacked(t)
+        for i, member in enumerate(members):
+            f, tau = member(t)
+            assert tuple(np.broadcast_to(v, 4)[i] for v in force) == f
+            assert tuple(np.broadcast_to(v, 4)[i] for v in torque) == tau
+    keep = np.array([1, 3])
+    sub = take_disturbance(stacked, keep)
+    force, _ = sub(5.5)
+    assert [tuple(np.broadcast_to(v, 2)[j] for v in force) for j in range(2)] == \
+        [members[i](5.5)[0] for i in keep]
+
+
+def test_members_that_differ_in_more_than_numbers_do_not_stack():
+    a = make_disturbances(load_scenario(CASE2).disturbance)
+    b = make_disturbances(load_scenario(CASE2, ["disturbance.wind.gust_times=[1.0]"]).disturbance)
+    c = make_disturbances(load_scenario(CASE2, ["disturbance.torque.kind='none'"]).disturbance)
+    assert stack_disturbances([a, b]) is None and stack_disturbances([a, c]) is None
