@@ -24,7 +24,6 @@ share a batch.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -36,7 +35,13 @@ from quad_vtol.control.controller import ControllerState, Observation, PaperCont
 from quad_vtol.disturbances import stack_disturbances, take_disturbance
 from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.kinematics import euler_rates, quat_to_euler, rotate
-from quad_vtol.loop import RunResult, check_row_memory, period_row
+from quad_vtol.loop import (
+    RunResult,
+    check_row_memory,
+    control_periods,
+    cos_tilt,
+    period_row,
+)
 from quad_vtol.metrics import compute_metrics
 from quad_vtol.params import Scenario
 from quad_vtol.sim import GROUND_PENETRATION_LIMIT, WARNING_CHECK_EVERY, MujocoRunner
@@ -163,7 +168,7 @@ class BatchRunner:
         """Fly every member; one RunResult per member, in order."""
         first = self.runners[0]
         duration = first.scenario.sim.duration if duration is None else duration
-        n_periods = math.floor(duration / self.period + 1e-9)
+        n_periods = control_periods(duration, self.period)
         check_row_memory(n_periods, duration, runs=self.n)
         table = np.zeros((self.n, n_periods, ROW_WIDTH))
         count = np.zeros(self.n, dtype=int)
@@ -231,8 +236,7 @@ class BatchRunner:
         if k % WARNING_CHECK_EVERY == 0:
             suspects = range(len(runners))
         else:
-            qx, qy = qpos[:, 4], qpos[:, 5]
-            r33 = 1.0 - 2.0 * (qx * qx + qy * qy)   # as loop.tilt_divergence
+            r33 = cos_tilt(qpos[:, 4], qpos[:, 5])      # as loop.tilt_divergence
             times = np.array([r.time for r in runners])
             bad = (~np.isfinite(qpos.sum(axis=1) + qvel.sum(axis=1))
                    | (r33 < self._cos_tilt_limit) | (qpos[:, 2] < -GROUND_PENETRATION_LIMIT)

@@ -26,6 +26,7 @@ from quad_vtol.control.controller import (
     PaperController,
     ReferenceSample,
 )
+from quad_vtol.control.elementwise import Value
 from quad_vtol.disturbances import make_disturbances
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
 from quad_vtol.metrics import compute_metrics
@@ -72,16 +73,31 @@ def make_controller(scenario: Scenario, vehicle: Vehicle) -> PaperController:
                            angular_damping=vehicle.angular_damping, gravity=vehicle.gravity)
 
 
+def control_periods(duration: float, period: float) -> int:
+    """Whole control periods of ``period`` s in ``duration`` s (a run's number of rows)."""
+    return math.floor(duration / period + 1e-9)
+
+
+def row_bytes(n_periods: int) -> int:
+    """Memory the recorded rows of one run of ``n_periods`` control periods take, bytes."""
+    return n_periods * ROW_WIDTH * 8
+
+
+def physical_memory() -> int | None:
+    """This machine's physical memory, bytes (None where the OS does not say)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def check_row_memory(n_periods: int, duration: float, runs: int = 1) -> None:
     """Raise ScenarioError if the rows of ``runs`` runs of ``n_periods`` control periods
     (recorded in memory for the metrics and the log) would not fit in half of this
     machine's physical memory."""
-    needed = runs * n_periods * ROW_WIDTH * 8
-    try:
-        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):  # not POSIX: let numpy decide
-        return
-    if needed > available / 2:
+    needed = runs * row_bytes(n_periods)
+    available = physical_memory()
+    if available is not None and needed > available / 2:   # not POSIX: let numpy decide
         raise ScenarioError("", "sim.duration", f"{duration:g} s is {n_periods} control "
                             f"periods, whose recorded rows need {needed / 1e9:.3g} GB "
                             f"(this machine has {available / 1e9:.3g} GB); shorten the run")
@@ -92,13 +108,15 @@ def steps_per_period(scenario: Scenario) -> int:
     return round(1.0 / (scenario.controller.rate * scenario.sim.timestep))
 
 
-def tilt_divergence(quat_wxyz: np.ndarray, cos_limit: float) -> float | None:
-    """The tilt (rad) if it is beyond the limit whose cosine is ``cos_limit``, else None.
+def cos_tilt(qx: Value, qy: Value) -> Value:
+    """cos(tilt) = R_33 = 1 - 2 (q_x^2 + q_y^2) of a unit quaternion (w, x, y, z);
+    elementwise."""
+    return 1.0 - 2.0 * (qx * qx + qy * qy)
 
-    cos(tilt) = R_33 = 1 - 2 (q_x^2 + q_y^2) for a unit quaternion (w, x, y, z).
-    """
-    qx, qy = quat_wxyz[1], quat_wxyz[2]
-    r33 = 1.0 - 2.0 * (qx * qx + qy * qy)
+
+def tilt_divergence(quat_wxyz: Sequence[float], cos_limit: float) -> float | None:
+    """The tilt (rad) if it is beyond the limit whose cosine is ``cos_limit``, else None."""
+    r33 = cos_tilt(quat_wxyz[1], quat_wxyz[2])
     return math.acos(max(-1.0, min(1.0, r33))) if r33 < cos_limit else None
 
 
@@ -153,7 +171,7 @@ class ClosedLoopRunner:
         """Control periods in ``duration`` s (default sim.duration); ScenarioError if their
         rows would not fit in memory (:func:`check_row_memory`)."""
         duration = self.scenario.sim.duration if duration is None else duration
-        n_periods = math.floor(duration / self.period + 1e-9)
+        n_periods = control_periods(duration, self.period)
         check_row_memory(n_periods, duration)
         return n_periods
 

@@ -332,8 +332,15 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
     except Exception as exc:
         return {**row, "status": "error", "reason": f"{type(exc).__name__}: {exc}",
                 "physics_steps": 0}
-    return {**row, "status": result.status, "reason": result.reason,
-            "physics_steps": result.trajectory.n * runner.substeps, **result.metrics}
+    return result_row(task, result, runner.substeps)
+
+
+def result_row(task: Task, result: Any, substeps: int) -> dict[str, Any]:
+    """The CSV row of a flown member: index, seed, varied values, status, reason,
+    physics_steps and the metrics of its RunResult (``substeps`` physics steps a period)."""
+    return {"index": task.index, "seed": task.seed, **task.values, "status": result.status,
+            "reason": result.reason, "physics_steps": result.trajectory.n * substeps,
+            **result.metrics}
 
 
 def error_row(task: Task, reason: str) -> dict[str, Any]:
@@ -348,10 +355,47 @@ Executor = Callable[[Sequence[Task], Path, int, Path | None, Progress | None],
                     list[dict[str, Any]]]
 
 
-def execute_local(tasks: Sequence[Task], base_path: Path, workers: int,
-                  log_dir: Path | None, progress: Progress | None) -> list[dict[str, Any]]:
-    """Run the tasks on this machine: in this process for ``workers == 1``, else in a
-    ``ProcessPoolExecutor`` of ``workers`` processes. ``progress(row)`` after each member."""
+def run_tasks(base_path: str | Path, log_dir: str | Path | None, tasks: Sequence[Task]
+              ) -> list[dict[str, Any]]:
+    """:func:`run_task` of each task, in order (the local executor's unit of work)."""
+    return [run_task(base_path, task, log_dir) for task in tasks]
+
+
+def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str, Any]]],
+                 args: tuple, workers: int, done: Progress) -> None:
+    """``done(row)`` for every row of ``fn(*args, tasks)`` over each ``tasks`` in ``work``:
+    in this process for ``workers == 1`` (a member ended by Ctrl-C stops the sweep), else
+    in a ``ProcessPoolExecutor`` of ``workers`` spawned processes, where a worker that dies
+    gives error rows for its tasks and the rest go on."""
+    if workers == 1:
+        for tasks in work:
+            for row in fn(*args, tasks):
+                done(row)
+                if row["status"] == "interrupted":  # Ctrl-C ended this member: stop here
+                    raise KeyboardInterrupt
+        return
+    import concurrent.futures as cf
+    import multiprocessing
+
+    with cf.ProcessPoolExecutor(max_workers=workers,
+                                mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(fn, *args, tasks): tasks for tasks in work}
+        try:
+            for future in cf.as_completed(futures):
+                try:
+                    rows = future.result()
+                except Exception as exc:  # a worker died (e.g. killed); keep going
+                    rows = [error_row(task, f"worker failed: {type(exc).__name__}: {exc}")
+                            for task in futures[future]]
+                for row in rows:
+                    done(row)
+        except KeyboardInterrupt:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _collector(progress: Progress | None) -> tuple[list[dict[str, Any]], Progress]:
+    """(rows, done): done(row) appends the row and reports it to ``progress``."""
     rows: list[dict[str, Any]] = []
 
     def done(row: dict[str, Any]) -> None:
@@ -359,28 +403,15 @@ def execute_local(tasks: Sequence[Task], base_path: Path, workers: int,
         if progress is not None:
             progress(row)
 
-    if workers == 1:
-        for task in tasks:
-            done(run_task(base_path, task, log_dir))
-            if rows[-1]["status"] == "interrupted":  # Ctrl-C ended this member: stop here
-                raise KeyboardInterrupt
-        return rows
-    import concurrent.futures as cf
-    import multiprocessing
+    return rows, done
 
-    with cf.ProcessPoolExecutor(max_workers=workers,
-                                mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_task, base_path, task, log_dir): task for task in tasks}
-        try:
-            for future in cf.as_completed(futures):
-                try:
-                    done(future.result())
-                except Exception as exc:  # a worker died (e.g. killed); keep going
-                    done(error_row(futures[future], f"worker failed: {type(exc).__name__}: "
-                                   f"{exc}"))
-        except KeyboardInterrupt:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+
+def execute_local(tasks: Sequence[Task], base_path: Path, workers: int,
+                  log_dir: Path | None, progress: Progress | None) -> list[dict[str, Any]]:
+    """Run the tasks on this machine one member at a time per process: in this process for
+    ``workers == 1``, else ``workers`` processes. ``progress(row)`` after each member."""
+    rows, done = _collector(progress)
+    execute_pool([[task] for task in tasks], run_tasks, (base_path, log_dir), workers, done)
     return rows
 
 
@@ -451,27 +482,16 @@ def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, An
         results = runner.run()
     except Exception:
         return [run_task(base_path, task) for task in tasks]
-    return [{"index": task.index, "seed": task.seed, **task.values, "status": result.status,
-             "reason": result.reason, "physics_steps": result.trajectory.n * member.substeps,
-             **result.metrics}
+    return [result_row(task, result, member.substeps)
             for task, result, member in zip(tasks, results, runner.runners, strict=True)]
 
 
 def member_row_bytes(scenario: Scenario) -> int:
     """Memory a batch member's recorded rows take, bytes."""
-    from quad_vtol.loop import steps_per_period
-    from quad_vtol.trajectory import ROW_WIDTH
+    from quad_vtol.loop import control_periods, row_bytes, steps_per_period
 
     period = steps_per_period(scenario) * scenario.sim.timestep
-    return math.floor(scenario.sim.duration / period + 1e-9) * ROW_WIDTH * 8
-
-
-def physical_memory() -> int | None:
-    """This machine's physical memory, bytes (None where the OS does not say)."""
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return None
+    return row_bytes(control_periods(scenario.sim.duration, period))
 
 
 def batches(tasks: Sequence[Task], base_path: Path, workers: int,
@@ -482,6 +502,7 @@ def batches(tasks: Sequence[Task], base_path: Path, workers: int,
     hold at most a quarter of ``memory`` (default: this machine's) in rows; plus the rows of
     members whose scenario does not load."""
     from quad_vtol.batch import group_key
+    from quad_vtol.loop import physical_memory
 
     memory = physical_memory() if memory is None else memory
     groups: dict[tuple, list[Task]] = {}
@@ -513,38 +534,11 @@ def execute_batch(tasks: Sequence[Task], base_path: Path, workers: int,
     members go through :func:`execute_local`."""
     if log_dir is not None:
         return execute_local(tasks, base_path, workers, log_dir, progress)
-    rows: list[dict[str, Any]] = []
-
-    def done(row: dict[str, Any]) -> None:
-        rows.append(row)
-        if progress is not None:
-            progress(row)
-
+    rows, done = _collector(progress)
     work, failed = batches(tasks, base_path, workers)
     for row in failed:
         done(row)
-    if workers == 1:
-        for batch in work:
-            for row in run_batch(base_path, batch):
-                done(row)
-        return rows
-    import concurrent.futures as cf
-    import multiprocessing
-
-    with cf.ProcessPoolExecutor(max_workers=workers,
-                                mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_batch, base_path, batch): batch for batch in work}
-        try:
-            for future in cf.as_completed(futures):
-                try:
-                    for row in future.result():
-                        done(row)
-                except Exception as exc:  # a worker died (e.g. killed); keep going
-                    for task in futures[future]:
-                        done(error_row(task, f"worker failed: {type(exc).__name__}: {exc}"))
-        except KeyboardInterrupt:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+    execute_pool(work, run_batch, (base_path,), workers, done)
     return rows
 
 

@@ -10,7 +10,6 @@ model and data), :mod:`.task` (observations, actions, reward, termination),
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from quad_vtol.envs.policy import PaperController
 from quad_vtol.envs.task import ACTION_KINDS, ActionKind, VtolTask
 from quad_vtol.envs.variants import RANDOMIZABLE, Randomization, variant
 from quad_vtol.errors import ScenarioError
+from quad_vtol.loop import control_periods
 from quad_vtol.params import Scenario, load_scenario, validate
 from quad_vtol.sim import MujocoRunner
 
@@ -58,7 +58,7 @@ def load(scenario: str | Path | Scenario, *, seed: int | None = None,
     rng = np.random.default_rng(scenario.sim.seed if seed is None else seed)
     task = VtolTask(scenario, action=action, rng=rng, randomization=randomization)
     plant = MujocoRunner(scenario)
-    n_periods = math.floor(scenario.sim.duration / plant.period + 1e-9)
+    n_periods = control_periods(scenario.sim.duration, plant.period)
     return control.Environment(QuadrotorPhysics.from_plant(plant), task,
                                time_limit=(n_periods - 0.5) * plant.period,
                                control_timestep=1.0 / scenario.controller.rate)
