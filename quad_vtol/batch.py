@@ -26,12 +26,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any
 
 import mujoco
 import numpy as np
 
 from quad_vtol.control.controller import ControllerState, Observation, PaperController
+from quad_vtol.control.elementwise import stack, stack_axes, take
 from quad_vtol.disturbances import stack_disturbances, take_disturbance
 from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.kinematics import euler_rates, quat_to_euler, rotate
@@ -63,26 +63,14 @@ def group_key(scenario: Scenario) -> tuple:
             c.filter_damping, scenario.reference, scenario.initial)
 
 
-def _take(value: Any, keep: np.ndarray) -> Any:
-    """The members ``keep`` of a per-member array; a shared float stays as it is."""
-    return value[keep] if isinstance(value, np.ndarray) else value
-
-
-def _stack(values: Sequence[float]) -> float | np.ndarray:
-    """One float if every member has the same value, else an array with one per member."""
-    first = values[0]
-    return first if all(v == first for v in values) else np.array(values)
-
-
 def stack_controllers(controllers: Sequence[PaperController]) -> PaperController:
     """One controller whose per-axis gains and vehicle values hold every member's (arrays
     where members differ)."""
     stacked = object.__new__(PaperController)
     stacked.__dict__.update(controllers[0].__dict__)
     for name in _PER_AXIS:
-        per_member = [getattr(c, name) for c in controllers]
-        setattr(stacked, name, tuple(_stack([p[axis] for p in per_member]) for axis in range(3)))
-    stacked.mass = _stack([c.mass for c in controllers])
+        setattr(stacked, name, stack_axes([getattr(c, name) for c in controllers]))
+    stacked.mass = stack([c.mass for c in controllers])
     return stacked
 
 
@@ -90,9 +78,8 @@ def subset_controller(controller: PaperController, keep: np.ndarray) -> PaperCon
     """The stacked controller restricted to the members ``keep``."""
     sub = object.__new__(PaperController)
     sub.__dict__.update(controller.__dict__)
-    for name in _PER_AXIS:
-        setattr(sub, name, tuple(_take(v, keep) for v in getattr(controller, name)))
-    sub.mass = _take(controller.mass, keep)
+    for name in (*_PER_AXIS, "mass"):
+        setattr(sub, name, take(getattr(controller, name), keep))
     return sub
 
 
@@ -205,9 +192,8 @@ class BatchRunner:
                 if not runners:
                     break
                 qpos, qvel = qpos[keep], qvel[keep]
-                cstate = ControllerState(
-                    filter=tuple((_take(y, keep), _take(dy, keep)) for y, dy in cstate.filter),
-                    d_hat=tuple(_take(d, keep) for d in cstate.d_hat))
+                cstate = ControllerState(filter=take(cstate.filter, keep),
+                                         d_hat=take(cstate.d_hat, keep))
                 controller = subset_controller(self.controller, live)
                 if self.disturbance is not None:
                     self._disturbance = take_disturbance(self.disturbance, live)

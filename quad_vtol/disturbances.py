@@ -11,11 +11,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
-from typing import Any
 
 import numpy as np
 
 from quad_vtol.control.controller import Axes, axes
+from quad_vtol.control.elementwise import stack_axes, take
 from quad_vtol.params import DisturbanceParams
 
 _ZERO = (0.0, 0.0, 0.0)
@@ -107,8 +107,8 @@ def stack_disturbances(members: Sequence[Combined]) -> Combined | None:
             column = [getattr(m.parts[k], f.name) for m in members]
             if all(v == column[0] for v in column):
                 values[f.name] = column[0]
-            elif f.type == "Axes":           # a per-axis value: one array per axis
-                values[f.name] = tuple(np.array([v[axis] for v in column]) for axis in range(3))
+            elif f.type == "Axes":           # a per-axis value, stacked axis by axis
+                values[f.name] = stack_axes(column)
             else:
                 return None
         parts.append(replace(part, **values))
@@ -117,10 +117,5 @@ def stack_disturbances(members: Sequence[Combined]) -> Combined | None:
 
 def take_disturbance(stacked: Combined, keep: np.ndarray) -> Combined:
     """The stacked disturbance restricted to the members ``keep``."""
-    def take(value: Any) -> Any:
-        if isinstance(value, tuple):
-            return tuple(v[keep] if isinstance(v, np.ndarray) else v for v in value)
-        return value
-
-    return Combined(tuple(replace(p, **{f.name: take(getattr(p, f.name)) for f in fields(p)})
-                          for p in stacked.parts))
+    return Combined(tuple(replace(p, **{f.name: take(getattr(p, f.name), keep)
+                                        for f in fields(p)}) for p in stacked.parts))

@@ -19,6 +19,7 @@ alone. Laws therefore write powers as ``ops(x).power(a, b)``, not ``a ** b``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from types import SimpleNamespace
 
 import numpy as np
@@ -63,3 +64,23 @@ def ops(x: Value) -> SimpleNamespace:
     """The namespace for operands of the kind of ``x``: ARRAY_OPS for an ndarray, else
     FLOAT_OPS (Python floats and numpy scalars)."""
     return ARRAY_OPS if isinstance(x, np.ndarray) else FLOAT_OPS
+
+
+# ----------------------------------------------------------------------------- stacks of runs
+def stack(values: Sequence[float]) -> Value:
+    """One member value per run, stacked: the float itself if every run has the same one
+    (floats broadcast), else an array with one entry per run."""
+    first = values[0]
+    return first if all(v == first for v in values) else np.array(values)
+
+
+def stack_axes(per_run: Sequence[Sequence[float]]) -> tuple[Value, ...]:
+    """Per-axis values of every run (each a tuple of floats), stacked axis by axis."""
+    return tuple(stack([values[axis] for values in per_run]) for axis in range(len(per_run[0])))
+
+
+def take(value: Value | tuple, keep: np.ndarray) -> Value | tuple:
+    """The runs ``keep`` of a stacked value (or of a tuple of them); shared floats stay."""
+    if isinstance(value, tuple):
+        return tuple(take(v, keep) for v in value)
+    return value[keep] if isinstance(value, np.ndarray) else value
