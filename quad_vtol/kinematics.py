@@ -25,11 +25,6 @@ def quat_to_euler(w: Value, x: Value, y: Value, z: Value) -> tuple[Value, Value,
     return phi, theta, psi
 
 
-def quat_wxyz_to_euler(q: np.ndarray) -> np.ndarray:
-    """:func:`quat_to_euler` of a quaternion array (w, x, y, z), as an array."""
-    return np.array(quat_to_euler(*(float(v) for v in q)))
-
-
 def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of R = Rz(psi) Ry(theta) Rx(phi), angles in rad."""
     hr, hp, hy = 0.5 * phi, 0.5 * theta, 0.5 * psi
@@ -37,11 +32,6 @@ def euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, f
                               math.cos(hy), math.sin(hy))
     return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
             cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
-
-
-def euler_to_quat_wxyz(euler: np.ndarray) -> np.ndarray:
-    """:func:`euler_to_quat` of an array (phi, theta, psi), as an array."""
-    return np.array(euler_to_quat(*(float(a) for a in euler)))
 
 
 def euler_rates(phi: Value, theta: Value, p: Value, q: Value, r: Value
@@ -55,12 +45,6 @@ def euler_rates(phi: Value, theta: Value, p: Value, q: Value, r: Value
     return p + a * xp.tan(theta), q * cphi - r * sphi, a / ctheta
 
 
-def body_rates_to_euler_rates(euler: np.ndarray, omega_body: np.ndarray) -> np.ndarray:
-    """:func:`euler_rates` for arrays: euler (phi, theta, psi) rad, omega_body (p, q, r)."""
-    p, q, r = (float(v) for v in omega_body)
-    return np.array(euler_rates(float(euler[0]), float(euler[1]), p, q, r))
-
-
 def body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float
                ) -> tuple[float, float, float]:
     """Inverse of :func:`euler_rates`: (p, q, r) in rad/s from the Euler rates (rad/s)."""
@@ -68,12 +52,6 @@ def body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float
     stheta, ctheta = math.sin(theta), math.cos(theta)
     return (dphi - dpsi * stheta, dtheta * cphi + dpsi * sphi * ctheta,
             -dtheta * sphi + dpsi * cphi * ctheta)
-
-
-def euler_rates_to_body_rates(euler: np.ndarray, euler_rate: np.ndarray) -> np.ndarray:
-    """:func:`body_rates` for arrays: euler (phi, theta, psi) rad, euler_rate rad/s."""
-    dphi, dtheta, dpsi = (float(v) for v in euler_rate)
-    return np.array(body_rates(float(euler[0]), float(euler[1]), dphi, dtheta, dpsi))
 
 
 def rotation_matrix(euler: np.ndarray) -> np.ndarray:

@@ -82,7 +82,6 @@ class Mixer:
         self.thrust_min = float(thrust_min)
         self.thrust_max = float(thrust_max)
         self.limited = bool(np.isfinite(thrust_min) or np.isfinite(thrust_max))
-        self.inverse = inverse_allocation_matrix(arm, yaw_moment_coeff)
 
     def forces(self, wrench: Sequence[float]) -> tuple[tuple[float, float, float, float], bool]:
         """Rotor forces (f1..f4, N) for (T, tau_1, tau_2, tau_3); and whether the limits

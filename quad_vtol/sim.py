@@ -13,9 +13,9 @@ import math
 import mujoco
 import numpy as np
 
-from quad_vtol.control.controller import Observation
+from quad_vtol.control.controller import Observation, axes
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.kinematics import euler_rates, euler_to_quat_wxyz, quat_to_euler, rotate
+from quad_vtol.kinematics import euler_rates, euler_to_quat, quat_to_euler, rotate
 from quad_vtol.loop import (  # re-exported: the runner's public names live here too
     ClosedLoopRunner,
     Progress,
@@ -73,8 +73,7 @@ class MujocoRunner(ClosedLoopRunner):
         mujoco.mj_resetData(self.model, self.data)
         adr = self._h.qpos_adr
         self.data.qpos[adr:adr + 3] = self.start_position
-        self.data.qpos[adr + 3:adr + 7] = euler_to_quat_wxyz(
-            np.asarray(self.scenario.initial.attitude))
+        self.data.qpos[adr + 3:adr + 7] = euler_to_quat(*axes(self.scenario.initial.attitude))
         mujoco.mj_forward(self.model, self.data)
         self._warnings0 = int(np.sum(self.data.warning.number))
 
@@ -169,7 +168,7 @@ def initial_com_position(model: mujoco.MjModel, handles: Handles, scenario: Scen
     landing-gear point above the ground (0: touching it), at the initial attitude."""
     data = mujoco.MjData(model)
     adr = handles.qpos_adr
-    data.qpos[adr + 3:adr + 7] = euler_to_quat_wxyz(np.asarray(scenario.initial.attitude))
+    data.qpos[adr + 3:adr + 7] = euler_to_quat(*axes(scenario.initial.attitude))
     mujoco.mj_kinematics(model, data)
     feet = [model.geom(name).id for name in FEET]
     lowest = min(data.geom_xpos[g, 2] - model.geom_size[g, 0] for g in feet)

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from quad_vtol.kinematics import euler_to_quat_wxyz
+from quad_vtol.kinematics import euler_to_quat
 from quad_vtol.model import Handles
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,7 +39,7 @@ def free_joint_wrench(model: mujoco.MjModel, h: Handles, forces: np.ndarray,
     torque, body frame, N m; the rotor forces MuJoCo applied, N)."""
     data = mujoco.MjData(model)
     data.qpos[h.qpos_adr + 2] = height
-    data.qpos[h.qpos_adr + 3:h.qpos_adr + 7] = euler_to_quat_wxyz(np.asarray(euler, float))
+    data.qpos[h.qpos_adr + 3:h.qpos_adr + 7] = euler_to_quat(*(float(a) for a in euler))
     data.ctrl[h.actuators] = forces
     mujoco.mj_forward(model, data)
     qfrc = data.qfrc_actuator[h.qvel_adr:h.qvel_adr + 6]  # free joint: world force, body torque

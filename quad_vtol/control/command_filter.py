@@ -39,19 +39,15 @@ class CommandFilter:
 
     def __init__(self, frequency: float, damping: float, period: float) -> None:
         """frequency: natural frequency w, rad/s; damping: zeta; period: h, s."""
-        self.frequency = frequency
-        self.damping = damping
         a = np.array([[0.0, 1.0], [-frequency**2, -2.0 * damping * frequency]])
         b = np.array([0.0, frequency**2])
         augmented = np.zeros((3, 3))
         augmented[:2, :2] = a * period
         augmented[:2, 2] = b * period
-        phi = expm(augmented)
-        self.a_d = phi[:2, :2]
-        self.b_d = phi[:2, 2]
+        phi = expm(augmented)                # [[A_d, B_d], [0, 1]]
         # as Python floats: the per-period update is float arithmetic in a single run
-        (self._a00, self._a01), (self._a10, self._a11) = self.a_d.tolist()
-        self._b0, self._b1 = self.b_d.tolist()
+        (self._a00, self._a01), (self._a10, self._a11) = phi[:2, :2].tolist()
+        self._b0, self._b1 = phi[:2, 2].tolist()
         self._w2 = float(frequency**2)
         self._2zw = float(2.0 * damping * frequency)
 

@@ -215,25 +215,25 @@ def test_sliding_time_bound_eq31():
 
 def test_kinematics_round_trip():
     from quad_vtol.kinematics import (
-        body_rates_to_euler_rates,
-        euler_rates_to_body_rates,
-        euler_to_quat_wxyz,
-        quat_wxyz_to_euler,
+        body_rates,
+        euler_rates,
+        euler_to_quat,
+        quat_to_euler,
         rotation_matrix,
     )
 
     rng = np.random.default_rng(7)
     for euler in rng.uniform([-3.0, -1.4, -3.0], [3.0, 1.4, 3.0], size=(20, 3)):
-        quat = euler_to_quat_wxyz(euler)
-        np.testing.assert_allclose(quat_wxyz_to_euler(quat), euler, atol=1e-12)
+        quat = euler_to_quat(*euler.tolist())
+        np.testing.assert_allclose(quat_to_euler(*quat), euler, atol=1e-12)
         w, x, y, z = quat   # the quaternion's rotation matrix is Rz Ry Rx
         r_quat = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
                            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
                            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
         np.testing.assert_allclose(r_quat, rotation_matrix(euler), atol=1e-12)
         omega = rng.normal(size=3)
-        rates = body_rates_to_euler_rates(euler, omega)
-        np.testing.assert_allclose(euler_rates_to_body_rates(euler, rates), omega, atol=1e-12)
+        rates = euler_rates(euler[0], euler[1], *omega.tolist())
+        np.testing.assert_allclose(body_rates(euler[0], euler[1], *rates), omega, atol=1e-12)
 
 
 def test_the_laws_take_floats_and_arrays_alike():
