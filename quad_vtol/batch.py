@@ -30,11 +30,11 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from quad_vtol.control.controller import ControllerState, Observation, PaperController
+from quad_vtol.control.controller import ControllerState, PaperController
 from quad_vtol.control.elementwise import stack, stack_axes, take
 from quad_vtol.disturbances import stack_disturbances, take_disturbance
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.kinematics import euler_rates, quat_to_euler, rotate
+from quad_vtol.kinematics import rotate
 from quad_vtol.loop import (
     RunResult,
     check_row_memory,
@@ -44,7 +44,12 @@ from quad_vtol.loop import (
 )
 from quad_vtol.metrics import compute_metrics
 from quad_vtol.params import Scenario
-from quad_vtol.sim import GROUND_PENETRATION_LIMIT, WARNING_CHECK_EVERY, MujocoRunner
+from quad_vtol.sim import (
+    GROUND_PENETRATION_LIMIT,
+    WARNING_CHECK_EVERY,
+    MujocoRunner,
+    observation,
+)
 from quad_vtol.trajectory import ROW_WIDTH, SATURATED_COLUMN, Trajectory
 
 #: PaperController attributes that may differ between members (per-axis tuples; mass a number).
@@ -115,16 +120,6 @@ class BatchRunner:
         """(qpos, qvel) of the vehicle body of every live member: (m, 7) and (m, 6)."""
         return (np.array([r._body_qpos for r in live]), np.array([r._body_qvel for r in live]))
 
-    @staticmethod
-    def _observe(qpos: np.ndarray, qvel: np.ndarray) -> tuple[Observation, tuple, tuple]:
-        """MujocoRunner.observe for every member at once (per-axis arrays)."""
-        x, y, z, qw, qx, qy, qz = qpos.T
-        vx, vy, vz, p, q, r = qvel.T
-        phi, theta, psi = quat_to_euler(qw, qx, qy, qz)
-        obs = Observation(position=(x, y, z), velocity=(vx, vy, vz), euler=(phi, theta, psi),
-                          euler_rate=euler_rates(phi, theta, p, q, r))
-        return obs, (qw, qx, qy, qz), (p, q, r)
-
     def _hold_and_step(self, runners: Sequence[MujocoRunner], t: float, forces: np.ndarray,
                        quat: tuple) -> tuple[np.ndarray, np.ndarray]:
         """MujocoRunner.hold_and_step of every member: applied forces (m, 4) and disturbances
@@ -166,12 +161,12 @@ class BatchRunner:
         controller, self._disturbance = self.controller, self.disturbance
         wall0 = time.perf_counter()
         qpos, qvel = self._state(runners)
-        obs, _, _ = self._observe(qpos, qvel)
+        obs, _, _ = observation(qpos.T, qvel.T)
         cstate = controller.initial_state(obs, self.reference(first.time))
         row = np.empty((self.n, ROW_WIDTH))
         for k in range(n_periods):
             t = runners[0].time
-            obs, quat, omega = self._observe(qpos, qvel)
+            obs, quat, omega = observation(qpos.T, qvel.T)
             ref = self.reference(t)
             out, cstate = controller.step(t, cstate, obs, ref)
             forces, saturated = self.mixer.forces_batch(out.wrench, len(runners))

@@ -9,11 +9,13 @@ calls it once per integrator stage, the controller must run once per control per
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
 
 from quad_vtol.control.controller import Observation, axes
+from quad_vtol.control.elementwise import Value
 from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.kinematics import euler_rates, euler_to_quat, quat_to_euler, rotate
 from quad_vtol.loop import (  # re-exported: the runner's public names live here too
@@ -80,12 +82,7 @@ class MujocoRunner(ClosedLoopRunner):
     def observe(self) -> tuple[Observation, tuple, tuple]:
         """The controller's observation, the quaternion (w, x, y, z) and body rates (rad/s),
         as Python floats."""
-        x, y, z, qw, qx, qy, qz = self._body_qpos.tolist()
-        vx, vy, vz, p, q, r = self._body_qvel.tolist()
-        phi, theta, psi = quat_to_euler(qw, qx, qy, qz)
-        obs = Observation(position=(x, y, z), velocity=(vx, vy, vz), euler=(phi, theta, psi),
-                          euler_rate=euler_rates(phi, theta, p, q, r))
-        return obs, (qw, qx, qy, qz), (p, q, r)
+        return observation(self._body_qpos.tolist(), self._body_qvel.tolist())
 
     def apply_disturbance(self, t: float) -> tuple[float, ...]:
         """Write force (world) and torque (body, rotated to world) into xfrc_applied, plus the
@@ -160,6 +157,19 @@ class MujocoRunner(ClosedLoopRunner):
         self.check_pose(qpos[3:7])
         if qpos[2] < -GROUND_PENETRATION_LIMIT:
             raise SimulationDivergedError(f"fell through the ground (z = {qpos[2]:.3f} m)", t)
+
+
+def observation(qpos: Sequence[Value], qvel: Sequence[Value]
+                ) -> tuple[Observation, tuple, tuple]:
+    """(controller observation, quaternion (w, x, y, z), body rates (p, q, r) rad/s) from the
+    free joint's qpos (world position m, quaternion) and qvel (world velocity m/s, body rates
+    rad/s). Elementwise: floats of one run or arrays of a stack of runs."""
+    x, y, z, qw, qx, qy, qz = qpos
+    vx, vy, vz, p, q, r = qvel
+    phi, theta, psi = quat_to_euler(qw, qx, qy, qz)
+    obs = Observation(position=(x, y, z), velocity=(vx, vy, vz), euler=(phi, theta, psi),
+                      euler_rate=euler_rates(phi, theta, p, q, r))
+    return obs, (qw, qx, qy, qz), (p, q, r)
 
 
 def initial_com_position(model: mujoco.MjModel, handles: Handles, scenario: Scenario
