@@ -23,6 +23,7 @@ import math
 from collections.abc import Sequence
 
 from quad_vtol.control.controller import Observation, axes
+from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.kinematics import body_rates, euler_to_quat
 from quad_vtol.loop import ClosedLoopRunner
@@ -87,7 +88,7 @@ class AnalyticRunner(ClosedLoopRunner):
 
     def observe(self) -> tuple[Observation, tuple, tuple]:
         x = self.x
-        phi, theta, psi = x[6], x[7], (x[8] + math.pi) % (2.0 * math.pi) - math.pi
+        phi, theta, psi = x[6], x[7], wrap_angle(x[8])
         dphi, dtheta, dpsi = x[9:12]
         obs = Observation(position=tuple(x[0:3]), velocity=tuple(x[3:6]),
                           euler=(phi, theta, psi),

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.analytic import AnalyticRunner
+from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.loop import RunResult
 from quad_vtol.params import Scenario
 from quad_vtol.runner import run_with_log
@@ -28,10 +29,6 @@ from quad_vtol.sim import MujocoRunner
 from quad_vtol.trajectory import Trajectory
 
 Notify = Callable[[str], None]
-
-
-def _wrap(x: np.ndarray) -> np.ndarray:
-    return (x + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def deviations(a: Trajectory, b: Trajectory) -> dict[str, float]:
@@ -43,7 +40,7 @@ def deviations(a: Trajectory, b: Trajectory) -> dict[str, float]:
     """
     n = min(a.n, b.n)
     dp = a.state[:n, 1:4] - b.state[:n, 1:4]
-    de = _wrap(a.state[:n, 7:10] - b.state[:n, 7:10])
+    de = wrap_angle(a.state[:n, 7:10] - b.state[:n, 7:10])
     df = a.control[:n, 17:21] - b.control[:n, 17:21]
     out: dict[str, float] = {
         "compared_s": float(n and a.state[n - 1, 0]),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.kinematics import tilt
 from quad_vtol.trajectory import Trajectory
 
@@ -37,7 +38,7 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
     out["final_error_m"] = float(np.linalg.norm(err[-1]))
     euler = traj.state[:n, 7:10]
     att_d = traj.control[:n, 4:7]
-    att_err = (euler - att_d + np.pi) % (2 * np.pi) - np.pi
+    att_err = wrap_angle(euler - att_d)
     for i, axis in enumerate(("phi", "theta", "psi")):
         out[f"rms_e{axis}_rad"] = _rms(att_err[:, i])
         out[f"max_e{axis}_rad"] = _max_abs(att_err[:, i])

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import os
 import tomllib
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.log import RunLog
 
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -28,10 +30,6 @@ FIGSIZE = (10.0, 6.5)   # inches; at DPI this is 1000 x 650 px
 DPI = 100
 AXES = ("phi", "theta", "psi")
 AXIS_LABELS = {"phi": "roll φ", "theta": "pitch θ", "psi": "yaw ψ"}
-
-
-def _wrap(x: np.ndarray) -> np.ndarray:
-    return (x + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _estimator_start(log: RunLog) -> float | None:
@@ -48,6 +46,20 @@ def _mark_estimator(ax: plt.Axes, t_on: float | None) -> None:
         ax.axvline(t_on, color="0.3", linestyle="--", linewidth=1.0, label="estimator on")
 
 
+def _style(ax: plt.Axes, ylabel: str, **legend: object) -> None:
+    """Label, grid and legend (upper right unless ``loc`` is given) of one panel."""
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(**{"loc": "upper right", **legend})
+
+
+def _finish(fig: plt.Figure, axes: Sequence[plt.Axes], title: str, path: Path) -> Path:
+    """Time axis under the last panel of a column, the title over the first, saved."""
+    axes[-1].set_xlabel("time (s)")
+    axes[0].set_title(title)
+    return _save(fig, path)
+
+
 def _save(fig: plt.Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
@@ -61,15 +73,11 @@ def attitude_errors(log: RunLog, path: Path) -> Path:
     t_on = _estimator_start(log)
     fig, axes = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
     for ax, name in zip(axes, AXES, strict=True):
-        ax.plot(s["t"], _wrap(s[name] - c[f"{name}_d"]), linewidth=0.8,
+        ax.plot(s["t"], wrap_angle(s[name] - c[f"{name}_d"]), linewidth=0.8,
                 label=f"e_{name} = {name} − {name}_d")
         _mark_estimator(ax, t_on)
-        ax.set_ylabel(f"{AXIS_LABELS[name]} error (rad)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right")
-    axes[-1].set_xlabel("time (s)")
-    axes[0].set_title("Attitude tracking errors (paper Fig. 3)")
-    return _save(fig, path)
+        _style(ax, f"{AXIS_LABELS[name]} error (rad)")
+    return _finish(fig, axes, "Attitude tracking errors (paper Fig. 3)", path)
 
 
 def position_response(log: RunLog, path: Path) -> Path:
@@ -79,12 +87,8 @@ def position_response(log: RunLog, path: Path) -> Path:
     for ax, name in zip(axes, "xyz", strict=True):
         ax.plot(s["t"], r[name], "k--", linewidth=1.0, label=f"{name}_d (reference)")
         ax.plot(s["t"], s[name], linewidth=1.0, label=name)
-        ax.set_ylabel(f"{name} (m)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right")
-    axes[-1].set_xlabel("time (s)")
-    axes[0].set_title("Position tracking response (paper Fig. 4)")
-    return _save(fig, path)
+        _style(ax, f"{name} (m)")
+    return _finish(fig, axes, "Position tracking response (paper Fig. 4)", path)
 
 
 def position_errors(log: RunLog, path: Path) -> Path:
@@ -94,8 +98,6 @@ def position_errors(log: RunLog, path: Path) -> Path:
     fig, axes = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
     for ax, name in zip(axes, "xyz", strict=True):
         ax.plot(s["t"], s[name] - r[name], linewidth=1.0, label=f"e_{name} = {name} − {name}_d")
-        ax.set_ylabel(f"e_{name} (m)")
-        ax.grid(True, alpha=0.3)
         force = d[f"f{name}"]
         if np.any(force != 0):
             twin = ax.twinx()
@@ -103,10 +105,8 @@ def position_errors(log: RunLog, path: Path) -> Path:
                               label=f"wind F_{name}")
             twin.set_ylabel(f"F_{name} (N)")
             twin.legend(loc="lower right")
-        ax.legend(loc="upper right")
-    axes[-1].set_xlabel("time (s)")
-    axes[0].set_title("Position tracking errors (paper Fig. 7)")
-    return _save(fig, path)
+        _style(ax, f"e_{name} (m)")
+    return _finish(fig, axes, "Position tracking errors (paper Fig. 7)", path)
 
 
 def rotor_forces(log: RunLog, path: Path) -> Path:
@@ -121,12 +121,8 @@ def rotor_forces(log: RunLog, path: Path) -> Path:
                             color="tab:red", alpha=0.12, step="post", label="mixer saturated")
         ax.plot(t, c[f"f{i}"], linewidth=0.6, label=f"f{i} commanded")
         ax.plot(t, c[f"f{i}_applied"], linewidth=0.9, label=f"f{i} applied")
-        ax.set_ylabel(f"f{i} (N)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize="small")
-    axes[-1].set_xlabel("time (s)")
-    axes[0].set_title("Rotor forces")
-    return _save(fig, path)
+        _style(ax, f"f{i} (N)", fontsize="small")
+    return _finish(fig, axes, "Rotor forces", path)
 
 
 def sliding_and_estimate(log: RunLog, path: Path) -> Path:
@@ -139,14 +135,9 @@ def sliding_and_estimate(log: RunLog, path: Path) -> Path:
         ax_s.plot(t, c[f"s_{name}"], linewidth=0.7, label=f"s_{name}")
         ax_d.plot(t, c[f"dhat_{name}"], linewidth=1.0, label=f"D̂_{name}")
     _mark_estimator(ax_d, t_on)
-    ax_s.set_ylabel("s (eq. 24, rad)")
-    ax_d.set_ylabel("D̂ (eq. 32, N m)")
-    ax_d.set_xlabel("time (s)")
-    ax_s.set_title("Sliding variables and disturbance estimates")
-    for ax in (ax_s, ax_d):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right")
-    return _save(fig, path)
+    _style(ax_s, "s (eq. 24, rad)")
+    _style(ax_d, "D̂ (eq. 32, N m)")
+    return _finish(fig, (ax_s, ax_d), "Sliding variables and disturbance estimates", path)
 
 
 FIGURES = {
@@ -175,11 +166,8 @@ def overlay(logs: dict[str, RunLog], out_dir: Path) -> list[Path]:
             s = logs[label].topics["/quad/state"]
             axes[row, 0].plot(s["t"], s[pos], linewidth=0.9, label=label)
             axes[row, 1].plot(s["t"], s[ang], linewidth=0.9, label=label)
-        axes[row, 0].set_ylabel(f"{pos} (m)")
-        axes[row, 1].set_ylabel(f"{AXIS_LABELS[ang]} (rad)")
-        for ax in axes[row]:
-            ax.grid(True, alpha=0.3)
-            ax.legend(loc="upper right", fontsize="small")
+        _style(axes[row, 0], f"{pos} (m)", fontsize="small")
+        _style(axes[row, 1], f"{AXIS_LABELS[ang]} (rad)", fontsize="small")
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
     axes[0, 0].set_title("Position")
@@ -192,14 +180,10 @@ def overlay(logs: dict[str, RunLog], out_dir: Path) -> list[Path]:
         for pos in "xyz":
             axes[0].plot(a["t"][:n], a[pos][:n] - b[pos][:n], linewidth=0.8, label=f"Δ{pos}")
         for ang in AXES:
-            axes[1].plot(a["t"][:n], _wrap(a[ang][:n] - b[ang][:n]), linewidth=0.8,
+            axes[1].plot(a["t"][:n], wrap_angle(a[ang][:n] - b[ang][:n]), linewidth=0.8,
                          label=f"Δ{ang}")
-        axes[0].set_ylabel(f"position {names[0]} − {names[1]} (m)")
-        axes[1].set_ylabel(f"attitude {names[0]} − {names[1]} (rad)")
-        axes[1].set_xlabel("time (s)")
-        axes[0].set_title("Difference between the two models")
-        for ax in axes:
-            ax.grid(True, alpha=0.3)
-            ax.legend(loc="upper right")
-        paths.append(_save(fig, out_dir / "difference.png"))
+        _style(axes[0], f"position {names[0]} − {names[1]} (m)")
+        _style(axes[1], f"attitude {names[0]} − {names[1]} (rad)")
+        paths.append(_finish(fig, axes, "Difference between the two models",
+                             out_dir / "difference.png"))
     return paths

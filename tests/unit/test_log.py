@@ -72,6 +72,13 @@ def write_steps(w: RunLogWriter, start: int, stop: int) -> None:
         w.write_tf(t_ns, v["pos"], v["quat"])
 
 
+def write_block(w: RunLogWriter, steps: list[dict[str, object]]) -> None:
+    """The periods of ``steps`` (step_values) in one write_periods call."""
+    w.write_periods(*(np.array([v[key] for v in steps]) for key in
+                      ("t_ns", "state", "reference", "control", "saturated", "disturbance",
+                       "quat")))
+
+
 SUMMARY = {
     "status": "completed",
     "reason": "reached duration",
@@ -532,13 +539,7 @@ def test_block_writes_equal_message_by_message_writes(tmp_path: Path) -> None:
     with RunLogWriter(blocks, METADATA, chunk_size=4096) as w:
         for start in (0, 7, 30):
             part = steps[start:{0: 7, 7: 30, 30: N_STEPS}[start]]
-            w.write_periods(np.array([v["t_ns"] for v in part]),
-                            np.array([v["state"] for v in part]),
-                            np.array([v["reference"] for v in part]),
-                            np.array([v["control"] for v in part]),
-                            np.array([v["saturated"] for v in part]),
-                            np.array([v["disturbance"] for v in part]),
-                            np.array([v["quat"] for v in part]))
+            write_block(w, part)
         w.finish(SUMMARY)
     a, b = _messages(one_by_one), _messages(blocks)
     assert len(a) == 5 * N_STEPS + 1 and a == b
@@ -564,13 +565,7 @@ def test_message_indexes_point_at_their_messages(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
     steps = [step_values(i) for i in range(N_STEPS)]
     with RunLogWriter(path, METADATA, chunk_size=4096) as w:
-        w.write_periods(np.array([v["t_ns"] for v in steps]),
-                        np.array([v["state"] for v in steps]),
-                        np.array([v["reference"] for v in steps]),
-                        np.array([v["control"] for v in steps]),
-                        np.array([v["saturated"] for v in steps]),
-                        np.array([v["disturbance"] for v in steps]),
-                        np.array([v["quat"] for v in steps]))
+        write_block(w, steps)
         write_steps(w, N_STEPS, N_STEPS + 3)                 # mixed with single messages
         w.finish(SUMMARY)
     indexed, in_chunks = 0, 0
