@@ -109,8 +109,8 @@ def steps_per_period(scenario: Scenario) -> int:
 
 
 def cos_tilt(qx: Value, qy: Value) -> Value:
-    """cos(tilt) = R_33 = 1 - 2 (q_x^2 + q_y^2) of a unit quaternion (w, x, y, z);
-    elementwise."""
+    """cos(tilt) = R_33 = c phi c theta (eq. 16's third column, z entry) = 1 - 2 (q_x^2 + q_y^2)
+    for a unit quaternion (w, x, y, z); elementwise."""
     return 1.0 - 2.0 * (qx * qx + qy * qy)
 
 
