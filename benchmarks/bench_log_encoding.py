@@ -232,7 +232,7 @@ def run_writer(steps: list[Step], path: str, **kwargs: object) -> float:
 
 def run_writer_blocks(steps: list[Step], path: str, block: int = 250) -> float:
     """Seconds for RunLogWriter.write_periods in blocks of ``block`` periods (what a run
-    does: quad_vtol.loop.write_rows every LOG_BATCH periods), arrays built beforehand."""
+    does: quad_vtol.sim.loop.write_rows every LOG_BATCH periods), arrays built beforehand."""
     t_ns = np.array([st[0] for st in steps], dtype=np.uint64)
     state = np.array([st[1] for st in steps])
     state[:, 1:4] = [st[6] for st in steps]           # /tf's translation is state's x, y, z

@@ -8,7 +8,7 @@ Rows (medians of ``--repeats``; each repeat builds its own model):
                    work besides the loop calling mujoco.mj_step
   closed loop      MujocoRunner.run without a log (controller, mixer, disturbances, checks,
                    recording)
-  closed loop+log  the same writing the full-rate MCAP log (quad_vtol.runner.run_with_log)
+  closed loop+log  the same writing the full-rate MCAP log (quad_vtol.sim.logged_run.run_with_log)
   analytic model   AnalyticRunner.run without a log (the paper's eq. 1-2, RK4)
   batch, per member  BatchRunner of --batch-members copies of the scenario (mass spread
                    +-20 % so the controller's arrays differ) flown --batch-duration seconds,
@@ -30,11 +30,11 @@ from pathlib import Path
 
 import mujoco
 
-from quad_vtol.analytic import AnalyticRunner
-from quad_vtol.batch import BatchRunner
-from quad_vtol.params import load_scenario
-from quad_vtol.runner import run_with_log
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.sim.analytic import AnalyticRunner
+from quad_vtol.sim.batch import BatchRunner
+from quad_vtol.sim.logged_run import run_with_log
+from quad_vtol.sim.mujoco_plant import MujocoRunner
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from quad_vtol import render
+from quad_vtol.viz import render
 
 CASE2 = Path(__file__).resolve().parent.parent / "scenarios" / "case2_vtol.toml"
 

@@ -19,8 +19,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from quad_vtol.model import build
-from quad_vtol.params import VehicleParams
+from quad_vtol.scenario.params import VehicleParams
+from quad_vtol.vehicle.model import build
 
 
 def main() -> None:

@@ -12,8 +12,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from quad_vtol.kinematics import euler_to_quat
-from quad_vtol.model import Handles
+from quad_vtol.vehicle.kinematics import euler_to_quat
+from quad_vtol.vehicle.model import Handles
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"

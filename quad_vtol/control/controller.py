@@ -15,7 +15,7 @@ from quad_vtol.control import backstepping as bs
 from quad_vtol.control import intsm
 from quad_vtol.control.command_filter import CommandFilter
 from quad_vtol.control.elementwise import Value
-from quad_vtol.params import ControllerParams
+from quad_vtol.scenario.params import ControllerParams
 
 #: Three per-axis values, (x, y, z) or (phi, theta, psi): floats in a single run, arrays
 #: (one entry per run) in a stack of runs.

@@ -22,9 +22,9 @@ from quad_vtol.envs.policy import PaperController
 from quad_vtol.envs.task import ACTION_KINDS, ActionKind, VtolTask
 from quad_vtol.envs.variants import RANDOMIZABLE, Randomization, variant
 from quad_vtol.errors import ScenarioError
-from quad_vtol.loop import control_periods
-from quad_vtol.params import Scenario, load_scenario, validate
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.scenario.params import Scenario, load_scenario, validate
+from quad_vtol.sim.loop import control_periods
+from quad_vtol.sim.mujoco_plant import MujocoRunner
 
 __all__ = ["ACTION_KINDS", "RANDOMIZABLE", "PaperController", "QuadrotorPhysics", "VtolTask",
            "load", "variant"]

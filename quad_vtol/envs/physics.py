@@ -1,6 +1,7 @@
 """dm_control Physics of the quadrotor: MujocoRunner's model and data, named readouts.
 
-The physics wraps the very ``MjModel``/``MjData`` of a :class:`quad_vtol.sim.MujocoRunner`
+The physics wraps the very ``MjModel``/``MjData`` of a
+:class:`~quad_vtol.sim.mujoco_plant.MujocoRunner`
 (its *plant*), and steps through the plant's own input crossing: before *every* physics
 step :meth:`QuadrotorPhysics.step` calls ``plant.apply_disturbance`` (``xfrc_applied``, as
 ``MujocoRunner.hold_and_step`` does), because dm_control's ``Task.before_step`` runs only
@@ -15,8 +16,8 @@ import mujoco
 import numpy as np
 from dm_control.mujoco import engine, wrapper
 
-from quad_vtol.model import Vehicle
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.vehicle.model import Vehicle
 
 
 class QuadrotorPhysics(engine.Physics):

@@ -1,7 +1,8 @@
 """The paper's controller as a dm_env policy: TimeStep -> action.
 
-It is the code ``quad-vtol run`` flies: :func:`quad_vtol.sim.make_controller`, the plant's
-reference object and the eq. 4 :class:`~quad_vtol.mixer.Mixer`. Each call is one control
+It is the code ``quad-vtol run`` flies:
+:func:`quad_vtol.sim.mujoco_plant.make_controller`, the plant's
+reference object and the eq. 4 :class:`~quad_vtol.vehicle.mixer.Mixer`. Each call is one control
 period: the controller reads the observation (the state at the start of the period) and
 its ControllerState advances once, so stepping the environment with the returned action
 (held for the period) is the runner's zero-order hold.
@@ -15,9 +16,9 @@ from dm_control.rl import control
 
 from quad_vtol.control.controller import ControllerState, ControlOutput, Observation, axes
 from quad_vtol.errors import ScenarioError
-from quad_vtol.kinematics import euler_rates, quat_to_euler
-from quad_vtol.mixer import Mixer
-from quad_vtol.sim import make_controller
+from quad_vtol.sim.mujoco_plant import make_controller
+from quad_vtol.vehicle.kinematics import euler_rates, quat_to_euler
+from quad_vtol.vehicle.mixer import Mixer
 
 
 def controller_observation(observation: dict[str, np.ndarray]) -> tuple[float, Observation]:

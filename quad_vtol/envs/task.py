@@ -33,8 +33,8 @@ from dm_env import specs
 from quad_vtol.envs.physics import QuadrotorPhysics
 from quad_vtol.envs.variants import Randomization
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
-from quad_vtol.params import Scenario
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.scenario.params import Scenario
+from quad_vtol.sim.mujoco_plant import MujocoRunner
 
 ActionKind = Literal["rotor_forces", "wrench"]
 ACTION_KINDS: tuple[str, ...] = ("rotor_forces", "wrench")

@@ -1,7 +1,7 @@
 """Vehicle variants: changed VehicleParams, validated like a scenario's ``[vehicle]`` table.
 
 :func:`variant` is the one way to derive a vehicle (for sweeps and for the environment's
-episode randomisation); :mod:`quad_vtol.model` turns it into MJCF through ``MjSpec``.
+episode randomisation); :mod:`quad_vtol.vehicle.model` turns it into MJCF through ``MjSpec``.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.errors import ScenarioError
-from quad_vtol.params import VehicleParams, from_mapping, to_dict
+from quad_vtol.scenario.params import VehicleParams, from_mapping, to_dict
 
 #: VehicleParams fields an episode may draw (the physics eq. 1-4 and the rotors depend on).
 RANDOMIZABLE = ("mass", "inertia", "arm", "yaw_moment_coeff", "thrust_max",

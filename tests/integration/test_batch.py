@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quad_vtol.batch import BatchRunner, group_key
-from quad_vtol.params import load_scenario
-from quad_vtol.sim import MujocoRunner
-from quad_vtol.sweep import WALL_CLOCK_METRICS
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.sim.batch import BatchRunner, group_key
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.studies.sweep import WALL_CLOCK_METRICS
 
 from ..conftest import SCENARIOS
 

@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from quad_vtol.cli import main
+from quad_vtol.cli.main import main
 from quad_vtol.log import (
     CONTROL_FIELDS,
     DISTURBANCE_FIELDS,
@@ -15,7 +15,7 @@ from quad_vtol.log import (
     STATE_FIELDS,
     read_log,
 )
-from quad_vtol.params import load_scenario, scenario_from_dict
+from quad_vtol.scenario.params import load_scenario, scenario_from_dict
 
 from ..conftest import SCENARIOS
 

@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from quad_vtol.analytic import AnalyticRunner
-from quad_vtol.cli import main
-from quad_vtol.compare import deviations, paper_matched
-from quad_vtol.params import load_scenario
-from quad_vtol.plots import FIGURES
-from quad_vtol.reproduce import eq31_study
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.cli.main import main
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.sim.analytic import AnalyticRunner
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.studies.compare import deviations, paper_matched
+from quad_vtol.studies.reproduce import eq31_study
+from quad_vtol.viz.plots import FIGURES
 
 from ..conftest import SCENARIOS
 

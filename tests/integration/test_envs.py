@@ -13,11 +13,11 @@ from dm_env import test_utils
 
 from quad_vtol.envs import PaperController, load, variant
 from quad_vtol.errors import ScenarioError
-from quad_vtol.kinematics import rotation_matrix
-from quad_vtol.mixer import allocation_matrix
-from quad_vtol.model import build
-from quad_vtol.params import VehicleParams, load_scenario
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.scenario.params import VehicleParams, load_scenario
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.vehicle.kinematics import rotation_matrix
+from quad_vtol.vehicle.mixer import allocation_matrix
+from quad_vtol.vehicle.model import build
 
 from ..conftest import ROOT, SCENARIOS, free_joint_wrench
 

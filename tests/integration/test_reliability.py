@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from quad_vtol.cli import main
+from quad_vtol.cli.main import main
 from quad_vtol.log import SUMMARY_TOPIC, RunLogWriter, read_log
 from quad_vtol.log.recover import RECOVERED_REASON
 from quad_vtol.log.writer import partial_path
-from quad_vtol.mixer import Mixer
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.vehicle.mixer import Mixer
 
 from ..conftest import ROOT, SCENARIOS
 
@@ -44,7 +44,7 @@ def test_sigkill_keeps_the_previous_log_and_recover_finishes_the_partial(tmp_pat
     previous = out.read_bytes()
     capsys.readouterr()
 
-    proc = subprocess.Popen([sys.executable, "-m", "quad_vtol.cli", "run", CASE2,
+    proc = subprocess.Popen([sys.executable, "-m", "quad_vtol.cli.main", "run", CASE2,
                              "--out", str(out)], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     live = partial_path(out)

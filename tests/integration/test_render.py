@@ -13,11 +13,11 @@ import av
 import numpy as np
 import pytest
 
-from quad_vtol.cli import main
+from quad_vtol.cli.main import main
 from quad_vtol.log import read_log
-from quad_vtol.params import load_scenario
-from quad_vtol.render import FramePlan, Recording
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.viz.render import FramePlan, Recording
 from tests.conftest import SCENARIOS
 
 pytestmark = pytest.mark.render

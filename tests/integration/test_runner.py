@@ -10,12 +10,12 @@ import time
 
 import pytest
 
-from quad_vtol.cli import main
+from quad_vtol.cli.main import main
 from quad_vtol.control.controller import PaperController
 from quad_vtol.log import read_log
 from quad_vtol.log.writer import partial_path
-from quad_vtol.params import load_scenario
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.sim.mujoco_plant import MujocoRunner
 
 from ..conftest import ROOT, SCENARIOS
 
@@ -55,7 +55,7 @@ def test_divergence_ends_the_run_with_a_finished_log(tmp_path):
 
 def test_ctrl_c_exits_130_with_a_finished_log(tmp_path):
     out = tmp_path / "interrupted.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "quad_vtol.cli", "run",
+    proc = subprocess.Popen([sys.executable, "-m", "quad_vtol.cli.main", "run",
                              str(SCENARIOS / "case2_vtol.toml"), "--out", str(out)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     live = partial_path(out)  # the log is written here until it is finished

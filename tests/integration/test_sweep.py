@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from quad_vtol.cli import main
+from quad_vtol.cli.main import main
 from quad_vtol.log import read_log
-from quad_vtol.sweep import WALL_CLOCK_METRICS, expand, load_sweep
+from quad_vtol.studies.sweep import WALL_CLOCK_METRICS, expand, load_sweep
 
 from ..conftest import SCENARIOS
 
@@ -234,8 +234,8 @@ def test_batches_share_the_work_and_fit_in_memory(write_sweep):
     of the memory; incompatible members never share a batch."""
     from pathlib import Path
 
-    from quad_vtol.params import load_scenario
-    from quad_vtol.sweep import BATCH_SIZE, batches, member_row_bytes
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.studies.sweep import BATCH_SIZE, batches, member_row_bytes
 
     spec = load_sweep(write_sweep('runs = 10\nseed = 1\n' + SHORT +
                                   '[vary]\n"vehicle.mass" = { uniform = [1.3, 1.7] }\n'))

@@ -8,7 +8,7 @@ import pytest
 from quad_vtol.control import backstepping as bs
 from quad_vtol.control import intsm
 from quad_vtol.control.command_filter import CommandFilter, expm
-from quad_vtol.kinematics import rotation_matrix
+from quad_vtol.vehicle.kinematics import rotation_matrix
 
 ALPHA, R, BETA, PQ = np.full(3, 2.0), np.full(3, 4.0), np.full(3, 1.0), 5.0 / 3.0
 
@@ -214,7 +214,7 @@ def test_sliding_time_bound_eq31():
 
 
 def test_kinematics_round_trip():
-    from quad_vtol.kinematics import (
+    from quad_vtol.vehicle.kinematics import (
         body_rates,
         euler_rates,
         euler_to_quat,
@@ -241,7 +241,7 @@ def test_the_laws_take_floats_and_arrays_alike():
     several observations equals the controller stepped on each as Python floats (a single
     run), to rounding (numpy's and libm's transcendentals may differ in the last bit)."""
     from quad_vtol.control.controller import Observation, PaperController, ReferenceSample
-    from quad_vtol.params import ControllerParams
+    from quad_vtol.scenario.params import ControllerParams
 
     controller = PaperController(ControllerParams(estimator=True, estimator_start=0.0), mass=1.5,
                                  inertia=np.array([0.075, 0.075, 0.13]),

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from quad_vtol.disturbances import make_disturbances, stack_disturbances, take_disturbance
-from quad_vtol.params import load_scenario
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.sim.disturbances import make_disturbances, stack_disturbances, take_disturbance
 
 from ..conftest import SCENARIOS
 

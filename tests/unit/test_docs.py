@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from quad_vtol.params import scenario_key_table
+from quad_vtol.scenario.params import scenario_key_table
 
 from ..conftest import ROOT
 
@@ -12,4 +12,4 @@ def test_scenarios_doc_lists_every_key():
     marker = "keeps it true -->\n"
     assert text.split(marker, 1)[1].strip() == scenario_key_table().strip(), (
         "docs/scenarios.md is stale: regenerate its table with "
-        "quad_vtol.params.scenario_key_table()")
+        "quad_vtol.scenario.params.scenario_key_table()")

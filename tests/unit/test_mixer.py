@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from quad_vtol.kinematics import rotation_matrix
-from quad_vtol.mixer import Mixer, allocation_matrix, inverse_allocation_matrix
-from quad_vtol.model import build
-from quad_vtol.params import VehicleParams
+from quad_vtol.scenario.params import VehicleParams
+from quad_vtol.vehicle.kinematics import rotation_matrix
+from quad_vtol.vehicle.mixer import Mixer, allocation_matrix, inverse_allocation_matrix
+from quad_vtol.vehicle.model import build
 
 from ..conftest import free_joint_wrench
 
@@ -137,7 +137,7 @@ def test_batch_rows_equal_single_requests_bit_for_bit():
 
 def test_the_elementwise_forms_are_the_matrices_of_eq4():
     """split / combine (what runs use, on floats or per-member arrays) are M^-1 and M."""
-    from quad_vtol.mixer import combine, split
+    from quad_vtol.vehicle.mixer import combine, split
 
     rng = np.random.default_rng(2)
     forces = rng.uniform(-5.0, 9.0, size=(4, 50))

@@ -6,9 +6,9 @@ import os
 
 import pytest
 
-from quad_vtol.cli import main
+from quad_vtol.cli.main import main
 from quad_vtol.errors import ScenarioError
-from quad_vtol.params import load_scenario, parse_override
+from quad_vtol.scenario.params import load_scenario, parse_override
 
 from ..conftest import SCENARIOS
 

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from quad_vtol.errors import ScenarioError
-from quad_vtol.params import Scenario, load_scenario, scenario_from_dict
+from quad_vtol.scenario.params import Scenario, load_scenario, scenario_from_dict
 
 from ..conftest import SCENARIOS
 

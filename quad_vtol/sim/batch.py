@@ -32,25 +32,25 @@ import numpy as np
 
 from quad_vtol.control.controller import ControllerState, PaperController
 from quad_vtol.control.elementwise import stack, stack_axes, take
-from quad_vtol.disturbances import stack_disturbances, take_disturbance
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.kinematics import rotate
-from quad_vtol.loop import (
+from quad_vtol.scenario.params import Scenario
+from quad_vtol.sim.disturbances import stack_disturbances, take_disturbance
+from quad_vtol.sim.loop import (
     RunResult,
     check_row_memory,
     control_periods,
     cos_tilt,
     period_row,
 )
-from quad_vtol.metrics import compute_metrics
-from quad_vtol.params import Scenario
-from quad_vtol.sim import (
+from quad_vtol.sim.metrics import compute_metrics
+from quad_vtol.sim.mujoco_plant import (
     GROUND_PENETRATION_LIMIT,
     WARNING_CHECK_EVERY,
     MujocoRunner,
     observation,
 )
-from quad_vtol.trajectory import ROW_WIDTH, SATURATED_COLUMN, Trajectory
+from quad_vtol.sim.table import ROW_WIDTH, SATURATED_COLUMN, Trajectory
+from quad_vtol.vehicle.kinematics import rotate
 
 #: PaperController attributes that may differ between members (per-axis tuples; mass a number).
 _PER_AXIS = ("k1", "k2", "alpha", "r", "beta", "ks", "width", "gain", "inertia",

@@ -1,4 +1,4 @@
-"""Run metrics, computed from a :class:`~quad_vtol.trajectory.Trajectory` after the run.
+"""Run metrics, computed from a :class:`~quad_vtol.sim.table.Trajectory` after the run.
 
 Names carry their unit. Tracking errors are position - reference (world frame); attitude
 errors are the Euler angles minus the filtered desired angles the inner loop tracks.
@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from quad_vtol.control.intsm import wrap_angle
-from quad_vtol.kinematics import tilt
-from quad_vtol.trajectory import Trajectory
+from quad_vtol.sim.table import Trajectory
+from quad_vtol.vehicle.kinematics import tilt
 
 
 def _rms(x: np.ndarray) -> float:

@@ -12,7 +12,7 @@ import argparse
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``inspect`` and ``recover`` subcommands."""
-    from quad_vtol.cli import add_debug_flag
+    from quad_vtol.cli.main import add_debug_flag
 
     inspect = sub.add_parser("inspect", help="topics, message counts, duration, status and "
                              "metrics of a run log (finished or not)")
@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
-    from quad_vtol.cli import EXIT_OK
+    from quad_vtol.cli.main import EXIT_OK
     from quad_vtol.log.inspect import format_info, inspect_log
 
     print(format_info(inspect_log(args.log)))
@@ -37,7 +37,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
-    from quad_vtol.cli import EXIT_OK
+    from quad_vtol.cli.main import EXIT_OK
     from quad_vtol.log.recover import recover_log
     from quad_vtol.paths import check_output_file
 

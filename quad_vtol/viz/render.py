@@ -2,7 +2,7 @@
 
 One replay path for both inputs: a :class:`Recording` (one row per control period: time,
 CoM position, attitude quaternion, reference position, applied rotor forces, wind force) is
-made from a fresh simulation's :class:`~quad_vtol.trajectory.Trajectory` or from an MCAP run
+made from a fresh simulation's :class:`~quad_vtol.sim.table.Trajectory` or from an MCAP run
 log, and frames are drawn at t_k = t_0 + k / fps, independent of the control rate: the
 vehicle is posed from the row held at t_k (no re-simulation, only ``mj_kinematics``).
 
@@ -83,8 +83,8 @@ from quad_vtol.log.schemas import (  # noqa: E402 - after the guarded mujoco imp
     STATE_TOPIC,
     TF_TOPIC,
 )
-from quad_vtol.model import Handles  # noqa: E402
-from quad_vtol.trajectory import Trajectory  # noqa: E402
+from quad_vtol.sim.table import Trajectory  # noqa: E402
+from quad_vtol.vehicle.model import Handles  # noqa: E402
 
 # ----------------------------------------------------------------------------- options
 #: Pseudo-camera: the chase camera (left) and the side view (right) in one frame.
@@ -626,8 +626,8 @@ def simulate(path: str | os.PathLike[str], overrides: Sequence[str] = (),
              duration: float | None = None, progress: Callable[[float], None] | None = None,
              camera: str | None = None) -> Source:
     """Fly a scenario file (no log) and return its recording (``camera`` checked first)."""
-    from quad_vtol.params import load_scenario
-    from quad_vtol.sim import MujocoRunner
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.mujoco_plant import MujocoRunner
 
     scenario = load_scenario(path, overrides)
     runner = MujocoRunner(scenario)
@@ -643,8 +643,8 @@ def replay_log(path: str | os.PathLike[str], camera: str | None = None) -> Sourc
     import tomllib
 
     from quad_vtol.log import read_log
-    from quad_vtol.model import build
-    from quad_vtol.params import scenario_from_dict
+    from quad_vtol.scenario.params import scenario_from_dict
+    from quad_vtol.vehicle.model import build
 
     log = read_log(path)
     toml = log.metadata.get(SCENARIO_METADATA_NAME, {}).get("toml")

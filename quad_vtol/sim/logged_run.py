@@ -16,10 +16,10 @@ import tomli_w
 
 from quad_vtol import __version__
 from quad_vtol.log import RunLogWriter
-from quad_vtol.loop import ClosedLoopRunner, Progress, RunResult
-from quad_vtol.model import Vehicle
-from quad_vtol.params import Scenario, to_dict
-from quad_vtol.sim import MujocoRunner
+from quad_vtol.scenario.params import Scenario, to_dict
+from quad_vtol.sim.loop import ClosedLoopRunner, Progress, RunResult
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.vehicle.model import Vehicle
 
 
 def resolved_scenario(scenario: Scenario, vehicle: Vehicle) -> dict[str, Any]:

@@ -13,8 +13,8 @@ SUMMARY_METRICS = ("max_ez_m", "max_lateral_m", "max_tilt_rad", "saturation_frac
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quad_vtol.cli import add_debug_flag
-    from quad_vtol.sweep import EXECUTORS
+    from quad_vtol.cli.main import add_debug_flag
+    from quad_vtol.studies.sweep import EXECUTORS
 
     sweep = sub.add_parser("sweep", help="many runs of one scenario with varied keys")
     sweep.add_argument("sweep", help="sweep TOML file (docs/sweeps.md)")
@@ -74,8 +74,8 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from quad_vtol.cli import EXIT_OK
-    from quad_vtol.sweep import load_sweep, run_sweep
+    from quad_vtol.cli.main import EXIT_OK
+    from quad_vtol.studies.sweep import load_sweep, run_sweep
 
     spec = load_sweep(args.sweep)
     progress, close = _progress_bar(spec.runs)

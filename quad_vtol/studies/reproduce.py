@@ -13,13 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from quad_vtol.analytic import AnalyticRunner
 from quad_vtol.control import intsm
-from quad_vtol.params import load_scenario
-from quad_vtol.sim import MujocoRunner
-from quad_vtol.trajectory import Trajectory
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.shipped import scenarios_dir
+from quad_vtol.sim.analytic import AnalyticRunner
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.table import Trajectory
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = scenarios_dir()
 Notify = Callable[[str], None]
 
 
@@ -158,7 +159,7 @@ def robustness_study(out_dir: Path, configs: Sequence[str] = ("ideal", "realisti
                      ) -> dict[str, Any]:
     """One-factor-at-a-time sweeps of scenarios/sweeps/robustness/<config>_<factor>.toml:
     per member the status, the tracking metrics and whether it copes (:data:`COPES`)."""
-    from quad_vtol.sweep import load_sweep, run_sweep
+    from quad_vtol.studies.sweep import load_sweep, run_sweep
 
     out: dict[str, Any] = {"copes_if": COPES, "tables": {}}
     for config in configs:

@@ -1,7 +1,7 @@
 """MuJoCo against the paper's ideal analytic model on the same work, and what the
 difference is made of.
 
-Both plants run the same controller, reference and disturbances (quad_vtol.loop); the
+Both plants run the same controller, reference and disturbances (quad_vtol.sim.loop); the
 deviation is measured per control period. Attribution: MuJoCo is switched to each of the
 paper's assumptions (no ground, drag on Euler rates, no gyroscopic torque, rotors without
 limits and without lag: the "ideal rotors"), all
@@ -20,13 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from quad_vtol.analytic import AnalyticRunner
 from quad_vtol.control.intsm import wrap_angle
-from quad_vtol.loop import RunResult
-from quad_vtol.params import Scenario
-from quad_vtol.runner import run_with_log
-from quad_vtol.sim import MujocoRunner
-from quad_vtol.trajectory import Trajectory
+from quad_vtol.scenario.params import Scenario
+from quad_vtol.sim.analytic import AnalyticRunner
+from quad_vtol.sim.logged_run import run_with_log
+from quad_vtol.sim.loop import RunResult
+from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.table import Trajectory
 
 Notify = Callable[[str], None]
 
@@ -142,7 +142,7 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
             notify: Notify | None = None) -> Comparison:
     """Run both models on ``scenario``, write logs, report.json, report.md and plots."""
     from quad_vtol.log import read_log
-    from quad_vtol.plots import overlay
+    from quad_vtol.viz.plots import overlay
 
     out_dir.mkdir(parents=True, exist_ok=True)
     if notify:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quad_vtol.control.controller import Axes, ReferenceSample, axes
-from quad_vtol.params import ReferenceParams
+from quad_vtol.scenario.params import ReferenceParams
 
 _ZERO = (0.0, 0.0, 0.0)
 

@@ -25,12 +25,12 @@ from collections.abc import Sequence
 from quad_vtol.control.controller import Observation, axes
 from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.kinematics import body_rates, euler_to_quat
-from quad_vtol.loop import ClosedLoopRunner
-from quad_vtol.mixer import combine
-from quad_vtol.model import build
-from quad_vtol.params import Scenario
-from quad_vtol.sim import initial_com_position
+from quad_vtol.scenario.params import Scenario
+from quad_vtol.sim.loop import ClosedLoopRunner
+from quad_vtol.sim.mujoco_plant import initial_com_position
+from quad_vtol.vehicle.kinematics import body_rates, euler_to_quat
+from quad_vtol.vehicle.mixer import combine
+from quad_vtol.vehicle.model import build
 
 
 class AnalyticRunner(ClosedLoopRunner):

@@ -39,7 +39,7 @@ import numpy as np
 import tomli_w
 
 from quad_vtol.errors import QuadVtolError, ScenarioError
-from quad_vtol.params import Scenario, load_scenario, read_toml
+from quad_vtol.scenario.params import Scenario, load_scenario, read_toml
 
 #: Keys of a sweep file.
 SWEEP_KEYS = ("base", "runs", "seed", "set", "vary")
@@ -318,8 +318,8 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
     simulated MuJoCo steps) and every metric of ``/run/summary``. Any exception becomes
     status ``error`` with the reason; this function never raises for a member's failure.
     """
-    from quad_vtol.runner import run_with_log
-    from quad_vtol.sim import MujocoRunner
+    from quad_vtol.sim.logged_run import run_with_log
+    from quad_vtol.sim.mujoco_plant import MujocoRunner
 
     row: dict[str, Any] = {"index": task.index, "seed": task.seed, **task.values}
     try:
@@ -472,10 +472,10 @@ BATCH_SIZE = 64
 
 
 def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, Any]]:
-    """Fly compatible members together (:class:`quad_vtol.batch.BatchRunner`): the rows
+    """Fly compatible members together (:class:`quad_vtol.sim.batch.BatchRunner`): the rows
     :func:`run_task` gives for each, in order. If the batch cannot be formed or fails as a
     whole, its members are flown one by one."""
-    from quad_vtol.batch import BatchRunner
+    from quad_vtol.sim.batch import BatchRunner
 
     try:
         runner = BatchRunner([load_scenario(base_path, task.overrides) for task in tasks])
@@ -488,7 +488,7 @@ def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, An
 
 def member_row_bytes(scenario: Scenario) -> int:
     """Memory a batch member's recorded rows take, bytes."""
-    from quad_vtol.loop import control_periods, row_bytes, steps_per_period
+    from quad_vtol.sim.loop import control_periods, row_bytes, steps_per_period
 
     period = steps_per_period(scenario) * scenario.sim.timestep
     return row_bytes(control_periods(scenario.sim.duration, period))
@@ -497,12 +497,12 @@ def member_row_bytes(scenario: Scenario) -> int:
 def batches(tasks: Sequence[Task], base_path: Path, workers: int,
             size: int = BATCH_SIZE, memory: int | None = None
             ) -> tuple[list[list[Task]], list[dict[str, Any]]]:
-    """Tasks grouped by :func:`quad_vtol.batch.group_key` and cut into batches of at most
+    """Tasks grouped by :func:`quad_vtol.sim.batch.group_key` and cut into batches of at most
     ``size``, small enough that every worker gets one and that ``workers`` batches in flight
     hold at most a quarter of ``memory`` (default: this machine's) in rows; plus the rows of
     members whose scenario does not load."""
-    from quad_vtol.batch import group_key
-    from quad_vtol.loop import physical_memory
+    from quad_vtol.sim.batch import group_key
+    from quad_vtol.sim.loop import physical_memory
 
     memory = physical_memory() if memory is None else memory
     groups: dict[tuple, list[Task]] = {}

@@ -1,6 +1,6 @@
 """``quad-vtol render (SCENARIO.toml | RUN.mcap) --out VIDEO.mp4``: offscreen H.264 video.
 
-Thin: parse, call :mod:`quad_vtol.render`, print. Options and defaults: ``docs/render.md``.
+Thin: parse, call :mod:`quad_vtol.viz.render`, print. Options and defaults: ``docs/render.md``.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import argparse
 import sys
 from collections.abc import Callable
 
-from quad_vtol.cli import EXIT_OK, add_debug_flag
+from quad_vtol.cli.main import EXIT_OK, add_debug_flag
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,8 +51,8 @@ def _bar(total: float, unit: str, fmt: str) -> tuple[Callable[[float], None] | N
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from quad_vtol import render
     from quad_vtol.paths import check_output_file
+    from quad_vtol.viz import render
 
     check_output_file(args.out, create_parents=True)  # the video writer creates folders
     options = render.VideoOptions(width=args.width, height=args.height, fps=args.fps,
@@ -60,7 +60,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                                   quality=args.quality)
     progress, close = None, (lambda: None)
     if args.input.lower().endswith(".toml"):
-        from quad_vtol.params import load_scenario
+        from quad_vtol.scenario.params import load_scenario
 
         scenario = load_scenario(args.input, args.overrides)  # bad input fails before the run
         total = args.duration if args.duration is not None else scenario.sim.duration

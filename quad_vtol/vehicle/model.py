@@ -8,8 +8,6 @@ the controller and the analytic model can never disagree with what MuJoCo simula
 
 from __future__ import annotations
 
-import importlib.resources
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,24 +15,13 @@ import mujoco
 import numpy as np
 
 from quad_vtol.errors import ModelError
-from quad_vtol.params import SimParams, VehicleParams
+from quad_vtol.scenario.params import SimParams, VehicleParams
+from quad_vtol.shipped import models_dir
 
 BODY = "quadrotor"
 ROTORS = ("thrust1", "thrust2", "thrust3", "thrust4")
 FEET = ("foot1", "foot2", "foot3", "foot4")
 GROUND = "floor"
-
-
-def models_dir() -> Path:
-    """The folder holding the shipped MJCF files: the repository's ``models/`` (a checkout or
-    an editable install), else ``<prefix>/share/quad-vtol/models`` (``pip install .``)."""
-    packaged = importlib.resources.files("quad_vtol") / "models"
-    if packaged.is_dir():
-        return Path(str(packaged))
-    repository = Path(__file__).resolve().parent.parent / "models"
-    if (repository / "quadrotor.xml").is_file():
-        return repository
-    return Path(sys.prefix) / "share" / "quad-vtol" / "models"
 
 
 def resolve_model_path(name: str) -> Path:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quad_vtol.cli import add_debug_flag
+    from quad_vtol.cli.main import add_debug_flag
 
     compare = sub.add_parser("compare", help="MuJoCo against the paper's analytic model")
     compare.add_argument("scenario", help="scenario TOML file")
@@ -34,10 +34,10 @@ def _say(text: str) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from quad_vtol.cli import EXIT_OK, raise_bad
-    from quad_vtol.compare import compare
-    from quad_vtol.params import load_scenario
+    from quad_vtol.cli.main import EXIT_OK, raise_bad
     from quad_vtol.paths import check_output_dir
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.studies.compare import compare
 
     overrides = list(args.overrides)
     if args.duration is not None:
@@ -62,10 +62,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from quad_vtol.cli import EXIT_OK, raise_bad
+    from quad_vtol.cli.main import EXIT_OK, raise_bad
     from quad_vtol.log import read_log
     from quad_vtol.paths import check_output_dir
-    from quad_vtol.plots import plot_log
+    from quad_vtol.viz.plots import plot_log
 
     out = check_output_dir(args.out)
     log = read_log(args.log)
@@ -79,8 +79,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def register_reproduce(sub: argparse._SubParsersAction) -> None:
-    from quad_vtol.cli import add_debug_flag
-    from quad_vtol.reproduce import STUDIES
+    from quad_vtol.cli.main import add_debug_flag
+    from quad_vtol.studies.reproduce import STUDIES
 
     rep = sub.add_parser("reproduce", help="measure the paper's claims (docs/reproduction.md)")
     rep.add_argument("--out", required=True, help="output folder")
@@ -91,8 +91,8 @@ def register_reproduce(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from quad_vtol.cli import EXIT_OK
-    from quad_vtol.reproduce import STUDIES, markdown, reproduce
+    from quad_vtol.cli.main import EXIT_OK
+    from quad_vtol.studies.reproduce import STUDIES, markdown, reproduce
 
     results = reproduce(Path(args.out), args.only or tuple(STUDIES),
                         notify=_say if sys.stderr.isatty() else None)

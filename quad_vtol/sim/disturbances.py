@@ -16,7 +16,7 @@ import numpy as np
 
 from quad_vtol.control.controller import Axes, axes
 from quad_vtol.control.elementwise import stack_axes, take
-from quad_vtol.params import DisturbanceParams
+from quad_vtol.scenario.params import DisturbanceParams
 
 _ZERO = (0.0, 0.0, 0.0)
 

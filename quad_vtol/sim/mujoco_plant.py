@@ -17,8 +17,8 @@ import numpy as np
 from quad_vtol.control.controller import Observation, axes
 from quad_vtol.control.elementwise import Value
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.kinematics import euler_rates, euler_to_quat, quat_to_euler, rotate
-from quad_vtol.loop import (  # re-exported: the runner's public names live here too
+from quad_vtol.scenario.params import Scenario
+from quad_vtol.sim.loop import (  # re-exported: the runner's public names live here too
     ClosedLoopRunner,
     Progress,
     RunResult,
@@ -26,8 +26,8 @@ from quad_vtol.loop import (  # re-exported: the runner's public names live here
     steps_per_period,
     write_rows,
 )
-from quad_vtol.model import FEET, Handles, build
-from quad_vtol.params import Scenario
+from quad_vtol.vehicle.kinematics import euler_rates, euler_to_quat, quat_to_euler, rotate
+from quad_vtol.vehicle.model import FEET, Handles, build
 
 __all__ = ["MujocoRunner", "Progress", "RunResult", "initial_com_position", "make_controller",
            "steps_per_period", "write_rows"]

@@ -1,8 +1,8 @@
 """The closed loop shared by every plant: observe -> control -> mix -> hold -> record -> log.
 
 :class:`ClosedLoopRunner` owns the loop; a subclass supplies the plant (MuJoCo in
-:mod:`quad_vtol.sim`, the paper's ideal model in :mod:`quad_vtol.analytic`) through five
-methods: ``reset``, ``observe``, ``hold_and_step``, ``check`` and the ``time`` property. The
+:mod:`quad_vtol.sim.mujoco_plant`, the paper's ideal model in
+:mod:`quad_vtol.sim.analytic`) through five methods: ``reset``, ``observe``, ``hold_and_step``, ``check`` and the ``time`` property. The
 controller is called once per control period and its output is held for ``substeps``
 physics steps (zero-order hold), so its internal state advances once per period whatever
 the integrator.
@@ -27,14 +27,14 @@ from quad_vtol.control.controller import (
     ReferenceSample,
 )
 from quad_vtol.control.elementwise import Value
-from quad_vtol.disturbances import make_disturbances
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
-from quad_vtol.metrics import compute_metrics
-from quad_vtol.mixer import Mixer
-from quad_vtol.model import Vehicle, build
-from quad_vtol.params import Scenario, VehicleParams
-from quad_vtol.references import make_reference
-from quad_vtol.trajectory import ROW_WIDTH, Trajectory
+from quad_vtol.scenario.params import Scenario, VehicleParams
+from quad_vtol.sim.disturbances import make_disturbances
+from quad_vtol.sim.metrics import compute_metrics
+from quad_vtol.sim.references import make_reference
+from quad_vtol.sim.table import ROW_WIDTH, Trajectory
+from quad_vtol.vehicle.mixer import Mixer
+from quad_vtol.vehicle.model import Vehicle, build
 
 Progress = Callable[[float], None]
 

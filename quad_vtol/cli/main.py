@@ -45,10 +45,10 @@ class _Parser(argparse.ArgumentParser):
 #: Modules that add a subcommand: each has ``register(subparsers)``, which adds its parser and
 #: sets ``func`` (args -> exit code) with ``set_defaults``. ``run`` lives in this module.
 COMMAND_MODULES: tuple[str, ...] = (
-    "quad_vtol.cli_analysis",
-    "quad_vtol.cli_render",
-    "quad_vtol.cli_sweep",
-    "quad_vtol.cli_logs",
+    "quad_vtol.cli.analysis",
+    "quad_vtol.cli.render",
+    "quad_vtol.cli.sweep",
+    "quad_vtol.cli.logs",
 )
 
 
@@ -101,9 +101,9 @@ def _progress_bar(total: float):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from quad_vtol.params import load_scenario
     from quad_vtol.paths import check_output_file
-    from quad_vtol.runner import run_scenario
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.logged_run import run_scenario
 
     if args.duration is not None and not 0 < args.duration < math.inf:
         raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")

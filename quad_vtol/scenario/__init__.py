@@ -1,0 +1,3 @@
+"""The scenario layer: the TOML schema, reading, ``--set`` overrides, validation and the key
+table.
+"""

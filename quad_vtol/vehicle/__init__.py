@@ -1,0 +1,3 @@
+"""The vehicle layer: the MJCF quadrotor built through MjSpec, the eq. 4 mixer and the
+kinematics (ZYX Euler angles, quaternions).
+"""

@@ -1,0 +1,2 @@
+"""Pictures of runs: the paper's figures (matplotlib) and EGL video.
+"""
