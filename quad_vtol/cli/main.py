@@ -85,22 +85,8 @@ def format_metrics(metrics: dict[str, float]) -> str:
     return "\n".join(f"  {label:<{width}}  {value:>12}  {unit}" for label, value, unit in rows)
 
 
-def _progress_bar(total: float):
-    """A tqdm bar on a terminal, nothing otherwise. Returns (callback, close)."""
-    if not sys.stderr.isatty():
-        return None, lambda: None
-    from tqdm import tqdm
-
-    bar = tqdm(total=round(total, 3), unit="sim s", leave=False, dynamic_ncols=True,
-               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
-
-    def update(t: float) -> None:
-        bar.update(round(t - bar.n, 3))
-
-    return update, bar.close
-
-
 def cmd_run(args: argparse.Namespace) -> int:
+    from quad_vtol.cli.progress import ProgressBar
     from quad_vtol.paths import check_output_file
     from quad_vtol.scenario.params import load_scenario
     from quad_vtol.sim.logged_run import run_scenario
@@ -117,11 +103,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         if default:
             out.parent.mkdir(parents=True, exist_ok=True)
     duration = args.duration if args.duration is not None else scenario.sim.duration
-    progress, close = _progress_bar(duration)
-    try:
-        result = run_scenario(scenario, out, duration=args.duration, progress=progress)
-    finally:
-        close()
+    with ProgressBar(duration, "sim s", decimals=1) as bar:
+        result = run_scenario(scenario, out, duration=args.duration, progress=bar.to)
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:

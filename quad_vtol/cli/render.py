@@ -6,10 +6,9 @@ Thin: parse, call :mod:`quad_vtol.viz.render`, print. Options and defaults: ``do
 from __future__ import annotations
 
 import argparse
-import sys
-from collections.abc import Callable
 
 from quad_vtol.cli.main import EXIT_OK, add_debug_flag
+from quad_vtol.cli.progress import ProgressBar
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,22 +33,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_render)
 
 
-def _bar(total: float, unit: str, fmt: str) -> tuple[Callable[[float], None] | None,
-                                                     Callable[[], None]]:
-    """A tqdm bar on a terminal, nothing otherwise: (update(done), close)."""
-    if not sys.stderr.isatty():
-        return None, lambda: None
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, unit=unit, leave=False, dynamic_ncols=True,
-               bar_format="{l_bar}{bar}| " + fmt + " [{elapsed}<{remaining}]")
-
-    def update(done: float) -> None:
-        bar.update(done - bar.n)
-
-    return update, bar.close
-
-
 def cmd_render(args: argparse.Namespace) -> int:
     from quad_vtol.paths import check_output_file
     from quad_vtol.viz import render
@@ -58,24 +41,18 @@ def cmd_render(args: argparse.Namespace) -> int:
     options = render.VideoOptions(width=args.width, height=args.height, fps=args.fps,
                                   camera=args.camera, duration=args.duration,
                                   quality=args.quality)
-    progress, close = None, (lambda: None)
+    total = 0.0  # a log is read, not simulated: no bar
     if args.input.lower().endswith(".toml"):
         from quad_vtol.scenario.params import load_scenario
 
         scenario = load_scenario(args.input, args.overrides)  # bad input fails before the run
         total = args.duration if args.duration is not None else scenario.sim.duration
-        progress, close = _bar(round(total, 3), "sim s", "{n:.1f}/{total:.1f} sim s")
-    try:
-        source = render.load_source(args.input, args.overrides, args.duration, progress,
+    with ProgressBar(total, "sim s", decimals=1, enabled=bool(total)) as bar:
+        source = render.load_source(args.input, args.overrides, args.duration, bar.to,
                                     options.camera)
-    finally:
-        close()
     frames = render.FramePlan.make(source.recording, options.fps, options.duration).n
-    progress, close = _bar(frames, "frame", "{n}/{total} frames")
-    try:
-        stats = render.render_video(source, args.out, options, progress)
-    finally:
-        close()
+    with ProgressBar(frames, "frame") as bar:
+        stats = render.render_video(source, args.out, options, bar.to)
     note = "" if source.status == "completed" else f" (run {source.status})"
     print(f"{source.name}{note}: {stats.frames} frames, {stats.duration_s:.2f} s at "
           f"{options.fps} frames/s, {stats.width}x{stats.height} {options.camera}, "

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from quad_vtol.cli.progress import ProgressBar
 
 #: Metrics shown in the summary table after a sweep (quantiles over completed runs).
 SUMMARY_METRICS = ("max_ez_m", "max_lateral_m", "max_tilt_rad", "saturation_fraction",
@@ -37,22 +39,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     sweep.set_defaults(func=cmd_sweep)
 
 
-def _progress_bar(total: int):
-    """A tqdm bar of finished runs on a terminal, nothing otherwise: (callback, close)."""
-    if not sys.stderr.isatty():
-        return None, lambda: None
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, unit="run", leave=False, dynamic_ncols=True)
+def _run_counter(bar: ProgressBar) -> Callable[[dict[str, Any]], None] | None:
+    """The sweep's progress callback: one step per finished run, with the count of runs
+    that did not complete after the bar; None when no bar shows."""
+    if not bar.shown:
+        return None
     failed = 0
 
     def update(row: dict[str, Any]) -> None:
         nonlocal failed
         failed += row["status"] != "completed"
-        bar.set_postfix_str(f"not completed: {failed}", refresh=False)
-        bar.update(1)
+        bar.note(f"not completed: {failed}")
+        bar.advance()
 
-    return update, bar.close
+    return update
 
 
 def format_summary(summary: dict[str, Any]) -> str:
@@ -78,13 +78,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from quad_vtol.studies.sweep import load_sweep, run_sweep
 
     spec = load_sweep(args.sweep)
-    progress, close = _progress_bar(spec.runs)
-    try:
+    with ProgressBar(spec.runs, "run") as bar:
         result = run_sweep(spec, Path(args.out), executor=args.executor, workers=args.workers,
                            logs=args.logs, force=args.force, scheduler=args.scheduler,
-                           progress=progress, plots=not args.no_plots)
-    finally:
-        close()
+                           progress=_run_counter(bar), plots=not args.no_plots)
     print(f"{spec.path}: {spec.runs} runs of {spec.base}")
     print(format_summary(result.summary))
     print(f"results: {Path(args.out) / 'runs.csv'}, {Path(args.out) / 'summary.json'}")
