@@ -1,0 +1,190 @@
+"""Sweep executors: where and how many members run at a time (a process pool on this
+machine, one member or one batch per task, or a Dask cluster); :data:`EXECUTORS` by name."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.errors import QuadVtolError
+from quad_vtol.scenario.params import Scenario, load_scenario
+from quad_vtol.studies.sweep.members import error_row, run_batch, run_task, run_tasks
+from quad_vtol.studies.sweep.spec import Task
+
+Progress = Callable[[dict[str, Any]], None]
+Executor = Callable[[Sequence[Task], Path, int, Path | None, Progress | None],
+                    list[dict[str, Any]]]
+
+
+
+def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str, Any]]],
+                 args: tuple, workers: int, done: Progress) -> None:
+    """``done(row)`` for every row of ``fn(*args, tasks)`` over each ``tasks`` in ``work``:
+    in this process for ``workers == 1`` (a member ended by Ctrl-C stops the sweep), else
+    in a ``ProcessPoolExecutor`` of ``workers`` spawned processes, where a worker that dies
+    gives error rows for its tasks and the rest go on."""
+    if workers == 1:
+        for tasks in work:
+            for row in fn(*args, tasks):
+                done(row)
+                if row["status"] == "interrupted":  # Ctrl-C ended this member: stop here
+                    raise KeyboardInterrupt
+        return
+    import concurrent.futures as cf
+    import multiprocessing
+
+    with cf.ProcessPoolExecutor(max_workers=workers,
+                                mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(fn, *args, tasks): tasks for tasks in work}
+        try:
+            for future in cf.as_completed(futures):
+                try:
+                    rows = future.result()
+                except Exception as exc:  # a worker died (e.g. killed); keep going
+                    rows = [error_row(task, f"worker failed: {type(exc).__name__}: {exc}")
+                            for task in futures[future]]
+                for row in rows:
+                    done(row)
+        except KeyboardInterrupt:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _collector(progress: Progress | None) -> tuple[list[dict[str, Any]], Progress]:
+    """(rows, done): done(row) appends the row and reports it to ``progress``."""
+    rows: list[dict[str, Any]] = []
+
+    def done(row: dict[str, Any]) -> None:
+        rows.append(row)
+        if progress is not None:
+            progress(row)
+
+    return rows, done
+
+
+def execute_local(tasks: Sequence[Task], base_path: Path, workers: int,
+                  log_dir: Path | None, progress: Progress | None) -> list[dict[str, Any]]:
+    """Run the tasks on this machine one member at a time per process: in this process for
+    ``workers == 1``, else ``workers`` processes. ``progress(row)`` after each member."""
+    rows, done = _collector(progress)
+    execute_pool([[task] for task in tasks], run_tasks, (base_path, log_dir), workers, done)
+    return rows
+
+
+def dask_distributed() -> tuple[Any, Any, Any]:
+    """dask.distributed's (Client, LocalCluster, as_completed), or a QuadVtolError naming the
+    extra to install."""
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise QuadVtolError("--executor dask needs the optional extra: "
+                            "pip install 'quad-vtol[dask]'") from None
+    return Client, LocalCluster, as_completed
+
+
+def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: Path | None,
+                 progress: Progress | None, scheduler: str | None = None
+                 ) -> list[dict[str, Any]]:
+    """Run the tasks on a Dask cluster: the scheduler at ``scheduler`` (``tcp://HOST:8786``)
+    or, without one, a ``LocalCluster`` of ``workers`` single-threaded processes."""
+    Client, LocalCluster, as_completed = dask_distributed()
+    rows: list[dict[str, Any]] = []
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+    try:
+        client = Client(cluster if cluster is not None else scheduler)
+    except OSError as exc:
+        if cluster is not None:
+            cluster.close()
+        raise QuadVtolError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    try:
+        base = str(Path(base_path).resolve())
+        logs = None if log_dir is None else str(Path(log_dir).resolve())
+        futures = {client.submit(run_task, base, task, logs, pure=False): task
+                   for task in tasks}
+        for future in as_completed(list(futures)):
+            try:
+                row = future.result()
+            except Exception as exc:  # the worker died or could not run the task
+                row = error_row(futures[future], f"worker failed: {type(exc).__name__}: {exc}")
+            rows.append(row)
+            if progress is not None:
+                progress(row)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return rows
+
+
+#: Most members flown together in one process by the batch executor. Memory: each member
+#: keeps its rows, 13 MB per 30 s at 1 kHz, so a batch of 64 holds about 0.85 GB; batches
+#: are made smaller where the workers' batches would hold more than a quarter of the
+#: machine's memory (:func:`batches`).
+BATCH_SIZE = 64
+
+
+def member_row_bytes(scenario: Scenario) -> int:
+    """Memory a batch member's recorded rows take, bytes."""
+    from quad_vtol.sim.loop import control_periods, row_bytes, steps_per_period
+
+    period = steps_per_period(scenario) * scenario.sim.timestep
+    return row_bytes(control_periods(scenario.sim.duration, period))
+
+
+def batches(tasks: Sequence[Task], base_path: Path, workers: int,
+            size: int = BATCH_SIZE, memory: int | None = None
+            ) -> tuple[list[list[Task]], list[dict[str, Any]]]:
+    """Tasks grouped by :func:`quad_vtol.sim.batch.group_key` and cut into batches of at most
+    ``size``, small enough that every worker gets one and that ``workers`` batches in flight
+    hold at most a quarter of ``memory`` (default: this machine's) in rows; plus the rows of
+    members whose scenario does not load."""
+    from quad_vtol.sim.batch import group_key
+    from quad_vtol.sim.loop import physical_memory
+
+    memory = physical_memory() if memory is None else memory
+    groups: dict[tuple, list[Task]] = {}
+    row_bytes: dict[tuple, int] = {}
+    failed: list[dict[str, Any]] = []
+    for task in tasks:
+        try:
+            scenario = load_scenario(base_path, task.overrides)
+            key = group_key(scenario)
+        except Exception as exc:
+            failed.append(error_row(task, f"{type(exc).__name__}: {exc}"))
+            continue
+        groups.setdefault(key, []).append(task)
+        row_bytes[key] = member_row_bytes(scenario)
+    out = []
+    for key, members in groups.items():
+        step = min(size, math.ceil(len(members) / workers))
+        if memory is not None:
+            step = min(step, memory // (4 * workers * max(row_bytes[key], 1)))
+        step = max(1, step)
+        out += [members[i:i + step] for i in range(0, len(members), step)]
+    return out, failed
+
+
+def execute_batch(tasks: Sequence[Task], base_path: Path, workers: int,
+                  log_dir: Path | None, progress: Progress | None) -> list[dict[str, Any]]:
+    """Batches of compatible members (:func:`batches`), each flown in one process
+    (:func:`run_batch`), ``workers`` processes at a time. With ``log_dir`` (per-run logs) the
+    members go through :func:`execute_local`."""
+    if log_dir is not None:
+        return execute_local(tasks, base_path, workers, log_dir, progress)
+    rows, done = _collector(progress)
+    work, failed = batches(tasks, base_path, workers)
+    for row in failed:
+        done(row)
+    execute_pool(work, run_batch, (base_path,), workers, done)
+    return rows
+
+
+#: Executors by name; each is ``execute(tasks, base_path, workers, log_dir, progress)``.
+EXECUTORS: dict[str, Executor] = {"batch": execute_batch, "local": execute_local,
+                                  "dask": execute_dask}
+

@@ -1,0 +1,78 @@
+"""Flying sweep members: one member (:func:`run_task`, a pure, picklable function, so any
+executor can run it anywhere the scenario files are), a list of them, or a batch of compatible
+members flown together; each gives CSV rows."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.studies.sweep.spec import Task
+
+
+def log_path(log_dir: str | Path, index: int) -> Path:
+    """The MCAP log of member ``index``: ``log_dir/run_XXXX.mcap``."""
+    return Path(log_dir) / f"run_{index:04d}.mcap"
+
+
+def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = None
+             ) -> dict[str, Any]:
+    """Fly one member (``quad-vtol run BASE --set ...``); with ``log_dir`` also log it.
+
+    Returns one CSV row: index, seed, the varied values, status, reason, physics_steps (the
+    simulated MuJoCo steps) and every metric of ``/run/summary``. Any exception becomes
+    status ``error`` with the reason; this function never raises for a member's failure.
+    """
+    from quad_vtol.sim.logged_run import run_with_log
+    from quad_vtol.sim.mujoco_plant import MujocoRunner
+
+    row: dict[str, Any] = {"index": task.index, "seed": task.seed, **task.values}
+    try:
+        runner = MujocoRunner(load_scenario(base_path, task.overrides))
+        if log_dir is None:
+            result = runner.run()
+        else:
+            Path(log_dir).mkdir(parents=True, exist_ok=True)
+            result = run_with_log(runner, log_path(log_dir, task.index))
+    except Exception as exc:
+        return {**row, "status": "error", "reason": f"{type(exc).__name__}: {exc}",
+                "physics_steps": 0}
+    return result_row(task, result, runner.substeps)
+
+
+def result_row(task: Task, result: Any, substeps: int) -> dict[str, Any]:
+    """The CSV row of a flown member: index, seed, varied values, status, reason,
+    physics_steps and the metrics of its RunResult (``substeps`` physics steps a period)."""
+    return {"index": task.index, "seed": task.seed, **task.values, "status": result.status,
+            "reason": result.reason, "physics_steps": result.trajectory.n * substeps,
+            **result.metrics}
+
+
+def error_row(task: Task, reason: str) -> dict[str, Any]:
+    """The row of a member whose worker failed outside :func:`run_task`."""
+    return {"index": task.index, "seed": task.seed, **task.values, "status": "error",
+            "reason": reason, "physics_steps": 0}
+
+
+def run_tasks(base_path: str | Path, log_dir: str | Path | None, tasks: Sequence[Task]
+              ) -> list[dict[str, Any]]:
+    """:func:`run_task` of each task, in order (the local executor's unit of work)."""
+    return [run_task(base_path, task, log_dir) for task in tasks]
+
+
+def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, Any]]:
+    """Fly compatible members together (:class:`quad_vtol.sim.batch.BatchRunner`): the rows
+    :func:`run_task` gives for each, in order. If the batch cannot be formed or fails as a
+    whole, its members are flown one by one."""
+    from quad_vtol.sim.batch import BatchRunner
+
+    try:
+        runner = BatchRunner([load_scenario(base_path, task.overrides) for task in tasks])
+        results = runner.run()
+    except Exception:
+        return [run_task(base_path, task) for task in tasks]
+    return [result_row(task, result, member.substeps)
+            for task, result, member in zip(tasks, results, runner.runners, strict=True)]
+

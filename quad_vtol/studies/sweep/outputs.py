@@ -1,0 +1,132 @@
+"""Sweep outputs: runs.csv, summary.json and the plots."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quad_vtol.studies.sweep.spec import SweepSpec, _is_number, toml_value
+
+#: Metrics plotted against every varied key.
+PLOT_METRICS = ("max_ez_m", "max_lateral_m", "max_tilt_rad", "saturation_fraction")
+
+#: Metrics that measure the computer, not the flight (they differ between identical runs).
+WALL_CLOCK_METRICS = ("wall_s", "real_time_factor")
+
+#: Quantiles in summary.json, as (name, fraction).
+QUANTILES = (("p0", 0.0), ("p5", 0.05), ("p50", 0.5), ("p95", 0.95), ("p100", 1.0))
+
+#: Columns that come before the varied keys and after them (then the sorted metrics).
+LEADING_COLUMNS = ("index", "seed")
+STATUS_COLUMNS = ("status", "reason", "physics_steps")
+
+#: Files the sweep writes into its output folder (``--force`` may overwrite only these).
+OUTPUT_FILES = ("runs.csv", "summary.json")
+PLOTS_DIR, LOGS_DIR = "plots", "logs"
+
+
+@dataclass
+class SweepResult:
+    """A finished sweep: rows sorted by index, the summary, and the files written."""
+
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
+    files: list[Path]
+
+
+def columns(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[str]:
+    """CSV columns: index, seed, the varied keys, status, reason, physics_steps, then every
+    metric seen in any row, sorted."""
+    fixed = [*LEADING_COLUMNS, *spec.varied, *STATUS_COLUMNS]
+    metrics = sorted({key for row in rows for key in row} - set(fixed))
+    return [*fixed, *metrics]
+
+
+def summarize(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
+              ) -> dict[str, Any]:
+    """summary.json: counts, success rate (completed / runs), wall time (s), simulated
+    physics steps per wall second, and quantiles of every metric over completed runs."""
+    completed = [row for row in rows if row["status"] == "completed"]
+    statuses: dict[str, int] = {}
+    for row in rows:
+        statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+    steps = sum(int(row.get("physics_steps", 0)) for row in rows)
+    metric_keys = [c for c in columns(spec, rows) if c not in
+                   (*LEADING_COLUMNS, *spec.varied, *STATUS_COLUMNS)]
+    quantiles: dict[str, dict[str, float]] = {}
+    for key in metric_keys:
+        values = np.array([row[key] for row in completed if _is_number(row.get(key))], float)
+        if len(values):
+            quantiles[key] = {name: float(np.quantile(values, q)) for name, q in QUANTILES}
+    return {"sweep": str(spec.path), "base": str(spec.base), "runs": spec.runs,
+            "finished": len(rows), "completed": len(completed),
+            "success_rate": len(completed) / spec.runs, "statuses": statuses,
+            "wall_s": wall_s, "physics_steps": steps,
+            "quad_steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
+            "varied": list(spec.varied), "quantiles": quantiles}
+
+
+def write_csv(path: Path, spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> None:
+    """runs.csv, one row per member (floats as repr, so they read back exactly)."""
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns(spec, rows), restval="")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _cell(v) for k, v in row.items()})
+
+
+def _cell(value: Any) -> Any:
+    return toml_value(value) if isinstance(value, (list, tuple, bool)) else value
+
+
+def write_outputs(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float, out: Path,
+                  *, plots: bool = True, extra: Mapping[str, Any] | None = None
+                  ) -> SweepResult:
+    """Write runs.csv (rows sorted by index), summary.json and, with ``plots``, the PNGs."""
+    rows = sorted(rows, key=lambda row: row["index"])
+    summary = {**summarize(spec, rows, wall_s), **(extra or {})}
+    write_csv(out / "runs.csv", spec, rows)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    files = [out / "runs.csv", out / "summary.json"]
+    if plots:
+        files += plot_sweep(spec, rows, out / PLOTS_DIR)
+    return SweepResult(rows=rows, summary=summary, files=files)
+
+
+def plot_sweep(spec: SweepSpec, rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
+    """One scatter per (metric of PLOT_METRICS, varied key): ``out/METRIC_vs_KEY.png``;
+    runs that did not complete are red."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for key in spec.varied:
+        xs = [row[key] if _is_number(row[key]) else toml_value(row[key]) for row in rows]
+        for metric in PLOT_METRICS:
+            fig, ax = plt.subplots(figsize=(5.5, 4.0), layout="constrained")
+            for ok, colour, label in ((True, "tab:blue", "completed"),
+                                      (False, "tab:red", "not completed")):
+                pts = [(x, row[metric]) for x, row in zip(xs, rows, strict=True)
+                       if (row["status"] == "completed") == ok and _is_number(row.get(metric))]
+                if pts:
+                    ax.scatter(*zip(*pts, strict=True), s=14, c=colour, label=label)
+            ax.set_xlabel(key)
+            ax.set_ylabel(metric)
+            ax.set_title(f"{metric} vs {key}")
+            ax.grid(alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend()
+            path = out / f"{metric}_vs_{key}.png"
+            fig.savefig(path, dpi=100)
+            plt.close(fig)
+            paths.append(path)
+    return paths

@@ -1,0 +1,74 @@
+"""Running a whole sweep: expand, validate, execute, write the outputs."""
+
+from __future__ import annotations
+
+import functools
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.errors import QuadVtolError
+from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, dask_distributed, execute_dask
+from quad_vtol.studies.sweep.outputs import LOGS_DIR, SweepResult, write_outputs
+from quad_vtol.studies.sweep.spec import SweepSpec, expand, validate_tasks
+
+
+def prepare_out_dir(out: Path, force: bool) -> None:
+    """Create ``out``; refuse a non-empty one unless ``force`` (which overwrites only the
+    sweep's own files and never deletes anything)."""
+    if out.exists() and not out.is_dir():
+        raise QuadVtolError(f"{out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise QuadVtolError(f"{out}: folder is not empty; choose another --out or pass --force "
+                            "(overwrites runs.csv, summary.json, plots/ and logs/run_*.mcap "
+                            "only)")
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
+              workers: int | None = None, logs: bool = False, force: bool = False,
+              scheduler: str | None = None, progress: Progress | None = None,
+              plots: bool = True) -> SweepResult:
+    """Expand, validate and run the sweep, then write its outputs into ``out``.
+
+    ``workers``: processes (default: os.cpu_count(), at most one per member); ``logs``:
+    write ``out/logs/run_XXXX.mcap``. A member's failure is a row, never an exception.
+    On Ctrl-C the rows finished so far are written and KeyboardInterrupt propagates.
+    """
+    if executor not in EXECUTORS:
+        raise QuadVtolError(f"--executor {executor}: expected one of {', '.join(EXECUTORS)}")
+    if scheduler is not None and executor != "dask":
+        raise QuadVtolError("--scheduler needs --executor dask")
+    if workers is not None and workers < 1:
+        raise QuadVtolError(f"--workers: expected a positive integer, found {workers}")
+    if executor == "dask":
+        dask_distributed()  # fail before anything runs or is written
+    tasks = expand(spec)
+    validate_tasks(spec, tasks)
+    out = Path(out)
+    prepare_out_dir(out, force)
+    n = min(workers or os.cpu_count() or 1, len(tasks))
+    log_dir = out / LOGS_DIR if logs else None
+    extra = {"executor": executor, "workers": n} if scheduler is None else \
+        {"executor": executor, "scheduler": scheduler}
+    run = EXECUTORS[executor]
+    if scheduler is not None:
+        run = functools.partial(execute_dask, scheduler=scheduler)
+    finished: list[dict[str, Any]] = []
+
+    def on_row(row: dict[str, Any]) -> None:
+        finished.append(row)
+        if progress is not None:
+            progress(row)
+
+    wall0 = time.perf_counter()
+    try:
+        run(tasks, spec.base, n, log_dir, on_row)
+    except KeyboardInterrupt:
+        write_outputs(spec, finished, time.perf_counter() - wall0, out, plots=False,
+                      extra={**extra, "interrupted": True})
+        raise
+    wall = time.perf_counter() - wall0
+    return write_outputs(spec, finished, wall, out, plots=plots, extra=extra)
+
