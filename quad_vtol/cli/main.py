@@ -86,6 +86,7 @@ def format_metrics(metrics: dict[str, float]) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from quad_vtol.cli.naming import default_log_path, overrides_of
     from quad_vtol.cli.progress import ProgressBar
     from quad_vtol.paths import check_output_file
     from quad_vtol.scenario.params import load_scenario
@@ -96,7 +97,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     out = None
     if not args.no_log and scenario.log.enabled:
-        out = Path(args.out or scenario.log.path or Path("runs") / f"{scenario.name}.mcap")
+        out = Path(args.out or scenario.log.path
+                   or default_log_path(scenario.name, overrides_of(args.overrides, args.duration)))
         default = args.out is None and not scenario.log.path
         check_output_file(out, option="--out" if args.out else f"{args.scenario}: log.path",
                           create_parents=default)  # before simulating
@@ -104,7 +106,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             out.parent.mkdir(parents=True, exist_ok=True)
     duration = args.duration if args.duration is not None else scenario.sim.duration
     with ProgressBar(duration, "sim s", decimals=1) as bar:
-        result = run_scenario(scenario, out, duration=args.duration, progress=bar.to)
+        result = run_scenario(scenario, out, duration=args.duration, progress=bar.to,
+                              overrides=overrides_of(args.overrides, args.duration))
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:

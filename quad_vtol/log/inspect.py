@@ -19,6 +19,7 @@ from mcap.records import Channel, Footer, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from .errors import LogError
+from .identity import run_identity
 from .reader import _open_mcap, _StrictStream
 from .schemas import SUMMARY_TOPIC
 from .writer import partial_path
@@ -198,6 +199,12 @@ def format_info(info: LogInfo) -> str:
     if info.partial is not None:
         lines.append(f"note: {str(info.partial)!r} exists too: a later run writing this log "
                      "did not finish (killed?); inspect or recover that file")
+    run = run_identity(info.metadata)
+    if run.name is not None:
+        lines.append(f"scenario: {run.name}")
+        lines.append(f"overrides: {run.overrides_text}")
+    if run.controller is not None:
+        lines.append(f"controller: {run.controller}")
     reason = (info.summary or {}).get("reason")
     lines.append(f"status: {info.status}" + (f" ({reason})" if reason else "")
                  + ("" if info.summary else " (no /run/summary)"))

@@ -6,7 +6,9 @@ an exception or Ctrl-C.
 
 from __future__ import annotations
 
+import json
 import signal
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -33,9 +35,22 @@ def resolved_scenario(scenario: Scenario, vehicle: Vehicle) -> dict[str, Any]:
     return data
 
 
-def log_metadata(scenario: Scenario, vehicle: Vehicle) -> dict[str, str]:
-    """The MCAP ``scenario`` metadata record: resolved TOML and versions."""
-    return {"toml": tomli_w.dumps(resolved_scenario(scenario, vehicle)),
+def log_metadata(scenario: Scenario, vehicle: Vehicle,
+                 overrides: Sequence[str] = ()) -> dict[str, str]:
+    """The MCAP ``scenario`` metadata record.
+
+    Args:
+        scenario: the scenario that flew.
+        vehicle: the compiled vehicle (its values fill in the resolved TOML).
+        overrides: the ``KEY=VALUE`` overrides given on top of the scenario file, in order
+            (``--set``, and ``--duration D`` as ``sim.duration=D``).
+
+    Returns:
+        ``name`` (the scenario name), ``overrides`` (a JSON list of the override strings),
+        ``toml`` (the resolved scenario), ``quad_vtol_version`` and ``mujoco_version``.
+    """
+    return {"name": scenario.name, "overrides": json.dumps(list(overrides)),
+            "toml": tomli_w.dumps(resolved_scenario(scenario, vehicle)),
             "quad_vtol_version": __version__, "mujoco_version": mujoco.__version__}
 
 
@@ -63,13 +78,15 @@ class _TerminateAsInterrupt:
 
 
 def run_with_log(runner: ClosedLoopRunner, out: str | Path, *,
-                 progress: Progress | None = None, duration: float | None = None) -> RunResult:
+                 progress: Progress | None = None, duration: float | None = None,
+                 overrides: Sequence[str] = ()) -> RunResult:
     """Run ``runner`` logging to ``out``; the log is finished whatever ends the run. A run
-    too long for memory is refused (ScenarioError) before anything is written."""
+    too long for memory is refused (ScenarioError) before anything is written.
+    ``overrides`` are recorded in the log's metadata (see :func:`log_metadata`)."""
     scenario = runner.scenario
     runner.periods(duration)
     with _TerminateAsInterrupt():
-        writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle),
+        writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle, overrides),
                               flush_interval_s=scenario.log.flush_interval)
         result: RunResult | None = None
         try:
@@ -82,11 +99,12 @@ def run_with_log(runner: ClosedLoopRunner, out: str | Path, *,
 
 
 def run_scenario(scenario: Scenario, out: str | Path | None, *, duration: float | None = None,
-                 progress: Progress | None = None) -> RunResult:
-    """Fly ``scenario`` in MuJoCo, logging to ``out`` (None: no log)."""
+                 progress: Progress | None = None, overrides: Sequence[str] = ()) -> RunResult:
+    """Fly ``scenario`` in MuJoCo, logging to ``out`` (None: no log); ``overrides`` (the
+    ``KEY=VALUE`` strings that made it from its file) go into the log's metadata."""
     if duration is not None:
         scenario = replace(scenario, sim=replace(scenario.sim, duration=duration))
     runner = MujocoRunner(scenario)
     if out is None:
         return runner.run(progress=progress)
-    return run_with_log(runner, out, progress=progress)
+    return run_with_log(runner, out, progress=progress, overrides=overrides)

@@ -1,0 +1,47 @@
+"""Default names of run logs: variants of a scenario do not overwrite each other's log.
+
+``quad-vtol run S.toml`` logs to ``runs/<name>.mcap``; with ``--set`` overrides or
+``--duration`` the name gets a short suffix derived from them,
+``runs/<name>-<8 hex digits>.mcap``, the same for the same overrides in any order or
+spelling (``controller.ks=[0.5,0.5,0.1]`` and ``controller.ks = [0.5, 0.5, 0.1]``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from quad_vtol.scenario.params import parse_override
+
+#: Folder of default run logs, relative to the working directory.
+RUNS_DIR = Path("runs")
+
+
+def overrides_of(overrides: Sequence[str], duration: float | None) -> list[str]:
+    """The ``KEY=VALUE`` overrides a run was given: ``--set`` in order, then ``--duration D``
+    as ``sim.duration=D`` (s)."""
+    return [*overrides, *([f"sim.duration={duration!r}"] if duration is not None else [])]
+
+
+def overrides_digest(overrides: Sequence[str]) -> str:
+    """8 hex digits of a SHA-256 of the overrides' effect: the last value of each key, keys
+    sorted, values as parsed TOML (so spacing and order do not matter)."""
+    values = dict(parse_override(text) for text in overrides)
+    canonical = json.dumps(sorted(values.items()), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:8]
+
+
+def default_log_path(name: str, overrides: Sequence[str]) -> Path:
+    """``runs/<name>.mcap``, or ``runs/<name>-<digest>.mcap`` when there are overrides.
+
+    Args:
+        name: the scenario name.
+        overrides: every ``KEY=VALUE`` override of the run (see :func:`overrides_of`).
+
+    Returns:
+        The log path, relative to the working directory.
+    """
+    suffix = f"-{overrides_digest(overrides)}" if overrides else ""
+    return RUNS_DIR / f"{name}{suffix}.mcap"
