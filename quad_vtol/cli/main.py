@@ -1,17 +1,24 @@
 """The ``quad-vtol`` command: parse, call the library, print, choose the exit code.
 
-Exit codes: 0 completed; 1 the run diverged or crashed (log kept); 2 bad input (one-line
-message, no traceback unless --debug); 130 interrupted (log finished).
+Exit codes: 0 completed (also when the reader of stdout goes away, ``| head``); 1 the run
+diverged or crashed, or the machine failed (disk full, ...), with the metrics printed and the
+log finished where it can be; 2 bad input (one-line message, no traceback unless --debug);
+130 interrupted by SIGINT or SIGTERM (results so far kept and finished).
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import math
+import os
+import signal
 import sys
 import traceback
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 
@@ -125,18 +132,116 @@ def raise_bad(key: str, problem: str) -> None:
     raise ScenarioError("", key, problem)
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+#: errno values that mean the machine failed, not the input: the disk or quota is full, the
+#: file system went read-only, an I/O error (exit 1, not 2).
+ENVIRONMENT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO,
+                                errno.EROFS})
+
+
+#: Signals received by this process (an interrupt during an import can reach the command as
+#: "ImportError: initialization failed" instead of KeyboardInterrupt).
+_received: list[int] = []
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    """SIGINT and SIGTERM handler: end the command as Ctrl-C does (KeyboardInterrupt, 130)."""
+    _received.append(signum)
+    raise KeyboardInterrupt
+
+
+def interrupt_on_signals() -> Callable[[], None]:
+    """Make SIGINT and SIGTERM raise KeyboardInterrupt in the main thread (so every command
+    finishes what it has and exits 130); a SIGINT the parent ignores (``nohup``, ``cmd &``)
+    stays ignored. Returns a function that restores the previous handlers; outside the main
+    thread nothing is changed."""
+    previous: dict[int, Any] = {}
     try:
-        return args.func(args)
-    except QuadVtolError as exc:
-        if args.debug:
-            traceback.print_exc()
-        print(f"quad-vtol: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _interrupt)
+        if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # as Python: kept ignored
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, _interrupt)
+    except ValueError:  # not the main thread
+        pass
+
+    def restore() -> None:
+        for signum, handler in previous.items():
+            if handler is not None:
+                signal.signal(signum, handler)
+
+    return restore
+
+
+def environment_failure(exc: BaseException) -> OSError | None:
+    """The OSError behind ``exc`` (itself, its cause or context) if it is a failure of the
+    machine (:data:`ENVIRONMENT_ERRNOS`), else None."""
+    seen: BaseException | None = exc
+    for _ in range(8):
+        if seen is None:
+            return None
+        if isinstance(seen, OSError) and seen.errno in ENVIRONMENT_ERRNOS:
+            return seen
+        seen = seen.__cause__ or seen.__context__
+    return None
+
+
+def _stdout_gone() -> None:
+    """After EPIPE (``quad-vtol inspect X | head``): send what is left of stdout to devnull,
+    so that the interpreter's last flush does not fail again (Python docs, "Note on
+    SIGPIPE")."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a file (captured)
+        pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one ``quad-vtol`` command; returns its exit code (module docstring).
+
+    Signals are handled first, before any heavy import (the command modules import numpy,
+    MuJoCo and matplotlib), so an early Ctrl-C or SIGTERM exits 130 without a traceback.
+    """
+    restore = interrupt_on_signals()
+    _received.clear()
+    debug = False
+    try:
+        args = build_parser().parse_args(argv)
+        debug = args.debug
+        try:
+            code = args.func(args)
+        finally:
+            sys.stdout.flush()  # here, so that EPIPE is seen while it is handled
+        return code
     except KeyboardInterrupt:
         print("quad-vtol: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # the reader of stdout went away: a normal end
+        _stdout_gone()
+        return EXIT_OK
+    except Exception as exc:
+        if _received:  # e.g. a C extension's import ended by the signal
+            print("quad-vtol: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        return _report_error(exc, debug)
+    finally:
+        restore()
+
+
+def _report_error(exc: Exception, debug: bool) -> int:
+    """One line on stderr (the traceback too with ``--debug``); the exit code: 1 for a
+    failure of the machine (disk full, ...) or an unexpected error, 2 for bad input."""
+    if debug:
+        traceback.print_exception(exc)
+    failure = environment_failure(exc)
+    if isinstance(exc, QuadVtolError) and failure is None:
+        print(f"quad-vtol: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if failure is not None or isinstance(exc, OSError):
+        print(f"quad-vtol: error: {exc}", file=sys.stderr)
+    else:
+        print(f"quad-vtol: internal error: {type(exc).__name__}: {exc} (--debug shows the "
+              "traceback)", file=sys.stderr)
+    return EXIT_FAILED
+
 
 
 if __name__ == "__main__":

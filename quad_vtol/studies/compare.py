@@ -102,11 +102,20 @@ def paper_matched(scenario: Scenario) -> Scenario:
     return scenario
 
 
-def attribution(scenario: Scenario, analytic: Trajectory, notify: Notify | None = None
-                ) -> list[dict[str, Any]]:
-    """Rows: paper-matched MuJoCo, then each effect put back alone, with its deviation."""
+def attribution(scenario: Scenario, analytic: Trajectory, notify: Notify | None = None,
+                rows: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+    """Rows: paper-matched MuJoCo, then each effect put back alone, with its deviation.
+
+    Args:
+        rows: the list the rows are appended to as they finish (default: a new one); after
+            KeyboardInterrupt (a run ended by Ctrl-C, whose row has status interrupted, is
+            the last) it holds the rows so far.
+
+    Returns:
+        ``rows``.
+    """
     matched = paper_matched(scenario)
-    rows = []
+    rows = [] if rows is None else rows
 
     def run(label: str, description: str, sc: Scenario) -> None:
         if notify:
@@ -115,6 +124,8 @@ def attribution(scenario: Scenario, analytic: Trajectory, notify: Notify | None 
         row = {"effect": label, "description": description, "status": result.status}
         row.update(deviations(analytic, result.trajectory))
         rows.append(row)
+        if result.status == "interrupted":  # the run ended by Ctrl-C: stop here
+            raise KeyboardInterrupt
 
     run("none (paper-matched MuJoCo)", "every effect below switched to the paper's assumption",
         matched)
@@ -140,28 +151,47 @@ class Comparison:
 
 def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
             notify: Notify | None = None) -> Comparison:
-    """Run both models on ``scenario``, write logs, report.json, report.md and plots."""
+    """Run both models on ``scenario``, write logs, report.json, report.md and plots.
+
+    On Ctrl-C (or SIGTERM, as the CLI maps it) the comparison stops at once: the logs are
+    finished, report.json (and report.md once both models have flown) hold what was
+    compared, with ``"interrupted": true``, no plots are drawn, and KeyboardInterrupt
+    propagates.
+    """
     from quad_vtol.log import read_log
     from quad_vtol.viz.plots import overlay
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    if notify:
-        notify("MuJoCo run")
-    mujoco = run_with_log(MujocoRunner(scenario), out_dir / "mujoco.mcap")
-    if notify:
-        notify("analytic run")
-    analytic = run_with_log(AnalyticRunner(scenario), out_dir / "analytic.mcap")
-    report: dict[str, Any] = {"scenario": scenario.name,
-                              "status": {"mujoco": mujoco.status, "analytic": analytic.status}}
-    report.update(deviations(analytic.trajectory, mujoco.trajectory))
-    report["metrics"] = {"mujoco": mujoco.metrics, "analytic": analytic.metrics}
-    if with_attribution:
-        report["attribution"] = attribution(scenario, analytic.trajectory, notify)
-    (out_dir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
-    (out_dir / "report.md").write_text(report_markdown(report))
+    report: dict[str, Any] = {"scenario": scenario.name, "status": {}}
+    runs: dict[str, RunResult] = {}
+    try:
+        for label, runner in (("mujoco", MujocoRunner), ("analytic", AnalyticRunner)):
+            if notify:
+                notify(f"{'MuJoCo' if label == 'mujoco' else 'analytic'} run")
+            runs[label] = run_with_log(runner(scenario), out_dir / f"{label}.mcap")
+            report["status"][label] = runs[label].status
+            if runs[label].status == "interrupted":
+                raise KeyboardInterrupt
+        mujoco, analytic = runs["mujoco"], runs["analytic"]
+        report.update(deviations(analytic.trajectory, mujoco.trajectory))
+        report["metrics"] = {"mujoco": mujoco.metrics, "analytic": analytic.metrics}
+        if with_attribution:
+            report["attribution"] = []
+            attribution(scenario, analytic.trajectory, notify, rows=report["attribution"])
+    except KeyboardInterrupt:
+        _write_report({**report, "interrupted": True}, out_dir)
+        raise
+    _write_report(report, out_dir)
     overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
              "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
     return Comparison(report=report, mujoco=mujoco, analytic=analytic)
+
+
+def _write_report(report: dict[str, Any], out_dir: Path) -> None:
+    """report.json and, when both models have been compared, report.md."""
+    (out_dir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    if "compared_s" in report:
+        (out_dir / "report.md").write_text(report_markdown(report))
 
 
 def report_markdown(report: dict[str, Any]) -> str:
@@ -170,6 +200,9 @@ def report_markdown(report: dict[str, Any]) -> str:
              f"Runs: MuJoCo {report['status']['mujoco']}, analytic "
              f"{report['status']['analytic']}; compared over {report['compared_s']:.3f} s.", "",
              "| deviation (analytic − MuJoCo) | max | RMS |", "|---|---|---|"]
+    if report.get("interrupted"):
+        lines[2:2] = ["**Interrupted**: what follows is what was compared before it stopped.",
+                      ""]
     for axis in "xyz":
         lines.append(f"| {axis} (m) | {report[f'max_d{axis}_m']:.3g} | "
                      f"{report[f'rms_d{axis}_m']:.3g} |")
