@@ -347,6 +347,21 @@ def _broadcast_vec3(value: Any, tp: Any) -> Any:
     return value
 
 
+def _int_type(tp: Any) -> bool:
+    """``tp`` takes integers and no other numbers (``int`` or ``int | None``)."""
+    args = typing.get_args(tp) if typing.get_origin(tp) in (typing.Union,
+                                                             types.UnionType) else (tp,)
+    return int in args and float not in args
+
+
+def did_you_mean(word: str, choices: typing.Sequence[str], prefix: str = "",
+                 suffix: str = "") -> str:
+    """`` (did you mean 'PREFIX<closest choice>SUFFIX'?)`` when a choice is close to ``word``
+    (:func:`difflib.get_close_matches`), else ``""``."""
+    near = difflib.get_close_matches(word, list(choices), n=1)
+    return f" (did you mean '{prefix}{near[0]}{suffix}'?)" if near else ""
+
+
 def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
     """Build dataclass ``cls`` from a TOML table, validating every key."""
     if not isinstance(data, dict):
@@ -355,8 +370,7 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for key in data:
         if key not in fields:
-            near = difflib.get_close_matches(key, list(fields), n=1)
-            hint = f" (did you mean '{prefix}{near[0]}'?)" if near else ""
+            hint = did_you_mean(key, list(fields), prefix)
             valid = ", ".join(fields)
             raise ScenarioError(source, prefix + key,
                                 f"unknown key{hint}; valid keys here: {valid}")
@@ -370,8 +384,13 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
         try:
             converted = _convert(_broadcast_vec3(value, tp), tp)
         except _MismatchError:
+            finite_float = isinstance(value, float) and math.isfinite(value)
+            if _int_type(tp) and finite_float and value.is_integer() and abs(value) < 2**63:
+                raise ScenarioError(source, key, f"{value!r} is not an integer; write "
+                                    f"{int(value)}") from None
             number = isinstance(value, (int, float)) and not isinstance(value, bool)
-            extra = " (finite numbers only)" if number else ""
+            extra = " (finite numbers only)" if number and not (
+                _int_type(tp) and finite_float) else ""
             raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
                                 f"found {_found(value)}") from None
         check = fields[name].metadata.get("check")
@@ -477,11 +496,30 @@ def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Sce
     """Load and validate a scenario file, applying ``--set KEY=VALUE`` overrides."""
     source = str(path)
     data = read_toml(path)
+    given: list[tuple[str, str]] = []
     for text in overrides:
         key, value = parse_override(text)
         apply_override(data, key, value)
+        given.append((key, text))
     data.setdefault("name", Path(path).stem)
-    return scenario_from_dict(data, source)
+    try:
+        return scenario_from_dict(data, source)
+    except ScenarioError as exc:
+        culprit = override_source(exc.key, given)
+        if culprit is None:
+            raise
+        raise ScenarioError(culprit, exc.key, exc.problem) from None
+
+
+def override_source(key: str, given: typing.Sequence[tuple[str, str]]) -> str | None:
+    """The source to name for a problem at dotted ``key``: ``--set KEY=VALUE`` of the last
+    override (``(key, text)`` pairs in order) that set ``key``, a table above it or a key
+    below it; None when the key came from the file."""
+    for set_key, text in reversed(given):
+        if key == set_key or key.startswith(set_key + ".") or set_key.startswith(key + "."):
+            shown = text.strip()
+            return "--set " + (shown if len(shown) <= 60 else shown[:57] + "...")
+    return None
 
 
 def scenario_from_dict(data: dict[str, Any], source: str = "<scenario>") -> Scenario:

@@ -32,7 +32,7 @@ import numpy as np
 import tomli_w
 
 from quad_vtol.errors import ScenarioError
-from quad_vtol.scenario.params import Scenario, load_scenario, read_toml
+from quad_vtol.scenario.params import Scenario, did_you_mean, load_scenario, read_toml
 
 #: Keys of a sweep file.
 SWEEP_KEYS = ("base", "runs", "seed", "set", "vary")
@@ -102,8 +102,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
     data = read_toml(path)
     for key in data:
         if key not in SWEEP_KEYS:
-            raise ScenarioError(source, key,
-                                f"unknown key; valid keys here: {', '.join(SWEEP_KEYS)}")
+            raise ScenarioError(source, key, f"unknown key{did_you_mean(key, SWEEP_KEYS)}; "
+                                f"valid keys here: {', '.join(SWEEP_KEYS)}")
     base = data.get("base")
     if not isinstance(base, str) or not base:
         raise ScenarioError(source, "base", "expected the base scenario's path (a string, "
@@ -183,7 +183,9 @@ def _check_scenario_key(key: str, source: str, where: str) -> None:
     for i, part in enumerate(parts):
         hints = typing.get_type_hints(cls) if isinstance(cls, type) else {}
         if part not in hints:
-            raise ScenarioError(source, where, f"{key!r} is not a scenario key "
+            hint = did_you_mean(part, list(hints), "".join(f"{p}." for p in parts[:i]),
+                                "".join(f".{p}" for p in parts[i + 1:]))
+            raise ScenarioError(source, where, f"{key!r} is not a scenario key{hint} "
                                 "(docs/scenarios.md lists them)")
         cls = hints[part]
         is_section = isinstance(cls, type) and hasattr(cls, "__dataclass_fields__")
@@ -272,7 +274,8 @@ def validate_tasks(spec: SweepSpec, tasks: Sequence[Task]) -> None:
         try:
             load_scenario(spec.base, task.overrides)
         except ScenarioError as exc:
-            if exc.source != str(spec.base) or not exc.key:  # the base file itself is bad
+            from_member = exc.source == str(spec.base) or exc.source.startswith("--set ")
+            if not from_member or not exc.key:  # the base file itself is bad
                 raise
             kind = "vary" if exc.key in spec.varied else "set" if exc.key in spec.fixed else ""
             key = f"{kind}.{exc.key}" if kind else f"{spec.base}: {exc.key}"

@@ -1,0 +1,71 @@
+"""Error messages that point at the right place and tell the fix (issue 15's papercuts):
+a bad ``--set`` is blamed on ``--set``, not on the file; a whole float for an integer says
+what to write; sweep key typos get a did-you-mean like scenario keys."""
+
+from __future__ import annotations
+
+import pytest
+
+from quad_vtol.cli.main import main
+from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.studies.sweep import load_sweep
+
+from ..conftest import SCENARIOS
+
+CASE2 = SCENARIOS / "case2_vtol.toml"
+
+
+def _problem(overrides: list[str], path=CASE2) -> ScenarioError:
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path, overrides)
+    return info.value
+
+
+@pytest.mark.parametrize("override, key", [
+    ("vehicle.colour=red", "vehicle.colour"),                 # unknown key
+    ("controller.p=7", "controller.p"),                       # a check joining keys (eq. 25)
+    ("vehicle=3", "vehicle"),                                 # a value for a table
+    ("disturbance.wind={ kind = 'breeze' }", "disturbance.wind.kind"),  # a key below it
+])
+def test_a_bad_set_is_blamed_on_set_not_on_the_file(override, key):
+    error = _problem(["controller.ks=[0.5,0.5,0.1]", override])
+    assert error.source == f"--set {override}" and error.key == key
+    assert str(error).startswith(f"--set {override}: {key}: ")
+    assert "case2_vtol.toml" not in str(error)
+
+
+def test_a_bad_key_of_the_file_is_still_blamed_on_the_file(write_scenario):
+    path = write_scenario("[vehicle]\ncolour = 'red'\n")
+    error = _problem(["controller.ks=[0.5,0.5,0.1]"], path)
+    assert error.source == str(path) and error.key == "vehicle.colour"
+
+
+def test_the_cli_names_set_as_the_source(capsys):
+    assert main(["run", str(CASE2), "--no-log", "--set", "vehicle.colour=red"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("quad-vtol: error: --set vehicle.colour=red: vehicle.colour: "
+                          "unknown key")
+
+
+def test_a_whole_float_for_an_integer_says_what_to_write(write_scenario):
+    path = write_scenario("[controller]\np = 5.0\n")
+    assert str(_problem([], path)) == f"{path}: controller.p: 5.0 is not an integer; write 5"
+    assert str(_problem(["sim.seed=2.0"])).endswith("sim.seed: 2.0 is not an integer; write 2")
+    # not a whole number, or not finite: no "write"
+    assert str(_problem(["controller.p=5.5"])).endswith("expected an integer, found 5.5")
+    assert "finite numbers only" in str(_problem(["controller.p=inf"]))
+
+
+@pytest.mark.parametrize("body, hint", [
+    ('[vary]\n"controller.kss" = [1, 2]\n', "did you mean 'controller.ks'?"),
+    ('[vary]\n"controler.ks" = [1, 2]\n', "did you mean 'controller.ks'?"),
+    ('[set]\n"sim.duratoin" = 1\n[vary]\n"controller.ks" = [1, 2]\n',
+     "did you mean 'sim.duration'?"),
+    ('rusn = 2\n[vary]\n"controller.ks" = [1, 2]\n', "did you mean 'runs'?"),
+])
+def test_sweep_key_typos_get_a_did_you_mean(tmp_path, body, hint):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{CASE2}"\n{body}')
+    with pytest.raises(ScenarioError, match=hint.replace("?", r"\?")):
+        load_sweep(sweep)
