@@ -235,7 +235,8 @@ class LogParams:
 
     enabled: bool = field(default=True, metadata=_doc("write the MCAP log"))
     path: str = field(default="", metadata=_doc(
-        "MCAP path; empty: runs/<scenario name>.mcap (the CLI's --out wins)"))
+        "MCAP path; empty: runs/<scenario name>.mcap, or runs/<scenario name>-<8 hex "
+        "digits>.mcap for a run with --set or --duration (the CLI's --out wins)"))
     flush_interval: float = field(default=1.0, metadata=_doc(
         "longest wall time between flushes of the log to disk, s", positive))
 
@@ -345,6 +346,21 @@ def _broadcast_vec3(value: Any, tp: Any) -> Any:
     if Vec3 in candidates and isinstance(value, (int, float)) and not isinstance(value, bool):
         return [value, value, value]
     return value
+
+
+def _int_type(tp: Any) -> bool:
+    """``tp`` takes integers and no other numbers (``int`` or ``int | None``)."""
+    args = typing.get_args(tp) if typing.get_origin(tp) in (typing.Union,
+                                                             types.UnionType) else (tp,)
+    return int in args and float not in args
+
+
+def did_you_mean(word: str, choices: typing.Sequence[str], prefix: str = "",
+                 suffix: str = "") -> str:
+    """`` (did you mean 'PREFIX<closest choice>SUFFIX'?)`` when a choice is close to ``word``
+    (:func:`difflib.get_close_matches`), else ``""``."""
+    near = difflib.get_close_matches(word, list(choices), n=1)
+    return f" (did you mean '{prefix}{near[0]}{suffix}'?)" if near else ""
 
 
 def _int_type(tp: Any) -> bool:
