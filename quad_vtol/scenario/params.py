@@ -363,21 +363,6 @@ def did_you_mean(word: str, choices: typing.Sequence[str], prefix: str = "",
     return f" (did you mean '{prefix}{near[0]}{suffix}'?)" if near else ""
 
 
-def _int_type(tp: Any) -> bool:
-    """``tp`` takes integers and no other numbers (``int`` or ``int | None``)."""
-    args = typing.get_args(tp) if typing.get_origin(tp) in (typing.Union,
-                                                             types.UnionType) else (tp,)
-    return int in args and float not in args
-
-
-def did_you_mean(word: str, choices: typing.Sequence[str], prefix: str = "",
-                 suffix: str = "") -> str:
-    """`` (did you mean 'PREFIX<closest choice>SUFFIX'?)`` when a choice is close to ``word``
-    (:func:`difflib.get_close_matches`), else ``""``."""
-    near = difflib.get_close_matches(word, list(choices), n=1)
-    return f" (did you mean '{prefix}{near[0]}{suffix}'?)" if near else ""
-
-
 def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
     """Build dataclass ``cls`` from a TOML table, validating every key."""
     if not isinstance(data, dict):
