@@ -223,8 +223,8 @@ def rotor_forces(log: RunLog) -> Figure:
     Left, the whole run: per window of samples the band between the commanded force's
     minimum and maximum and the means of the commanded and applied forces (a force
     chattering at the control rate reads as a band, not a solid block); mixer saturation
-    shaded. Right, the first :data:`ZOOM_S` s of the first wind interval (or of mid-run):
-    every sample.
+    as a red strip along the top. Right, the first :data:`ZOOM_S` s of the first wind
+    interval (or of mid-run): every sample.
     """
     c = log.topics["/quad/control"]
     t = log.topics["/quad/state"]["t"]
@@ -239,9 +239,9 @@ def rotor_forces(log: RunLog) -> Figure:
     zoom = (t >= z0) & (t <= z0 + ZOOM_S)
     for i, (ax, ax_zoom) in enumerate(zip(left, right, strict=True), start=1):
         if saturated.any():
-            ax.fill_between(t, 0, 1, where=saturated, transform=ax.get_xaxis_transform(),
-                            color="tab:red", alpha=0.12, step="post", linewidth=0,
-                            label="mixer saturated")
+            ax.fill_between(t, 0.92, 1, where=saturated, transform=ax.get_xaxis_transform(),
+                            color="tab:red", alpha=0.7, step="post", linewidth=0,
+                            label="mixer saturated (strip on top)", zorder=3)
         commanded = envelope(t, c[f"f{i}"])
         applied = envelope(t, c[f"f{i}_applied"])
         ax.fill_between(commanded.t, commanded.lo, commanded.hi, color="tab:blue", alpha=0.25,
@@ -322,12 +322,16 @@ def overlay(logs: dict[str, RunLog], out_dir: Path) -> list[Path]:
             s = logs[label].topics["/quad/state"]
             axes[row, 0].plot(s["t"], s[pos], linewidth=0.9, label=label)
             axes[row, 1].plot(s["t"], s[ang], linewidth=0.9, label=label)
-        _style(axes[row, 0], f"{pos} (m)", fontsize="small")
-        _style(axes[row, 1], f"{AXIS_LABELS[ang]} (rad)", fontsize="small")
+        for ax, label in ((axes[row, 0], f"{pos} (m)"), (axes[row, 1],
+                                                          f"{AXIS_LABELS[ang]} (rad)")):
+            ax.set_ylabel(label)
+            ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
     axes[0, 0].set_title("Position")
     axes[0, 1].set_title("Attitude")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center",
+               ncols=len(names), fontsize="small")  # one legend: the same lines in every panel
     paths.append(_save(fig, out_dir / "overlay.png"))
     if len(names) == 2:
         a, b = (logs[n].topics["/quad/state"] for n in names)
