@@ -3,6 +3,7 @@ no traceback, from the first instant of start-up on; EPIPE on stdout is a normal
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -91,3 +92,119 @@ def test_ctrl_c_in_compare_stops_it_and_keeps_what_was_compared(tmp_path):
     assert report["interrupted"] is True
     assert "interrupted" in report["status"].values() or any(
         row.get("status") == "interrupted" for row in report.get("attribution", []))
+
+
+# ----------------------------------------------------------------------------- sweeps
+#: Two short members (0, 1), then two long ones (2, 3) that are still flying when the sweep
+#: is interrupted; each batch holds one member (two per duration group, two workers).
+SWEEP = f"""base = "{SCENARIOS / 'case2_vtol.toml'}"
+runs = 4
+[vary]
+sim.duration = [0.2, 300.0]
+disturbance.wind.scale = {{ uniform = [0.5, 1.0] }}
+"""
+
+
+def children(pid: int) -> set[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    out = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.add(int(stat.parent.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    """``pid`` exists and is not a zombie."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def read_rows(out: Path) -> list[dict[str, str]]:
+    import csv
+
+    with open(out / "runs.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.parametrize("executor", ["batch", "local"])
+def test_ctrl_c_in_a_sweep_keeps_the_finished_rows_and_stops_every_worker(tmp_path, executor):
+    """Ctrl-C arrives right after the second row came back (as the progress callback runs):
+    the sweep stops within a second, writes the two finished rows, and no worker is left."""
+    import multiprocessing
+
+    from quad_vtol.studies.sweep import load_sweep, run_sweep
+
+    path = tmp_path / "sweep.toml"
+    path.write_text(SWEEP)
+    seen = []
+    stopped_at: list[float] = []
+
+    def progress(row: dict) -> None:
+        seen.append(row["index"])
+        if len(seen) == 2:
+            stopped_at.append(time.monotonic())
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_sweep(path), tmp_path / "out", executor=executor, workers=2,
+                  progress=progress, plots=False)
+    assert time.monotonic() - stopped_at[0] < 2.0
+    assert not [p for p in multiprocessing.active_children() if p.is_alive()]
+    rows = read_rows(tmp_path / "out")
+    assert [row["index"] for row in rows] == ["0", "1"]
+    assert all(row["status"] == "completed" for row in rows)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["finished"] == 2
+
+
+@pytest.mark.parametrize(("signum", "group"), [(signal.SIGTERM, False), (signal.SIGINT, True)])
+def test_a_signal_stops_a_batch_sweep_at_once_with_no_orphan_workers(tmp_path, signum, group):
+    """SIGTERM to the command (``kill``) or SIGINT to its process group (Ctrl-C in a
+    terminal): exit 130 within about a second, runs.csv and summary.json written, every
+    worker process gone."""
+    path = tmp_path / "sweep.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / "out"
+    proc = launch("sweep", str(path), "--out", str(out), "--workers", "2", "--no-plots",
+                  session=True)
+    try:
+        _signal_a_sweep(proc, out, signum, group)
+    finally:  # whatever failed, leave nothing running
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+def _signal_a_sweep(proc: subprocess.Popen, out: Path, signum: int, group: bool) -> None:
+    deadline = time.monotonic() + 20
+    workers: set[int] = set()
+    while time.monotonic() < deadline and len(workers) < 2:
+        time.sleep(0.1)
+        workers = children(proc.pid)
+    time.sleep(4.0)  # the short members finish, the long ones fly
+    workers |= children(proc.pid)
+    assert workers
+    if group:
+        os.killpg(proc.pid, signum)
+    else:
+        proc.send_signal(signum)
+    t0 = time.monotonic()
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert time.monotonic() - t0 < 3.0
+    assert "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True
+    assert summary["finished"] == len(read_rows(out)) < 4
+    deadline = time.monotonic() + 3
+    while time.monotonic() < deadline and any(alive(pid) for pid in workers):
+        time.sleep(0.1)
+    assert not [pid for pid in workers if alive(pid)]

@@ -22,34 +22,84 @@ Executor = Callable[[Sequence[Task], Path, int, Path | None, Progress | None],
 def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str, Any]]],
                  args: tuple, workers: int, done: Progress) -> None:
     """``done(row)`` for every row of ``fn(*args, tasks)`` over each ``tasks`` in ``work``:
-    in this process for ``workers == 1`` (a member ended by Ctrl-C stops the sweep), else
-    in a ``ProcessPoolExecutor`` of ``workers`` spawned processes, where a worker that dies
-    gives error rows for its tasks and the rest go on."""
+    in this process for ``workers == 1`` (a member ended by Ctrl-C stops the sweep after the
+    rows of its unit of work), else in a ``ProcessPoolExecutor`` of ``workers`` spawned
+    processes, where a worker that dies gives error rows for its tasks and the rest go on.
+
+    KeyboardInterrupt (Ctrl-C, or SIGTERM as the CLI maps it) stops the pool at once
+    (:func:`stop_pool`: no worker outlives it); every row that came back before is reported
+    and the exception propagates."""
     if workers == 1:
         for tasks in work:
-            for row in fn(*args, tasks):
+            rows = fn(*args, tasks)
+            for row in rows:
                 done(row)
-                if row["status"] == "interrupted":  # Ctrl-C ended this member: stop here
-                    raise KeyboardInterrupt
+            if any(row["status"] == "interrupted" for row in rows):  # Ctrl-C ended a member
+                raise KeyboardInterrupt
         return
     import concurrent.futures as cf
     import multiprocessing
 
-    with cf.ProcessPoolExecutor(max_workers=workers,
-                                mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(fn, *args, tasks): tasks for tasks in work}
+    pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint,
+                                  mp_context=multiprocessing.get_context("spawn"))
+    futures: dict[cf.Future, Sequence[Task]] = {}
+    reported: set[cf.Future] = set()
+
+    def report(future: cf.Future) -> None:
+        reported.add(future)
         try:
-            for future in cf.as_completed(futures):
-                try:
-                    rows = future.result()
-                except Exception as exc:  # a worker died (e.g. killed); keep going
-                    rows = [error_row(task, f"worker failed: {type(exc).__name__}: {exc}")
-                            for task in futures[future]]
-                for row in rows:
-                    done(row)
-        except KeyboardInterrupt:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+            rows = future.result()
+        except Exception as exc:  # a worker died (e.g. killed); keep going
+            rows = [error_row(task, f"worker failed: {type(exc).__name__}: {exc}")
+                    for task in futures[future]]
+        for row in rows:
+            done(row)
+
+    try:
+        futures.update({pool.submit(fn, *args, tasks): tasks for tasks in work})
+        for future in cf.as_completed(futures):
+            report(future)
+    except BaseException:  # Ctrl-C, SIGTERM (as KeyboardInterrupt) or a failure here
+        try:
+            stop_pool(pool)
+        finally:  # the rows that came back while stopping are kept too (not the stopped)
+            for future in futures:
+                if (future not in reported and future.done() and not future.cancelled()
+                        and future.exception() is None):
+                    report(future)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C in a terminal reaches the whole process group; the parent
+    alone handles it (:func:`stop_pool`), so a worker prints no traceback and loses no row."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+#: Seconds a worker is given to exit after SIGTERM before it is killed (SIGKILL).
+STOP_GRACE_S = 1.0
+
+
+def stop_pool(pool: Any, grace_s: float = STOP_GRACE_S) -> None:
+    """Stop a ``ProcessPoolExecutor`` now: cancel the work not started, terminate every worker
+    (SIGTERM, then SIGKILL after ``grace_s`` s) and join it, so that no process outlives the
+    sweep. Members in flight are lost (they have no row)."""
+    import time
+
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + grace_s
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 def _collector(progress: Progress | None) -> tuple[list[dict[str, Any]], Progress]:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
+import signal
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +15,22 @@ from quad_vtol.errors import QuadVtolError
 from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, dask_distributed, execute_dask
 from quad_vtol.studies.sweep.outputs import LOGS_DIR, SweepResult, write_outputs
 from quad_vtol.studies.sweep.spec import SweepSpec, expand, validate_tasks
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Within the block SIGINT and SIGTERM wait (blocked in this thread); one that arrived
+    is delivered when the block ends."""
+    signals = {signal.SIGINT, signal.SIGTERM}
+    try:
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, signals)
+    except (AttributeError, OSError, ValueError):  # no pthread_sigmask (Windows)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def prepare_out_dir(out: Path, force: bool) -> None:
@@ -34,7 +53,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
 
     ``workers``: processes (default: os.cpu_count(), at most one per member); ``logs``:
     write ``out/logs/run_XXXX.mcap``. A member's failure is a row, never an exception.
-    On Ctrl-C the rows finished so far are written and KeyboardInterrupt propagates.
+    On Ctrl-C (or SIGTERM, as the CLI maps it) the workers are stopped at once, the rows
+    finished so far are written (``"interrupted": true`` in summary.json, no plots) and
+    KeyboardInterrupt propagates.
     """
     if executor not in EXECUTORS:
         raise QuadVtolError(f"--executor {executor}: expected one of {', '.join(EXECUTORS)}")
@@ -66,8 +87,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     try:
         run(tasks, spec.base, n, log_dir, on_row)
     except KeyboardInterrupt:
-        write_outputs(spec, finished, time.perf_counter() - wall0, out, plots=False,
-                      extra={**extra, "interrupted": True})
+        with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
+            write_outputs(spec, finished, time.perf_counter() - wall0, out, plots=False,
+                          extra={**extra, "interrupted": True})
         raise
     wall = time.perf_counter() - wall0
     return write_outputs(spec, finished, wall, out, plots=plots, extra=extra)
