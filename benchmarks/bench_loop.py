@@ -31,10 +31,9 @@ from pathlib import Path
 import mujoco
 
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.analytic import AnalyticRunner
 from quad_vtol.sim.batch import BatchRunner
+from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.logged_run import run_with_log
-from quad_vtol.sim.mujoco_plant import MujocoRunner
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -50,7 +49,7 @@ def cpu_model() -> str:
 
 
 def bare_loop(scenario, steps: int) -> float:
-    runner = MujocoRunner(scenario)
+    runner = Flight.mujoco(scenario)
     model, data = runner.model, runner.data
     data.ctrl[:] = runner.vehicle.mass * runner.vehicle.gravity / 4.0
     data.qpos[runner.handles.qpos_adr + 2] += 1.0  # clear of the ground, like the flight
@@ -92,12 +91,12 @@ def main() -> None:
                                     f"batch of {args.batch_members}, per member": []}
     for i in range(args.repeats):
         rows["bare mj_step"].append(bare_loop(scenario, steps))
-        runner = MujocoRunner(scenario)
+        runner = Flight.mujoco(scenario)
         rows["closed loop"].append(timed(runner.run))
-        runner = MujocoRunner(scenario)
+        runner = Flight.mujoco(scenario)
         rows["closed loop + MCAP log"].append(
             timed(lambda runner=runner, i=i: run_with_log(runner, tmp / f"run{i}.mcap")))
-        analytic = AnalyticRunner(scenario)
+        analytic = Flight.analytic(scenario)
         rows["analytic model"].append(timed(analytic.run))
         rows[f"batch of {args.batch_members}, per member"].append(
             batch_per_member(args.scenario, args.batch_members, args.batch_duration)

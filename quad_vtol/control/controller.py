@@ -1,13 +1,22 @@
 """The paper's controller (Fig. 2): eq. 6-10 -> eq. 17-19 -> command filter -> eq. 21-32.
 
-:meth:`PaperController.step` is a pure function of (time, controller state, observation,
-reference): it returns the command and the next state, and is called exactly once per
-control period by every runner (MuJoCo, the analytic model), which hold its output (ZOH).
+:class:`PaperController` is a pure step (:class:`~quad_vtol.control.protocol.Controller`):
+state in, command and next state out, called once per control period by the closed loop,
+which holds its output (ZOH). Its numbers are two frozen dataclasses, :class:`IntsmGains`
+(Table II) and :class:`DesignModel` (the vehicle it is designed for); what is not a number
+is :class:`IntsmSettings`, which every member of a batch shares.
+
+One law per loop, written once: :meth:`PaperController.position_axis` (eq. 6-10) and
+:meth:`PaperController.attitude_axis` (filter, eq. 22-24, 21, 32) take one axis's values. In a
+single run they are called per axis on Python floats; in a batch once, on (3, n) arrays (a
+row per axis, a column per member), which the elementwise laws give the same bits.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -15,169 +24,233 @@ from quad_vtol.control import backstepping as bs
 from quad_vtol.control import intsm
 from quad_vtol.control.command_filter import CommandFilter
 from quad_vtol.control.elementwise import Value
+from quad_vtol.control.signals import (
+    Axes,
+    ControlOutput,
+    Observation,
+    ReferenceSample,
+    axes,
+    reference_axes,
+)
+from quad_vtol.control.stacking import stack_fields, take_members
 from quad_vtol.scenario.params import ControllerParams
 
-#: Three per-axis values, (x, y, z) or (phi, theta, psi): floats in a single run, arrays
-#: (one entry per run) in a stack of runs.
-Axes = tuple[Value, Value, Value]
-
-_NO_ESTIMATE = (0.0, 0.0, 0.0)
+__all__ = ["Axes", "ControlOutput", "ControllerState", "DesignModel", "IntsmGains",
+           "IntsmSettings", "Observation", "PaperController", "ReferenceSample", "axes",
+           "per_axis"]
 
 
-def axes(values: object) -> Axes:
-    """Three per-axis Python floats from any length-3 sequence or array."""
-    x, y, z = np.asarray(values, dtype=float).tolist()
-    return x, y, z
+def per_axis(law: Callable[..., tuple], *args: Any) -> tuple:
+    """``law`` on every axis: once on (3, n) arrays, or three times on per-axis floats
+    (then each output is gathered back into a 3-tuple). Returns the law's outputs."""
+    if isinstance(args[0], np.ndarray):
+        return law(*args)
+    return tuple(zip(*(law(*values) for values in zip(*args, strict=True)), strict=True))
 
 
-class Observation(NamedTuple):
-    """What the controller sees (world frame, ZYX Euler angles).
+@dataclass(frozen=True)
+class IntsmGains:
+    """Table II and the open settings that are numbers, per axis (x, y, z) or
+    (phi, theta, psi).
 
-    position: m; velocity: m/s; euler: (phi, theta, psi), rad; euler_rate: d(euler)/dt, rad/s.
+    k1, k2: eq. 6-10 gains, 1/s; alpha, r, beta: eq. 24; ks: switching gain K_s of eq. 21,
+    N m; width: boundary layer of the 'sat' law, rad; gain: adaptation gain of eq. 32.
     """
 
-    position: Axes
-    velocity: Axes
-    euler: Axes
-    euler_rate: Axes
+    k1: Axes
+    k2: Axes
+    alpha: Axes
+    r: Axes
+    beta: Axes
+    ks: Axes
+    width: Axes
+    gain: Axes
+
+    @classmethod
+    def from_params(cls, params: ControllerParams) -> IntsmGains:
+        """The [controller] table's gains, each broadcast to three axes."""
+        def three(value: object) -> tuple[float, float, float]:
+            return axes(np.broadcast_to(value, 3))
+        return cls(k1=three(params.k1), k2=three(params.k2), alpha=three(params.alpha),
+                   r=three(params.r), beta=three(params.beta), ks=three(params.ks),
+                   width=three(params.boundary_layer), gain=three(params.adaptation_gain))
 
 
-class ReferenceSample(NamedTuple):
-    """Desired motion at one instant, world frame: m, m/s, m/s^2, rad.
+@dataclass(frozen=True)
+class DesignModel:
+    """The vehicle the controller is designed for.
 
-    ``attitude`` is set only by attitude references (Case 1): then the position loop runs
-    on z alone and (phi_d, theta_d, psi_d) come from here.
+    mass: m, kg; inertia: (I_x, I_y, I_z), kg m^2; angular_damping: (l K_phi, l K_theta,
+    K_psi), N m s; drag_per_mass: K/m per axis, 1/s; gravity_up: g e_z = (0, 0, g), m/s^2.
     """
 
-    position: Axes
-    velocity: Axes
-    acceleration: Axes
-    psi: float
-    attitude: Axes | None = None
+    mass: Value
+    inertia: Axes
+    angular_damping: Axes
+    drag_per_mass: Axes
+    gravity_up: Axes
+
+    @classmethod
+    def of(cls, *, mass: float, inertia: Sequence[float], translational_drag: Sequence[float],
+           angular_damping: Sequence[float], gravity: float) -> DesignModel:
+        """From physical values: m (kg), I (kg m^2), K (N s/m), D (N m s), g (m/s^2)."""
+        return cls(mass=float(mass), inertia=axes(inertia),
+                   angular_damping=axes(angular_damping),
+                   drag_per_mass=axes(np.asarray(translational_drag, dtype=float) / mass),
+                   gravity_up=(0.0, 0.0, float(gravity)))
+
+
+@dataclass(frozen=True)
+class IntsmSettings:
+    """What is not a number (or is shared by a batch): control period h (s), the switching
+    law ('sgn' or 'sat'), p/q of eq. 24, whether and from when (s) the eq. 32 estimator runs,
+    the position loop ('xyz' or 'z' for Case 1) and the command filter's natural frequency
+    (rad/s) and damping."""
+
+    period: float
+    switching: str
+    p_over_q: float
+    estimator: bool
+    estimator_start: float
+    position_loop: str
+    filter_frequency: float
+    filter_damping: float
+
+    @classmethod
+    def from_params(cls, params: ControllerParams) -> IntsmSettings:
+        return cls(period=1.0 / params.rate, switching=params.switching,
+                   p_over_q=params.p / params.q, estimator=params.estimator,
+                   estimator_start=params.estimator_start, position_loop=params.position_loop,
+                   filter_frequency=params.filter_frequency,
+                   filter_damping=params.filter_damping)
 
 
 class ControllerState(NamedTuple):
-    """filter: the command filter's (angle, rate) per axis, rad, rad/s; d_hat: eq. 32
-    estimate per axis, N m."""
+    """y, dy: the command filter's desired angle and rate per axis, rad, rad/s; d_hat: the
+    eq. 32 estimate per axis, N m. Per-axis tuples, or (3, n) arrays in a batch."""
 
-    filter: tuple[tuple[Value, Value], tuple[Value, Value], tuple[Value, Value]]
+    y: Axes
+    dy: Axes
     d_hat: Axes
-
-
-class ControlOutput(NamedTuple):
-    """One control period's command and the internals worth logging.
-
-    wrench: (T, tau_1, tau_2, tau_3), the input of the eq. 4 mixer (N, N m, body frame);
-    attitude_d: filtered desired angles, rad; sliding: s of eq. 24; d_hat: estimate used,
-    N m; xi1, xi2: eq. 6-7; gamma3: Gamma_3 of eq. 21 (all per axis).
-    """
-
-    wrench: tuple[Value, Value, Value, Value]
-    attitude_d: Axes
-    sliding: Axes
-    d_hat: Axes
-    xi1: Axes
-    xi2: Axes
-    gamma3: Axes
-
-    @property
-    def thrust(self) -> Value:
-        """Collective thrust T, N."""
-        return self.wrench[0]
-
-    @property
-    def torque(self) -> Axes:
-        """(tau_1, tau_2, tau_3), body frame, N m."""
-        return self.wrench[1:]
 
 
 class PaperController:
-    """Backstepping + INTSM + estimator with the scenario's gains and the vehicle's model.
-
-    The laws run axis by axis on Python floats (see :mod:`.elementwise`); gains and vehicle
-    values are kept as per-axis tuples.
+    """Backstepping + INTSM + estimator with the scenario's gains and a design model.
 
     Args:
-        params: the scenario's [controller] table (Table II and the open settings).
-        mass: m, kg; inertia: (I_x, I_y, I_z), kg m^2; translational_drag: (K_x, K_y, K_z),
-        N s/m; angular_damping: (l K_phi, l K_theta, K_psi), N m s; gravity: g, m/s^2.
+        settings: what a batch shares (:class:`IntsmSettings`).
+        gains: Table II (:class:`IntsmGains`), per-axis floats or stacked arrays.
+        model: the design model (:class:`DesignModel`), floats or stacked arrays.
     """
 
-    def __init__(self, params: ControllerParams, *, mass: float, inertia: np.ndarray,
-                 translational_drag: np.ndarray, angular_damping: np.ndarray,
-                 gravity: float) -> None:
-        self.params = params
-        self.period = 1.0 / params.rate
-        self.mass = float(mass)
-        self.gravity = float(gravity)
-        self.inertia = axes(inertia)
-        self.angular_damping = axes(angular_damping)
-        self.drag_per_mass = axes(np.asarray(translational_drag, dtype=float) / mass)
-        self.gravity_up = (0.0, 0.0, self.gravity)  # g e_z, per axis
-        self.k1 = axes(np.broadcast_to(params.k1, 3))
-        self.k2 = axes(np.broadcast_to(params.k2, 3))
-        self.alpha = axes(np.broadcast_to(params.alpha, 3))
-        self.r = axes(np.broadcast_to(params.r, 3))
-        self.beta = axes(np.broadcast_to(params.beta, 3))
-        self.p_over_q = params.p / params.q
-        self.ks = axes(np.broadcast_to(params.ks, 3))
-        self.width = axes(np.broadcast_to(params.boundary_layer, 3))
-        self.gain = axes(np.broadcast_to(params.adaptation_gain, 3))
-        self.filter = CommandFilter(params.filter_frequency, params.filter_damping, self.period)
-        self._attitude_only = params.position_loop == "z"
+    kind = "intsm"
+
+    def __init__(self, settings: IntsmSettings, gains: IntsmGains, model: DesignModel) -> None:
+        self.settings = settings
+        self.gains = gains
+        self.model = model
+        self.filter = CommandFilter(settings.filter_frequency, settings.filter_damping,
+                                    settings.period)
+        self._attitude_only = settings.position_loop == "z"
+
+    @classmethod
+    def from_params(cls, params: ControllerParams, **model: Any) -> PaperController:
+        """From the [controller] table and :meth:`DesignModel.of`'s physical values."""
+        return cls(IntsmSettings.from_params(params), IntsmGains.from_params(params),
+                   DesignModel.of(**model))
+
+    # ------------------------------------------------------------------ batching
+    def batch_key(self) -> tuple:
+        return (self.kind, self.settings)
+
+    @classmethod
+    def stacked(cls, members: Sequence[PaperController]) -> PaperController:
+        """One controller for every member: gains and model stacked field by field."""
+        if len({m.batch_key() for m in members}) != 1:
+            raise ValueError("the controllers of one batch must share batch_key()")
+        return cls(members[0].settings, stack_fields([m.gains for m in members]),
+                   stack_fields([m.model for m in members]))
+
+    def take(self, keep: np.ndarray) -> PaperController:
+        return PaperController(self.settings, take_members(self.gains, keep),
+                               take_members(self.model, keep))
+
+    # ------------------------------------------------------------------ the laws
+    @staticmethod
+    def position_axis(p: Value, v: Value, p_d: Value, v_d: Value, a_d: Value, k1: Value,
+                      k2: Value, drag: Value, g: Value) -> tuple[Value, Value, Value]:
+        """One position axis: (xi_1 (m), xi_2 (m/s), U (m/s^2)) of eq. 6-7 and 10."""
+        xi1, xi2 = bs.tracking_errors(p, v, p_d, v_d, k1)
+        return xi1, xi2, bs.virtual_control(v, a_d, xi1, xi2, k1, k2, drag, g)
 
     def attitude_command(self, obs: Observation, ref: ReferenceSample
                          ) -> tuple[Value, Axes, Axes, Axes]:
         """Outer loop: thrust (N), desired (phi, theta, psi) (rad), xi_1, xi_2."""
-        xi1, xi2, u = [], [], []
-        for p, v, p_d, v_d, a_d, k1, k2, drag, g in zip(
-                obs.position, obs.velocity, ref.position, ref.velocity, ref.acceleration,
-                self.k1, self.k2, self.drag_per_mass, self.gravity_up, strict=True):
-            e1, e2 = bs.tracking_errors(p, v, p_d, v_d, k1)                  # eq. 6-7
-            u.append(bs.virtual_control(v, a_d, e1, e2, k1, k2, drag, g))   # eq. 10
-            xi1.append(e1)
-            xi2.append(e2)
+        g, m, like = self.gains, self.model, obs.position
+        xi1, xi2, u = per_axis(self.position_axis, obs.position, obs.velocity,
+                               reference_axes(ref.position, like),
+                               reference_axes(ref.velocity, like),
+                               reference_axes(ref.acceleration, like),
+                               g.k1, g.k2, m.drag_per_mass, m.gravity_up)
         if ref.attitude is not None or self._attitude_only:
             attitude = ref.attitude if ref.attitude is not None else (0.0, 0.0, ref.psi)
-            thrust = bs.altitude_thrust(u[2], obs.euler[0], obs.euler[1], self.mass)
-            return thrust, tuple(attitude), tuple(xi1), tuple(xi2)
-        thrust, phi_d, theta_d = bs.thrust_and_attitude(u[0], u[1], u[2], ref.psi, self.mass)
-        return thrust, (phi_d, theta_d, ref.psi), tuple(xi1), tuple(xi2)
+            thrust = bs.altitude_thrust(u[2], obs.euler[0], obs.euler[1], m.mass)
+            return thrust, reference_axes(attitude, like), xi1, xi2
+        thrust, phi_d, theta_d = bs.thrust_and_attitude(u[0], u[1], u[2], ref.psi, m.mass)
+        if isinstance(like, np.ndarray):
+            command = np.array((phi_d, theta_d, np.full_like(phi_d, ref.psi)))
+        else:
+            command = (phi_d, theta_d, ref.psi)
+        return thrust, command, xi1, xi2
 
+    def attitude_axis(self, y: Value, dy: Value, command: Value, angle: Value, rate: Value,
+                      d_hat: Value, estimating: bool, alpha: Value, r: Value, beta: Value,
+                      ks: Value, width: Value, gain: Value, inertia: Value, damping: Value
+                      ) -> tuple[Value, ...]:
+        """One attitude axis for one period: the filter's desired angle and its derivatives,
+        eq. 22-24, the eq. 21 torque and the eq. 32 update. Returns (torque N m, desired
+        angle rad, s, next y, next dy, next D-hat)."""
+        st = self.settings
+        y, dy, ddy = self.filter.outputs(y, dy, command)     # desired angle, rate, accel
+        e1 = intsm.wrap_angle(angle - y)                     # eq. 22
+        e2 = rate - dy                                       # eq. 23
+        s, g1, g2, g3 = intsm.sliding_terms(e1, e2, alpha, r, beta, st.p_over_q)
+        switching = intsm.switching_term(s, ks, st.switching, width)
+        torque = intsm.torque(rate, ddy, g1, g2, switching, d_hat, inertia, damping)
+        d_next = d_hat + st.period * intsm.estimator_rate(s, g3, gain) if estimating else d_hat
+        y_next, dy_next = self.filter.advance(y, dy, command)
+        return torque, y, s, y_next, dy_next, d_next
+
+    # ------------------------------------------------------------------ the protocol
     def initial_state(self, obs: Observation, ref: ReferenceSample) -> ControllerState:
         """Filter at rest on the first command (its yaw unwrapped next to the current yaw);
         D_hat = 0."""
-        _, (phi_d, theta_d, psi_d), _, _ = self.attitude_command(obs, ref)
+        _, command, _, _ = self.attitude_command(obs, ref)
+        phi_d, theta_d, psi_d = command
         psi_d = obs.euler[2] + intsm.wrap_angle(psi_d - obs.euler[2])
-        attitude = (phi_d, theta_d, psi_d)
-        return ControllerState(filter=tuple(self.filter.reset(a) for a in attitude),
-                               d_hat=tuple(a * 0.0 for a in attitude))
+        if isinstance(obs.position, np.ndarray):
+            y = np.array(np.broadcast_arrays(phi_d, theta_d, psi_d))
+            return ControllerState(y=y, dy=y * 0.0, d_hat=y * 0.0)
+        y = (phi_d, theta_d, psi_d)
+        return ControllerState(y=y, dy=tuple(a * 0.0 for a in y),
+                               d_hat=tuple(a * 0.0 for a in y))
 
     def step(self, t: float, state: ControllerState, obs: Observation, ref: ReferenceSample
              ) -> tuple[ControlOutput, ControllerState]:
         """One control period at time t (s): command to hold, and the next state."""
-        thrust, command, xi1, xi2 = self.attitude_command(obs, ref)
-        estimating = self.params.estimator and t >= self.params.estimator_start - 1e-12
-        d_used = state.d_hat if estimating else _NO_ESTIMATE
-        law, p_over_q, period, flt = self.params.switching, self.p_over_q, self.period, self.filter
-        torque, angle_d, sliding, gamma3, filters, d_next = [], [], [], [], [], []
-        for (y, dy), cmd, angle, rate, d_hat, alpha, r, beta, ks, width, gain, inertia, damping \
-                in zip(state.filter, command, obs.euler, obs.euler_rate, d_used, self.alpha,
-                       self.r, self.beta, self.ks, self.width, self.gain, self.inertia,
-                       self.angular_damping, strict=True):
-            y, dy, ddy = flt.outputs(y, dy, cmd)           # desired angle and its derivatives
-            e1 = intsm.wrap_angle(angle - y)               # eq. 22
-            e2 = rate - dy                                 # eq. 23
-            s, g1, g2, g3 = intsm.sliding_terms(e1, e2, alpha, r, beta, p_over_q)
-            switching = intsm.switching_term(s, ks, law, width)
-            torque.append(intsm.torque(rate, ddy, g1, g2, switching, d_hat, inertia, damping))
-            d_next.append(d_hat + period * intsm.estimator_rate(s, g3, gain)
-                          if estimating else d_hat)
-            filters.append(flt.advance(y, dy, cmd))
-            angle_d.append(y)
-            sliding.append(s)
-            gamma3.append(g3)
-        out = ControlOutput(wrench=(thrust, *torque), attitude_d=tuple(angle_d),
-                            sliding=tuple(sliding), d_hat=d_used, xi1=xi1, xi2=xi2,
-                            gamma3=tuple(gamma3))
-        return out, ControllerState(filter=tuple(filters), d_hat=tuple(d_next))
+        thrust, command, _, _ = self.attitude_command(obs, ref)
+        st, g, m = self.settings, self.gains, self.model
+        estimating = st.estimator and t >= st.estimator_start - 1e-12
+        d_used = state.d_hat if estimating else state.d_hat * 0.0 if isinstance(
+            state.d_hat, np.ndarray) else (0.0, 0.0, 0.0)
+        flags = (estimating,) * 3 if not isinstance(obs.euler, np.ndarray) else estimating
+        torque, angle_d, s, y, dy, d_next = per_axis(
+            self.attitude_axis, state.y, state.dy, command, obs.euler, obs.euler_rate, d_used,
+            flags, g.alpha, g.r, g.beta, g.ks, g.width, g.gain, m.inertia,
+            m.angular_damping)
+        internals = {"s_phi": s[0], "s_theta": s[1], "s_psi": s[2],
+                     "dhat_phi": d_used[0], "dhat_theta": d_used[1], "dhat_psi": d_used[2]}
+        out = ControlOutput(wrench=(thrust, torque[0], torque[1], torque[2]),
+                            attitude_d=angle_d, internals=internals)
+        return out, ControllerState(y=y, dy=dy, d_hat=d_next)
+

@@ -37,6 +37,11 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 
 
+def _where(condition: bool, a: float, b: float) -> float:
+    """a where ``condition`` holds, else b (numpy's ``where`` on floats)."""
+    return a if condition else b
+
+
 def _libm(fn: object, nin: int) -> object:
     """``fn`` (a :mod:`math` function) applied element by element to arrays, float result."""
     ufunc = np.frompyfunc(fn, nin, 1)
@@ -49,15 +54,17 @@ def _libm(fn: object, nin: int) -> object:
 
 
 #: Functions on Python floats: sqrt, sin, cos, tan, arcsin, arccos, arctan2 (rad), power,
-#: sign, clip.
+#: sign, clip, minimum, maximum, where.
 FLOAT_OPS = SimpleNamespace(sqrt=math.sqrt, sin=math.sin, cos=math.cos, tan=math.tan,
                             arcsin=math.asin, arccos=math.acos, arctan2=math.atan2,
-                            power=math.pow, sign=_sign, clip=_clip)
+                            power=math.pow, sign=_sign, clip=_clip, minimum=min,
+                            maximum=max, where=_where)
 #: The same functions on numpy arrays (elementwise, broadcasting), with the same results.
 ARRAY_OPS = SimpleNamespace(sqrt=np.sqrt, sin=_libm(math.sin, 1), cos=_libm(math.cos, 1),
                             tan=_libm(math.tan, 1), arcsin=_libm(math.asin, 1),
                             arccos=_libm(math.acos, 1), arctan2=_libm(math.atan2, 2),
-                            power=_libm(math.pow, 2), sign=np.sign, clip=np.clip)
+                            power=_libm(math.pow, 2), sign=np.sign, clip=np.clip,
+                            minimum=np.minimum, maximum=np.maximum, where=np.where)
 
 
 def ops(x: Value) -> SimpleNamespace:

@@ -3,8 +3,8 @@
 >>> env = load("scenarios/case2_vtol.toml")          # doctest: +SKIP
 >>> policy = PaperController(env)                     # doctest: +SKIP
 
-See ``docs/envs.md``. Modules: :mod:`.physics` (the dm_control Physics on MujocoRunner's
-model and data), :mod:`.task` (observations, actions, reward, termination),
+See ``docs/envs.md``. Modules: :mod:`.physics` (the dm_control Physics on a Flight's MuJoCo
+plant), :mod:`.task` (observations, actions, reward, termination),
 :mod:`.policy` (the paper's controller), :mod:`.variants` (vehicle variants).
 """
 
@@ -18,16 +18,16 @@ import numpy as np
 from dm_control.rl import control
 
 from quad_vtol.envs.physics import QuadrotorPhysics
-from quad_vtol.envs.policy import PaperController
+from quad_vtol.envs.policy import PaperController, ScenarioController
 from quad_vtol.envs.task import ACTION_KINDS, ActionKind, VtolTask
 from quad_vtol.envs.variants import RANDOMIZABLE, Randomization, variant
 from quad_vtol.errors import ScenarioError
 from quad_vtol.scenario.params import Scenario, load_scenario, validate
+from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.loop import control_periods
-from quad_vtol.sim.mujoco_plant import MujocoRunner
 
-__all__ = ["ACTION_KINDS", "RANDOMIZABLE", "PaperController", "QuadrotorPhysics", "VtolTask",
-           "load", "variant"]
+__all__ = ["ACTION_KINDS", "RANDOMIZABLE", "PaperController", "QuadrotorPhysics",
+           "ScenarioController", "VtolTask", "load", "variant"]
 
 
 def load(scenario: str | Path | Scenario, *, seed: int | None = None,
@@ -57,8 +57,8 @@ def load(scenario: str | Path | Scenario, *, seed: int | None = None,
     randomization = Randomization(scenario.vehicle, dict(randomize)) if randomize else None
     rng = np.random.default_rng(scenario.sim.seed if seed is None else seed)
     task = VtolTask(scenario, action=action, rng=rng, randomization=randomization)
-    plant = MujocoRunner(scenario)
-    n_periods = control_periods(scenario.sim.duration, plant.period)
-    return control.Environment(QuadrotorPhysics.from_plant(plant), task,
-                               time_limit=(n_periods - 0.5) * plant.period,
+    flight = Flight.mujoco(scenario)
+    n_periods = control_periods(scenario.sim.duration, flight.period)
+    return control.Environment(QuadrotorPhysics.from_flight(flight), task,
+                               time_limit=(n_periods - 0.5) * flight.period,
                                control_timestep=1.0 / scenario.controller.rate)

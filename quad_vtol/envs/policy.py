@@ -1,76 +1,67 @@
-"""The paper's controller as a dm_env policy: TimeStep -> action.
+"""The scenario's controller as a dm_env policy: TimeStep -> action.
 
-It is the code ``quad-vtol run`` flies:
-:func:`quad_vtol.sim.mujoco_plant.make_controller`, the plant's
-reference object and the eq. 4 :class:`~quad_vtol.vehicle.mixer.Mixer`. Each call is one control
-period: the controller reads the observation (the state at the start of the period) and
-its ControllerState advances once, so stepping the environment with the returned action
-(held for the period) is the runner's zero-order hold.
+It is the code ``quad-vtol run`` flies: the controller, mixer and reference of the
+environment's :class:`~quad_vtol.sim.flight.Flight` (built by the same assembly, so the
+controller's design model follows ``controller.plant_model`` exactly as in a run), fed the
+observation through the plants' own conversion (:func:`quad_vtol.sim.plant.observation`).
+Each call is one control period: the controller reads the state at the start of the period
+and its state advances once, so stepping the environment with the returned action (held for
+the period) is the loop's zero-order hold.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import dm_env
 import numpy as np
 from dm_control.rl import control
 
-from quad_vtol.control.controller import ControllerState, ControlOutput, Observation, axes
+from quad_vtol.control.signals import ControlOutput, Observation
 from quad_vtol.errors import ScenarioError
-from quad_vtol.sim.mujoco_plant import make_controller
-from quad_vtol.vehicle.kinematics import euler_rates, quat_to_euler
-from quad_vtol.vehicle.mixer import Mixer
+from quad_vtol.sim.flight import Flight
+from quad_vtol.sim.plant import observation
 
 
-def controller_observation(observation: dict[str, np.ndarray]) -> tuple[float, Observation]:
+def controller_observation(obs: dict[str, np.ndarray]) -> tuple[float, Observation]:
     """Time (s) and the controller's Observation (world position/velocity, ZYX Euler angles
-    and their rates) from an environment observation, as ``MujocoRunner.observe``."""
-    phi, theta, psi = quat_to_euler(*axes4(observation["attitude_wxyz"]))
-    p, q, r = axes(observation["body_rates"])
-    obs = Observation(position=axes(observation["position"]),
-                      velocity=axes(observation["velocity"]), euler=(phi, theta, psi),
-                      euler_rate=euler_rates(phi, theta, p, q, r))
-    return float(observation["time"][0]), obs
+    and their rates) from an environment observation, as the plant observes."""
+    qpos = [*obs["position"].tolist(), *obs["attitude_wxyz"].tolist()]
+    qvel = [*obs["velocity"].tolist(), *obs["body_rates"].tolist()]
+    return float(obs["time"][0]), observation(qpos, qvel)[0]
 
 
-def axes4(values: np.ndarray) -> tuple[float, float, float, float]:
-    """Four Python floats (a quaternion w, x, y, z) from an array."""
-    w, x, y, z = np.asarray(values, dtype=float).tolist()
-    return w, x, y, z
-
-
-class PaperController:
-    """Backstepping + INTSM (eq. 6-32) as a policy for :func:`quad_vtol.envs.load`'s env.
+class ScenarioController:
+    """The scenario's controller as a policy for :func:`quad_vtol.envs.load`'s env.
 
     Args:
         env: the environment; its action kind decides the output (rotor forces f1..f4 in N,
             or the wrench [T (N), tau (N m, body)]).
-        nominal_model: keep the controller's model (mass, inertia, drag, arm, c) at the
-            vehicle the environment was loaded with, instead of re-reading the episode's
-            (randomised) vehicle at each FIRST step.
+        nominal_model: keep the controller and mixer of the flight the environment was
+            loaded with, instead of the episode's (a randomised vehicle's flight designs its
+            controller by ``controller.plant_model``, as ``quad-vtol run`` does).
 
-    ``output`` holds the last ControlOutput (thrust, torques, sliding variables, ...).
+    ``output`` holds the last ControlOutput (wrench, desired attitude, internals).
     """
 
     def __init__(self, env: control.Environment, *, nominal_model: bool = False) -> None:
         self.env = env
-        self._nominal = env.physics.vehicle if nominal_model else None
-        self._state: ControllerState | None = None
+        self._loaded: Flight | None = env.physics.flight if nominal_model else None
+        self._state: Any = None
         self.output: ControlOutput | None = None
 
     def _begin_episode(self) -> None:
-        physics, task = self.env.physics, self.env.task
-        vehicle = self._nominal or physics.vehicle
-        self.controller = make_controller(task.scenario, vehicle)
-        self.mixer = Mixer(vehicle.arm, vehicle.yaw_moment_coeff, vehicle.thrust_min,
-                           vehicle.thrust_max)
-        self.reference = physics.plant.reference
+        flight = self.env.physics.flight
+        designed = self._loaded or flight
+        self.controller, self.mixer = designed.controller, designed.mixer
+        self.reference = flight.reference
 
     def __call__(self, timestep: dm_env.TimeStep) -> np.ndarray:
         """The action to hold for the control period that starts at ``timestep``."""
         if timestep.first():
             self._begin_episode()
         elif self._state is None:
-            raise ScenarioError("PaperController", "timestep",
+            raise ScenarioError("ScenarioController", "timestep",
                                 "the first call must get the FIRST time step (env.reset())")
         t, obs = controller_observation(timestep.observation)
         ref = self.reference(t)
@@ -81,3 +72,7 @@ class PaperController:
             return np.array(self.output.wrench)
         forces, _ = self.mixer.forces(self.output.wrench)
         return np.array(forces)
+
+
+#: The paper's controller is the scenario's (``controller.kind = "intsm"``, the default).
+PaperController = ScenarioController

@@ -34,7 +34,7 @@ from quad_vtol.envs.physics import QuadrotorPhysics
 from quad_vtol.envs.variants import Randomization
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
 from quad_vtol.scenario.params import Scenario
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.flight import Flight
 
 ActionKind = Literal["rotor_forces", "wrench"]
 ACTION_KINDS: tuple[str, ...] = ("rotor_forces", "wrench")
@@ -78,7 +78,8 @@ class VtolTask(control.Task):
         """Draw a vehicle variant (if randomised), then the scenario's initial state."""
         if self.randomization is not None:
             vehicle = self.randomization.draw(self.random)
-            physics.use_plant(MujocoRunner(dataclasses.replace(self.scenario, vehicle=vehicle)))
+            physics.use_flight(Flight.mujoco(dataclasses.replace(self.scenario,
+                                                                 vehicle=vehicle)))
         physics.plant.reset()
         self.steps = 0
         self.divergence = None
@@ -110,8 +111,8 @@ class VtolTask(control.Task):
         """Hold ``action`` for the control period (the physics writes the disturbances)."""
         action = np.asarray(action, dtype=float)
         if self.action_kind == "wrench":
-            action, _ = physics.plant.mixer.forces(action)
-        physics.set_rotor_forces(action)
+            action, _ = physics.flight.mixer.forces(tuple(action.tolist()))
+        physics.hold(self.steps, np.asarray(action, dtype=float))
 
     def after_step(self, physics: QuadrotorPhysics) -> None:
         self.steps += 1
@@ -123,8 +124,8 @@ class VtolTask(control.Task):
 
     def get_observation(self, physics: QuadrotorPhysics) -> collections.OrderedDict:
         """The state at the current time and the reference there (see the module table)."""
-        t = physics.time()
-        ref = physics.plant.reference(t)
+        t = physics.plant.period_time(self.steps)
+        ref = physics.flight.reference(t)
         return collections.OrderedDict((
             ("position", physics.com_position()),
             ("velocity", physics.com_velocity()),
@@ -139,16 +140,16 @@ class VtolTask(control.Task):
 
     def get_reward(self, physics: QuadrotorPhysics) -> float:
         """exp(-(e / REWARD_LENGTH_SCALE)^2 / 2) in (0, 1], e = |p - p_d(t)| (m)."""
-        error = physics.com_position() - physics.plant.reference(physics.time()).position
+        t = physics.plant.period_time(self.steps)
+        error = physics.com_position() - physics.flight.reference(t).position
         return float(np.exp(-0.5 * float(error @ error) / REWARD_LENGTH_SCALE**2))
 
     def get_termination(self, physics: QuadrotorPhysics) -> float | None:
         """0.0 (a terminal discount) when the runner's divergence checks fail, else None;
         the reason is kept in ``self.divergence``."""
-        try:
-            physics.plant.check(self.steps - 1)
-        except SimulationDivergedError as exc:
-            self.divergence = exc
+        failures = physics.plant.check(self.steps - 1)
+        if failures:
+            self.divergence = failures[0][1]
             return 0.0
         self.divergence = None
         return None

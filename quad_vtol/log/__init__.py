@@ -1,13 +1,14 @@
 """MCAP run log of a simulation run: writer, reader and the topic field tables.
 
-See :mod:`quad_vtol.log.schemas` for topics, fields and units. The reader (and its protobuf
-decoder) is imported on first use of ``RunLog`` or ``read_log``: writing a log does not need it.
+See :mod:`quad_vtol.log.fields` for topics and fields, :mod:`quad_vtol.log.schemas` for units.
+The writer and the reader (and protobuf) are imported on first use of ``RunLogWriter``,
+``RunLog`` or ``read_log``: the field tables alone import no protobuf.
 """
 
 from typing import Any
 
 from .errors import LogError
-from .schemas import (
+from .fields import (
     CONTROL_FIELDS,
     CONTROL_FLOAT_FIELDS,
     CONTROL_TOPIC,
@@ -24,7 +25,6 @@ from .schemas import (
     TF_TOPIC,
     TOPICS,
 )
-from .writer import RunLogWriter, sim_time_to_ns
 
 __all__ = [
     "CONTROL_FIELDS",
@@ -55,4 +55,8 @@ def __getattr__(name: str) -> Any:
         from . import reader
 
         return getattr(reader, name)
+    if name in ("RunLogWriter", "sim_time_to_ns"):
+        from . import writer
+
+        return getattr(writer, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

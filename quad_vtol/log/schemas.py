@@ -36,49 +36,24 @@ from types import MappingProxyType
 
 from google.protobuf import descriptor_pb2, timestamp_pb2
 
-STATE_TOPIC = "/quad/state"
-REFERENCE_TOPIC = "/quad/reference"
-CONTROL_TOPIC = "/quad/control"
-DISTURBANCE_TOPIC = "/quad/disturbance"
-TF_TOPIC = "/tf"
-SUMMARY_TOPIC = "/run/summary"
-
-#: Name of the MCAP metadata record holding the scenario description.
-SCENARIO_METADATA_NAME = "scenario"
-
-STATE_FIELDS: tuple[str, ...] = (
-    "t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
+from quad_vtol.log.fields import (  # noqa: F401  (re-exported: the tables live there)
+    CONTROL_BOOL_FIELDS,
+    CONTROL_FIELDS,
+    CONTROL_FLOAT_FIELDS,
+    CONTROL_TOPIC,
+    DISTURBANCE_FIELDS,
+    DISTURBANCE_TOPIC,
+    REFERENCE_FIELDS,
+    REFERENCE_TOPIC,
+    SCENARIO_METADATA_NAME,
+    STATE_FIELDS,
+    STATE_TOPIC,
+    SUMMARY_STATUSES,
+    SUMMARY_TOPIC,
+    TF_FIELDS,
+    TF_TOPIC,
+    TOPICS,
 )
-REFERENCE_FIELDS: tuple[str, ...] = (
-    "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "psi",
-)
-#: All ``/quad/control`` fields; the last one (``saturated``) is a bool, the
-#: others are float64.
-CONTROL_FIELDS: tuple[str, ...] = (
-    "thrust", "tau_phi", "tau_theta", "tau_psi",
-    "phi_d", "theta_d", "psi_d",
-    "s_phi", "s_theta", "s_psi",
-    "dhat_phi", "dhat_theta", "dhat_psi",
-    "f1", "f2", "f3", "f4",
-    "f1_applied", "f2_applied", "f3_applied", "f4_applied",
-    "saturated",
-)
-#: The float64 part of :data:`CONTROL_FIELDS` (what ``write_control`` takes as values).
-CONTROL_FLOAT_FIELDS: tuple[str, ...] = CONTROL_FIELDS[:-1]
-CONTROL_BOOL_FIELDS: tuple[str, ...] = CONTROL_FIELDS[-1:]
-DISTURBANCE_FIELDS: tuple[str, ...] = ("fx", "fy", "fz", "tx", "ty", "tz")
-#: Columns of ``/tf`` as returned by the reader (translation, then w-first quaternion).
-TF_FIELDS: tuple[str, ...] = ("x", "y", "z", "qw", "qx", "qy", "qz")
-
-#: Topic -> ordered column names, as found in ``RunLog.topics[topic]`` (each
-#: topic there additionally has ``log_time_ns``).
-TOPICS: Mapping[str, tuple[str, ...]] = MappingProxyType({
-    STATE_TOPIC: STATE_FIELDS,
-    REFERENCE_TOPIC: REFERENCE_FIELDS,
-    CONTROL_TOPIC: CONTROL_FIELDS,
-    DISTURBANCE_TOPIC: DISTURBANCE_FIELDS,
-    TF_TOPIC: TF_FIELDS,
-})
 
 TF_PARENT_FRAME = "world"
 TF_CHILD_FRAME = "base_link"
@@ -87,8 +62,6 @@ PROTOBUF_PACKAGE = "quad_vtol"
 FRAME_TRANSFORM_SCHEMA_NAME = "foxglove.FrameTransform"
 SUMMARY_SCHEMA_NAME = "quad_vtol.RunSummary"
 
-#: Allowed values of the ``status`` field of ``/run/summary``.
-SUMMARY_STATUSES: tuple[str, ...] = ("completed", "diverged", "interrupted", "error")
 
 
 @dataclass(frozen=True)

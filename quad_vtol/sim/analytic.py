@@ -14,110 +14,154 @@ the same disturbance objects as the MuJoCo run. There is no ground: the vehicle 
 MuJoCo's stands and nothing holds it up but thrust.
 
 Integrated with fixed-step RK4 at the scenario's physics step, inputs held over each step
-(as MuJoCo holds ``xfrc_applied`` and ctrl), so the two plants see the same work.
+(as MuJoCo holds ``xfrc_applied`` and ctrl), so the two plants see the same work. The model
+is a pure function, :func:`paper_dynamics` (t, x, u, params) -> x', stepped by :func:`rk4`;
+:class:`AnalyticPlant` holds its state for the closed loop.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
-from quad_vtol.control.controller import Observation, axes
+import numpy as np
+
 from quad_vtol.control.intsm import wrap_angle
+from quad_vtol.control.signals import Observation, axes
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.scenario.params import Scenario
-from quad_vtol.sim.loop import ClosedLoopRunner
-from quad_vtol.sim.mujoco_plant import initial_com_position
+from quad_vtol.sim.plant import Failure, cos_tilt
 from quad_vtol.vehicle.kinematics import body_rates, euler_to_quat
 from quad_vtol.vehicle.mixer import combine
-from quad_vtol.vehicle.model import build
+from quad_vtol.vehicle.model import Vehicle
+
+#: The state: position (m), velocity (m/s), ZYX Euler angles (rad) and their rates (rad/s).
+State = Sequence[float]
 
 
-class AnalyticRunner(ClosedLoopRunner):
-    """Flies one scenario on the paper's eq. 1-2 (the vehicle's values read from the MJCF,
-    so both plants use the same numbers). The state ``x`` is a list of 12 Python floats."""
+@dataclass(frozen=True)
+class PaperModelParams:
+    """The numbers of eq. 1-2: mass m (kg), 1/I per axis (1/(kg m^2)), K/m per axis (1/s),
+    D = (l K_phi, l K_theta, K_psi) (N m s) and g (m/s^2)."""
 
-    def __init__(self, scenario: Scenario) -> None:
-        model, vehicle, handles = build(scenario.vehicle, scenario.sim)
-        super().__init__(scenario, vehicle, initial_com_position(model, handles, scenario))
-        self.timestep = scenario.sim.timestep
-        self._mass = float(vehicle.mass)
-        self._inv_inertia = axes(1.0 / vehicle.inertia)
-        self._drag_per_mass = axes(vehicle.translational_drag / vehicle.mass)
-        self._damping = axes(vehicle.angular_damping)
-        self._gravity = float(vehicle.gravity)
+    mass: float
+    inv_inertia: tuple[float, float, float]
+    drag_per_mass: tuple[float, float, float]
+    damping: tuple[float, float, float]
+    gravity: float
+
+    @classmethod
+    def of(cls, vehicle: Vehicle) -> PaperModelParams:
+        """The compiled vehicle's values (so both plants use the same numbers)."""
+        return cls(mass=float(vehicle.mass), inv_inertia=axes(1.0 / vehicle.inertia),
+                   drag_per_mass=axes(vehicle.translational_drag / vehicle.mass),
+                   damping=axes(vehicle.angular_damping), gravity=float(vehicle.gravity))
+
+
+def paper_dynamics(t: float, x: State, u: Sequence[float], p: PaperModelParams
+                   ) -> tuple[float, ...]:
+    """x' of eq. 1-2 (time-invariant; ``t`` in s for the f(t, x, u, params) convention).
+
+    Args:
+        x: the 12-float state. u: (T (N), tau_1..3 (N m), F_x..z (world, N), d_1..3 (N m)):
+        thrust, the eq. 4 torques, the disturbance force and torque. p: the model's numbers.
+    """
+    _, _, _, vx, vy, vz, phi, theta, psi, dphi, dtheta, dpsi = x
+    thrust, t1, t2, t3, fx, fy, fz, d1, d2, d3 = u
+    m = p.mass
+    ax, ay, az = fx / m, fy / m, fz / m - p.gravity
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    ctheta, stheta = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    a = thrust / m
+    kx, ky, kz = p.drag_per_mass
+    s1, s2, s3 = t1 + d1, t2 + d2, t3 + d3
+    c1, c2, c3 = p.damping
+    i1, i2, i3 = p.inv_inertia
+    return (vx, vy, vz,
+            ax - kx * vx + (cphi * stheta * cpsi + sphi * spsi) * a,          # eq. 1, 16
+            ay - ky * vy + (cphi * stheta * spsi - sphi * cpsi) * a,
+            az - kz * vz + cphi * ctheta * a,
+            dphi, dtheta, dpsi,
+            (s1 - c1 * dphi) * i1, (s2 - c2 * dtheta) * i2, (s3 - c3 * dpsi) * i3)  # eq. 2
+
+
+def rk4(f: Any, t: float, x: State, u: Sequence[float], p: Any, h: float) -> list[float]:
+    """One classical Runge-Kutta step of x' = f(t, x, u, p) over h (s), u held."""
+    half, sixth = 0.5 * h, h / 6.0
+    k1 = f(t, x, u, p)
+    k2 = f(t + half, [a + half * b for a, b in zip(x, k1, strict=True)], u, p)
+    k3 = f(t + half, [a + half * b for a, b in zip(x, k2, strict=True)], u, p)
+    k4 = f(t + h, [a + h * b for a, b in zip(x, k3, strict=True)], u, p)
+    return [a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]
+
+
+class AnalyticPlant:
+    """The paper's eq. 1-2 as a plant of one run; ``x`` is its 12-float state.
+
+    Args:
+        vehicle: the compiled vehicle (its mass, inertia, drag, arm and c).
+        start: CoM position at t = 0 (where MuJoCo's stands), m; attitude: rad.
+        disturbance: t (s) -> (force world N, torque body N m).
+        substeps: physics steps per control period; timestep: h, s; tilt_limit: rad.
+    """
+
+    members = 1
+    batched = False
+
+    def __init__(self, vehicle: Vehicle, start: Sequence[float], attitude: Sequence[float],
+                 disturbance: Any, substeps: int, timestep: float, tilt_limit: float) -> None:
+        self.vehicle = vehicle
+        self.params = PaperModelParams.of(vehicle)
+        self.start, self.attitude = axes(start), axes(attitude)
+        self.disturbance = disturbance
+        self.substeps, self.timestep = substeps, timestep
+        self.period = substeps * timestep
+        self.tilt_limit = tilt_limit
         self.reset()
 
-    @property
-    def time(self) -> float:
-        return self._t
+    def period_time(self, k: int) -> float:
+        return (k * self.substeps) * self.timestep
 
     def reset(self) -> None:
-        """At rest at the start position and the initial attitude, t = 0."""
-        self._t = 0.0
-        self.x = [*axes(self.start_position), 0.0, 0.0, 0.0,
-                  *axes(self.scenario.initial.attitude), 0.0, 0.0, 0.0]
-
-    def hold_inputs(self, torque: Sequence[float], force: Sequence[float],
-                    torque_d: Sequence[float]) -> None:
-        """Inputs held over the next step: torque tau (N m), disturbance force F (world, N) and
-        torque d (N m); they enter x' as F/m - g e_z and tau + d."""
-        m = self._mass
-        self._accel_offset = (force[0] / m, force[1] / m, force[2] / m - self._gravity)
-        (t1, t2, t3), (d1, d2, d3) = torque, torque_d
-        self._torque_sum = (t1 + d1, t2 + d2, t3 + d3)
-
-    def derivative(self, x: Sequence[float], thrust: float) -> tuple[float, ...]:
-        """x' of eq. 1-2 at state x with thrust T (N) and the inputs of :meth:`hold_inputs`."""
-        _, _, _, vx, vy, vz, phi, theta, psi, dphi, dtheta, dpsi = x
-        cphi, sphi = math.cos(phi), math.sin(phi)
-        ctheta, stheta = math.cos(theta), math.sin(theta)
-        cpsi, spsi = math.cos(psi), math.sin(psi)
-        a = thrust / self._mass
-        ax, ay, az = self._accel_offset
-        kx, ky, kz = self._drag_per_mass
-        t1, t2, t3 = self._torque_sum
-        d1, d2, d3 = self._damping
-        i1, i2, i3 = self._inv_inertia
-        return (vx, vy, vz,
-                ax - kx * vx + (cphi * stheta * cpsi + sphi * spsi) * a,          # eq. 1, 16
-                ay - ky * vy + (cphi * stheta * spsi - sphi * cpsi) * a,
-                az - kz * vz + cphi * ctheta * a,
-                dphi, dtheta, dpsi,
-                (t1 - d1 * dphi) * i1, (t2 - d2 * dtheta) * i2, (t3 - d3 * dpsi) * i3)  # eq. 2
+        """At rest at the start position and the initial attitude."""
+        self.x = [*self.start, 0.0, 0.0, 0.0, *self.attitude, 0.0, 0.0, 0.0]
 
     def observe(self) -> tuple[Observation, tuple, tuple]:
         x = self.x
         phi, theta, psi = x[6], x[7], wrap_angle(x[8])
         dphi, dtheta, dpsi = x[9:12]
         obs = Observation(position=tuple(x[0:3]), velocity=tuple(x[3:6]),
-                          euler=(phi, theta, psi),
-                          euler_rate=(dphi, dtheta, dpsi))
+                          euler=(phi, theta, psi), euler_rate=(dphi, dtheta, dpsi))
         return (obs, euler_to_quat(phi, theta, psi),
                 body_rates(phi, theta, dphi, dtheta, dpsi))
 
-    def hold_and_step(self, forces: Sequence[float]) -> tuple[tuple, tuple]:
+    def hold_and_step(self, k: int, forces: Sequence[float]) -> tuple[tuple, tuple]:
         """Eq. 4 forward on the commanded forces (applied at once), then RK4 steps."""
-        thrust, *torque = combine(*forces, self.vehicle.arm, self.vehicle.yaw_moment_coeff)
-        dist = None
-        h = self.timestep
-        half, sixth = 0.5 * h, h / 6.0
-        for _ in range(self.substeps):
-            force, torque_d = self.disturbance(self._t)
+        wrench = combine(*forces, self.vehicle.arm, self.vehicle.yaw_moment_coeff)
+        first, h, dist = k * self.substeps, self.timestep, None
+        for j in range(self.substeps):
+            t = (first + j) * h
+            force, torque_d = self.disturbance(t)
             if dist is None:
                 dist = (*force, *torque_d)
-            x = self.x
-            self.hold_inputs(torque, force, torque_d)
-            k1 = self.derivative(x, thrust)
-            k2 = self.derivative([a + half * b for a, b in zip(x, k1, strict=True)], thrust)
-            k3 = self.derivative([a + half * b for a, b in zip(x, k2, strict=True)], thrust)
-            k4 = self.derivative([a + h * b for a, b in zip(x, k3, strict=True)], thrust)
-            self.x = [a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                      for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]
-            self._t += h  # accumulated like MuJoCo's data.time, so both see the same instants
+            self.x = rk4(paper_dynamics, t, self.x, (*wrench, *force, *torque_d),
+                         self.params, h)
         return tuple(forces), dist
 
-    def check(self, k: int) -> None:
+    def check(self, k: int) -> list[Failure]:
+        t = (k + 1) * self.period
         if not math.isfinite(sum(self.x)):
-            raise SimulationDivergedError("non-finite state", self._t)
-        self.check_pose(euler_to_quat(*self.x[6:9]))
+            return [(0, SimulationDivergedError("non-finite state", t))]
+        _, qx, qy, _ = euler_to_quat(*self.x[6:9])
+        r33 = cos_tilt(qx, qy)
+        if r33 < math.cos(self.tilt_limit):
+            angle = math.acos(max(-1.0, min(1.0, r33)))
+            return [(0, SimulationDivergedError(
+                f"tilt {angle:.3f} rad beyond sim.tilt_limit = {self.tilt_limit} rad", t))]
+        return []
+
+    def keep(self, live: np.ndarray) -> None:
+        """A single run has no members to drop."""

@@ -1,21 +1,22 @@
 """External disturbances: each is a callable t -> (force_world (N), torque_body (N m)),
-each a tuple of three floats.
+each a tuple of three values.
 
-They reach MuJoCo only through ``xfrc_applied`` (written by the runner, which rotates the
-body-frame torque into the world frame). A new disturbance is one small class with
-``__call__(t) -> (force, torque)`` added to :func:`make_disturbances`.
+They reach MuJoCo only through ``xfrc_applied`` (written by the plant, which rotates the
+body-frame torque into the world frame). A new disturbance is one small frozen dataclass of
+numbers with an elementwise ``__call__(t) -> (force, torque)``, added to
+:func:`make_disturbances`. Elementwise: its fields are floats for one run, or arrays with the
+member axis last for a batch (:func:`stack_disturbances`, through ``dataclasses.fields``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
-import numpy as np
-
-from quad_vtol.control.controller import Axes, axes
-from quad_vtol.control.elementwise import stack_axes, take
+from quad_vtol.control.elementwise import ops
+from quad_vtol.control.signals import Axes, axes
+from quad_vtol.control.stacking import stack_fields
 from quad_vtol.scenario.params import DisturbanceParams
 
 _ZERO = (0.0, 0.0, 0.0)
@@ -43,10 +44,13 @@ class SquareGusts:
     duration: float
 
     def __call__(self, t: float) -> tuple[Axes, Axes]:
+        blowing = False
         for start in self.times:
-            if start <= t < start + self.duration:
-                return self.force, _ZERO
-        return _ZERO, _ZERO
+            blowing = blowing | ((start <= t) & (t < start + self.duration))
+        xp = ops(blowing)
+        fx, fy, fz = self.force
+        return (xp.where(blowing, fx, 0.0), xp.where(blowing, fy, 0.0),
+                xp.where(blowing, fz, 0.0)), _ZERO
 
 
 @dataclass(frozen=True)
@@ -89,33 +93,17 @@ def make_disturbances(params: DisturbanceParams) -> Combined:
     return Combined(tuple(parts))
 
 
-def stack_disturbances(members: Sequence[Combined]) -> Combined | None:
-    """One disturbance for a stack of runs: the members' parts with their per-axis numbers
-    as arrays (one entry per member) where members differ. Every class's arithmetic is
-    elementwise, so it gives each member exactly its own values. None where the members
-    differ in anything else (the kinds of disturbance, gust times or durations). Fields
-    annotated ``Axes`` are the per-axis numbers."""
-    first = members[0]
-    if any(len(m.parts) != len(first.parts) or any(type(a) is not type(b) for a, b in
-                                                  zip(m.parts, first.parts, strict=True))
-           for m in members):
-        return None
-    parts = []
-    for k, part in enumerate(first.parts):
-        values = {}
-        for f in fields(part):
-            column = [getattr(m.parts[k], f.name) for m in members]
-            if all(v == column[0] for v in column):
-                values[f.name] = column[0]
-            elif f.type == "Axes":           # a per-axis value, stacked axis by axis
-                values[f.name] = stack_axes(column)
-            else:
-                return None
-        parts.append(replace(part, **values))
-    return Combined(tuple(parts))
+def batch_key(disturbance: Combined) -> tuple:
+    """What members of one batch must share: the kinds of disturbance and their sizes (the
+    number of gusts); every number may differ."""
+    return tuple((type(p).__name__, len(getattr(p, "times", ()))) for p in disturbance.parts)
 
 
-def take_disturbance(stacked: Combined, keep: np.ndarray) -> Combined:
-    """The stacked disturbance restricted to the members ``keep``."""
-    return Combined(tuple(replace(p, **{f.name: take(getattr(p, f.name), keep)
-                                        for f in fields(p)}) for p in stacked.parts))
+def stack_disturbances(members: Sequence[Combined]) -> Combined:
+    """One disturbance for a batch: each part's fields stacked member by member
+    (:func:`~quad_vtol.control.stacking.stack_fields`). The members must share
+    :func:`batch_key`."""
+    if len({batch_key(m) for m in members}) != 1:
+        raise ValueError("the disturbances of one batch must share batch_key()")
+    parts = zip(*(m.parts for m in members), strict=True)
+    return Combined(tuple(stack_fields(list(column)) for column in parts))

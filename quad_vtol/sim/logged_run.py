@@ -19,8 +19,8 @@ import tomli_w
 from quad_vtol import __version__
 from quad_vtol.log import RunLogWriter
 from quad_vtol.scenario.params import Scenario, to_dict
-from quad_vtol.sim.loop import ClosedLoopRunner, Progress, RunResult
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.flight import Flight
+from quad_vtol.sim.loop import Progress, RunResult
 from quad_vtol.vehicle.model import Vehicle
 
 
@@ -77,7 +77,7 @@ class _TerminateAsInterrupt:
             signal.signal(signal.SIGTERM, self._previous)
 
 
-def run_with_log(runner: ClosedLoopRunner, out: str | Path, *,
+def run_with_log(runner: Flight, out: str | Path, *,
                  progress: Progress | None = None, duration: float | None = None,
                  overrides: Sequence[str] = ()) -> RunResult:
     """Run ``runner`` logging to ``out``; the log is finished whatever ends the run. A run
@@ -104,7 +104,7 @@ def run_scenario(scenario: Scenario, out: str | Path | None, *, duration: float 
     ``KEY=VALUE`` strings that made it from its file) go into the log's metadata."""
     if duration is not None:
         scenario = replace(scenario, sim=replace(scenario.sim, duration=duration))
-    runner = MujocoRunner(scenario)
+    runner = Flight.mujoco(scenario)
     if out is None:
         return runner.run(progress=progress)
     return run_with_log(runner, out, progress=progress, overrides=overrides)

@@ -1,11 +1,11 @@
-"""The closed loop shared by every plant: observe -> control -> mix -> hold -> record -> log.
+"""The one closed loop: observe -> control -> mix -> hold -> record -> log.
 
-:class:`ClosedLoopRunner` owns the loop; a subclass supplies the plant (MuJoCo in
-:mod:`quad_vtol.sim.mujoco_plant`, the paper's ideal model in
-:mod:`quad_vtol.sim.analytic`) through five methods: ``reset``, ``observe``, ``hold_and_step``, ``check`` and the ``time`` property. The
-controller is called once per control period and its output is held for ``substeps``
-physics steps (zero-order hold), so its internal state advances once per period whatever
-the integrator.
+:func:`fly` drives any :class:`~quad_vtol.sim.plant.Plant` (a MuJoCo run, a MuJoCo batch,
+the paper's analytic model) with any :class:`~quad_vtol.control.protocol.Controller`. The
+controller is called once per control period at t = k h_c and its output is held for the
+plant's ``substeps`` physics steps (zero-order hold), so its state advances once per period
+whatever the integrator. On a batch plant every value is an array with one entry per live
+member; a member that diverges stops alone (its rows so far are kept) and the others fly on.
 """
 
 from __future__ import annotations
@@ -13,28 +13,19 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from quad_vtol.control.controller import (
-    ControllerState,
-    ControlOutput,
-    Observation,
-    PaperController,
-    ReferenceSample,
-)
-from quad_vtol.control.elementwise import Value
-from quad_vtol.errors import ScenarioError, SimulationDivergedError
-from quad_vtol.scenario.params import Scenario, VehicleParams
-from quad_vtol.sim.disturbances import make_disturbances
+from quad_vtol.control.protocol import Controller
+from quad_vtol.control.stacking import take_members
+from quad_vtol.errors import ScenarioError
 from quad_vtol.sim.metrics import compute_metrics
-from quad_vtol.sim.references import make_reference
-from quad_vtol.sim.table import ROW_WIDTH, Trajectory
+from quad_vtol.sim.plant import Plant
+from quad_vtol.sim.table import ROW_WIDTH, Trajectory, period_values
 from quad_vtol.vehicle.mixer import Mixer
-from quad_vtol.vehicle.model import Vehicle, build
 
 Progress = Callable[[float], None]
 
@@ -51,26 +42,6 @@ class RunResult:
     trajectory: Trajectory
     reason: str = ""
     error: BaseException | None = field(default=None, repr=False)
-
-
-def known_vehicle(scenario: Scenario, vehicle: Vehicle) -> Vehicle:
-    """The vehicle the controller is designed for (``controller.plant_model``): the simulated
-    one (exact), or the MJCF's nominal values with the scenario's rotor type and limits."""
-    if scenario.controller.plant_model == "exact":
-        return vehicle
-    v = scenario.vehicle
-    nominal = VehicleParams(model=v.model, rotor=v.rotor, thrust_max=v.thrust_max,
-                            motor_time_constant=v.motor_time_constant)
-    if nominal == v:
-        return vehicle  # nothing changed from the MJCF: the same values, no second compile
-    return build(nominal, scenario.sim)[1]
-
-
-def make_controller(scenario: Scenario, vehicle: Vehicle) -> PaperController:
-    """The paper's controller with the vehicle's physical values as its model."""
-    return PaperController(scenario.controller, mass=vehicle.mass, inertia=vehicle.inertia,
-                           translational_drag=vehicle.translational_drag,
-                           angular_damping=vehicle.angular_damping, gravity=vehicle.gravity)
 
 
 def control_periods(duration: float, period: float) -> int:
@@ -103,153 +74,112 @@ def check_row_memory(n_periods: int, duration: float, runs: int = 1) -> None:
                             f"(this machine has {available / 1e9:.3g} GB); shorten the run")
 
 
-def steps_per_period(scenario: Scenario) -> int:
-    """Physics steps per control period (validated to be a whole number)."""
-    return round(1.0 / (scenario.controller.rate * scenario.sim.timestep))
+class _Recorder:
+    """The rows of every member: (periods, ROW_WIDTH) for one run, (periods, ROW_WIDTH, n)
+    for a batch (member axis last, so a period of the live members is one assignment)."""
+
+    def __init__(self, n_periods: int, members: int, batched: bool) -> None:
+        self.batched = batched
+        shape = (n_periods, ROW_WIDTH, members) if batched else (n_periods, ROW_WIDTH)
+        self.table = np.zeros(shape)
+        self.count = np.zeros(members, dtype=int)
+        self._row = np.empty((ROW_WIDTH, members))
+
+    def record(self, k: int, values: tuple, live: np.ndarray, all_live: bool) -> None:
+        if not self.batched:
+            self.table[k] = values
+            self.count[0] = k + 1
+            return
+        row = self.table[k] if all_live else self._row[:, :len(live)]
+        for c, value in enumerate(values):
+            row[c] = value
+        if not all_live:
+            self.table[k][:, live] = row
+        self.count[live] = k + 1
+
+    def trajectory(self, member: int) -> Trajectory:
+        n = int(self.count[member])
+        table = (np.ascontiguousarray(self.table[:, :, member]) if self.batched
+                 else self.table)
+        traj = Trajectory(0, table=table)
+        traj.n = n
+        return traj
 
 
-def cos_tilt(qx: Value, qy: Value) -> Value:
-    """cos(tilt) = R_33 = c phi c theta (eq. 16's third column, z entry) = 1 - 2 (q_x^2 + q_y^2)
-    for a unit quaternion (w, x, y, z); elementwise."""
-    return 1.0 - 2.0 * (qx * qx + qy * qy)
+def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[[float], Any],
+        n_periods: int, *, writer: Any = None, progress: Progress | None = None
+        ) -> list[RunResult]:
+    """Fly every member of ``plant`` for ``n_periods`` control periods from its current
+    (initial) state; one RunResult per member, in order.
 
-
-def tilt_divergence(quat_wxyz: Sequence[float], cos_limit: float) -> float | None:
-    """The tilt (rad) if it is beyond the limit whose cosine is ``cos_limit``, else None."""
-    r33 = cos_tilt(quat_wxyz[1], quat_wxyz[2])
-    return math.acos(max(-1.0, min(1.0, r33))) if r33 < cos_limit else None
-
-
-class ClosedLoopRunner:
-    """Flies one scenario on a plant supplied by a subclass.
-
-    Attributes set here: scenario, vehicle (the simulated one), known (the one the controller
-    is designed for, see :func:`known_vehicle`), controller, mixer, disturbance, reference,
-    substeps, period (s), start_position (world CoM, m).
+    ``controller`` is the members' (stacked, on a batch plant); ``reference`` maps t (s) to
+    the ReferenceSample every member shares. Rows go to ``writer`` (a RunLogWriter, one run
+    only) every LOG_BATCH periods. KeyboardInterrupt ends the live members with status
+    'interrupted'; a divergence the member with 'diverged'; any other exception the live
+    members with 'error'. The writer receives every row recorded and is *not* finished here
+    (the caller adds the summary).
     """
-
-    def __init__(self, scenario: Scenario, vehicle: Vehicle, start_position: np.ndarray
-                 ) -> None:
-        self.scenario = scenario
-        self.vehicle = vehicle
-        self.known = known_vehicle(scenario, vehicle)
-        self.controller = make_controller(scenario, self.known)
-        self.mixer = Mixer(self.known.arm, self.known.yaw_moment_coeff, self.known.thrust_min,
-                           self.known.thrust_max)
-        self.disturbance = make_disturbances(scenario.disturbance)
-        self.substeps = steps_per_period(scenario)
-        self.period = self.substeps * scenario.sim.timestep
-        self.start_position = np.asarray(start_position, dtype=float)
-        self.reference = make_reference(scenario.reference, self.start_position)
-        self._cos_tilt_limit = math.cos(scenario.sim.tilt_limit)
-
-    # -------------------------------------------------------------- the plant (subclass)
-    @property
-    def time(self) -> float:
-        """Simulation time, s."""
-        raise NotImplementedError
-
-    def reset(self) -> None:
-        """Put the plant in the scenario's initial state."""
-        raise NotImplementedError
-
-    def observe(self) -> tuple[Observation, np.ndarray, np.ndarray]:
-        """(controller observation, quaternion (w, x, y, z), body rates (rad/s))."""
-        raise NotImplementedError
-
-    def hold_and_step(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Hold rotor commands (N) for one period; return (applied forces at the start (N),
-        disturbance [force world N, torque body N m] at the start)."""
-        raise NotImplementedError
-
-    def check(self, k: int) -> None:
-        """Raise SimulationDivergedError if the state after period k is not physical."""
-        raise NotImplementedError
-
-    # -------------------------------------------------------------- the loop
-    def periods(self, duration: float | None = None) -> int:
-        """Control periods in ``duration`` s (default sim.duration); ScenarioError if their
-        rows would not fit in memory (:func:`check_row_memory`)."""
-        duration = self.scenario.sim.duration if duration is None else duration
-        n_periods = control_periods(duration, self.period)
-        check_row_memory(n_periods, duration)
-        return n_periods
-
-    def run(self, writer: Any = None, progress: Progress | None = None,
-            duration: float | None = None) -> RunResult:
-        """Fly the scenario from the current (initial) state; rows go to ``writer`` (a
-        RunLogWriter) in batches if given.
-
-        KeyboardInterrupt ends the run with status 'interrupted'; divergence with
-        'diverged'; any other exception with 'error'. In every case the writer receives the
-        rows recorded so far and is *not* finished here (the caller adds the summary).
-        """
-        n_periods = self.periods(duration)
-        traj = Trajectory(n_periods)
-        status, reason, error = "completed", "", None
-        diverged_at: float | None = None
-        wall0 = time.perf_counter()
-        logged = 0
-        try:
-            obs, _, _ = self.observe()
-            cstate = self.controller.initial_state(obs, self.reference(self.time))
-            for k in range(n_periods):
-                cstate = self._period(k, traj, cstate)
-                if writer is not None and traj.n - logged >= LOG_BATCH:
-                    logged = write_rows(writer, traj, logged)
-                if progress is not None and k % 100 == 0:
-                    progress(self.time)
-                self.check(k)
-        except SimulationDivergedError as exc:
-            status, reason, diverged_at = "diverged", str(exc), exc.time_s
-        except KeyboardInterrupt:
-            status, reason = "interrupted", "interrupted by the user"
-        except Exception as exc:  # recorded in the log; the caller reports it
-            status, reason, error = "error", f"{type(exc).__name__}: {exc}", exc
-        wall = time.perf_counter() - wall0
-        if writer is not None:
-            write_rows(writer, traj, logged)
-        metrics = compute_metrics(traj, self.period)
-        sim_time = traj.n * self.period
+    n = plant.members
+    rec = _Recorder(n_periods, n, plant.batched)
+    status, reasons = ["completed"] * n, [""] * n
+    errors: list[BaseException | None] = [None] * n
+    diverged_at: list[float | None] = [None] * n
+    live = np.arange(n)
+    logged = 0
+    wall0 = time.perf_counter()
+    try:
+        obs, _, _ = plant.observe()
+        cstate = controller.initial_state(obs, reference(plant.period_time(0)))
+        for k in range(n_periods):
+            t = plant.period_time(k)
+            obs, quat, omega = plant.observe()
+            ref = reference(t)
+            out, cstate = controller.step(t, cstate, obs, ref)
+            forces, saturated = mixer.forces(out.wrench)
+            applied, dist = plant.hold_and_step(k, forces)
+            rec.record(k, period_values(t, obs.position, obs.velocity, obs.euler, omega, quat,
+                                        ref, out.wrench, out.attitude_d, out.internals,
+                                        forces, applied, saturated, dist),
+                       live, len(live) == n)
+            if writer is not None and k + 1 - logged >= LOG_BATCH:
+                logged = write_rows(writer, rec.trajectory(0), logged)
+            if progress is not None and k % 100 == 0:
+                progress(t)
+            failures = plant.check(k)
+            if failures:
+                for j, error in failures:
+                    i = int(live[j])
+                    status[i], reasons[i], diverged_at[i] = "diverged", str(error), error.time_s
+                keep = np.setdiff1d(np.arange(len(live)), [j for j, _ in failures])
+                if len(keep) == 0:
+                    break
+                live = live[keep]
+                plant.keep(keep)
+                controller = controller.take(keep)
+                cstate = take_members(cstate, keep)
+    except KeyboardInterrupt:
+        for i in live:
+            status[i], reasons[i] = "interrupted", "interrupted by the user"
+    except Exception as exc:  # recorded in the log; the caller reports it
+        for i in live:
+            if status[i] == "completed":
+                status[i], reasons[i], errors[i] = "error", f"{type(exc).__name__}: {exc}", exc
+    wall = time.perf_counter() - wall0
+    if writer is not None:
+        write_rows(writer, rec.trajectory(0), logged)
+    period = plant.period
+    results = []
+    for i in range(n):
+        traj = rec.trajectory(i)
+        metrics = compute_metrics(traj, period)
+        sim_time = traj.n * period
         metrics.update(wall_s=wall, sim_time_s=sim_time,
                        real_time_factor=sim_time / wall if wall > 0 else 0.0)
-        if diverged_at is not None:
-            metrics["diverged_at_s"] = diverged_at  # simulation time of the failed check
-        return RunResult(status=status, metrics=metrics, trajectory=traj, reason=reason,
-                         error=error)
-
-    def _period(self, k: int, traj: Trajectory, cstate: ControllerState) -> ControllerState:
-        """One control period: record the state at t, command, hold it for the substeps."""
-        t = self.time
-        obs, quat, omega = self.observe()
-        ref = self.reference(t)
-        out, cstate = self.controller.step(t, cstate, obs, ref)
-        forces, saturated = self.mixer.forces(out.wrench)
-        applied, dist = self.hold_and_step(forces)
-        traj.table[k] = period_row(t, obs, quat, omega, ref, out, forces, applied, saturated,
-                                   dist)
-        traj.n = k + 1
-        return cstate
-
-    def check_pose(self, quat: np.ndarray) -> None:
-        """The divergence checks every plant shares (tilt beyond sim.tilt_limit)."""
-        angle = tilt_divergence(quat, self._cos_tilt_limit)
-        if angle is not None:
-            raise SimulationDivergedError(
-                f"tilt {angle:.3f} rad beyond sim.tilt_limit = {self.scenario.sim.tilt_limit} rad",
-                self.time)
-
-
-def period_row(t: float, obs: Observation, quat: Sequence[float], omega: Sequence[float],
-               ref: ReferenceSample, out: ControlOutput, forces: Sequence[float],
-               applied: Sequence[float], saturated: bool, dist: Sequence[float]) -> tuple:
-    """One period as one row of :attr:`Trajectory.table` (the BLOCKS order: state, quat,
-    reference, control, saturated, disturbance; each block in its log topic's field order).
-    Per-axis values that are arrays (a stack of runs) give a row of arrays."""
-    return (t, *obs.position, *obs.velocity, *obs.euler, *omega, *quat,
-            *ref.position, *ref.velocity, *ref.acceleration, ref.psi,
-            *out.wrench, *out.attitude_d, *out.sliding, *out.d_hat, *forces, *applied,
-            1.0 if saturated else 0.0, *dist)
+        if diverged_at[i] is not None:
+            metrics["diverged_at_s"] = diverged_at[i]  # simulation time of the failed check
+        results.append(RunResult(status=status[i], metrics=metrics, trajectory=traj,
+                                 reason=reasons[i], error=errors[i]))
+    return results
 
 
 def write_rows(writer: Any, traj: Trajectory, start: int) -> int:
@@ -257,8 +187,8 @@ def write_rows(writer: Any, traj: Trajectory, start: int) -> int:
     end = traj.n
     if end > start:
         rows = slice(start, end)
-        t_ns = np.rint(traj.state[rows, 0] * 1e9)   # round(t * 1e9), as sim_time_to_ns
-        writer.write_periods(t_ns, traj.state[rows], traj.reference[rows], traj.control[rows],
-                             traj.saturated[rows] != 0.0, traj.disturbance[rows],
-                             traj.quat[rows])
+        t_ns = np.rint(traj.time[rows] * 1e9)   # round(t * 1e9), as sim_time_to_ns
+        writer.write_periods(t_ns, traj.block("state")[rows], traj.block("reference")[rows],
+                             traj.block("control")[rows], traj.saturated[rows] != 0.0,
+                             traj.block("disturbance")[rows], traj.block("quat")[rows])
     return end

@@ -12,6 +12,9 @@ from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.sim.table import Trajectory
 from quad_vtol.vehicle.kinematics import tilt
 
+#: The rotor forces applied, /quad/control.
+APPLIED = ("f1_applied", "f2_applied", "f3_applied", "f4_applied")
+
 
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x * x))) if len(x) else 0.0
@@ -28,16 +31,16 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
     out: dict[str, float] = {"samples": float(n)}
     if n == 0:
         return out
-    pos = traj.state[:n, 1:4]
-    ref = traj.reference[:n, 0:3]
+    pos = traj.columns("state", "x", "y", "z")
+    ref = traj.columns("reference", "x", "y", "z")
     err = pos - ref
     for i, axis in enumerate("xyz"):
         out[f"max_e{axis}_m"] = _max_abs(err[:, i])
         out[f"rms_e{axis}_m"] = _rms(err[:, i])
     out["max_lateral_m"] = float(np.max(np.hypot(err[:, 0], err[:, 1])))
     out["final_error_m"] = float(np.linalg.norm(err[-1]))
-    euler = traj.state[:n, 7:10]
-    att_d = traj.control[:n, 4:7]
+    euler = traj.columns("state", "phi", "theta", "psi")
+    att_d = traj.columns("control", "phi_d", "theta_d", "psi_d")
     att_err = wrap_angle(euler - att_d)
     for i, axis in enumerate(("phi", "theta", "psi")):
         out[f"rms_e{axis}_rad"] = _rms(att_err[:, i])
@@ -46,9 +49,9 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
     out["max_tilt_rad"] = float(np.max(tilt(euler[:, 0], euler[:, 1])))
     out["saturation_fraction"] = float(np.mean(traj.saturated[:n]))
     out["saturated_time_s"] = float(np.sum(traj.saturated[:n]) * control_period)
-    applied = traj.control[:n, 17:21]
+    applied = traj.columns("control", *APPLIED)
     out["effort_Ns"] = float(np.sum(np.abs(applied)) * control_period)
-    torque = traj.control[:n, 1:4]
+    torque = traj.columns("control", "tau_phi", "tau_theta", "tau_psi")
     if n > 1:
         rate = np.diff(torque, axis=0) / control_period
         out["chattering_Nm_per_s"] = float(np.sqrt(np.mean(np.sum(rate**2, axis=1))))
@@ -62,8 +65,8 @@ def estimator_convergence(traj: Trajectory, control_period: float,
     the mean of each per axis (N m) and the largest gap |mean D-hat - mean d|."""
     n = traj.n
     k = max(1, min(n, round(window_s / control_period)))
-    d_hat = traj.control[n - k:n, 10:13].mean(axis=0)
-    d_true = traj.disturbance[n - k:n, 3:6].mean(axis=0)
+    d_hat = traj.columns("control", "dhat_phi", "dhat_theta", "dhat_psi")[n - k:].mean(axis=0)
+    d_true = traj.columns("disturbance", "tx", "ty", "tz")[n - k:].mean(axis=0)
     out = {f"dhat_final_{a}_Nm": float(v) for a, v in zip(("phi", "theta", "psi"), d_hat,
                                                           strict=True)}
     out["disturbance_mean_final_Nm"] = float(np.mean(d_true))

@@ -1,9 +1,10 @@
-"""The MuJoCo plant: the MJCF vehicle stepped by MuJoCo under the shared closed loop.
+"""The MuJoCo plant of one run: the MJCF vehicle stepped by ``mj_step``, on Python floats.
 
-One crossing point each way: :meth:`MujocoRunner.observe` reads qpos/qvel;
-:meth:`MujocoRunner.hold_and_step` writes ctrl (rotor forces) and ``xfrc_applied``
-(disturbances, rewritten before every physics step) and steps. No ``mjcb_control``: MuJoCo
-calls it once per integrator stage, the controller must run once per control period.
+One crossing point each way: :meth:`MujocoPlant.observe` reads qpos/qvel;
+:meth:`MujocoPlant.hold_and_step` writes ctrl (rotor forces) and, before every physics step,
+``xfrc_applied`` (disturbances, :class:`~quad_vtol.sim.forcing.Forcing`), and steps. No
+``mjcb_control``: MuJoCo calls it once per integrator stage, the controller must run once per
+control period.
 """
 
 from __future__ import annotations
@@ -14,68 +15,68 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from quad_vtol.control.controller import Observation, axes
-from quad_vtol.control.elementwise import Value
-from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.scenario.params import Scenario
-from quad_vtol.sim.loop import (  # re-exported: the runner's public names live here too
-    ClosedLoopRunner,
-    Progress,
-    RunResult,
-    make_controller,
-    steps_per_period,
-    write_rows,
-)
-from quad_vtol.vehicle.kinematics import euler_rates, euler_to_quat, quat_to_euler, rotate
-from quad_vtol.vehicle.model import FEET, Handles, build
+from quad_vtol.control.signals import Observation
+from quad_vtol.sim.forcing import Forcing, RotorModel, start_forces
+from quad_vtol.sim.plant import WARNING_CHECK_EVERY, Failure, diagnose, observation, suspect
+from quad_vtol.vehicle.kinematics import euler_to_quat
+from quad_vtol.vehicle.model import FEET, Handles, Vehicle
 
-__all__ = ["MujocoRunner", "Progress", "RunResult", "initial_com_position", "make_controller",
-           "steps_per_period", "write_rows"]
-
-#: Below this height (m) of the CoM under the ground the vehicle has fallen through it.
-GROUND_PENETRATION_LIMIT = 0.05
-
-#: MuJoCo's warning counters are read every this many control periods.
-WARNING_CHECK_EVERY = 50
+__all__ = ["MujocoPlant", "initial_com_position", "observation"]
 
 
-class MujocoRunner(ClosedLoopRunner):
-    """Flies one scenario in MuJoCo. ``model``, ``data`` and ``handles`` are MuJoCo's."""
+class MujocoPlant:
+    """One run in MuJoCo. ``model``, ``data`` and ``handles`` are MuJoCo's.
 
-    def __init__(self, scenario: Scenario) -> None:
-        self.model, vehicle, self.handles = build(scenario.vehicle, scenario.sim)
-        self.data = mujoco.MjData(self.model)
-        super().__init__(scenario, vehicle, initial_com_position(self.model, self.handles,
-                                                                 scenario))
-        self._h: Handles = self.handles
-        self._euler_drag = scenario.sim.rotational_drag_frame == "euler"
-        self._cancel_gyroscopic = not scenario.sim.gyroscopic
+    Args:
+        model, vehicle, handles: the compiled scene (:func:`quad_vtol.vehicle.model.build`).
+        start: world CoM position at t = 0, m (:func:`initial_com_position`).
+        attitude: (phi, theta, psi) at t = 0, rad.
+        forcing: what is written before each physics step.
+        substeps: physics steps per control period.
+        tilt_limit: rad, beyond which the run has diverged.
+    """
+
+    members = 1
+    batched = False
+
+    def __init__(self, model: mujoco.MjModel, vehicle: Vehicle, handles: Handles,
+                 start: Sequence[float], attitude: Sequence[float], forcing: Forcing,
+                 substeps: int, tilt_limit: float) -> None:
+        self.model, self.vehicle, self.handles = model, vehicle, handles
+        self.data = mujoco.MjData(model)
+        self.start = tuple(float(v) for v in start)
+        self.attitude = tuple(float(v) for v in attitude)
+        self.forcing = forcing
+        self.substeps = substeps
+        self.timestep = float(model.opt.timestep)
+        self.period = substeps * self.timestep
+        self.tilt_limit = tilt_limit
+        self._cos_tilt_limit = math.cos(tilt_limit)
+        self.rotors = RotorModel.of(model, handles)
         # views into MjData, made once (each attribute access builds a new view)
-        adr, vadr = self.handles.qpos_adr, self.handles.qvel_adr
-        self._xfrc = self.data.xfrc_applied[self.handles.body]
-        self._qpos, self._qvel = self.data.qpos, self.data.qvel
-        self._body_qpos = self._qpos[adr:adr + 7]      # position, quaternion (w, x, y, z)
-        self._body_qvel = self._qvel[vadr:vadr + 6]    # world velocity, body rates
-        self._body_quat = self._qpos[adr + 3:adr + 7]
-        rotors = list(self.handles.actuators)
-        if rotors == list(range(rotors[0], rotors[0] + len(rotors))):
-            rotors = slice(rotors[0], rotors[0] + len(rotors))   # a view, not a copy
-        self._ctrl = self.data.ctrl[rotors] if isinstance(rotors, slice) else None
-        self._force = self.data.actuator_force[rotors] if isinstance(rotors, slice) else None
-        self._rotors = rotors
+        adr, vadr = handles.qpos_adr, handles.qvel_adr
+        self._xfrc = self.data.xfrc_applied[handles.body]
+        self._qfrc_rot = self.data.qfrc_applied[vadr + 3:vadr + 6]
+        self._body_qpos = self.data.qpos[adr:adr + 7]      # position, quaternion (w, x, y, z)
+        self._body_qvel = self.data.qvel[vadr:vadr + 6]    # world velocity, body rates
+        rotors = [int(a) for a in handles.actuators]
+        if rotors != list(range(rotors[0], rotors[0] + len(rotors))):
+            raise ValueError("the rotor actuators must be consecutive")
+        rotor_slice = slice(rotors[0], rotors[0] + len(rotors))
+        self._ctrl = self.data.ctrl[rotor_slice]
+        self._act = self.data.act[rotor_slice] if self.rotors.tau is not None else None
         self.reset()
 
-    # -------------------------------------------------------------- crossing points
-    @property
-    def time(self) -> float:
-        return self.data.time
+    # ------------------------------------------------------------------ the protocol
+    def period_time(self, k: int) -> float:
+        return (k * self.substeps) * self.timestep
 
     def reset(self) -> None:
-        """Initial state of the scenario: at rest at ``initial`` (position and attitude)."""
+        """At rest at the start position and attitude, t = 0."""
         mujoco.mj_resetData(self.model, self.data)
-        adr = self._h.qpos_adr
-        self.data.qpos[adr:adr + 3] = self.start_position
-        self.data.qpos[adr + 3:adr + 7] = euler_to_quat(*axes(self.scenario.initial.attitude))
+        adr = self.handles.qpos_adr
+        self.data.qpos[adr:adr + 3] = self.start
+        self.data.qpos[adr + 3:adr + 7] = euler_to_quat(*self.attitude)
         mujoco.mj_forward(self.model, self.data)
         self._warnings0 = int(np.sum(self.data.warning.number))
 
@@ -84,103 +85,65 @@ class MujocoRunner(ClosedLoopRunner):
         as Python floats."""
         return observation(self._body_qpos.tolist(), self._body_qvel.tolist())
 
-    def apply_disturbance(self, t: float) -> tuple[float, ...]:
-        """Write force (world) and torque (body, rotated to world) into xfrc_applied, plus the
-        paper-model switches of [sim] when set. Returns the disturbance (F world, d body)."""
-        force, torque_body = self.disturbance(t)
-        quat = self._body_quat.tolist()
-        dist = (*force, *torque_body)
-        if self._euler_drag:
-            drag = self._euler_rate_drag(quat)
-            torque_body = tuple(a + b for a, b in zip(torque_body, drag, strict=True))
-        self._xfrc[:] = (*force, *rotate(quat, torque_body))  # torque body -> world
-        if self._cancel_gyroscopic:
-            vadr = self._h.qvel_adr
-            omega = self.data.qvel[vadr + 3:vadr + 6]
-            self.data.qfrc_applied[vadr + 3:vadr + 6] = np.cross(omega,
-                                                                 self.vehicle.inertia * omega)
+    def write_inputs(self, t: float) -> tuple:
+        """Write the forcing at time t (s) for the next physics step; returns the
+        disturbance (force world N, torque body N m)."""
+        qpos, qvel = self._body_qpos.tolist(), self._body_qvel.tolist()
+        dist, xfrc, gyro = self.forcing(t, qpos[3:7], qvel[3:6])
+        self._xfrc[:] = xfrc
+        if gyro is not None:
+            self._qfrc_rot[:] = gyro
         return dist
 
-    def _euler_rate_drag(self, quat: list[float]) -> tuple[float, float, float]:
-        """Eq. 2's drag -D eta' on the Euler rates, as a body torque (N m)."""
-        phi, theta, _ = quat_to_euler(*quat)
-        p, q, r = self._body_qvel[3:6].tolist()
-        rates = euler_rates(phi, theta, p, q, r)
-        damping = self.vehicle.angular_damping.tolist()
-        return tuple(-d * rate for d, rate in zip(damping, rates, strict=True))
+    def actuate(self, forces: Sequence[float]) -> tuple:
+        """Rotor force commands (N) into ctrl; returns the forces the rotors apply now
+        (:func:`~quad_vtol.sim.forcing.start_forces`; MuJoCo applies limits and lag)."""
+        self._ctrl[:] = forces
+        act = None if self._act is None else self._act.tolist()
+        return start_forces(self.rotors, self._ctrl.tolist(), act)
 
-    def actuate(self, forces: tuple) -> None:
-        """Rotor force commands (N) into ctrl; MuJoCo applies limits and motor lag."""
-        if self._ctrl is not None:
-            self._ctrl[:] = forces
-        else:
-            self.data.ctrl[self._rotors] = forces
-
-    def applied_forces(self) -> tuple:
-        """The rotor forces MuJoCo applies now (N), after limits and lag."""
-        if self._force is not None:
-            return tuple(self._force.tolist())
-        return tuple(self.data.actuator_force[self._rotors].tolist())
-
-    def hold_and_step(self, forces: tuple) -> tuple[tuple, tuple]:
-        """Hold rotor commands ``forces`` (N) for one control period of physics steps, with
-        the disturbance rewritten before each step. Returns the rotor forces MuJoCo applied
-        (N, first step) and the disturbance (force world N, torque body N m) at the start."""
-        data, model = self.data, self.model
-        self.actuate(forces)
-        dist = self.apply_disturbance(data.time)
+    def hold_and_step(self, k: int, forces: Sequence[float]) -> tuple[tuple, tuple]:
+        """Hold rotor commands ``forces`` (N) for control period k, the forcing rewritten
+        before each physics step. Returns the rotor forces applied at the period's start (N)
+        and the disturbance then (force world N, torque body N m)."""
+        model, data = self.model, self.data
+        applied = self.actuate(forces)
+        first = k * self.substeps
+        dist = self.write_inputs(first * self.timestep)
         mujoco.mj_step(model, data)
-        applied = self.applied_forces()
-        for _ in range(self.substeps - 1):
-            self.apply_disturbance(data.time)
+        for j in range(1, self.substeps):
+            self.write_inputs((first + j) * self.timestep)
             mujoco.mj_step(model, data)
         return applied, dist
 
-    def check(self, k: int) -> None:
-        """Raise SimulationDivergedError on a non-finite state, a MuJoCo warning (counters
-        read every WARNING_CHECK_EVERY periods; a warning that made MuJoCo reset the data
-        shows at once as time running backwards), excessive tilt or falling through the
-        ground."""
-        data = self.data
-        t = data.time
-        qpos = self._body_qpos.tolist()
-        if not math.isfinite(sum(qpos) + sum(self._body_qvel.tolist())):
-            raise SimulationDivergedError("non-finite state", t)
-        reset = t < (k + 0.5) * self.period  # MuJoCo reset the data (and its clock)
-        if reset or k % WARNING_CHECK_EVERY == 0:
-            warnings = int(np.sum(data.warning.number))
-            if warnings > self._warnings0:
-                kinds = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning)
-                         if w.number > 0]
-                raise SimulationDivergedError(f"MuJoCo warning {', '.join(kinds)}",
-                                              (k + 1) * self.period if reset else t)
-        self.check_pose(qpos[3:7])
-        if qpos[2] < -GROUND_PENETRATION_LIMIT:
-            raise SimulationDivergedError(f"fell through the ground (z = {qpos[2]:.3f} m)", t)
+    def check(self, k: int) -> list[Failure]:
+        """A non-finite state, a MuJoCo warning (counters read every WARNING_CHECK_EVERY
+        periods; a warning that made MuJoCo reset the data shows at once as its clock
+        running backwards), excessive tilt or falling through the ground."""
+        qpos, qvel, clock = self._body_qpos.tolist(), self._body_qvel.tolist(), self.data.time
+        flagged = suspect(qpos, qvel, clock, k, self.period, self._cos_tilt_limit)
+        if not flagged and k % WARNING_CHECK_EVERY:
+            return []
+        warnings = int(np.sum(self.data.warning.number))
+        names = [mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning)
+                 if w.number > 0]
+        error = diagnose(qpos, qvel, clock, warnings, self._warnings0, names, k, self.period,
+                         self.tilt_limit)
+        return [] if error is None else [(0, error)]
+
+    def keep(self, live: np.ndarray) -> None:
+        """A single run has no members to drop (the loop ends it when it fails)."""
 
 
-def observation(qpos: Sequence[Value], qvel: Sequence[Value]
-                ) -> tuple[Observation, tuple, tuple]:
-    """(controller observation, quaternion (w, x, y, z), body rates (p, q, r) rad/s) from the
-    free joint's qpos (world position m, quaternion) and qvel (world velocity m/s, body rates
-    rad/s). Elementwise: floats of one run or arrays of a stack of runs."""
-    x, y, z, qw, qx, qy, qz = qpos
-    vx, vy, vz, p, q, r = qvel
-    phi, theta, psi = quat_to_euler(qw, qx, qy, qz)
-    obs = Observation(position=(x, y, z), velocity=(vx, vy, vz), euler=(phi, theta, psi),
-                      euler_rate=euler_rates(phi, theta, p, q, r))
-    return obs, (qw, qx, qy, qz), (p, q, r)
-
-
-def initial_com_position(model: mujoco.MjModel, handles: Handles, scenario: Scenario
-                         ) -> np.ndarray:
-    """World CoM position at the start. initial.position's z is the height of the lowest
-    landing-gear point above the ground (0: touching it), at the initial attitude."""
+def initial_com_position(model: mujoco.MjModel, handles: Handles,
+                         position: Sequence[float], attitude: Sequence[float]) -> np.ndarray:
+    """World CoM position at the start. ``position``'s z is the height of the lowest
+    landing-gear point above the ground (0: touching it), at the initial ``attitude`` (rad)."""
     data = mujoco.MjData(model)
     adr = handles.qpos_adr
-    data.qpos[adr + 3:adr + 7] = euler_to_quat(*axes(scenario.initial.attitude))
+    data.qpos[adr + 3:adr + 7] = euler_to_quat(*attitude)
     mujoco.mj_kinematics(model, data)
     feet = [model.geom(name).id for name in FEET]
     lowest = min(data.geom_xpos[g, 2] - model.geom_size[g, 0] for g in feet)
-    x, y, z = scenario.initial.position
+    x, y, z = position
     return np.array([x, y, data.qpos[adr + 2] + z - lowest])

@@ -22,10 +22,10 @@ import numpy as np
 
 from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.scenario.params import Scenario
-from quad_vtol.sim.analytic import AnalyticRunner
+from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.logged_run import run_with_log
 from quad_vtol.sim.loop import RunResult
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.metrics import APPLIED
 from quad_vtol.sim.table import Trajectory
 
 Notify = Callable[[str], None]
@@ -39,11 +39,12 @@ def deviations(a: Trajectory, b: Trajectory) -> dict[str, float]:
     (applied) max and RMS difference over the four rotors.
     """
     n = min(a.n, b.n)
-    dp = a.state[:n, 1:4] - b.state[:n, 1:4]
-    de = wrap_angle(a.state[:n, 7:10] - b.state[:n, 7:10])
-    df = a.control[:n, 17:21] - b.control[:n, 17:21]
+    xyz, euler = ("x", "y", "z"), ("phi", "theta", "psi")
+    dp = a.columns("state", *xyz)[:n] - b.columns("state", *xyz)[:n]
+    de = wrap_angle(a.columns("state", *euler)[:n] - b.columns("state", *euler)[:n])
+    df = a.columns("control", *APPLIED)[:n] - b.columns("control", *APPLIED)[:n]
     out: dict[str, float] = {
-        "compared_s": float(n and a.state[n - 1, 0]),
+        "compared_s": float(n and a.time[n - 1]),
         "max_position_deviation_m": float(np.max(np.linalg.norm(dp, axis=1))) if n else 0.0,
         "max_attitude_deviation_rad": float(np.max(np.abs(de))) if n else 0.0,
     }
@@ -120,7 +121,7 @@ def attribution(scenario: Scenario, analytic: Trajectory, notify: Notify | None 
     def run(label: str, description: str, sc: Scenario) -> None:
         if notify:
             notify(f"attribution: {label}")
-        result = MujocoRunner(sc).run()
+        result = Flight.mujoco(sc).run()
         row = {"effect": label, "description": description, "status": result.status}
         row.update(deviations(analytic, result.trajectory))
         rows.append(row)
@@ -165,7 +166,7 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     report: dict[str, Any] = {"scenario": scenario.name, "status": {}}
     runs: dict[str, RunResult] = {}
     try:
-        for label, runner in (("mujoco", MujocoRunner), ("analytic", AnalyticRunner)):
+        for label, runner in (("mujoco", Flight.mujoco), ("analytic", Flight.analytic)):
             if notify:
                 notify(f"{'MuJoCo' if label == 'mujoco' else 'analytic'} run")
             runs[label] = run_with_log(runner(scenario), out_dir / f"{label}.mcap")

@@ -16,8 +16,7 @@ import numpy as np
 from quad_vtol.control import intsm
 from quad_vtol.scenario.params import load_scenario
 from quad_vtol.shipped import scenarios_dir
-from quad_vtol.sim.analytic import AnalyticRunner
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.table import Trajectory
 
 SCENARIOS = scenarios_dir()
@@ -25,8 +24,8 @@ Notify = Callable[[str], None]
 
 
 def _attitude_error(traj: Trajectory) -> np.ndarray:
-    n = traj.n
-    return intsm.wrap_angle(traj.state[:n, 7:10] - traj.control[:n, 4:7])
+    return intsm.wrap_angle(traj.columns("state", "phi", "theta", "psi")
+                            - traj.columns("control", "phi_d", "theta_d", "psi_d"))
 
 
 def _window_stats(t: np.ndarray, e: np.ndarray, lo: float, hi: float) -> dict[str, list[float]]:
@@ -42,7 +41,7 @@ def case1_study(gains: Sequence[float] = (1.0, 100.0, 1e4)) -> dict[str, Any]:
     rows = []
     for gain in gains:
         sc = load_scenario(base, [f"controller.adaptation_gain={gain!r}"])
-        result = MujocoRunner(sc).run()
+        result = Flight.mujoco(sc).run()
         traj = result.trajectory
         t, e = traj.time, _attitude_error(traj)
         before = _window_stats(t, e, 10.0, 40.0)
@@ -51,17 +50,18 @@ def case1_study(gains: Sequence[float] = (1.0, 100.0, 1e4)) -> dict[str, Any]:
                      "after": after,
                      "reduction": (np.array(before["rms_rad"]) / np.array(after["rms_rad"])
                                    ).tolist(),
-                     "dhat_final_Nm": traj.control[traj.n - 1, 10:13].tolist()})
+                     "dhat_final_Nm": traj.columns(
+                         "control", "dhat_phi", "dhat_theta", "dhat_psi")[-1].tolist()})
     return {"rows": rows}
 
 
 def case2_study() -> dict[str, Any]:
     """Case 2 static errors (hover away from gusts) and errors during and after each gust."""
     sc = load_scenario(SCENARIOS / "case2_vtol.toml")
-    result = MujocoRunner(sc).run()
+    result = Flight.mujoco(sc).run()
     traj = result.trajectory
-    n, t = traj.n, traj.time
-    err = traj.state[:n, 1:4] - traj.reference[:n, 0:3]
+    t = traj.time
+    err = traj.columns("state", "x", "y", "z") - traj.columns("reference", "x", "y", "z")
     lateral = np.hypot(err[:, 0], err[:, 1])
     calm_hover = (t >= 15.0) & (t < 20.0)   # hover, 2 s after the 12-13 s gust
     out: dict[str, Any] = {
@@ -104,9 +104,9 @@ def eq31_study(initial_errors: Sequence[float] = (0.005, 0.01, 0.05, 0.1, 0.3),
             "disturbance.torque.kind=none", "controller.estimator=false",
             f"initial.attitude=[{e0!r},{e0!r},{e0!r}]", f"controller.rate={rate!r}",
             f"sim.timestep={1.0 / rate!r}", f"sim.duration={duration!r}"])
-        traj = AnalyticRunner(sc).run().trajectory
+        traj = Flight.analytic(sc).run().trajectory
         t = traj.time
-        s = traj.control[:traj.n, 7]
+        s = traj.column("control", "s_phi")
         e1 = _attitude_error(traj)[:, 0]
         crossing = np.nonzero(np.sign(s[1:]) != np.sign(s[0]))[0]
         k_r = int(crossing[0]) + 1 if len(crossing) else traj.n - 1
@@ -137,14 +137,14 @@ def real_rotor_study(duration: float = 30.0) -> dict[str, Any]:
              ["vehicle.rotor=real", "controller.switching=sat"]),
             ("realistic scenario", "case2_vtol_realistic.toml", [])):
         sc = load_scenario(SCENARIOS / path, [*overrides, f"sim.duration={duration!r}"])
-        result = MujocoRunner(sc).run()
+        result = Flight.mujoco(sc).run()
         m = result.metrics
         out[label] = {"status": result.status, "reason": result.reason,
                       "flown_s": m["sim_time_s"], "saturation_fraction": m["saturation_fraction"],
                       "max_tilt_rad": m["max_tilt_rad"], "max_lateral_m": m["max_lateral_m"],
                       "max_ez_m": m["max_ez_m"],
                       "max_rotor_force_N": float(np.max(np.abs(
-                          result.trajectory.control[:result.trajectory.n, 13:17]))),
+                          result.trajectory.columns("control", "f1", "f2", "f3", "f4")))),
                       "chattering_Nm_per_s": m.get("chattering_Nm_per_s", 0.0)}
     return out
 

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from quad_vtol.control.elementwise import Value
+from quad_vtol.control.elementwise import Value, ops
 
 _SIGNS = np.array([
     [1.0, 1.0, 1.0, 1.0],
@@ -83,56 +83,50 @@ class Mixer:
         self.thrust_max = float(thrust_max)
         self.limited = bool(np.isfinite(thrust_min) or np.isfinite(thrust_max))
 
-    def forces(self, wrench: Sequence[float]) -> tuple[tuple[float, float, float, float], bool]:
-        """Rotor forces (f1..f4, N) for (T, tau_1, tau_2, tau_3); and whether the limits
-        changed the request (saturated)."""
+    def forces(self, wrench: Sequence[Value]) -> tuple[tuple[Value, Value, Value, Value],
+                                                       Value]:
+        """Rotor forces (f1..f4, N) for (T, tau_1, tau_2, tau_3), and whether the limits
+        changed the request (saturated). Elementwise: floats for one request, or arrays of n
+        requests (forces then (n,) arrays, saturated an (n,) bool array), with the same
+        arithmetic, so every member of a batch gets the bits of its own request."""
         thrust, tau_1, tau_2, tau_3 = wrench
         arm, c = self.arm, self.yaw_moment_coeff
         f = split(thrust, tau_1, tau_2, tau_3, arm, c)
+        batched = isinstance(f[0], np.ndarray)
         if not self.limited:
-            return f, False
+            return f, np.zeros(np.shape(f[0]), bool) if batched else False
         lo, hi = self.thrust_min, self.thrust_max
-        if min(f) >= lo and max(f) <= hi:
-            return f, False
-        base = min(max(thrust, 4.0 * lo), 4.0 * hi) / 4.0
+        xp = ops(f[0])
+        saturated = (xp.minimum(xp.minimum(f[0], f[1]), xp.minimum(f[2], f[3])) < lo) | (
+            xp.maximum(xp.maximum(f[0], f[1]), xp.maximum(f[2], f[3])) > hi)
+        if not (saturated.any() if isinstance(saturated, np.ndarray) else saturated):
+            return f, saturated
+        base = xp.minimum(xp.maximum(thrust, 4.0 * lo), 4.0 * hi) / 4.0
         f_rp = split(0.0, tau_1, tau_2, 0.0, arm, c)
         lam = _largest_feasible_scale((base,) * 4, f_rp, lo, hi)
         with_rp = tuple(base + lam * df for df in f_rp)
         f_yaw = split(0.0, 0.0, 0.0, tau_3, arm, c)
         kappa = _largest_feasible_scale(with_rp, f_yaw, lo, hi)
-        f1, f2, f3, f4 = (min(max(b + kappa * df, lo), hi)
-                          for b, df in zip(with_rp, f_yaw, strict=True))
-        return (f1, f2, f3, f4), True
-
-    def forces_batch(self, wrench: Sequence[Value], n: int) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`forces` for n requests at once: ``wrench`` is (T, tau_1, tau_2, tau_3), each
-        an array of n values or one number for all. Returns forces (n, 4) and the saturated
-        flag (n,). Requests inside the limits take the same arithmetic as :meth:`forces`
-        (elementwise); the rest go through it one by one, so every row equals :meth:`forces`
-        of its request exactly."""
-        f = np.empty((n, 4))
-        for j, column in enumerate(split(*wrench, self.arm, self.yaw_moment_coeff)):
-            f[:, j] = column                   # a number fills the column
-        saturated = np.zeros(n, dtype=bool)
-        if self.limited:
-            bad = np.any((f < self.thrust_min) | (f > self.thrust_max), axis=-1)
-            for i in np.nonzero(bad)[0]:
-                request = tuple(float(np.broadcast_to(w, n)[i]) for w in wrench)
-                f[i], saturated[i] = self.forces(request)
-        return f, saturated
+        limited = tuple(xp.minimum(xp.maximum(b + kappa * df, lo), hi)
+                        for b, df in zip(with_rp, f_yaw, strict=True))
+        if not batched:
+            return limited, True
+        f1, f2, f3, f4 = (np.where(saturated, a, b) for a, b in zip(limited, f, strict=True))
+        return (f1, f2, f3, f4), saturated
 
     def wrench(self, forces: Sequence[float]) -> np.ndarray:
         """Eq. 4 forward: [T, tau_1, tau_2, tau_3] for rotor forces f."""
         return np.array(combine(*forces, self.arm, self.yaw_moment_coeff))
 
 
-def _largest_feasible_scale(base: Sequence[float], delta: Sequence[float], lo: float,
-                            hi: float) -> float:
-    """Largest k in [0, 1] with lo <= base + k delta <= hi, for base already feasible."""
+def _largest_feasible_scale(base: Sequence[Value], delta: Sequence[Value], lo: float,
+                            hi: float) -> Value:
+    """Largest k in [0, 1] with lo <= base + k delta <= hi, for base already feasible
+    (elementwise; a rotor with delta = 0 sets no bound)."""
+    xp = ops(next((v for v in (*base, *delta) if isinstance(v, np.ndarray)), base[0]))
     k = 1.0
     for b, d in zip(base, delta, strict=True):
-        if d > 0.0:
-            k = min(k, (hi - b) / d)
-        elif d < 0.0:
-            k = min(k, (lo - b) / d)
-    return min(max(k, 0.0), 1.0)
+        safe = xp.where(d == 0.0, 1.0, d)                  # the bound is not used then
+        k = xp.minimum(k, xp.where(d > 0.0, (hi - b) / safe,
+                                   xp.where(d < 0.0, (lo - b) / safe, 1.0)))
+    return xp.minimum(xp.maximum(k, 0.0), 1.0)

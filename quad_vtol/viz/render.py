@@ -161,7 +161,7 @@ class Recording:
 
     @classmethod
     def from_trajectory(cls, traj: Trajectory) -> Recording:
-        """The recorded rows of a run (``MujocoRunner.run().trajectory``)."""
+        """The recorded rows of a run (``Flight.run().trajectory``)."""
         n = traj.n
         if n == 0:
             raise RenderError("the run recorded no control period: nothing to render")
@@ -169,7 +169,7 @@ class Recording:
         return cls(
             time_s=traj.time.copy(),
             position_m=np.column_stack([col("state", k) for k in ("x", "y", "z")]),
-            quat_wxyz=traj.quat[:n].copy(),
+            quat_wxyz=traj.block("quat").copy(),
             reference_m=np.column_stack([col("reference", k) for k in ("x", "y", "z")]),
             rotor_force_n=np.column_stack([col("control", f"f{i}_applied") for i in range(1, 5)]),
             wind_force_n=np.column_stack([col("disturbance", k) for k in ("fx", "fy", "fz")]),
@@ -627,14 +627,15 @@ def simulate(path: str | os.PathLike[str], overrides: Sequence[str] = (),
              camera: str | None = None) -> Source:
     """Fly a scenario file (no log) and return its recording (``camera`` checked first)."""
     from quad_vtol.scenario.params import load_scenario
-    from quad_vtol.sim.mujoco_plant import MujocoRunner
+    from quad_vtol.sim.flight import Flight
 
     scenario = load_scenario(path, overrides)
-    runner = MujocoRunner(scenario)
+    runner = Flight.mujoco(scenario)
     if camera is not None:
-        check_camera(runner.model, camera)
+        check_camera(runner.plant.model, camera)
     result = runner.run(progress=progress, duration=duration)
-    return Source(runner.model, runner.handles, Recording.from_trajectory(result.trajectory),
+    return Source(runner.plant.model, runner.plant.handles,
+                  Recording.from_trajectory(result.trajectory),
                   scenario.name, result.status)
 
 

@@ -1,4 +1,5 @@
-"""BatchRunner: members flown together equal the same scenarios flown alone, bit for bit."""
+"""The batch plant: members flown together equal the same scenarios flown alone, bit for bit,
+for every scenario shipped, and a member that diverges stops alone."""
 
 from __future__ import annotations
 
@@ -6,51 +7,74 @@ import numpy as np
 import pytest
 
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.batch import BatchRunner, group_key
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.batch import fly_batch, fly_group, group_key, member_key
+from quad_vtol.sim.flight import Flight
 from quad_vtol.studies.sweep import WALL_CLOCK_METRICS
 
 from ..conftest import SCENARIOS
 
+SHIPPED = sorted(p.name for p in SCENARIOS.glob("*.toml"))
+
 CASES = {
     # scenario, shared overrides, per-member overrides (one member each)
-    "case 1 (attitude reference, z loop, estimator switched on mid-flight)": (
+    **{f"{name}: vehicle and gain variants": (
+        name, ["sim.duration=0.6"],
+        [["vehicle.mass=1.4"], ["vehicle.mass=1.6", "controller.ks=[2.0,2.0,1.0]"],
+         ["vehicle.inertia=[0.03,0.03,0.05]", "sim.seed=3"]]) for name in SHIPPED},
+    "case 1 with the estimator switched on mid-flight": (
         "case1_attitude.toml", ["sim.duration=0.6", "controller.estimator_start=0.3"],
-        [["vehicle.mass=1.4"], ["vehicle.mass=1.6", "controller.ks=[2.0,2.0,1.0]"]]),
-    "the paper-model switches (per-member torques, member-by-member stepping)": (
-        "case2_vtol.toml", ["sim.duration=0.6"],
-        [["sim.rotational_drag_frame='euler'"], ["sim.gyroscopic=false"], []]),
+        [["vehicle.mass=1.4"], ["vehicle.mass=1.6", "controller.adaptation_gain=100.0"]]),
+    "the paper-model switches (Euler-rate drag, no gyroscopic torque)": (
+        "case2_vtol.toml", ["sim.duration=0.6", "sim.rotational_drag_frame='euler'",
+                            "sim.gyroscopic=false"],
+        [["vehicle.mass=1.4"], ["vehicle.inertia=[0.03,0.03,0.05]"]]),
     "two physics steps per control period": (
         "case2_vtol_realistic.toml", ["sim.duration=0.6", "controller.rate=500.0"],
         [["vehicle.mass=1.3"], ["vehicle.mass=1.7"]]),
-    "members that diverge: a MuJoCo warning (and reset), a flip": (
+    "members that diverge and drop out: a MuJoCo warning (and reset), a flip": (
         "case2_vtol_realistic.toml", ["sim.duration=0.6"],
-        [["disturbance.wind.kind='constant'", "disturbance.wind.force=[1e12,0.0,0.0]"],
+        [["disturbance.wind.gust_times=[0.1,12.0,24.0]", "disturbance.wind.force=[1e12,0.0,0.0]"],
          ["disturbance.torque.scale=[60.0,60.0,0.0]"], ["vehicle.mass=1.6"]]),
 }
+
+
+def assert_same_run(member, alone):
+    assert (member.status, member.reason) == (alone.status, alone.reason)
+    n = alone.trajectory.n
+    assert member.trajectory.n == n > 0
+    np.testing.assert_array_equal(member.trajectory.table[:n], alone.trajectory.table[:n])
+    assert ({k: v for k, v in member.metrics.items() if k not in WALL_CLOCK_METRICS}
+            == {k: v for k, v in alone.metrics.items() if k not in WALL_CLOCK_METRICS})
 
 
 @pytest.mark.parametrize("name", CASES)
 def test_members_equal_single_runs(name):
     base, shared, members = CASES[name]
     scenarios = [load_scenario(SCENARIOS / base, shared + own) for own in members]
+    flights = [Flight.mujoco(s) for s in scenarios]
     assert len({group_key(s) for s in scenarios}) == 1
+    assert len({member_key(f) for f in flights}) == 1         # one batch, not split
+    alone = [f.run() for f in flights]
     if "diverge" in name:
-        statuses = [MujocoRunner(s).run().reason for s in scenarios]
-        assert "MuJoCo warning" in statuses[0] and "tilt" in statuses[1] and not statuses[2]
-    results = BatchRunner(scenarios).run()
-    for scenario, member in zip(scenarios, results, strict=True):
-        alone = MujocoRunner(scenario).run()
-        assert (member.status, member.reason) == (alone.status, alone.reason)
-        n = alone.trajectory.n
-        assert member.trajectory.n == n > 0
-        np.testing.assert_array_equal(member.trajectory.table[:n], alone.trajectory.table[:n])
-        assert ({k: v for k, v in member.metrics.items() if k not in WALL_CLOCK_METRICS}
-                == {k: v for k, v in alone.metrics.items() if k not in WALL_CLOCK_METRICS})
+        reasons = [r.reason for r in alone]
+        assert "MuJoCo warning" in reasons[0] and "tilt" in reasons[1] and not reasons[2]
+        assert alone[0].trajectory.n < alone[1].trajectory.n < alone[2].trajectory.n
+    for member, single in zip(fly_batch(scenarios), alone, strict=True):
+        assert_same_run(member, single)
 
 
-def test_incompatible_members_are_refused():
+def test_a_batch_of_mixed_scenarios_is_split_into_compatible_groups():
+    """fly_batch keeps the order and flies incompatible members in their own batches."""
+    scenarios = [load_scenario(SCENARIOS / "case2_vtol.toml", ["sim.duration=0.2"]),
+                 load_scenario(SCENARIOS / "case2_vtol.toml",
+                               ["sim.duration=0.2", "controller.switching='sat'"]),
+                 load_scenario(SCENARIOS / "case1_attitude.toml", ["sim.duration=0.2"])]
+    for member, scenario in zip(fly_batch(scenarios), scenarios, strict=True):
+        assert_same_run(member, Flight.mujoco(scenario).run())
+
+
+def test_incompatible_members_are_refused_as_one_batch():
     a = load_scenario(SCENARIOS / "case2_vtol.toml")
     b = load_scenario(SCENARIOS / "case2_vtol.toml", ["controller.switching='sat'"])
-    with pytest.raises(ValueError, match="group_key"):
-        BatchRunner([a, b])
+    with pytest.raises(ValueError, match="member_key"):
+        fly_group([Flight.mujoco(a), Flight.mujoco(b)])

@@ -9,8 +9,7 @@ import pytest
 
 from quad_vtol.cli.main import main
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.analytic import AnalyticRunner
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.flight import Flight
 from quad_vtol.studies.compare import deviations, paper_matched
 from quad_vtol.studies.reproduce import eq31_study
 from quad_vtol.viz.plots import FIGURES
@@ -20,7 +19,7 @@ from ..conftest import SCENARIOS
 
 def _pair(name: str, overrides: list[str]):
     sc = load_scenario(SCENARIOS / name, overrides)
-    return AnalyticRunner(sc).run().trajectory, MujocoRunner(sc).run().trajectory
+    return Flight.analytic(sc).run().trajectory, Flight.mujoco(sc).run().trajectory
 
 
 def test_analytic_model_holds_still_in_exact_hover():
@@ -29,9 +28,10 @@ def test_analytic_model_holds_still_in_exact_hover():
         "reference.kind=hover", "reference.position=[0,0,0]", "initial.position=[0,0,1]",
         "initial.attitude=[0,0,0]", "disturbance.torque.kind=none",
         "disturbance.wind.kind=none", "sim.duration=1"])
-    traj = AnalyticRunner(sc).run().trajectory
-    np.testing.assert_allclose(traj.state[:traj.n, 1:4] - traj.state[0, 1:4], 0.0, atol=1e-12)
-    np.testing.assert_allclose(traj.control[:traj.n, 0], 1.5 * 9.81, rtol=1e-12)
+    traj = Flight.analytic(sc).run().trajectory
+    position = traj.columns("state", "x", "y", "z")
+    np.testing.assert_allclose(position - position[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(traj.column("control", "thrust"), 1.5 * 9.81, rtol=1e-12)
 
 
 def test_analytic_free_fall_matches_the_closed_form():
@@ -39,15 +39,15 @@ def test_analytic_free_fall_matches_the_closed_form():
     sc = load_scenario(SCENARIOS / "case2_vtol.toml", ["disturbance.torque.kind=none",
                                                         "disturbance.wind.kind=none",
                                                         "initial.attitude=[0,0,0]"])
-    runner = AnalyticRunner(sc)
-    z0 = runner.x[2]
-    for _ in range(500):  # 0.5 s
-        runner.hold_and_step(np.zeros(4))
-    t = runner.time
+    plant = Flight.analytic(sc).plant
+    z0 = plant.x[2]
+    for k in range(500):  # 0.5 s
+        plant.hold_and_step(k, (0.0, 0.0, 0.0, 0.0))
+    t = plant.period_time(500)
     k_over_m = 0.01 / 1.5
     # exact solution with linear drag: z = z0 - g/c t + g/c^2 (1 - e^{-c t}), c = K/m
     exact = z0 - 9.81 / k_over_m * t + 9.81 / k_over_m**2 * (1 - np.exp(-k_over_m * t))
-    assert runner.x[2] == pytest.approx(exact, abs=1e-9)
+    assert plant.x[2] == pytest.approx(exact, abs=1e-9)
 
 
 def test_mujoco_and_analytic_agree_on_an_ideal_case2_run():
@@ -69,7 +69,7 @@ def test_the_comparison_is_not_of_a_model_with_itself():
     matched = paper_matched(load_scenario(SCENARIOS / "case2_vtol_realistic.toml",
                                           ["sim.duration=2"]))
     assert matched.vehicle.motor_time_constant == 0.0 and not matched.sim.contacts
-    matched_dev = deviations(analytic, MujocoRunner(matched).run().trajectory)
+    matched_dev = deviations(analytic, Flight.mujoco(matched).run().trajectory)
     assert matched_dev["max_position_deviation_m"] < 0.1 * real_dev["max_position_deviation_m"]
 
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from dm_env import test_utils
 
-from quad_vtol.envs import PaperController, load, variant
+from quad_vtol.envs import PaperController, ScenarioController, load, variant
 from quad_vtol.errors import ScenarioError
 from quad_vtol.scenario.params import VehicleParams, load_scenario
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.flight import Flight
 from quad_vtol.vehicle.kinematics import rotation_matrix
 from quad_vtol.vehicle.mixer import allocation_matrix
 from quad_vtol.vehicle.model import build
@@ -131,7 +131,7 @@ def test_observations_validate_and_are_the_state_at_the_start_of_each_period():
         for key, value in obs.items():
             spec[key].validate(value)
         assert obs["time"][0] == pytest.approx(k * plant.period, abs=1e-12)
-        ref = plant.reference(obs["time"][0])
+        ref = env.physics.flight.reference(obs["time"][0])
         np.testing.assert_array_equal(obs["reference_position"], ref.position)
         np.testing.assert_array_equal(obs["reference_velocity"], ref.velocity)
         assert np.linalg.norm(obs["attitude_wxyz"]) == pytest.approx(1.0)
@@ -165,17 +165,33 @@ def test_bad_arguments_raise_scenario_errors():
     ("wrench", ("sim.duration=2", "controller.rate=250")),  # 4 physics steps per action
 ])
 def test_paper_policy_flies_the_runners_trajectory(action, overrides):
-    """Same controller, same plant: positions per control period equal MujocoRunner's. At
-    250 Hz this also checks that the gusts and d(t) are rewritten before every physics step."""
+    """Same controller, same plant: positions per control period equal quad-vtol run's, bit
+    for bit. At 250 Hz this also checks that the gusts and d(t) are rewritten before every
+    physics step."""
     scenario = _scenario(CASE2, *overrides)
-    result = MujocoRunner(scenario).run()
+    result = Flight.mujoco(scenario).run()
     assert result.status == "completed"
     env = load(scenario, action=action)
     positions, last = _fly(env, PaperController(env))
-    expected = result.trajectory.state[:result.trajectory.n, 1:4]
+    expected = result.trajectory.columns("state", "x", "y", "z")
     assert positions.shape == expected.shape
-    assert np.max(np.abs(positions - expected)) <= 1e-6
+    np.testing.assert_array_equal(positions, expected)
     assert last.discount == 1.0
+
+
+def test_a_randomised_nominal_episode_is_the_run_with_the_same_set_values():
+    """A randomised episode with controller.plant_model = "nominal" (the default) flies
+    exactly what ``quad-vtol run --set vehicle.mass=... --set vehicle.inertia=...`` flies: the
+    controller is designed on the nominal vehicle and the mixer too, as in the run."""
+    scenario = _scenario(CASE2, "sim.duration=1.5")
+    assert scenario.controller.plant_model == "nominal"
+    env = load(scenario, seed=4, randomize={"mass": (1.2, 1.8), "inertia": (0.05, 0.1)})
+    positions, _ = _fly(env, ScenarioController(env))
+    drawn = env.physics.flight.scenario.vehicle
+    assert drawn.mass != 1.5
+    run = Flight.mujoco(_scenario(CASE2, "sim.duration=1.5", f"vehicle.mass={drawn.mass!r}",
+                                  f"vehicle.inertia={list(drawn.inertia)!r}")).run()
+    np.testing.assert_array_equal(positions, run.trajectory.columns("state", "x", "y", "z"))
 
 
 def test_paper_policy_climbs_and_hovers_case2():

@@ -18,7 +18,7 @@ from quad_vtol.cli.main import main
 from quad_vtol.log import SUMMARY_TOPIC, RunLogWriter, read_log
 from quad_vtol.log.recover import RECOVERED_REASON
 from quad_vtol.log.writer import partial_path
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.mujoco_plant import MujocoPlant
 from quad_vtol.vehicle.mixer import Mixer
 
 from ..conftest import ROOT, SCENARIOS
@@ -127,15 +127,15 @@ def test_same_scenario_gives_byte_identical_messages(tmp_path):
 
 def _inject_nan_state(monkeypatch):
     """From t = 0.2 s the velocity after each period is nan (as after a numerical blow-up)."""
-    original = MujocoRunner.hold_and_step
+    original = MujocoPlant.hold_and_step
 
-    def hold_and_step(self, forces):
-        applied, dist = original(self, forces)
+    def hold_and_step(self, k, forces):
+        applied, dist = original(self, k, forces)
         if self.data.time >= 0.2:
             self.data.qvel[self.handles.qvel_adr] = np.nan
         return applied, dist
 
-    monkeypatch.setattr(MujocoRunner, "hold_and_step", hold_and_step)
+    monkeypatch.setattr(MujocoPlant, "hold_and_step", hold_and_step)
 
 
 def _nan_commands(monkeypatch):
@@ -153,15 +153,15 @@ def _nan_commands(monkeypatch):
 
 def _huge_push(monkeypatch):
     """From t = 0.2 s a 1e12 N force: MuJoCo's bad-qacc warning resets its data."""
-    original = MujocoRunner.apply_disturbance
+    original = MujocoPlant.write_inputs
 
-    def apply_disturbance(self, t):
+    def write_inputs(self, t):
         dist = original(self, t)
         if t >= 0.2:
             self.data.xfrc_applied[self.handles.body, :3] = 1e12
         return dist
 
-    monkeypatch.setattr(MujocoRunner, "apply_disturbance", apply_disturbance)
+    monkeypatch.setattr(MujocoPlant, "write_inputs", write_inputs)
 
 
 DIVERGENCES = [

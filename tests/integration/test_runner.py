@@ -15,7 +15,7 @@ from quad_vtol.control.controller import PaperController
 from quad_vtol.log import read_log
 from quad_vtol.log.writer import partial_path
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.flight import Flight
 
 from ..conftest import ROOT, SCENARIOS
 
@@ -33,12 +33,12 @@ def test_controller_steps_once_per_control_period(monkeypatch, integrator):
     sc = load_scenario(SCENARIOS / "case2_vtol.toml",
                        [f"sim.integrator={integrator}", "controller.rate=250.0",
                         "sim.timestep=0.001", "sim.duration=0.2"])
-    runner = MujocoRunner(sc)
+    runner = Flight.mujoco(sc)
     result = runner.run()
     assert result.status == "completed"
     assert len(calls) == 50                         # 0.2 s at 250 Hz, 4 physics steps each
     assert calls[:3] == pytest.approx([0.0, 0.004, 0.008])
-    assert runner.data.time == pytest.approx(0.2)
+    assert runner.plant.data.time == pytest.approx(0.2)
     # zero-order hold: the command is constant over each period's four physics steps
     assert result.trajectory.n == 50
 

@@ -237,36 +237,42 @@ def test_kinematics_round_trip():
 
 
 def test_the_laws_take_floats_and_arrays_alike():
-    """One implementation, two operand kinds: the controller stepped on per-axis arrays of
-    several observations equals the controller stepped on each as Python floats (a single
-    run), to rounding (numpy's and libm's transcendentals may differ in the last bit)."""
+    """One implementation, two operand kinds: the controller stacked from n members' gains and
+    models and stepped once on (3, n) arrays equals each member's controller stepped on
+    Python floats (a single run), bit for bit."""
     from quad_vtol.control.controller import Observation, PaperController, ReferenceSample
     from quad_vtol.scenario.params import ControllerParams
 
-    controller = PaperController(ControllerParams(estimator=True, estimator_start=0.0), mass=1.5,
-                                 inertia=np.array([0.075, 0.075, 0.13]),
-                                 translational_drag=np.full(3, 0.01),
-                                 angular_damping=np.array([0.004, 0.004, 0.012]), gravity=9.81)
     rng = np.random.default_rng(3)
     n = 5
+    members = [PaperController.from_params(
+        ControllerParams(estimator=True, estimator_start=0.0, ks=float(rng.uniform(0.5, 3.0))),
+        mass=float(rng.uniform(1.2, 1.8)), inertia=np.array([0.075, 0.075, 0.13]),
+        translational_drag=np.full(3, 0.01), angular_damping=np.array([0.004, 0.004, 0.012]),
+        gravity=9.81) for _ in range(n)]
+    stacked = PaperController.stacked(members)
     fields = {name: rng.normal(scale=0.3, size=(3, n)) for name in
               ("position", "velocity", "euler", "euler_rate")}
     ref = ReferenceSample(position=(0.1, -0.2, 1.0), velocity=(0.0, 0.0, 0.1),
                           acceleration=(0.0, 0.0, 0.0), psi=0.2)
-    stacked = Observation(**{k: tuple(v) for k, v in fields.items()})
-    state = controller.initial_state(stacked, ref)
-    state = state._replace(d_hat=tuple(rng.normal(scale=0.01, size=(3, n))))
-    out, next_state = controller.step(1.0, state, stacked, ref)
-    for i in range(n):
+    obs = Observation(**fields)
+    state = stacked.initial_state(obs, ref)
+    state = state._replace(d_hat=rng.normal(scale=0.01, size=(3, n)))
+    out, next_state = stacked.step(1.0, state, obs, ref)
+    for i, member in enumerate(members):
         single = Observation(**{k: tuple(v[:, i].tolist()) for k, v in fields.items()})
-        s_i = type(state)(filter=tuple((float(y[i]), float(dy[i])) for y, dy in state.filter),
-                          d_hat=tuple(float(d[i]) for d in state.d_hat))
-        out_i, next_i = controller.step(1.0, s_i, single, ref)
+        s_i = type(state)(*(tuple(a[:, i].tolist()) for a in state))
+        out_i, next_i = member.step(1.0, s_i, single, ref)
         assert all(isinstance(v, float) for v in out_i.wrench)
-        for a, b in zip(out, out_i, strict=True):
-            np.testing.assert_allclose([np.broadcast_to(v, n)[i] for v in a], b,
-                                       rtol=1e-12, atol=1e-14)
-        np.testing.assert_allclose([d[i] for d in next_state.d_hat], next_i.d_hat, rtol=1e-12)
+        assert [float(w[i]) for w in out.wrench] == list(out_i.wrench)
+        assert [float(a[i]) for a in out.attitude_d] == list(out_i.attitude_d)
+        assert {k: float(v[i]) for k, v in out.internals.items()} == out_i.internals
+        for a, b in zip(next_state, next_i, strict=True):
+            assert a[:, i].tolist() == list(b)
+    keep = np.array([1, 3])
+    sub = stacked.take(keep)
+    assert sub.gains.ks[:, 1].tolist() == list(members[3].gains.ks)
+    assert sub.model.mass.tolist() == [members[1].model.mass, members[3].model.mass]
 
 
 def test_array_ops_give_the_bits_of_float_ops():

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from quad_vtol.control.stacking import take_members
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.disturbances import make_disturbances, stack_disturbances, take_disturbance
+from quad_vtol.sim.disturbances import batch_key, make_disturbances, stack_disturbances
 
 from ..conftest import SCENARIOS
 
@@ -29,15 +30,14 @@ def test_a_stack_gives_every_member_exactly_its_own_disturbance():
         f"disturbance.wind.scale={s}", f"disturbance.torque.scale=[{s},1.0,{2 * s}]"]).disturbance)
         for s in (0.5, 1.0, 1.7, 3.0)]
     stacked = stack_disturbances(members)
-    assert stacked is not None
-    for t in np.linspace(0.0, 30.0, 301):
+    for t in [*np.linspace(0.0, 30.0, 301), 5.0, 6.0, 12.0, 13.0]:
         force, torque = stacked(t)
         for i, member in enumerate(members):
             f, tau = member(t)
             assert tuple(np.broadcast_to(v, 4)[i] for v in force) == f
             assert tuple(np.broadcast_to(v, 4)[i] for v in torque) == tau
     keep = np.array([1, 3])
-    sub = take_disturbance(stacked, keep)
+    sub = take_members(stacked, keep)
     force, _ = sub(5.5)
     assert [tuple(np.broadcast_to(v, 2)[j] for v in force) for j in range(2)] == \
         [members[i](5.5)[0] for i in keep]
@@ -47,4 +47,18 @@ def test_members_that_differ_in_more_than_numbers_do_not_stack():
     a = make_disturbances(load_scenario(CASE2).disturbance)
     b = make_disturbances(load_scenario(CASE2, ["disturbance.wind.gust_times=[1.0]"]).disturbance)
     c = make_disturbances(load_scenario(CASE2, ["disturbance.torque.kind='none'"]).disturbance)
-    assert stack_disturbances([a, b]) is None and stack_disturbances([a, c]) is None
+    assert batch_key(a) != batch_key(b) and batch_key(a) != batch_key(c)
+    for other in (b, c):
+        with pytest.raises(ValueError, match="batch_key"):
+            stack_disturbances([a, other])
+
+
+def test_members_with_other_gust_times_stack():
+    """Gust times are numbers: members whose gusts blow at other times share a batch."""
+    a = make_disturbances(load_scenario(CASE2).disturbance)
+    b = make_disturbances(load_scenario(
+        CASE2, ["disturbance.wind.gust_times=[1.0, 2.5, 7.0]"]).disturbance)
+    stacked = stack_disturbances([a, b])
+    for t in (1.0, 2.0, 5.5, 7.2, 12.5):
+        force, _ = stacked(t)
+        assert [tuple(v[i] for v in force) for i in (0, 1)] == [a(t)[0], b(t)[0]]

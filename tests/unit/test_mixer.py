@@ -120,14 +120,15 @@ def test_real_rotor_has_first_order_lag_and_limits():
 
 
 def test_batch_rows_equal_single_requests_bit_for_bit():
-    """forces_batch (a stack of runs) gives exactly forces() of each request, saturated
-    ones included, with the thrust shared as one number or given per row."""
+    """forces() on arrays (a batch of runs) gives exactly forces() of each request on
+    floats, saturated ones included, with the thrust shared as one number or given per row."""
     mixer = Mixer(L, C, 0.0, 7.0)
     rng = np.random.default_rng(5)
     n = 200
     torques = [rng.normal(scale=s, size=n) for s in (0.6, 0.6, 0.15)]
     for thrust in (rng.uniform(0.0, 30.0, n), 14.0):
-        f, saturated = mixer.forces_batch((thrust, *torques), n)
+        columns, saturated = mixer.forces((thrust, *torques))
+        f = np.column_stack(columns)
         assert 0 < saturated.sum() < n
         for i in range(n):
             t_i = thrust if np.ndim(thrust) == 0 else float(thrust[i])

@@ -180,7 +180,8 @@ BATCH_SIZE = 64
 
 def member_row_bytes(scenario: Scenario) -> int:
     """Memory a batch member's recorded rows take, bytes."""
-    from quad_vtol.sim.loop import control_periods, row_bytes, steps_per_period
+    from quad_vtol.sim.flight import steps_per_period
+    from quad_vtol.sim.loop import control_periods, row_bytes
 
     period = steps_per_period(scenario) * scenario.sim.timestep
     return row_bytes(control_periods(scenario.sim.duration, period))

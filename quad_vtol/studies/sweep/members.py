@@ -25,12 +25,12 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
     simulated MuJoCo steps) and every metric of ``/run/summary``. Any exception becomes
     status ``error`` with the reason; this function never raises for a member's failure.
     """
+    from quad_vtol.sim.flight import Flight
     from quad_vtol.sim.logged_run import run_with_log
-    from quad_vtol.sim.mujoco_plant import MujocoRunner
 
     row: dict[str, Any] = {"index": task.index, "seed": task.seed, **task.values}
     try:
-        runner = MujocoRunner(load_scenario(base_path, task.overrides))
+        runner = Flight.mujoco(load_scenario(base_path, task.overrides))
         if log_dir is None:
             result = runner.run()
         else:
@@ -39,7 +39,7 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
     except Exception as exc:
         return {**row, "status": "error", "reason": f"{type(exc).__name__}: {exc}",
                 "physics_steps": 0}
-    return result_row(task, result, runner.substeps)
+    return result_row(task, result, runner.plant.substeps)
 
 
 def result_row(task: Task, result: Any, substeps: int) -> dict[str, Any]:
@@ -63,16 +63,17 @@ def run_tasks(base_path: str | Path, log_dir: str | Path | None, tasks: Sequence
 
 
 def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, Any]]:
-    """Fly compatible members together (:class:`quad_vtol.sim.batch.BatchRunner`): the rows
-    :func:`run_task` gives for each, in order. If the batch cannot be formed or fails as a
+    """Fly compatible members together on the batch plant (:func:`quad_vtol.sim.batch.
+    fly_batch`): the rows :func:`run_task` gives for each, in order. If the batch fails as a
     whole, its members are flown one by one."""
-    from quad_vtol.sim.batch import BatchRunner
+    from quad_vtol.sim.batch import fly_batch
+    from quad_vtol.sim.flight import steps_per_period
 
     try:
-        runner = BatchRunner([load_scenario(base_path, task.overrides) for task in tasks])
-        results = runner.run()
+        scenarios = [load_scenario(base_path, task.overrides) for task in tasks]
+        results = fly_batch(scenarios)
     except Exception:
         return [run_task(base_path, task) for task in tasks]
-    return [result_row(task, result, member.substeps)
-            for task, result, member in zip(tasks, results, runner.runners, strict=True)]
+    return [result_row(task, result, steps_per_period(scenario))
+            for task, result, scenario in zip(tasks, results, scenarios, strict=True)]
 

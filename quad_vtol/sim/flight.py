@@ -1,0 +1,146 @@
+"""A flight: a scenario assembled into plant, controller, mixer and reference for the loop.
+
+:meth:`Flight.mujoco` and :meth:`Flight.analytic` build the same controller, mixer,
+reference and disturbances from a scenario onto either plant; :meth:`Flight.run` flies it
+through the one closed loop (:func:`quad_vtol.sim.loop.fly`). ``quad-vtol run``, ``compare``,
+``sweep`` and the dm_env environment all build their flights here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from quad_vtol.control.controller import PaperController
+from quad_vtol.control.protocol import Controller
+from quad_vtol.scenario.params import Scenario, VehicleParams
+from quad_vtol.sim.analytic import AnalyticPlant
+from quad_vtol.sim.disturbances import Combined, make_disturbances
+from quad_vtol.sim.forcing import Forcing
+from quad_vtol.sim.loop import (
+    Progress,
+    RunResult,
+    check_row_memory,
+    control_periods,
+    fly,
+)
+from quad_vtol.sim.mujoco_plant import MujocoPlant, initial_com_position
+from quad_vtol.sim.plant import Plant
+from quad_vtol.sim.references import make_reference
+from quad_vtol.vehicle.mixer import Mixer
+from quad_vtol.vehicle.model import Vehicle, build
+
+
+def known_vehicle(scenario: Scenario, vehicle: Vehicle) -> Vehicle:
+    """The vehicle the controller is designed for (``controller.plant_model``): the simulated
+    one (exact), or the MJCF's nominal values with the scenario's rotor type and limits."""
+    if scenario.controller.plant_model == "exact":
+        return vehicle
+    v = scenario.vehicle
+    nominal = VehicleParams(model=v.model, rotor=v.rotor, thrust_max=v.thrust_max,
+                            motor_time_constant=v.motor_time_constant)
+    if nominal == v:
+        return vehicle  # nothing changed from the MJCF: the same values, no second compile
+    return build(nominal, scenario.sim)[1]
+
+
+def make_controller(scenario: Scenario, vehicle: Vehicle) -> PaperController:
+    """The paper's controller with ``vehicle``'s physical values as its design model."""
+    return PaperController.from_params(
+        scenario.controller, mass=vehicle.mass, inertia=vehicle.inertia,
+        translational_drag=vehicle.translational_drag,
+        angular_damping=vehicle.angular_damping, gravity=vehicle.gravity)
+
+
+def make_mixer(vehicle: Vehicle) -> Mixer:
+    """The eq. 4 mixer of ``vehicle`` (arm, c, rotor limits)."""
+    return Mixer(vehicle.arm, vehicle.yaw_moment_coeff, vehicle.thrust_min, vehicle.thrust_max)
+
+
+def steps_per_period(scenario: Scenario) -> int:
+    """Physics steps per control period (validated to be a whole number)."""
+    return round(1.0 / (scenario.controller.rate * scenario.sim.timestep))
+
+
+def make_forcing(scenario: Scenario, vehicle: Vehicle, disturbance: Combined) -> Forcing:
+    """The disturbances and the paper-model switches of [sim] for the MuJoCo plant."""
+    sim = scenario.sim
+    return Forcing(disturbance,
+                   euler_damping=(tuple(vehicle.angular_damping.tolist())
+                                  if sim.rotational_drag_frame == "euler" else None),
+                   inertia=None if sim.gyroscopic else tuple(vehicle.inertia.tolist()))
+
+
+@dataclass
+class Flight:
+    """One scenario ready to fly.
+
+    Attributes: scenario; vehicle (the simulated one); known (the one the controller is
+    designed for, :func:`known_vehicle`); controller; mixer; reference (t -> ReferenceSample);
+    disturbance; plant; start_position (world CoM at t = 0, m).
+    """
+
+    scenario: Scenario
+    vehicle: Vehicle
+    known: Vehicle
+    controller: Controller
+    mixer: Mixer
+    reference: Any
+    disturbance: Combined
+    plant: Plant
+    start_position: np.ndarray
+
+    @classmethod
+    def mujoco(cls, scenario: Scenario) -> Flight:
+        """The scenario on the MJCF vehicle stepped by MuJoCo."""
+        model, vehicle, handles = build(scenario.vehicle, scenario.sim)
+        attitude = scenario.initial.attitude
+        start = initial_com_position(model, handles, scenario.initial.position, attitude)
+        disturbance = make_disturbances(scenario.disturbance)
+        plant = MujocoPlant(model, vehicle, handles, start, attitude,
+                            make_forcing(scenario, vehicle, disturbance),
+                            steps_per_period(scenario), scenario.sim.tilt_limit)
+        return cls._assemble(scenario, vehicle, disturbance, plant, start)
+
+    @classmethod
+    def analytic(cls, scenario: Scenario) -> Flight:
+        """The scenario on the paper's ideal eq. 1-2 (the MJCF's numbers, no ground: it
+        starts where MuJoCo's vehicle stands)."""
+        model, vehicle, handles = build(scenario.vehicle, scenario.sim)
+        attitude = scenario.initial.attitude
+        start = initial_com_position(model, handles, scenario.initial.position, attitude)
+        disturbance = make_disturbances(scenario.disturbance)
+        plant = AnalyticPlant(vehicle, start, attitude, disturbance,
+                              steps_per_period(scenario), scenario.sim.timestep,
+                              scenario.sim.tilt_limit)
+        return cls._assemble(scenario, vehicle, disturbance, plant, start)
+
+    @classmethod
+    def _assemble(cls, scenario: Scenario, vehicle: Vehicle, disturbance: Combined,
+                  plant: Plant, start: np.ndarray) -> Flight:
+        known = known_vehicle(scenario, vehicle)
+        return cls(scenario=scenario, vehicle=vehicle, known=known,
+                   controller=make_controller(scenario, known), mixer=make_mixer(known),
+                   reference=make_reference(scenario.reference, start),
+                   disturbance=disturbance, plant=plant, start_position=start)
+
+    @property
+    def period(self) -> float:
+        """Control period, s."""
+        return self.plant.period
+
+    def periods(self, duration: float | None = None) -> int:
+        """Control periods in ``duration`` s (default sim.duration); ScenarioError if their
+        rows would not fit in memory."""
+        duration = self.scenario.sim.duration if duration is None else duration
+        n_periods = control_periods(duration, self.period)
+        check_row_memory(n_periods, duration)
+        return n_periods
+
+    def run(self, writer: Any = None, progress: Progress | None = None,
+            duration: float | None = None) -> RunResult:
+        """Fly from the plant's current (initial) state; see :func:`quad_vtol.sim.loop.fly`."""
+        return fly(self.plant, self.controller, self.mixer, self.reference,
+                   self.periods(duration), writer=writer, progress=progress)[0]
