@@ -1,13 +1,21 @@
-"""Output paths checked before any work is done, so a long run never fails at its end.
+"""Output paths checked before any work is done, so a long run never fails at its end, and
+written so that nothing already on disk is lost.
 
 Each check raises :class:`~quad_vtol.errors.ScenarioError` (bad input: exit code 2) with
-one line naming the option, the path and the fix.
+one line naming the option, the path and the fix. One behaviour for every command that writes
+a file: missing parent folders are created (after the checks, by the command), an existing
+output is replaced only if it is a regular file that is not one of the command's inputs, and
+the bytes go to a fresh file created exclusively in the output's folder
+(:func:`create_exclusive`) that is renamed over the output only when finished.
 """
 
 from __future__ import annotations
 
 import os
+import secrets
+import stat
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 from quad_vtol.errors import ScenarioError
@@ -32,19 +40,80 @@ def _nearest_existing(path: Path) -> Path:
     return Path(".")
 
 
-def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
-                      create_parents: bool = False) -> Path:
-    """Check that a file can be written at ``path`` and return it as a Path.
+#: Longest file-name component most file systems take, bytes (NAME_MAX of ext4, xfs, btrfs).
+NAME_MAX_BYTES = 255
 
-    :param option: the CLI option (or key) that named the path, for the message.
-    :param create_parents: the caller creates missing folders itself; then the closest
-        existing ancestor must be a writable folder. Otherwise the folder must exist.
-    :raises ScenarioError: ``path`` is a folder, its folder is missing, is a file or is
-        not writable.
+
+def path_problem(path: str | os.PathLike[str]) -> str | None:
+    """Why ``path`` cannot name a file on this system (a NUL byte, an empty path, a component
+    longer than :data:`NAME_MAX_BYTES`), or None."""
+    text = os.fspath(path)
+    if not text:
+        return "the path is empty"
+    if "\0" in text:
+        return "the path contains a NUL byte"
+    for part in Path(text).parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX_BYTES:
+            return (f"a path component is {size} bytes long, more than the "
+                    f"{NAME_MAX_BYTES} a file name may have")
+    return None
+
+
+def _input_named(p: Path, inputs: Iterable[str | os.PathLike[str]]) -> str | None:
+    """The input that ``p`` is the same file as (same device and inode), or None."""
+    for item in inputs:
+        try:
+            if os.path.samefile(p, item):
+                return os.fspath(item)
+        except (OSError, ValueError):
+            continue
+    return None
+
+
+def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
+                      inputs: Iterable[str | os.PathLike[str]] = (),
+                      create_parents: bool = True) -> Path:
+    """Check that a file can be written at ``path`` without destroying anything; return it.
+
+    Args:
+        path: the output file.
+        option: the CLI option (or key) that named the path, for the message.
+        inputs: the files the command reads; the output may be none of them (compared by
+            device and inode, so links and other spellings of an input count).
+        create_parents: the caller creates missing folders (every command does); then the
+            closest existing ancestor must be a writable folder. Otherwise the folder must
+            exist.
+
+    Returns:
+        ``path`` as a Path.
+
+    Raises:
+        ScenarioError: the path is not a valid file name (NUL byte, a component over 255
+            bytes); it is a folder, a device, a FIFO, a socket or another non-regular file;
+            it is one of ``inputs``; its folder is missing (without ``create_parents``), is
+            a file or is not writable.
     """
+    problem = path_problem(path)
     p = Path(path)
-    if p.is_dir():
-        raise ScenarioError("", option, f"{str(p)!r} is a folder, expected a file path")
+    if problem is not None:
+        raise ScenarioError("", option, f"cannot write {str(p)!r}: {problem}")
+    try:
+        mode = os.stat(p).st_mode  # follows a symlink: what would be written through it
+    except (FileNotFoundError, NotADirectoryError):  # the folder checks below say which
+        mode = None
+    except OSError as exc:
+        raise ScenarioError("", option, f"cannot write {str(p)!r}: {exc.strerror}") from None
+    if mode is not None:
+        if stat.S_ISDIR(mode):
+            raise ScenarioError("", option, f"{str(p)!r} is a folder, expected a file path")
+        if not stat.S_ISREG(mode):
+            raise ScenarioError("", option, f"{str(p)!r} is {_kind(mode)}, not a regular file: "
+                                "it is never replaced; choose a file path")
+        same = _input_named(p, inputs)
+        if same is not None:
+            raise ScenarioError("", option, f"{str(p)!r} is the input file {same!r}: writing it "
+                                "would destroy the input; choose another path")
     folder = p.parent
     if create_parents:
         folder = _nearest_existing(folder)
@@ -56,6 +125,68 @@ def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
                             "file, not a folder")
     _probe_writable(folder, option, p)
     return p
+
+
+def _kind(mode: int) -> str:
+    """What a non-regular file is, in words."""
+    for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def create_exclusive(folder: str | os.PathLike[str], prefix: str,
+                     suffix: str) -> tuple[int, Path]:
+    """Create a new, empty file ``<folder>/<prefix><random><suffix>`` that did not exist.
+
+    ``O_CREAT | O_EXCL | O_NOFOLLOW``: never an existing file, never through a symlink or a
+    hard link left at that name, never shared with another process. The mode is 0666 less the
+    umask (0644 with the usual umask 022), as ``open(path, "w")`` gives.
+
+    Args:
+        folder: where to create it (the output's folder, so that a rename is atomic).
+        prefix, suffix: the name around 8 random hex digits.
+
+    Returns:
+        (an open read-write file descriptor, the path).
+
+    Raises:
+        OSError: the file cannot be created.
+    """
+    flags = (os.O_RDWR | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+             | getattr(os, "O_CLOEXEC", 0))
+    base = Path(folder if str(folder) else ".")
+    for _ in range(100):
+        candidate = base / f"{prefix}{secrets.token_hex(4)}{suffix}"
+        try:
+            return os.open(candidate, flags, 0o666), candidate
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name {prefix}*{suffix} in {str(base)!r}")
+
+
+def rename_no_clobber(source: Path, target: Path) -> Path:
+    """Rename ``source`` to ``target``, or to ``<stem>-1<suffix>``, ``-2`` ... when that
+    exists: never over an existing file. Returns the name used.
+
+    Raises:
+        OSError: no rename was possible.
+    """
+    for k in range(1000):
+        candidate = target if k == 0 else target.with_name(f"{target.stem}-{k}{target.suffix}")
+        try:
+            os.link(source, candidate)  # atomic, fails if the name exists
+        except FileExistsError:
+            continue
+        except OSError:  # no hard links on this file system
+            if os.path.lexists(candidate):
+                continue
+            os.rename(source, candidate)
+            return candidate
+        os.unlink(source)
+        return candidate
+    raise FileExistsError(f"no free name like {str(target)!r}")
 
 
 def check_output_dir(path: str | os.PathLike[str], *, option: str = "--out") -> Path:

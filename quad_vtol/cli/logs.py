@@ -41,13 +41,19 @@ def cmd_recover(args: argparse.Namespace) -> int:
     from quad_vtol.log.recover import recover_log
     from quad_vtol.paths import check_output_file
 
-    check_output_file(args.out)
+    check_output_file(args.out, inputs=[args.log])  # recover_log creates the folders
     result = recover_log(args.log, args.out)
     if result.source_complete:
         state = "was already finished; copied"
     else:
         state = f"was unfinished ({result.stop_reason})"
     added = "; added /run/summary (status interrupted)" if result.summary_added else ""
+    lost = result.messages_lost
+    skipped = (f"; skipped {len(result.damaged)} damaged chunk(s) holding "
+               f"{'an unknown number of' if lost is None else lost} messages"
+               if result.damaged else "")
     print(f"{result.source} {state}: {result.messages} messages up to "
-          f"{result.last_time_ns / 1e9:.3f} s{added} -> {result.out}")
+          f"{result.last_time_ns / 1e9:.3f} s{added}{skipped} -> {result.out}")
+    for chunk in result.damaged:
+        print(f"  lost: {chunk.describe()}")
     return EXIT_OK

@@ -106,11 +106,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.no_log and scenario.log.enabled:
         out = Path(args.out or scenario.log.path
                    or default_log_path(scenario.name, overrides_of(args.overrides, args.duration)))
-        default = args.out is None and not scenario.log.path
-        check_output_file(out, option="--out" if args.out else f"{args.scenario}: log.path",
-                          create_parents=default)  # before simulating
-        if default:
-            out.parent.mkdir(parents=True, exist_ok=True)
+        option = ("--out" if args.out else f"{args.scenario}: log.path" if scenario.log.path
+                  else f"{args.scenario}: name")
+        check_output_file(out, option=option, inputs=run_inputs(args.scenario, scenario))
+        out.parent.mkdir(parents=True, exist_ok=True)  # checked before simulating
     duration = args.duration if args.duration is not None else scenario.sim.duration
     with ProgressBar(duration, "sim s", decimals=1) as bar:
         result = run_scenario(scenario, out, duration=args.duration, progress=bar.to,
@@ -124,6 +123,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             traceback.print_exception(result.error)
         return EXIT_FAILED
     return {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(result.status, EXIT_FAILED)
+
+
+def run_inputs(path: str, scenario: Any) -> list[Path]:
+    """The files a run of ``scenario`` (a :class:`~quad_vtol.scenario.params.Scenario` read
+    from ``path``) reads: its output may be none of them."""
+    from quad_vtol.shipped import models_dir
+
+    model = Path(scenario.vehicle.model)
+    return [Path(path), model, models_dir() / model]
 
 
 def raise_bad(key: str, problem: str) -> None:
@@ -241,7 +249,6 @@ def _report_error(exc: Exception, debug: bool) -> int:
         print(f"quad-vtol: internal error: {type(exc).__name__}: {exc} (--debug shows the "
               "traceback)", file=sys.stderr)
     return EXIT_FAILED
-
 
 
 if __name__ == "__main__":

@@ -1,9 +1,9 @@
 """What a run log holds, finished or not: topics, message counts, duration, status, metrics.
 
-One sequential pass with :class:`mcap.stream_reader.StreamReader` (CRCs checked), so an
+One sequential pass with :class:`~quad_vtol.log.scan.RecordScan` (CRCs checked), so an
 unfinished file (killed run: ``<path>.partial``) or a truncated one is described up to its
-first broken record instead of failing. :class:`RecordStream` is that pass, shared with
-:mod:`quad_vtol.log.recover`.
+first broken record instead of failing; a damaged chunk is skipped and reported.
+:class:`RecordStream` is that pass, shared with :mod:`quad_vtol.log.recover`.
 """
 
 from __future__ import annotations
@@ -15,14 +15,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mcap.records import Channel, Footer, McapRecord, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, McapRecord, Message, Metadata, Schema
 
 from .errors import LogError
 from .identity import run_identity
-from .reader import _open_mcap, _StrictStream
+from .reader import _open_mcap
+from .scan import DamagedChunk, RecordScan
 from .schemas import SUMMARY_TOPIC
-from .writer import partial_path
+from .writer import partial_files, partial_path
 
 
 def require_log_file(path: str | os.PathLike[str]) -> Path:
@@ -34,6 +34,8 @@ def require_log_file(path: str | os.PathLike[str]) -> Path:
     if p.is_dir():
         raise LogError(f"{str(p)!r} is a folder, expected an MCAP run log")
     partial = partial_path(p)
+    if not partial.is_file():
+        partial = next(iter(partial_files(p)[::-1]), partial)  # the newest
     if partial.is_file():
         raise LogError(f"no run log {str(p)!r}, but {str(partial)!r} exists: the run writing "
                        "it did not finish (killed?); inspect or recover that file")
@@ -41,40 +43,48 @@ def require_log_file(path: str | os.PathLike[str]) -> Path:
 
 
 class RecordStream:
-    """The records of an MCAP file in file order, up to the first broken one.
+    """The records of an MCAP file in file order (:class:`~quad_vtol.log.scan.RecordScan`),
+    up to the first broken one.
 
     Iterate once; afterwards ``complete`` (a valid footer was read), ``stop_reason`` (why
     reading stopped early, None when complete), ``bytes_read`` and ``size_bytes`` describe
-    how far it got.
+    how far it got, and ``damaged`` lists the chunks skipped.
 
-    :raises LogError: (when iterated) the file cannot be opened or read, or is not MCAP.
+    Args:
+        path: the MCAP file.
+        skip_damaged_chunks: skip a chunk that cannot be read (bad CRC, ...) and go on with
+            the next record, instead of stopping there.
+
+    Raises:
+        LogError: (when iterated) the file cannot be opened or read, or is not MCAP.
     """
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], *,
+                 skip_damaged_chunks: bool = False) -> None:
         self.path = require_log_file(path)
         self.complete = False
         self.stop_reason: str | None = None
         self.bytes_read = 0
         self.size_bytes = 0
+        self.damaged: list[DamagedChunk] = []
+        self._skip = skip_damaged_chunks
 
     def __iter__(self) -> Iterator[McapRecord]:
         with _open_mcap(self.path) as file:
             self.size_bytes = os.fstat(file.fileno()).st_size
-            reader = StreamReader(_StrictStream(file), validate_crcs=True,
-                                  record_size_limit=self.size_bytes)
+            scan = RecordScan(file, self.size_bytes, self.path,
+                              skip_damaged_chunks=self._skip, require_header=True)
+            self.damaged = scan.damaged
             try:
-                for record in reader.records:
-                    self.bytes_read = file.tell()  # end of the last whole record (or chunk)
-                    if isinstance(record, Footer):
-                        self.complete = True
-                    yield record
+                yield from scan
             except OSError as exc:
                 raise LogError(f"cannot read run log {str(self.path)!r}: {exc}") from exc
+            except LogError:
+                raise
             except Exception as exc:  # broken record: what came before it stands
-                self.complete = False
                 self.stop_reason = f"{type(exc).__name__}: {exc}"
-            if self.complete:
-                self.bytes_read = self.size_bytes
+            finally:
+                self.complete, self.bytes_read = scan.complete, scan.bytes_read
 
 
 @dataclass
@@ -134,7 +144,7 @@ def inspect_log(path: str | os.PathLike[str]) -> LogInfo:
     :raises LogError: the file is missing (pointing at ``<path>.partial`` if that exists),
         cannot be read, or is not MCAP.
     """
-    stream = RecordStream(path)
+    stream = RecordStream(path, skip_damaged_chunks=True)
     schemas: dict[int, Schema] = {}
     channels: dict[int, TopicInfo] = {}
     metadata: dict[str, dict[str, str]] = {}
@@ -171,6 +181,8 @@ def inspect_log(path: str | os.PathLike[str]) -> LogInfo:
             info.problems.append(f"undecodable {SUMMARY_TOPIC}: {exc}")
     if unknown:
         info.problems.append(f"{unknown} messages on channels never declared (skipped)")
+    info.problems.extend(f"{chunk.describe()}: skipped (quad-vtol recover writes a copy "
+                         "without it)" for chunk in stream.damaged)
     partial = partial_path(stream.path)
     if partial.is_file():
         info.partial = partial

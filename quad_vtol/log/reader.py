@@ -1,6 +1,6 @@
 """Read a run log back into numpy arrays.
 
-The file is read sequentially with :class:`mcap.stream_reader.StreamReader`,
+The file is read sequentially with :class:`~quad_vtol.log.scan.RecordScan`,
 so finished and unfinished (killed, truncated) logs go through the same code:
 reading stops at the first broken record, and everything before it is
 returned with ``complete=False``.
@@ -23,14 +23,12 @@ from typing import IO, Any
 
 import numpy as np
 from mcap.records import Channel, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from .encoding import FlatEncoder
 from .errors import LogError
+from .scan import MCAP_MAGIC, RecordScan
 from .schemas import FLAT_SPECS, SUMMARY_TOPIC, TF_FIELDS, TF_TOPIC, TOPICS, FlatMessageSpec
-
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass
@@ -54,19 +52,6 @@ class RunLog:
     metadata: dict[str, dict[str, str]]
     complete: bool
     stop_reason: str | None = None
-
-
-class _StrictStream:
-    """File wrapper whose ``read`` raises on a short read (truncated record)."""
-
-    def __init__(self, file: IO[bytes]) -> None:
-        self._file = file
-
-    def read(self, n: int) -> bytes:
-        data = self._file.read(n)
-        if len(data) != n:
-            raise EOFError(f"file ends inside a record ({len(data)} of {n} bytes)")
-        return data
 
 
 @dataclass
@@ -194,11 +179,8 @@ def read_log(path: str | os.PathLike[str]) -> RunLog:
     stop_reason: str | None = None
     with _open_mcap(path) as file:
         size = os.fstat(file.fileno()).st_size
-        reader = StreamReader(
-            _StrictStream(file), validate_crcs=True, record_size_limit=size
-        )
         try:
-            for record in reader.records:
+            for record in RecordScan(file, size, path):
                 if isinstance(record, Message):
                     d = by_channel.get(record.channel_id)
                     if d is None:
@@ -215,6 +197,8 @@ def read_log(path: str | os.PathLike[str]) -> RunLog:
                     footer = True
         except OSError as exc:
             raise LogError(f"cannot read run log {str(path)!r}: {exc}") from exc
+        except LogError:
+            raise
         except Exception as exc:  # broken record: keep what was read so far
             stop_reason = f"{type(exc).__name__}: {exc}"
             footer = False

@@ -3,29 +3,36 @@
 Every complete record is re-written, in file order, into a new MCAP file with the same
 header, schemas, channels, metadata and attachments (new, dense ids) and the same message
 bytes, times and sequence numbers; a ``/run/summary`` with status ``interrupted`` is added
-when the original has none. The copy is written next to the output and renamed over it only
-when finished, so a failed recovery never leaves a half-written output.
+when the original has none. A damaged chunk is skipped (and listed in a ``recovery``
+metadata record), every intact one kept. The copy is written next to the output and renamed
+over it only when finished, so a failed recovery never leaves a half-written output.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
-import tempfile
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
 from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
+from quad_vtol.paths import create_exclusive
+
 from .encoding import encode_summary
 from .errors import LogError
 from .inspect import RecordStream
+from .scan import DamagedChunk
 from .schemas import STATE_TOPIC, SUMMARY_SCHEMA_NAME, SUMMARY_TOPIC, summary_schema_data
 from .writer import DEFAULT_CHUNK_SIZE
 
 #: The reason of the summary added to a log that had none.
 RECOVERED_REASON = "recovered from an unfinished log"
+#: The metadata record that lists what a recovery skipped (only when it skipped something).
+RECOVERY_METADATA_NAME = "recovery"
 
 
 @dataclass(frozen=True)
@@ -37,6 +44,7 @@ class RecoverResult:
     :ivar stop_reason: why reading the source stopped early (None when complete).
     :ivar summary_added: the source had no ``/run/summary`` and one was added.
     :ivar last_time_ns: the latest log time copied, ns (0 without messages).
+    :ivar damaged: the chunks skipped (bad CRC, undecodable), with what they held.
     """
 
     source: Path
@@ -46,6 +54,13 @@ class RecoverResult:
     stop_reason: str | None
     summary_added: bool
     last_time_ns: int
+    damaged: tuple[DamagedChunk, ...] = ()
+
+    @property
+    def messages_lost(self) -> int | None:
+        """Messages in the skipped chunks (None when a chunk's count is unknown)."""
+        counts = [c.messages for c in self.damaged]
+        return None if None in counts else sum(counts)  # type: ignore[arg-type]
 
 
 class _Copier:
@@ -121,44 +136,93 @@ class _Copier:
         self.writer.add_message(channel, self.last_time_ns, data, self.last_time_ns)
 
 
+def _check_output(out: Path, source: Path) -> None:
+    """``out`` may be neither the source nor an existing non-regular file (a device, a
+    FIFO, a folder): both would be destroyed by the rename."""
+    try:
+        mode = os.stat(out).st_mode
+    except FileNotFoundError:
+        return
+    except (OSError, ValueError) as exc:
+        raise LogError(f"recover: cannot write {str(out)!r}: {exc}") from None
+    if not stat.S_ISREG(mode):
+        raise LogError(f"recover: the output {str(out)!r} exists and is not a regular file; "
+                       "it is never replaced: choose another path")
+    if os.path.samefile(out, source):
+        raise LogError(f"recover: the output {str(out)!r} is the input file; choose "
+                       "another path")
+
+
 def recover_log(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
                 chunk_size: int = DEFAULT_CHUNK_SIZE) -> RecoverResult:
-    """Write a finished copy of run log ``source`` (finished or not) to ``out``.
+    """Write a finished, indexed copy of run log ``source`` (finished or not) to ``out``.
 
-    :param chunk_size: uncompressed chunk size of the copy, bytes (zstd).
-    :raises LogError: ``source`` is missing, unreadable or not MCAP; ``out`` is ``source``;
-        or ``out`` cannot be written.
+    Every intact record is copied; a damaged chunk (bad CRC, undecodable data) whose framing
+    is intact is skipped and reported (:attr:`RecoverResult.damaged`, and a ``recovery``
+    metadata record in the copy), and the records after it are kept. Reading stops at the
+    first record that cannot be framed (a truncated or overwritten tail). Missing folders of
+    ``out`` are created; the copy is written to ``<out>.<random>.partial`` (created
+    exclusively, mode 0666 less the umask, as ``quad-vtol run`` writes) and renamed over
+    ``out`` only when finished.
+
+    Args:
+        source: the MCAP file, usually a killed run's ``RUN.mcap.partial``.
+        out: the file to write.
+        chunk_size: uncompressed chunk size of the copy, bytes (zstd).
+
+    Returns:
+        What was copied, skipped and lost.
+
+    Raises:
+        LogError: ``source`` is missing, unreadable or not MCAP; ``out`` is ``source`` or an
+            existing non-regular file; or ``out`` cannot be written.
     """
     out = Path(out)
-    stream = RecordStream(source)
-    with contextlib.suppress(OSError):
-        if out.exists() and out.samefile(stream.path):
-            raise LogError(f"recover: the output {str(out)!r} is the input file; choose "
-                           "another path")
+    stream = RecordStream(source, skip_damaged_chunks=True)
+    _check_output(out, stream.path)
+    records = iter(stream)
+    first = next(records, None)  # not MCAP: refused before anything is created
     try:
-        tmp = tempfile.NamedTemporaryFile(  # noqa: SIM115 - closed below
-            dir=out.parent if str(out.parent) else ".", prefix=out.name + ".",
-            suffix=".partial", delete=False)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = create_exclusive(out.parent, out.name + ".", ".partial")
     except OSError as exc:
         raise LogError(f"cannot create {str(out)!r}: {exc}") from exc
     try:
-        with tmp:
-            copier = _Copier(Writer(tmp, chunk_size=chunk_size,
+        with os.fdopen(fd, "wb") as file:
+            copier = _Copier(Writer(file, chunk_size=chunk_size,
                                     compression=CompressionType.ZSTD))
-            for record in stream:
+            if first is not None:
+                copier.copy(first)
+            for record in records:
                 copier.copy(record)
             copier.start()
+            if stream.damaged:
+                copier.writer.add_metadata(RECOVERY_METADATA_NAME, _recovery_record(stream))
             if not copier.has_summary:
                 copier.add_summary()
             copier.writer.finish()
-            tmp.flush()
-            os.fsync(tmp.fileno())
-        os.replace(tmp.name, out)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(tmp, out)
     except OSError as exc:
         raise LogError(f"cannot write {str(out)!r}: {exc}") from exc
     finally:
         with contextlib.suppress(OSError):
-            os.unlink(tmp.name)  # gone already after os.replace
+            os.unlink(tmp)  # gone already after os.replace
     return RecoverResult(source=stream.path, out=out, messages=copier.messages,
                          source_complete=stream.complete, stop_reason=stream.stop_reason,
-                         summary_added=not copier.has_summary, last_time_ns=copier.last_time_ns)
+                         summary_added=not copier.has_summary, last_time_ns=copier.last_time_ns,
+                         damaged=tuple(stream.damaged))
+
+
+def _recovery_record(stream: RecordStream) -> dict[str, str]:
+    """The ``recovery`` metadata record: what was lost, as strings (MCAP metadata)."""
+    lost = [c.messages for c in stream.damaged]
+    return {
+        "source": str(stream.path),
+        "damaged_chunks": str(len(stream.damaged)),
+        "messages_lost": "unknown" if None in lost else str(sum(lost)),  # type: ignore[arg-type]
+        "lost": json.dumps([{"byte": c.offset, "messages": c.messages,
+                             "start_s": c.start_ns / 1e9, "end_s": c.end_ns / 1e9,
+                             "reason": c.reason} for c in stream.damaged]),
+    }

@@ -15,16 +15,19 @@ Timestamps: every message has ``log_time = publish_time = t_ns`` where
 ``t_ns = round(sim_time * 1e9)`` (see :func:`sim_time_to_ns`); ``/tf`` carries
 the same value in its ``timestamp``.
 
-Durability: bytes go to ``<path>.partial`` (:func:`partial_path`), which is
-renamed over ``path`` (:func:`os.replace`) only when :meth:`RunLogWriter.finish`
-has written the footer, so an earlier log at ``path`` stays intact until the new
-one is complete. At most every ``flush_interval_s`` of wall time (checked with
+Durability: bytes go to the writer's own file ``<path>.<random>.partial`` in the folder of
+``path``, created exclusively (so two runs with the same output never share a file, and a
+link left at any name is never written through), with ``<path>.partial`` a symbolic link to
+it (:func:`partial_path`); the file is renamed over ``path`` (:func:`os.replace`, atomic)
+only when :meth:`RunLogWriter.finish` has written the footer, so an earlier log at ``path``
+stays intact until the new one is complete, and a finished ``path`` is always one whole run.
+At most every ``flush_interval_s`` of wall time (checked with
 :func:`time.monotonic` every :data:`FLUSH_CHECK_EVERY` messages) the chunk in
 progress is closed and handed to the OS, and a chunk is written as soon as it holds
 :data:`DEFAULT_CHUNK_SIZE` (about 0.2 s of simulated time at 1 kHz; one block of
 :meth:`~RunLogWriter.write_periods` from a run is larger), so a SIGKILL loses at most the
-messages not yet handed over plus one chunk; the ``.partial`` file is left behind for
-``quad-vtol recover``.
+messages not yet handed over plus one chunk; the ``.partial`` file (and the link to it) is
+left behind for ``quad-vtol recover``.
 """
 
 from __future__ import annotations
@@ -39,6 +42,8 @@ from types import TracebackType
 from typing import IO, Any, Literal
 
 import numpy as np
+
+from quad_vtol.paths import create_exclusive
 
 from .container import McapContainer, message_record
 from .encoding import FlatEncoder, PeriodRecords, encode_frame_transform, encode_summary
@@ -83,28 +88,84 @@ PARTIAL_SUFFIX = ".partial"
 
 
 def partial_path(path: str | os.PathLike[str]) -> Path:
-    """Where the log for ``path`` is written until finished: ``<path>.partial``."""
+    """The stable name of the log for ``path`` while it is written: ``<path>.partial``, a
+    symbolic link to the writer's own file ``<path>.<random>.partial``
+    (:func:`partial_name_of`). Read, inspect or recover either name."""
     p = Path(path)
     return p.with_name(p.name + PARTIAL_SUFFIX)
 
 
-def _open_output(path: Path) -> IO[bytes]:
-    """Open ``<path>.partial`` for writing. The one place that decides where bytes go.
+def partial_files(path: str | os.PathLike[str]) -> list[Path]:
+    """The unfinished logs for ``path`` in its folder (``<path>.<random>.partial``: writers
+    running now, or killed), oldest first."""
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    found = [f for f in folder.glob(glob_escape(p.name) + ".*" + PARTIAL_SUFFIX)
+             if not f.is_symlink() and f.is_file()]
+    return sorted(found, key=lambda f: f.stat().st_mtime)
 
+
+def glob_escape(name: str) -> str:
+    """``name`` with glob's special characters made literal."""
+    return "".join(f"[{c}]" if c in "*?[" else c for c in name)
+
+
+def _open_output(path: Path) -> tuple[IO[bytes], Path]:
+    """Create this writer's own partial file and point ``<path>.partial`` at it. The one
+    place that decides where bytes go.
+
+    The file, ``<path>.<random>.partial`` in the folder of ``path``, is created exclusively
+    (:func:`quad_vtol.paths.create_exclusive`: never an existing file, never through a link
+    left at that name, never shared with another writer; mode 0666 less the umask).
     :meth:`RunLogWriter.finish` renames it over ``path`` (:func:`_commit_output`).
     """
     try:
-        return open(partial_path(path), "wb")  # closed by RunLogWriter.finish
+        fd, own = create_exclusive(path.parent, path.name + ".", PARTIAL_SUFFIX)
     except OSError as exc:
         raise LogError(f"cannot create run log {str(path)!r}: {exc}") from exc
+    _point_partial(path, own)
+    return os.fdopen(fd, "wb"), own  # closed by RunLogWriter.finish
 
 
-def _commit_output(file: IO[bytes], path: Path) -> None:
-    """Make the finished ``<path>.partial`` durable (fsync) and rename it over ``path``."""
+def _point_partial(path: Path, own: Path) -> None:
+    """Make ``<path>.partial`` a symbolic link to ``own`` (best effort), so the unfinished log
+    has a name that does not change: created beside it and renamed over it, so an earlier
+    link there is replaced, never written through; a regular file there is left alone."""
+    pointer = partial_path(path)
+    try:
+        if os.path.lexists(pointer) and not os.path.islink(pointer):
+            return  # not ours to replace (e.g. an older run's regular .partial)
+        link = own.with_name(own.name + ".link")
+        os.symlink(own.name, link)
+        os.replace(link, pointer)
+    except OSError:  # no symlinks on this file system: the random name still works
+        with contextlib.suppress(OSError):
+            os.unlink(own.with_name(own.name + ".link"))
+
+
+def _unpoint_partial(path: Path, own: Path) -> None:
+    """Remove ``<path>.partial`` if it still points at ``own`` (another writer may have
+    pointed it at its own file since)."""
+    pointer = partial_path(path)
+    with contextlib.suppress(OSError):
+        if os.readlink(pointer) == own.name:
+            os.unlink(pointer)
+
+
+def _commit_output(file: IO[bytes], own: Path, path: Path) -> None:
+    """Make the finished file ``own`` durable (fsync), rename it over ``path`` (atomic: a
+    reader of ``path`` sees the old log or the new one, never a mix) and drop the link."""
     file.flush()
     os.fsync(file.fileno())
     file.close()
-    os.replace(partial_path(path), path)
+    os.replace(own, path)
+    _unpoint_partial(path, own)
+    with contextlib.suppress(OSError):  # the rename itself durable
+        folder = os.open(path.parent if str(path.parent) else ".", os.O_RDONLY)
+        try:
+            os.fsync(folder)
+        finally:
+            os.close(folder)
 
 
 def _check_metadata(metadata: Mapping[str, str]) -> dict[str, str]:
@@ -130,8 +191,9 @@ class RunLogWriter:
     Use as a context manager; leaving the block without :meth:`finish` writes a
     summary with status ``interrupted`` (KeyboardInterrupt) or ``error``.
 
-    :param path: Output file. Written as ``<path>.partial`` and renamed over
-        ``path`` by :meth:`finish`; an existing file at ``path`` is untouched until then.
+    :param path: Output file. Written as ``<path>.<random>.partial`` (:attr:`partial`,
+        linked from ``<path>.partial``) and renamed over ``path`` by :meth:`finish`; an
+        existing file at ``path`` is untouched until then.
     :param metadata: Scenario description (``toml``, ``quad_vtol_version``,
         ``mujoco_version``, ...), stored as the ``scenario`` metadata record.
     :param flush_interval_s: Maximum wall time between flushes of the file [s].
@@ -160,7 +222,7 @@ class RunLogWriter:
         self._last_t_ns = 0
         self._count = 0
         self._next_check = FLUSH_CHECK_EVERY
-        self._file = _open_output(self.path)
+        self._file, self.partial = _open_output(self.path)
         self._pending: list[bytes] = []
         self._pending_size = 0
         self._pending_index: dict[int, tuple[list, list]] = {}
@@ -215,7 +277,8 @@ class RunLogWriter:
         with contextlib.suppress(OSError):
             self._file.close()
         with contextlib.suppress(OSError):
-            partial_path(self.path).unlink()
+            self.partial.unlink()
+        _unpoint_partial(self.path, self.partial)
 
     def _error(self, action: str, exc: BaseException) -> LogError:
         return LogError(f"cannot {action} run log {str(self.path)!r}: {exc}")
@@ -363,7 +426,7 @@ class RunLogWriter:
             self._pending_size += len(self._pending[-1])
             self._close_chunk()
             self._mcap.finish()
-            _commit_output(self._file, self.path)
+            _commit_output(self._file, self.partial, self.path)
         except OSError as exc:
             raise self._error("finish", exc) from exc
         finally:

@@ -1,0 +1,299 @@
+"""Nothing on disk is lost: outputs that are inputs, devices, FIFOs, races on one --out, links
+left at the partial name, damaged chunks, impossible records, missing folders (issue 15).
+
+Each test is the reproduction of a case found on main 5132017; each fails on that code.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from quad_vtol.cli.main import main
+from quad_vtol.log import RunLogWriter, read_log
+from quad_vtol.log.recover import recover_log
+from quad_vtol.log.writer import partial_files, partial_path
+
+from ..conftest import ROOT, SCENARIOS
+
+CASE2 = str(SCENARIOS / "case2_vtol.toml")
+FAST = ["--duration", "0.3"]
+#: Mode bits of a new file with the process's umask, as ``open(path, "w")`` gives.
+UMASK = os.umask(0o022)
+os.umask(UMASK)
+FILE_MODE = 0o666 & ~UMASK
+
+
+def synthetic_log(path: Path, n: int, *, chunk_size: int = 4096, t0_ns: int = 0,
+                  finish: bool = True) -> RunLogWriter:
+    """A log of ``n`` /quad/state messages (1 ms apart from ``t0_ns``) in small chunks."""
+    writer = RunLogWriter(path, {"toml": "name = 'synthetic'\n"}, chunk_size=chunk_size)
+    for k in range(n):
+        writer.write_state(t0_ns + k * 1_000_000, [k * 1e-3] + [float(k)] * 12)
+    if finish:
+        writer.finish({"status": "completed"})
+    return writer
+
+
+def one_line_error(capsys, *needles: str) -> str:
+    """The command's stderr: one line holding every needle, no traceback."""
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, (needle, err)
+    return err
+
+
+def fake_device(folder: Path) -> Path:
+    """A character device (as /dev/null: 1, 3) where one can be made (root), else a FIFO."""
+    path = folder / "fake"
+    try:
+        os.mknod(path, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    except (PermissionError, AttributeError):
+        os.mkfifo(path)
+    return path
+
+
+# ----------------------------------------------------------------- output = input
+def test_run_refuses_to_write_its_own_scenario(tmp_path, capsys):
+    scenario = tmp_path / "v.toml"
+    scenario.write_bytes(Path(CASE2).read_bytes())
+    before = scenario.read_bytes()
+    assert main(["run", str(scenario), "--out", str(scenario), *FAST]) == 2
+    one_line_error(capsys, "--out", str(scenario), "input")
+    assert scenario.read_bytes() == before
+    hard = tmp_path / "hard.mcap"  # another name of the same file
+    os.link(scenario, hard)
+    assert main(["run", str(scenario), "--out", str(hard), *FAST]) == 2
+    one_line_error(capsys, "--out", "input")
+    assert scenario.read_bytes() == before
+
+
+@pytest.mark.parametrize("kind", ["mcap", "toml"])
+def test_render_refuses_to_write_its_input(tmp_path, capsys, kind):
+    source = tmp_path / f"good.{kind}"
+    if kind == "mcap":
+        synthetic_log(source, 10)
+    else:
+        source.write_bytes(Path(CASE2).read_bytes())
+    before = source.read_bytes()
+    assert main(["render", str(source), "--out", str(source), "--duration", "0.1"]) == 2
+    one_line_error(capsys, "--out", str(source), "input")
+    assert source.read_bytes() == before
+
+
+def test_recover_refuses_to_write_its_input(tmp_path, capsys):
+    log = tmp_path / "run.mcap"
+    synthetic_log(log, 10)
+    before = log.read_bytes()
+    link = tmp_path / "link.mcap"
+    link.symlink_to(log)
+    assert main(["recover", str(log), "--out", str(link)]) == 2
+    one_line_error(capsys, "--out", "input")
+    assert log.read_bytes() == before and link.is_symlink()
+
+
+# ----------------------------------------------------------------- devices, FIFOs, folders
+@pytest.mark.parametrize("command", ["run", "recover", "render"])
+@pytest.mark.parametrize("kind", ["device", "fifo", "folder"])
+def test_a_non_regular_output_is_never_replaced(tmp_path, capsys, command, kind):
+    if kind == "device":
+        out = fake_device(tmp_path)
+    elif kind == "fifo":
+        out = tmp_path / "fifo"
+        os.mkfifo(out)
+    else:
+        out = tmp_path / "folder"
+        out.mkdir()
+    before = os.lstat(out)
+    log = tmp_path / "in.mcap"
+    synthetic_log(log, 10)
+    argv = {"run": ["run", CASE2, "--out", str(out), *FAST],
+            "recover": ["recover", str(log), "--out", str(out)],
+            "render": ["render", CASE2, "--out", str(out), "--duration", "0.1"]}[command]
+    assert main(argv) == 2
+    one_line_error(capsys, "--out", str(out))
+    after = os.lstat(out)
+    assert (after.st_mode, after.st_ino, after.st_rdev) == (
+        before.st_mode, before.st_ino, before.st_rdev)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, log.name])
+
+
+def test_recover_in_the_library_never_replaces_a_device(tmp_path):
+    from quad_vtol.log import LogError
+
+    log = tmp_path / "in.mcap"
+    synthetic_log(log, 10)
+    device = fake_device(tmp_path)
+    with pytest.raises(LogError, match="not a regular file"):
+        recover_log(log, device)
+    assert not stat.S_ISREG(os.lstat(device).st_mode)
+
+
+# ----------------------------------------------------------------- one --out, two runs
+def test_two_writers_of_one_path_never_share_a_file(tmp_path):
+    out = tmp_path / "c.mcap"
+    first = synthetic_log(out, 300, finish=False)
+    second = synthetic_log(out, 50, t0_ns=10**9, finish=False)  # starts while first runs
+    assert first.partial != second.partial
+    second.finish({"status": "completed", "reason": "second"})
+    assert read_log(out).summary["reason"] == "second"
+    first.finish({"status": "completed", "reason": "first"})  # old code: No such file
+    log = read_log(out)
+    assert log.complete and log.summary["reason"] == "first"
+    assert len(log.topics["/quad/state"]["t"]) == 300  # all its own rows, none of second's
+    assert log.topics["/quad/state"]["log_time_ns"][0] == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.mcap"]
+
+
+def test_two_runs_with_one_out_each_report_their_own_log(tmp_path):
+    out = tmp_path / "c.mcap"
+    slow = subprocess.Popen([sys.executable, "-m", "quad_vtol.cli.main", "run", CASE2,
+                             "--out", str(out), "--duration", "20"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not partial_files(out):
+        time.sleep(0.02)
+    assert partial_files(out), "the first run never started its log"
+    assert main(["run", CASE2, "--out", str(out), "--duration", "0.5"]) == 0
+    assert slow.poll() is None, "the first run ended before the second: no overlap"
+    assert len(read_log(out).topics["/quad/state"]["t"]) == 500  # the second run's log
+    stdout, stderr = slow.communicate(timeout=120)
+    assert slow.returncode == 0, stderr
+    assert f"log: {out}" in stdout
+    log = read_log(out)
+    assert log.complete and len(log.topics["/quad/state"]["t"]) == 20_000  # the first's
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.mcap"]
+
+
+def test_finished_log_has_the_mode_of_a_new_file(tmp_path):
+    out = tmp_path / "run.mcap"
+    synthetic_log(out, 5)
+    assert stat.S_IMODE(out.stat().st_mode) == FILE_MODE
+    fixed = tmp_path / "fixed.mcap"
+    recover_log(out, fixed)
+    assert stat.S_IMODE(fixed.stat().st_mode) == FILE_MODE  # old code: 0600
+
+
+# ----------------------------------------------------------------- links at the partial name
+@pytest.mark.parametrize("link", ["symlink", "hardlink"])
+def test_a_link_left_at_the_partial_name_is_never_written_through(tmp_path, link):
+    victim = tmp_path / "p.txt"
+    victim.write_text("precious\n")
+    out = tmp_path / "x.mcap"
+    pointer = partial_path(out)
+    if link == "symlink":
+        pointer.symlink_to(victim)
+    else:
+        os.link(victim, pointer)
+    synthetic_log(out, 20)
+    assert victim.read_text() == "precious\n"
+    assert read_log(out).complete
+    if link == "hardlink":  # a regular file there is not ours to remove
+        assert pointer.read_text() == "precious\n"
+
+
+def test_a_killed_writer_leaves_a_readable_partial_behind_its_stable_name(tmp_path, capsys):
+    out = tmp_path / "run.mcap"
+    writer = synthetic_log(out, 200, finish=False)
+    writer.flush()  # then, say, SIGKILL
+    assert partial_path(out).resolve() == writer.partial.resolve()
+    assert len(read_log(partial_path(out)).topics["/quad/state"]["t"]) == 200
+    fixed = tmp_path / "fixed.mcap"
+    assert main(["recover", str(partial_path(out)), "--out", str(fixed)]) == 0
+    assert read_log(fixed).complete
+    writer.finish({"status": "completed"})
+    assert not os.path.lexists(partial_path(out))
+
+
+# ----------------------------------------------------------------- damaged chunks
+def chunk_offsets(path: Path) -> list[tuple[int, int, int]]:
+    """(offset, start_ns, end_ns) of every chunk, from the summary (mcap's own reader)."""
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    return [(c.chunk_start_offset, c.message_start_time, c.message_end_time)
+            for c in summary.chunk_indexes]
+
+
+def test_recover_skips_a_damaged_chunk_and_keeps_every_intact_one(tmp_path, capsys):
+    log = tmp_path / "run.mcap"
+    synthetic_log(log, 10_000)
+    chunks = chunk_offsets(log)
+    assert len(chunks) > 20
+    offset, start_ns, end_ns = chunks[8]
+    data = bytearray(log.read_bytes())
+    data[offset + 1 + 8 + 8 + 8 + 8] ^= 0xFF  # the chunk's uncompressed CRC
+    log.write_bytes(bytes(data))
+    lost = sum(1 for t in range(10_000) if start_ns <= t * 1_000_000 <= end_ns)
+
+    fixed = tmp_path / "fixed.mcap"
+    assert main(["recover", str(log), "--out", str(fixed)]) == 0
+    out = capsys.readouterr().out
+    assert f"{10_001 - lost} messages" in out and f"holding {lost} messages" in out
+    assert f"{start_ns / 1e9:.3f} .. {end_ns / 1e9:.3f} s" in out
+    recovered = read_log(fixed)
+    assert recovered.complete and recovered.summary["status"] == "completed"
+    times = recovered.topics["/quad/state"]["log_time_ns"]
+    assert len(times) == 10_000 - lost and times[-1] == 9_999_000_000
+    assert recovered.metadata["recovery"]["messages_lost"] == str(lost)
+    with open(fixed, "rb") as f:  # a valid, indexed MCAP file
+        reader = make_reader(f)
+        assert reader.get_summary().statistics.message_count == 10_001 - lost
+        assert sum(1 for _ in reader.iter_messages()) == 10_001 - lost
+    assert main(["inspect", str(fixed)]) == 0
+    assert "finished MCAP file" in capsys.readouterr().out
+
+    assert main(["inspect", str(log)]) == 0  # the damaged file itself: read past the chunk
+    report = capsys.readouterr().out
+    assert "damaged chunk" in report and f"{lost} messages" in report
+
+
+# ----------------------------------------------------------------- impossible records
+def test_inspect_of_zeros_behind_the_magic_stops_at_once(tmp_path, capsys):
+    zeros = tmp_path / "zeros.mcap"
+    with open(zeros, "wb") as f:
+        f.write(b"\x89MCAP0\r\n")
+        f.truncate(100 * 2**20)  # 100 MB, sparse
+    assert main(["inspect", str(zeros)]) == 2  # old code: 35 s, then exit 0
+    one_line_error(capsys, str(zeros), "not an MCAP log", "opcode 0x00")
+    assert main(["recover", str(zeros), "--out", str(tmp_path / "fixed.mcap")]) == 2
+    one_line_error(capsys, "not an MCAP log")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["zeros.mcap"]
+
+
+def test_a_zero_filled_tail_ends_the_scan_at_its_first_byte(tmp_path, capsys):
+    log = tmp_path / "run.mcap"
+    writer = synthetic_log(log, 500, finish=False)
+    writer.flush()
+    size = writer.partial.stat().st_size
+    with open(writer.partial, "r+b") as f:
+        f.truncate(size + 50 * 2**20)  # as after a crash on some file systems
+    assert main(["inspect", str(writer.partial)]) == 0
+    report = capsys.readouterr().out
+    assert "UNFINISHED" in report and f"end at byte {size}" in report
+    assert "opcode 0x00" in report and "500 messages" in report
+
+
+# ----------------------------------------------------------------- missing folders
+def test_every_command_creates_the_missing_folders_of_its_output(tmp_path, capsys):
+    log = tmp_path / "in.mcap"
+    synthetic_log(log, 10)
+    out = tmp_path / "a" / "b"
+    assert main(["run", CASE2, "--out", str(out / "run.mcap"), *FAST]) == 0
+    assert read_log(out / "run.mcap").complete
+    assert main(["recover", str(log), "--out", str(out / "c" / "fixed.mcap")]) == 0
+    assert read_log(out / "c" / "fixed.mcap").complete
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for argv in (["run", CASE2, "--out", str(blocker / "run.mcap"), *FAST],
+                 ["recover", str(log), "--out", str(blocker / "fixed.mcap")]):
+        capsys.readouterr()
+        assert main(argv) == 2
+        one_line_error(capsys, "--out", "is a file, not a folder")
