@@ -102,6 +102,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.duration is not None and not 0 < args.duration < math.inf:
         raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
     scenario = load_scenario(args.scenario, args.overrides)
+    if args.duration is not None:
+        from quad_vtol.scenario.params import check_physics_steps
+
+        check_physics_steps(scenario, args.duration, "", "--duration")
     out = None
     if not args.no_log and scenario.log.enabled:
         out = Path(args.out or scenario.log.path
@@ -117,7 +121,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:
-        print(f"log: {out}")
+        from quad_vtol.log import LogError
+
+        # the machine failed writing it (disk full): the reason above says what it holds
+        print(f"log: {out}" + (" (incomplete)" if isinstance(result.error, LogError) else ""))
     if result.error is not None:
         if args.debug:
             traceback.print_exception(result.error)

@@ -14,6 +14,8 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import os
+import stat
 import tomllib
 import types
 import typing
@@ -25,6 +27,24 @@ from quad_vtol.errors import ScenarioError
 
 Vec3 = tuple[float, float, float]
 Check = typing.Callable[[Any], str | None]
+
+
+# ----------------------------------------------------------------------------- limits
+#: Largest magnitude of any number in a scenario. No physical value of this testbed comes near
+#: it, and products of a few such numbers stay far from float overflow (1.8e308).
+MAX_MAGNITUDE = 1e12
+
+#: Shortest physics step, s (1 MHz). The vehicle's fastest time constants (motor lag, ground
+#: contact) are milliseconds; a shorter step resolves nothing more and only multiplies the
+#: steps (``sim.timestep = 1e-300`` would never finish).
+MIN_TIMESTEP = 1e-6
+
+#: Most physics steps of one run (sim.duration / sim.timestep): 1e8 is 27 h of flight at the
+#: default 1 ms step, or about an hour of wall time on one core.
+MAX_PHYSICS_STEPS = 100_000_000
+
+#: Largest scenario or sweep file read, bytes (1 MiB; the shipped ones are under 4 KiB).
+MAX_INPUT_BYTES = 1 << 20
 
 
 # ----------------------------------------------------------------------------- checks
@@ -48,6 +68,26 @@ def positive_odd(value: Any) -> str | None:
 def tilt_angle(value: Any) -> str | None:
     """An angle from the vertical in (0, pi] rad (beyond pi every attitude is within it)."""
     return None if 0 < value <= math.pi else "expected an angle in (0, pi] rad"
+
+
+def physics_step(value: Any) -> str | None:
+    """A physics step of at least :data:`MIN_TIMESTEP` s."""
+    if value >= MIN_TIMESTEP:
+        return None
+    return (f"expected a positive physics step of at least {MIN_TIMESTEP:g} s (1 MHz; the "
+            "vehicle's fastest time constants are milliseconds, so a shorter step resolves "
+            "nothing more and only multiplies the steps)")
+
+
+def within_magnitude(value: Any) -> str | None:
+    """Every number (of a value, a list or a table of rows) within +-:data:`MAX_MAGNITUDE`."""
+    if isinstance(value, tuple):
+        return next((p for p in map(within_magnitude, value) if p), None)
+    if isinstance(value, (int, float)) and not isinstance(value, bool) \
+            and abs(value) > MAX_MAGNITUDE:
+        return (f"expected a number within +-{MAX_MAGNITUDE:g} (larger ones overflow the "
+                "arithmetic; no physical value here comes near)")
+    return None
 
 
 def _doc(text: str, check: Check | None = None) -> dict[str, Any]:
@@ -209,7 +249,8 @@ class SimParams:
 
     integrator: Literal["RK4", "Euler", "implicitfast", "implicit"] = field(
         default="RK4", metadata=_doc("MuJoCo integrator"))
-    timestep: float = field(default=0.001, metadata=_doc("physics step, s", positive))
+    timestep: float = field(default=0.001, metadata=_doc(
+        "physics step, s (at least 1e-6; at most 1e8 steps a run)", physics_step))
     duration: float = field(default=30.0, metadata=_doc(
         "simulated time, s (Case 2: 30, Table III)", positive))
     seed: int = field(default=0, metadata=_doc("seed of every random draw", non_negative))
@@ -395,7 +436,9 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
             raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
                                 f"found {_found(value)}") from None
         check = fields[name].metadata.get("check")
-        problem = check(converted) if check is not None and converted is not None else None
+        problem = within_magnitude(converted) if isinstance(converted, (float, tuple)) else None
+        if not problem and check is not None and converted is not None:
+            problem = check(converted)
         if problem:
             raise ScenarioError(source, key, f"{problem}, found {_found(value)}")
         kwargs[name] = converted
@@ -419,6 +462,13 @@ def validate(scenario: Scenario, source: str) -> Scenario:
         raise ScenarioError(source, "controller.rate",
                             f"the control period 1/{c.rate:g} s must be a whole multiple of "
                             f"sim.timestep = {scenario.sim.timestep:g} s")
+    check_physics_steps(scenario, scenario.sim.duration, source, "sim.duration")
+    nyquist = math.pi * c.rate  # rad/s
+    if c.filter_frequency > nyquist:
+        raise ScenarioError(source, "controller.filter_frequency",
+                            f"expected at most the Nyquist frequency pi * controller.rate = "
+                            f"{nyquist:.6g} rad/s (the filter is stepped at the control rate), "
+                            f"found {c.filter_frequency:g}")
     ref = scenario.reference
     if ref.kind == "waypoints":
         if not ref.times or len(ref.times) != len(ref.waypoints):
@@ -433,6 +483,17 @@ def validate(scenario: Scenario, source: str) -> Scenario:
         raise ScenarioError(source, "initial.position",
                             "z is the height above the ground and must be >= 0")
     return scenario
+
+
+def check_physics_steps(scenario: Scenario, duration: float, source: str, key: str) -> None:
+    """ScenarioError (naming ``key``) if ``duration`` s of ``scenario`` take more than
+    :data:`MAX_PHYSICS_STEPS` physics steps (at least one control period is flown)."""
+    period = 1.0 / scenario.controller.rate  # s
+    steps = max(duration, period) / scenario.sim.timestep
+    if steps > MAX_PHYSICS_STEPS:
+        raise ScenarioError(source, key, f"{duration:g} s at sim.timestep = "
+                            f"{scenario.sim.timestep:g} s is {steps:.3g} physics steps; a run "
+                            f"may take at most {MAX_PHYSICS_STEPS:.0e} (docs/scenarios.md)")
 
 
 # ----------------------------------------------------------------------------- overrides
@@ -466,16 +527,28 @@ def apply_override(data: dict[str, Any], key: str, value: Any, source: str = "--
 
 # ----------------------------------------------------------------------------- loading
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; every failure is a one-line ScenarioError naming the file."""
+    """Read a TOML file; every failure is a one-line ScenarioError naming the file.
+
+    Only a regular file of at most :data:`MAX_INPUT_BYTES` is read (a device such as
+    /dev/zero would fill the memory, a FIFO could block for ever).
+    """
     p = Path(path)
     if p.is_dir():
         raise ScenarioError(str(p), "", "is a directory, expected a TOML file")
     try:
-        raw = p.read_bytes()
+        with open(p, "rb", opener=_open_nonblocking) as fh:
+            info = os.fstat(fh.fileno())
+            if not stat.S_ISREG(info.st_mode):
+                raise ScenarioError(str(p), "", "is not a regular file (a device, FIFO or "
+                                    "socket); expected a TOML file")
+            raw = fh.read(MAX_INPUT_BYTES + 1)
     except FileNotFoundError:
         raise ScenarioError(str(p), "", "no such file") from None
     except OSError as exc:
         raise ScenarioError(str(p), "", f"cannot be read ({exc.strerror})") from None
+    if len(raw) > MAX_INPUT_BYTES:
+        raise ScenarioError(str(p), "", f"is larger than {MAX_INPUT_BYTES >> 20} MiB, the "
+                            "limit for scenario and sweep files")
     if not raw.strip():
         raise ScenarioError(str(p), "", "is empty, expected a TOML scenario")
     try:
@@ -491,6 +564,11 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     except RecursionError:
         raise ScenarioError(str(p), "", "TOML syntax error: arrays or tables nested too "
                             "deeply") from None
+
+
+def _open_nonblocking(path: str, flags: int) -> int:
+    """``os.open`` that does not wait for a FIFO's writer (the file is checked after)."""
+    return os.open(path, flags | getattr(os, "O_NONBLOCK", 0))
 
 
 def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Scenario:

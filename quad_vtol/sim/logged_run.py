@@ -17,7 +17,7 @@ import mujoco
 import tomli_w
 
 from quad_vtol import __version__
-from quad_vtol.log import RunLogWriter
+from quad_vtol.log import LogError, RunLogWriter
 from quad_vtol.scenario.params import Scenario, to_dict
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.loop import Progress, RunResult
@@ -59,6 +59,34 @@ def summary_record(result: RunResult) -> dict[str, Any]:
     return {"status": result.status, "reason": result.reason, "metrics": dict(result.metrics)}
 
 
+class _LogFailureGuard:
+    """The run's log writer, where the first failure to write (disk full, an I/O error) is
+    kept instead of raised, and later rows are dropped: the flight goes on, so its metrics
+    are still computed and reported (the caller marks the run ``error``)."""
+
+    def __init__(self, writer: RunLogWriter) -> None:
+        self.writer = writer
+        self.failure: LogError | None = None
+
+    def write_periods(self, *args: Any, **kwargs: Any) -> None:
+        """:meth:`RunLogWriter.write_periods` until the first failure, nothing after."""
+        if self.failure is None:
+            try:
+                self.writer.write_periods(*args, **kwargs)
+            except LogError as exc:
+                self.failure = exc
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.writer, name)
+
+
+def _log_failed(result: RunResult, failure: LogError, finished: bool) -> RunResult:
+    """``result`` as an ``error`` (the machine failed, not the flight), its metrics kept."""
+    state = ("the log holds what was written before and is finished" if finished else
+             "the log could not be finished; what was flushed before is in its partial file")
+    return replace(result, status="error", reason=f"{failure} ({state})", error=failure)
+
+
 class _TerminateAsInterrupt:
     """Within the block, SIGTERM ends the run like Ctrl-C (log finished, status interrupted)."""
 
@@ -88,13 +116,25 @@ def run_with_log(runner: Flight, out: str | Path, *,
     with _TerminateAsInterrupt():
         writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle, overrides),
                               flush_interval_s=scenario.log.flush_interval)
+        guard = _LogFailureGuard(writer)
         result: RunResult | None = None
         try:
-            result = runner.run(writer=writer, progress=progress, duration=duration)
+            result = runner.run(writer=guard, progress=progress, duration=duration)
+            if guard.failure is not None:  # e.g. the disk is full: flown, not logged
+                result = _log_failed(result, guard.failure, finished=False)
         finally:
             # also when a second Ctrl-C arrives outside the loop's own handler
-            writer.finish(summary_record(result) if result is not None else
-                          {"status": "interrupted", "reason": "interrupted"})
+            summary = (summary_record(result) if result is not None else
+                       {"status": "interrupted", "reason": "interrupted"})
+            try:
+                writer.finish(summary)
+            except LogError as exc:
+                if result is None:  # nothing to report the metrics of: the error is it
+                    raise
+                result = _log_failed(result, guard.failure or exc, finished=False)
+            else:
+                if guard.failure is not None and result is not None:
+                    result = _log_failed(result, guard.failure, finished=True)
     return result
 
 

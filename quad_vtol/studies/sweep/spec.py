@@ -32,13 +32,28 @@ import numpy as np
 import tomli_w
 
 from quad_vtol.errors import ScenarioError
-from quad_vtol.scenario.params import Scenario, did_you_mean, load_scenario, read_toml
+from quad_vtol.scenario.params import (
+    MAX_MAGNITUDE,
+    Scenario,
+    did_you_mean,
+    load_scenario,
+    read_toml,
+)
 
 #: Keys of a sweep file.
 SWEEP_KEYS = ("base", "runs", "seed", "set", "vary")
 
 #: Distributions a random ``[vary]`` key can name, with the meaning of their two numbers.
 DISTRIBUTIONS = {"uniform": ("lo", "hi"), "normal": ("mu", "sigma")}
+
+#: Most members of one sweep (docs/sweeps.md): a 30 s member takes about a core-second, so
+#: 1e5 members are a day on 2 cores.
+MAX_RUNS = 100_000
+
+#: Memory a member takes in the sweep process while it runs (its task and its row of
+#: runs.csv, about 0.7 + 4 KiB measured, with margin), bytes; a sweep is refused where its
+#: members would need more than a quarter of this machine's memory.
+MEMBER_BYTES = 8 << 10
 
 
 # ----------------------------------------------------------------------------- the sweep file
@@ -203,6 +218,9 @@ def _distribution(value: dict[str, Any], source: str, where: str) -> Distributio
     if not (isinstance(args, list) and len(args) == 2 and all(_is_number(a) for a in args)):
         raise ScenarioError(source, f"{where}.{kind}",
                             f"expected [{', '.join(names)}] (two finite numbers), found {args!r}")
+    if any(abs(a) > MAX_MAGNITUDE for a in args):  # hi - lo or mu + k sigma would overflow
+        raise ScenarioError(source, f"{where}.{kind}", f"expected [{', '.join(names)}] within "
+                            f"+-{MAX_MAGNITUDE:g} (as every scenario number), found {args!r}")
     a, b = float(args[0]), float(args[1])
     if kind == "uniform" and a > b:
         raise ScenarioError(source, f"{where}.uniform", f"expected lo <= hi, found [{a}, {b}]")
@@ -218,6 +236,7 @@ def _runs(runs: Any, grid: Mapping[str, tuple], has_random: bool, source: str) -
         if has_random:
             raise ScenarioError(source, "runs", "expected the number of runs (random [vary] "
                                 "keys need it)")
+        _check_runs(size, source, "vary", f"the grid has {size} points")
         return size
     if not _is_int(runs) or runs <= 0:
         raise ScenarioError(source, "runs", f"expected a positive integer, found {runs!r}")
@@ -228,7 +247,25 @@ def _runs(runs: Any, grid: Mapping[str, tuple], has_random: bool, source: str) -
         raise ScenarioError(source, "runs", f"with grid and random keys runs must be a "
                             f"multiple of the grid size {size} (draws per grid point), "
                             f"found {runs}")
+    _check_runs(runs, source, "runs", f"found {runs}")
     return runs
+
+
+def _check_runs(runs: int, source: str, key: str, found: str) -> None:
+    """ScenarioError unless ``runs`` members are at most :data:`MAX_RUNS` and fit in a
+    quarter of this machine's memory (:data:`MEMBER_BYTES` each)."""
+    if runs > MAX_RUNS:
+        raise ScenarioError(source, key, f"a sweep has at most {MAX_RUNS} runs "
+                            f"(docs/sweeps.md), {found}; split it into several sweeps")
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")  # bytes
+    except (ValueError, OSError, AttributeError):  # the OS does not say
+        return
+    if runs * MEMBER_BYTES > memory // 4:
+        raise ScenarioError(source, key, f"{runs} runs need about "
+                            f"{runs * MEMBER_BYTES / 2**30:.2g} GiB in the sweep process, more "
+                            f"than a quarter of this machine's {memory / 2**30:.3g} GiB; "
+                            "split it into several sweeps")
 
 
 # ----------------------------------------------------------------------------- expansion

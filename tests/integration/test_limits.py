@@ -1,0 +1,170 @@
+"""Resource limits and environment failures: what cannot finish or fit is refused up front
+with one line (exit 2); a full disk during a run exits 1 with the metrics printed."""
+
+from __future__ import annotations
+
+import errno
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import pytest
+
+from quad_vtol.cli.main import main
+from quad_vtol.log import LogError, RunLogWriter, read_log
+
+from ..conftest import ROOT, SCENARIOS
+
+BASE = SCENARIOS / "case2_vtol.toml"
+
+
+def one_line_error(capsys) -> str:
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+# ----------------------------------------------------------------------------- input files
+def test_a_device_as_scenario_is_refused_at_once(capsys):
+    t0 = time.monotonic()
+    assert main(["run", "/dev/zero", "--no-log"]) == 2
+    assert time.monotonic() - t0 < 5
+    line = one_line_error(capsys)
+    assert "/dev/zero" in line and "not a regular file" in line
+
+
+def test_a_fifo_as_scenario_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "scenario.toml"
+    os.mkfifo(fifo)
+    proc = subprocess.run([sys.executable, "-m", "quad_vtol.cli", "run", str(fifo), "--no-log"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2
+    assert str(fifo) in proc.stderr and "not a regular file" in proc.stderr
+
+
+def test_a_scenario_file_over_1_mib_is_refused(tmp_path, capsys):
+    big = tmp_path / "big.toml"
+    big.write_text(BASE.read_text() + "\n" + "#" * (1 << 20) + "\n")
+    assert main(["run", str(big), "--no-log"]) == 2
+    line = one_line_error(capsys)
+    assert str(big) in line and "1 MiB" in line
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{BASE}"\n[vary]\nvehicle.mass = [1.5]\n' + " " * (1 << 20))
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
+    assert "1 MiB" in one_line_error(capsys)
+
+
+# ----------------------------------------------------------------------------- values
+@pytest.mark.parametrize(("override", "key", "accepted"), [
+    ("controller.filter_frequency=1e300", "controller.filter_frequency", "1e+12"),
+    ("controller.filter_frequency=5000.0", "controller.filter_frequency", "Nyquist"),
+    ("vehicle.mass=1e200", "vehicle.mass", "1e+12"),
+    ("disturbance.wind.force=[1e300, 0, 0]", "disturbance.wind.force", "1e+12"),
+    ("sim.timestep=1e-300", "sim.timestep", "at least 1e-06 s"),
+    ("sim.duration=1e9", "sim.duration", "at most 1e+08"),
+])
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_values_that_overflow_or_never_finish_are_bad_input(tmp_path, capsys, command,
+                                                             override, key, accepted):
+    out = ["--no-log"] if command == "run" else ["--out", str(tmp_path / "cmp")]
+    t0 = time.monotonic()
+    assert main([command, str(BASE), "--set", override, *out]) == 2
+    assert time.monotonic() - t0 < 10
+    line = one_line_error(capsys)
+    assert key in line and accepted in line
+    assert not (tmp_path / "cmp").exists()
+
+
+def test_a_duration_beyond_the_physics_step_bound_is_refused(capsys):
+    assert main(["run", str(BASE), "--duration", "1e6", "--no-log"]) == 2
+    line = one_line_error(capsys)
+    assert "--duration" in line and "physics steps" in line
+
+
+@pytest.mark.parametrize(("body", "key", "accepted"), [
+    ("runs = 1000000000\n[vary]\nvehicle.mass = { uniform = [1.2, 1.8] }\n", "runs",
+     "at most 100000"),
+    ("[vary]\nvehicle.mass = [1.5]\nsim.tilt_limit = [" + ", ".join(["1.0"] * 400) + "]\n"
+     "controller.ks = [" + ", ".join(["1.0"] * 400) + "]\n", "vary", "at most 100000"),
+    ("runs = 4\n[vary]\nvehicle.mass = { uniform = [-1.7e308, 1.7e308] }\n",
+     "vary.vehicle.mass.uniform", "1e+12"),
+    ("runs = 4\n[vary]\nvehicle.mass = { normal = [1.5, 1e300] }\n",
+     "vary.vehicle.mass.normal", "1e+12"),
+    ("[set]\ncontroller.filter_frequency = 1e300\n[vary]\nvehicle.mass = [1.2, 1.5]\n",
+     "set.controller.filter_frequency", "1e+12"),
+])
+def test_sweeps_that_cannot_fit_or_overflow_are_refused_at_once(tmp_path, capsys, body, key,
+                                                                  accepted):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{BASE}"\n' + body)
+    t0 = time.monotonic()
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
+    assert time.monotonic() - t0 < 10
+    line = one_line_error(capsys)
+    assert key in line and accepted in line
+    assert not (tmp_path / "out").exists()
+
+
+# ----------------------------------------------------------------------------- disk full
+def _disk_full(*args, **kwargs):
+    cause = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    raise LogError(f"cannot write run log: {cause}") from cause
+
+
+def test_a_full_disk_during_a_run_exits_1_with_the_metrics(tmp_path, capsys, monkeypatch):
+    """The disk fills up after the first block of rows: the flight goes on, its metrics are
+    printed, the log is finished with what it holds, exit 1 (not 2: the input was good)."""
+    original = RunLogWriter.write_periods
+    calls = []
+
+    def fill_up(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) > 1:
+            _disk_full()
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(RunLogWriter, "write_periods", fill_up)
+    out = tmp_path / "full.mcap"
+    assert main(["run", str(BASE), "--duration", "3", "--out", str(out)]) == 1
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    assert "case2_vtol: error" in captured.out and "No space left" in captured.out
+    assert "max tilt" in captured.out and "simulated time" in captured.out
+    assert "(incomplete)" in captured.out
+    log = read_log(out)
+    assert log.complete and log.summary["status"] == "error"
+    assert 0 < len(log.topics["/quad/state"]["t"]) < 3000
+
+
+def test_a_disk_full_also_for_the_summary_exits_1_with_the_metrics(tmp_path, capsys,
+                                                                   monkeypatch):
+    monkeypatch.setattr(RunLogWriter, "write_periods", _disk_full)
+    monkeypatch.setattr(RunLogWriter, "finish", _disk_full)
+    assert main(["run", str(BASE), "--duration", "0.5", "--out", str(tmp_path / "x.mcap")]) == 1
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    assert "No space left" in captured.out and "max tilt" in captured.out
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None,
+                    reason="mounting a small tmpfs needs root")
+def test_a_really_full_disk_exits_1_with_the_metrics(tmp_path):
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)],
+                             capture_output=True)
+    if mounted.returncode:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        proc = subprocess.run([sys.executable, "-m", "quad_vtol.cli", "run", str(BASE),
+                               "--duration", "5", "--out", str(disk / "x.mcap")],
+                              cwd=ROOT, capture_output=True, text=True, timeout=60)
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "No space left" in proc.stdout and "max tilt" in proc.stdout
