@@ -8,14 +8,15 @@ through the one closed loop (:func:`quad_vtol.sim.loop.fly`). ``quad-vtol run``,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from quad_vtol.control.controller import PaperController
 from quad_vtol.control.protocol import Controller
-from quad_vtol.scenario.params import Scenario, VehicleParams
+from quad_vtol.scenario.params import Scenario, SimParams, VehicleParams
 from quad_vtol.sim.analytic import AnalyticPlant
 from quad_vtol.sim.disturbances import Combined, make_disturbances
 from quad_vtol.sim.forcing import Forcing
@@ -43,7 +44,15 @@ def known_vehicle(scenario: Scenario, vehicle: Vehicle) -> Vehicle:
                             motor_time_constant=v.motor_time_constant)
     if nominal == v:
         return vehicle  # nothing changed from the MJCF: the same values, no second compile
-    return build(nominal, scenario.sim)[1]
+    # the seed and the duration do not enter the model: members differing in them share it
+    return nominal_vehicle(nominal, replace(scenario.sim, seed=0, duration=1.0))
+
+
+@functools.lru_cache(maxsize=16)
+def nominal_vehicle(nominal: VehicleParams, sim: SimParams) -> Vehicle:
+    """The compiled values of the MJCF's nominal vehicle (one compile per process for the
+    many members of a sweep that share it)."""
+    return build(nominal, sim)[1]
 
 
 def make_controller(scenario: Scenario, vehicle: Vehicle) -> PaperController:

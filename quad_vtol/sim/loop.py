@@ -74,35 +74,60 @@ def check_row_memory(n_periods: int, duration: float, runs: int = 1) -> None:
                             f"(this machine has {available / 1e9:.3g} GB); shorten the run")
 
 
+#: Periods a batch records member-last before moving them to the members' own tables (small
+#: enough that the chunk stays in cache: the move costs ~0.1 us per member-period, measured).
+RECORD_CHUNK = 16
+
+
 class _Recorder:
-    """The rows of every member: (periods, ROW_WIDTH) for one run, (periods, ROW_WIDTH, n)
-    for a batch (member axis last, so a period of the live members is one assignment)."""
+    """The rows of every member, each in its own contiguous (periods, ROW_WIDTH) table, so a
+    member's Trajectory (and its metrics) is laid out exactly as a single run's.
+
+    A batch's period arrives as (ROW_WIDTH, m) values (member axis last); they are gathered
+    in a chunk of RECORD_CHUNK periods and moved to the members' tables one chunk at a time
+    (one transposing copy), not member by member.
+    """
 
     def __init__(self, n_periods: int, members: int, batched: bool) -> None:
         self.batched = batched
-        shape = (n_periods, ROW_WIDTH, members) if batched else (n_periods, ROW_WIDTH)
+        shape = (members, n_periods, ROW_WIDTH) if batched else (n_periods, ROW_WIDTH)
         self.table = np.zeros(shape)
         self.count = np.zeros(members, dtype=int)
-        self._row = np.empty((ROW_WIDTH, members))
+        if batched:
+            self._chunk = np.zeros((RECORD_CHUNK, ROW_WIDTH, members))
+            self._row = np.empty((ROW_WIDTH, members))
+            self._first = 0             # the period the chunk's first row belongs to
+            self._filled = 0
 
     def record(self, k: int, values: tuple, live: np.ndarray, all_live: bool) -> None:
+        """Period k's row: a tuple of floats, or of floats and (m,) arrays of the live
+        members ``live``."""
         if not self.batched:
             self.table[k] = values
             self.count[0] = k + 1
             return
-        row = self.table[k] if all_live else self._row[:, :len(live)]
+        slot = k - self._first
+        row = self._chunk[slot] if all_live else self._row[:, :len(live)]
         for c, value in enumerate(values):
             row[c] = value
         if not all_live:
-            self.table[k][:, live] = row
+            self._chunk[slot][:, live] = row
         self.count[live] = k + 1
+        self._filled = slot + 1
+        if self._filled == RECORD_CHUNK:
+            self.flush()
+
+    def flush(self) -> None:
+        """Move the chunk's periods into the members' tables."""
+        if self.batched and self._filled:
+            end = self._first + self._filled
+            self.table[:, self._first:end, :] = self._chunk[:self._filled].transpose(2, 0, 1)
+            self._first, self._filled = end, 0
 
     def trajectory(self, member: int) -> Trajectory:
-        n = int(self.count[member])
-        table = (np.ascontiguousarray(self.table[:, :, member]) if self.batched
-                 else self.table)
-        traj = Trajectory(0, table=table)
-        traj.n = n
+        """Member ``member``'s recorded rows (after :meth:`flush` for a batch)."""
+        traj = Trajectory(0, table=self.table[member] if self.batched else self.table)
+        traj.n = int(self.count[member])
         return traj
 
 
@@ -164,6 +189,7 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
         for i in live:
             if status[i] == "completed":
                 status[i], reasons[i], errors[i] = "error", f"{type(exc).__name__}: {exc}", exc
+    rec.flush()
     wall = time.perf_counter() - wall0
     if writer is not None:
         write_rows(writer, rec.trajectory(0), logged)

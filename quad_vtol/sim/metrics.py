@@ -46,7 +46,9 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
         out[f"rms_e{axis}_rad"] = _rms(att_err[:, i])
         out[f"max_e{axis}_rad"] = _max_abs(att_err[:, i])
     out["rms_attitude_error_rad"] = float(np.sqrt(np.mean(np.sum(att_err**2, axis=1))))
-    out["max_tilt_rad"] = float(np.max(tilt(euler[:, 0], euler[:, 1])))
+    # tilt = arccos(c phi c theta) falls as c phi c theta grows: the largest is at its least
+    worst = int(np.argmin(np.cos(euler[:, 0]) * np.cos(euler[:, 1])))
+    out["max_tilt_rad"] = float(tilt(float(euler[worst, 0]), float(euler[worst, 1])))
     out["saturation_fraction"] = float(np.mean(traj.saturated[:n]))
     out["saturated_time_s"] = float(np.sum(traj.saturated[:n]) * control_period)
     applied = traj.columns("control", *APPLIED)

@@ -285,10 +285,25 @@ def test_array_ops_give_the_bits_of_float_ops():
     y = rng.uniform(0.0, 3.0, 4001)
     cases = {"sqrt": (y,), "sin": (x * 9,), "cos": (x * 9,), "tan": (x,), "arcsin": (x,),
              "arccos": (x,), "arctan2": (x, x[::-1]), "power": (y, 2.0 / 3.0),
-             "sign": (np.r_[x, 0.0],), "clip": (x, -0.5, 0.5)}
+             "sign": (np.r_[x, 0.0],), "clip": (x, -0.5, 0.5), "minimum": (x, x[::-1]),
+             "maximum": (x, x[::-1]), "where": (x > 0.1, x, -y)}
     for name, args in cases.items():
         got = getattr(ARRAY_OPS, name)(*args)
         columns = [a if np.ndim(a) else np.full(len(args[0]), a) for a in args]
         want = np.array([getattr(FLOAT_OPS, name)(*(float(c[i]) for c in columns))
                          for i in range(len(args[0]))])
         assert np.array_equal(got, want), name
+
+
+def test_numpy_sin_and_cos_are_the_c_librarys_at_every_magnitude():
+    """ARRAY_OPS takes numpy's own sin and cos (vectorised, ~10x faster than element by
+    element): that is exact only while they give the C library's bits, checked here on
+    angles from 1e-8 to 1e5 rad (a failure here means a batch member would differ from its
+    single run in the last bit: put the C library's back in ARRAY_OPS)."""
+    import math
+
+    rng = np.random.default_rng(5)
+    for scale in (1e-8, 1e-3, 0.5, 3.2, 100.0, 1e5):
+        x = rng.uniform(-scale, scale, 20_000)
+        for fn, exact in ((np.sin, math.sin), (np.cos, math.cos)):
+            assert np.array_equal(fn(x), np.fromiter(map(exact, x.tolist()), float, len(x)))

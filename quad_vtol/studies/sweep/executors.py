@@ -175,7 +175,7 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
 #: keeps its rows, 13 MB per 30 s at 1 kHz, so a batch of 64 holds about 0.85 GB; batches
 #: are made smaller where the workers' batches would hold more than a quarter of the
 #: machine's memory (:func:`batches`).
-BATCH_SIZE = 64
+BATCH_SIZE = 128
 
 
 def member_row_bytes(scenario: Scenario) -> int:
