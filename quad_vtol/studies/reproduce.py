@@ -17,10 +17,19 @@ from quad_vtol.control import intsm
 from quad_vtol.scenario.params import load_scenario
 from quad_vtol.shipped import scenarios_dir
 from quad_vtol.sim.flight import Flight
+from quad_vtol.sim.loop import RunResult
 from quad_vtol.sim.table import Trajectory
 
 SCENARIOS = scenarios_dir()
 Notify = Callable[[str], None]
+
+
+def _flown(result: RunResult) -> RunResult:
+    """``result``, or KeyboardInterrupt if Ctrl-C (or SIGTERM) ended that run: the study
+    stops there instead of going on with the next run."""
+    if result.status == "interrupted":
+        raise KeyboardInterrupt
+    return result
 
 
 def _attitude_error(traj: Trajectory) -> np.ndarray:
@@ -41,7 +50,7 @@ def case1_study(gains: Sequence[float] = (1.0, 100.0, 1e4)) -> dict[str, Any]:
     rows = []
     for gain in gains:
         sc = load_scenario(base, [f"controller.adaptation_gain={gain!r}"])
-        result = Flight.mujoco(sc).run()
+        result = _flown(Flight.mujoco(sc).run())
         traj = result.trajectory
         t, e = traj.time, _attitude_error(traj)
         before = _window_stats(t, e, 10.0, 40.0)
@@ -58,7 +67,7 @@ def case1_study(gains: Sequence[float] = (1.0, 100.0, 1e4)) -> dict[str, Any]:
 def case2_study() -> dict[str, Any]:
     """Case 2 static errors (hover away from gusts) and errors during and after each gust."""
     sc = load_scenario(SCENARIOS / "case2_vtol.toml")
-    result = Flight.mujoco(sc).run()
+    result = _flown(Flight.mujoco(sc).run())
     traj = result.trajectory
     t = traj.time
     err = traj.columns("state", "x", "y", "z") - traj.columns("reference", "x", "y", "z")
@@ -104,7 +113,7 @@ def eq31_study(initial_errors: Sequence[float] = (0.005, 0.01, 0.05, 0.1, 0.3),
             "disturbance.torque.kind=none", "controller.estimator=false",
             f"initial.attitude=[{e0!r},{e0!r},{e0!r}]", f"controller.rate={rate!r}",
             f"sim.timestep={1.0 / rate!r}", f"sim.duration={duration!r}"])
-        traj = Flight.analytic(sc).run().trajectory
+        traj = _flown(Flight.analytic(sc).run()).trajectory
         t = traj.time
         s = traj.column("control", "s_phi")
         e1 = _attitude_error(traj)[:, 0]
@@ -137,7 +146,7 @@ def real_rotor_study(duration: float = 30.0) -> dict[str, Any]:
              ["vehicle.rotor=real", "controller.switching=sat"]),
             ("realistic scenario", "case2_vtol_realistic.toml", [])):
         sc = load_scenario(SCENARIOS / path, [*overrides, f"sim.duration={duration!r}"])
-        result = Flight.mujoco(sc).run()
+        result = _flown(Flight.mujoco(sc).run())
         m = result.metrics
         out[label] = {"status": result.status, "reason": result.reason,
                       "flown_s": m["sim_time_s"], "saturation_fraction": m["saturation_fraction"],
@@ -185,9 +194,12 @@ STUDIES: dict[str, Callable[..., Any]] = {
 }
 
 
-def run_studies(names: Sequence[str], out_dir: Path, notify: Notify | None = None
-                ) -> dict[str, Any]:
-    results = {}
+def run_studies(names: Sequence[str], out_dir: Path, notify: Notify | None = None,
+                results: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Each study of ``names`` in turn: name -> its results. With ``results`` given (a dict)
+    the studies are added to it as they finish, so that after KeyboardInterrupt it holds the
+    finished ones."""
+    results = {} if results is None else results
     for name in names:
         if notify:
             notify(name)
@@ -269,10 +281,28 @@ def markdown(results: dict[str, Any]) -> str:
 
 def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
               notify: Notify | None = None) -> dict[str, Any]:
-    """Run the studies; write reproduction.json and reproduction.md into ``out_dir``."""
+    """Run the studies; write reproduction.json and reproduction.md into ``out_dir``.
+
+    On Ctrl-C (or SIGTERM, as the CLI maps it) the study in progress stops, both files are
+    written with the studies finished before (reproduction.json adds ``"interrupted"``: the
+    study that was stopped) and KeyboardInterrupt propagates.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
-    results = run_studies(names, out_dir, notify)
-    (out_dir / "reproduction.json").write_text(
-        json.dumps(results, indent=2, sort_keys=True, default=float) + "\n")
-    (out_dir / "reproduction.md").write_text(markdown(results))
+    results: dict[str, Any] = {}
+    try:
+        run_studies(names, out_dir, notify, results)
+    except KeyboardInterrupt:
+        stopped = next((name for name in names if name not in results), "")
+        _write(out_dir, results, {"interrupted": stopped})
+        raise
+    _write(out_dir, results, {})
     return results
+
+
+def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any]) -> None:
+    """reproduction.json (results and ``extra``) and reproduction.md."""
+    (out_dir / "reproduction.json").write_text(
+        json.dumps({**results, **extra}, indent=2, sort_keys=True, default=float) + "\n")
+    note = ([f"**Interrupted** during `{extra['interrupted']}`: the studies before it only.",
+             ""] if extra.get("interrupted") else [])
+    (out_dir / "reproduction.md").write_text("\n".join([*note, markdown(results)]))

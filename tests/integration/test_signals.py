@@ -208,3 +208,23 @@ def _signal_a_sweep(proc: subprocess.Popen, out: Path, signum: int, group: bool)
     while time.monotonic() < deadline and any(alive(pid) for pid in workers):
         time.sleep(0.1)
     assert not [pid for pid in workers if alive(pid)]
+
+
+def test_ctrl_c_in_reproduce_stops_the_study_and_writes_the_finished_ones(tmp_path):
+    out = tmp_path / "rep"
+    proc = launch("reproduce", "--only", "eq31", "--only", "case1", "--out", str(out))
+    try:
+        time.sleep(4.0)  # eq31 (analytic, about a second) is done, case1 flies
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 130, err
+    assert time.monotonic() - t0 < 3.0
+    assert "Traceback" not in err
+    results = json.loads((out / "reproduction.json").read_text())
+    assert results["interrupted"] in ("eq31", "case1")
+    assert "case1" not in results
+    assert "Interrupted" in (out / "reproduction.md").read_text()
