@@ -90,6 +90,37 @@ def within_magnitude(value: Any) -> str | None:
     return None
 
 
+#: Longest run name, bytes of UTF-8: it becomes a file name with a suffix added
+#: (``-<8 hex digits>.mcap``, ``.mcap.<random>.partial``) and file names stop at 255 bytes.
+NAME_MAX_BYTES = 200
+
+
+def file_stem(value: Any) -> str | None:
+    """A name usable as one file name (the default log is runs/<name>.mcap): not empty, no
+    path separator, NUL or other control character, not '.' or '..', at most
+    :data:`NAME_MAX_BYTES` bytes."""
+    if not value:
+        return "expected a non-empty name (it names the log file)"
+    if value in (".", ".."):
+        return "expected a file name, not '.' or '..'"
+    if "/" in value or "\\" in value:
+        return "expected a file name without '/' or '\\' (it names runs/<name>.mcap)"
+    if not value.isprintable():
+        return "expected a file name without NUL or other control characters"
+    size = len(value.encode("utf-8", "surrogateescape"))
+    if size > NAME_MAX_BYTES:
+        return f"expected at most {NAME_MAX_BYTES} bytes (a file name), this one has {size}"
+    return None
+
+
+def file_path(value: Any) -> str | None:
+    """A path the system can name (no NUL, no component over 255 bytes); empty is allowed."""
+    from quad_vtol.paths import path_problem
+
+    problem = path_problem(value) if value else None
+    return None if problem is None else f"expected a file path: {problem}"
+
+
 def _doc(text: str, check: Check | None = None) -> dict[str, Any]:
     return {"doc": text, "check": check}
 
@@ -277,7 +308,7 @@ class LogParams:
     enabled: bool = field(default=True, metadata=_doc("write the MCAP log"))
     path: str = field(default="", metadata=_doc(
         "MCAP path; empty: runs/<scenario name>.mcap, or runs/<scenario name>-<8 hex "
-        "digits>.mcap for a run with --set or --duration (the CLI's --out wins)"))
+        "digits>.mcap for a run with --set or --duration (the CLI's --out wins)", file_path))
     flush_interval: float = field(default=1.0, metadata=_doc(
         "longest wall time between flushes of the log to disk, s", positive))
 
@@ -286,7 +317,9 @@ class LogParams:
 class Scenario:
     """A whole scenario: one flight of one vehicle."""
 
-    name: str = field(default="scenario", metadata=_doc("run name"))
+    name: str = field(default="scenario", metadata=_doc(
+        "run name, a file name (no '/', at most 200 bytes): the default log is runs/<name>.mcap",
+        file_stem))
     description: str = field(default="", metadata=_doc("free text"))
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
