@@ -228,3 +228,31 @@ def test_ctrl_c_in_reproduce_stops_the_study_and_writes_the_finished_ones(tmp_pa
     assert results["interrupted"] in ("eq31", "case1")
     assert "case1" not in results
     assert "Interrupted" in (out / "reproduction.md").read_text()
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_every_command_exits_130_on_a_signal_in_start_up(tmp_path, signum):
+    log = tmp_path / "good.mcap"
+    assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
+                 "--out", str(log)]) == 0
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(SWEEP)
+    case2 = str(SCENARIOS / "case2_vtol.toml")
+    commands = {
+        "run": ["run", case2, "--out", str(tmp_path / "r.mcap")],
+        "compare": ["compare", case2, "--out", str(tmp_path / "cmp")],
+        "reproduce": ["reproduce", "--only", "case2", "--out", str(tmp_path / "rep")],
+        "plot": ["plot", str(log), "--out", str(tmp_path / "figs")],
+        "render": ["render", str(log), "--out", str(tmp_path / "v.mp4")],
+        "sweep": ["sweep", str(sweep), "--out", str(tmp_path / "sw")],
+        "inspect": ["inspect", str(log)],
+        "recover": ["recover", str(log), "--out", str(tmp_path / "fixed.mcap")],
+    }
+    procs = {}
+    for name, argv in commands.items():  # each signalled 50 ms into its own start-up
+        procs[name] = launch(*argv)
+        time.sleep(0.05)
+        procs[name].send_signal(signum)
+    for name, proc in procs.items():
+        _, err = proc.communicate(timeout=30)
+        assert (proc.returncode, "Traceback" in err) == (130, False), (name, err)
