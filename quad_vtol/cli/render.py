@@ -6,8 +6,9 @@ Thin: parse, call :mod:`quad_vtol.viz.render`, print. Options and defaults: ``do
 from __future__ import annotations
 
 import argparse
+import sys
 
-from quad_vtol.cli.main import EXIT_OK, add_debug_flag
+from quad_vtol.cli.main import EXIT_INTERRUPTED, EXIT_OK, add_debug_flag
 from quad_vtol.cli.progress import ProgressBar
 
 
@@ -51,8 +52,15 @@ def cmd_render(args: argparse.Namespace) -> int:
         source = render.load_source(args.input, args.overrides, args.duration, bar.to,
                                     options.camera)
     frames = render.FramePlan.make(source.recording, options.fps, options.duration).n
-    with ProgressBar(frames, "frame") as bar:
-        stats = render.render_video(source, args.out, options, bar.to)
+    try:
+        with ProgressBar(frames, "frame") as bar:
+            stats = render.render_video(source, args.out, options, bar.to)
+    except render.RenderInterruptedError as exc:
+        kept = (f"{exc.frames} frames kept in {exc.path}" if exc.path is not None
+                else "no frame written")
+        print(f"quad-vtol: render interrupted: {kept}; {args.out} is untouched",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     note = "" if source.status == "completed" else f" (run {source.status})"
     print(f"{source.name}{note}: {stats.frames} frames, {stats.duration_s:.2f} s at "
           f"{options.fps} frames/s, {stats.width}x{stats.height} {options.camera}, "

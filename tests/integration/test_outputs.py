@@ -7,12 +7,14 @@ Each test is the reproduction of a case found on main 5132017; each fails on tha
 from __future__ import annotations
 
 import os
+import signal
 import stat
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import av
 import pytest
 from mcap.reader import make_reader
 
@@ -297,3 +299,74 @@ def test_every_command_creates_the_missing_folders_of_its_output(tmp_path, capsy
         capsys.readouterr()
         assert main(argv) == 2
         one_line_error(capsys, "--out", "is a file, not a folder")
+
+
+# ----------------------------------------------------------------- name and log.path
+@pytest.mark.parametrize(("setting", "key", "says"), [
+    ('name="../../escaped"', "name", "without '/'"),
+    ('name=""', "name", "non-empty"),
+    ('name=".."', "name", "not '.' or '..'"),
+    ('name="a\\u0000b"', "name", "NUL"),
+    (f'name="{"n" * 300}"', "name", "at most 200 bytes"),
+    ('log.path="runs/a\\u0000b.mcap"', "log.path", "NUL byte"),
+    (f'log.path="runs/{"p" * 300}.mcap"', "log.path", "more than the 255"),
+])
+def test_name_and_log_path_are_checked_as_file_names(tmp_path, capsys, monkeypatch, setting,
+                                                     key, says):
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert main(["run", CASE2, "--set", setting, *FAST]) == 2  # old: escaped, .mcap, traceback
+    one_line_error(capsys, f"{key}: ", says)
+    assert list(tmp_path.rglob("*")) == [work]  # nothing written anywhere
+
+
+def test_out_with_a_nul_byte_or_a_long_component_is_bad_input(tmp_path, capsys):
+    for out in (f"{tmp_path}/a\0b.mcap", f"{tmp_path}/{'o' * 300}.mcap"):
+        assert main(["run", CASE2, "--out", out, *FAST]) == 2
+        one_line_error(capsys, "--out")
+    assert list(tmp_path.iterdir()) == []
+
+
+# ----------------------------------------------------------------- render
+@pytest.mark.render
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_render_keeps_the_previous_video_and_its_frames(tmp_path, signum):
+    out = tmp_path / "case2.mp4"
+    out.write_bytes(b"the previous video")
+    proc = subprocess.Popen([sys.executable, "-m", "quad_vtol.cli.main", "render", CASE2,
+                             "--out", str(out), "--duration", "30", "--fps", "10", "--width",
+                             "160", "--height", "120", "--quality", "draft"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    partials: list[Path] = []
+    while time.monotonic() < deadline and proc.poll() is None:
+        partials = list(tmp_path.glob("case2.mp4.*.partial"))
+        if partials:  # simulated; frames are being rendered
+            break
+        time.sleep(0.02)
+    time.sleep(1.0)  # about a quarter of the frames on 2 cores
+    assert partials and proc.poll() is None, "the render never got going"
+    proc.send_signal(signum)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr  # old code: a truncated or 48-byte case2.mp4
+    assert out.read_bytes() == b"the previous video"
+    kept = tmp_path / "case2.interrupted.mp4"
+    assert f"kept in {kept}" in stderr
+    with av.open(str(kept)) as container:  # finished, playable
+        frames = sum(1 for _ in container.decode(video=0))
+    assert 0 < frames < 300
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case2.interrupted.mp4", "case2.mp4"]
+
+
+@pytest.mark.render
+def test_render_replaces_its_output_only_when_finished_and_creates_folders(tmp_path):
+    out = tmp_path / "new" / "folder" / "v.mp4"
+    argv = ["render", CASE2, "--out", str(out), "--duration", "0.4", "--fps", "5",
+            "--width", "64", "--height", "48", "--quality", "draft"]
+    assert main(argv) == 0
+    first = out.stat().st_ino
+    assert main(argv) == 0
+    assert out.stat().st_ino != first  # a new file renamed into place, not rewritten
+    assert stat.S_IMODE(out.stat().st_mode) == FILE_MODE
+    assert sorted(p.name for p in out.parent.iterdir()) == ["v.mp4"]

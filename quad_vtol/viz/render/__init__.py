@@ -75,6 +75,9 @@ from .sources import (
     simulate,
 )
 from .video import (
+    INTERRUPTED_INFIX,
+    RenderInterruptedError,
+    interrupted_path,
     H264_ENCODERS,
     QUEUE_FRAMES,
     VideoStats,
@@ -90,6 +93,7 @@ __all__ = [
     "EXTRA_GEOMS",
     "FIXES",
     "H264_ENCODERS",
+    "INTERRUPTED_INFIX",
     "MAX_FPS",
     "MAX_SIDE_PX",
     "MIN_DRAWN_FORCE_N",
@@ -113,6 +117,7 @@ __all__ = [
     "FrameRenderer",
     "Recording",
     "RenderError",
+    "RenderInterruptedError",
     "Source",
     "VideoOptions",
     "VideoStats",
@@ -126,6 +131,7 @@ __all__ = [
     "check_camera",
     "gl_backend",
     "h264_encoder",
+    "interrupted_path",
     "load_source",
     "make_gl_context",
     "overlay_text",

@@ -5,6 +5,7 @@ which joins frames and encoder.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import threading
@@ -14,6 +15,8 @@ from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
+
+from quad_vtol.paths import create_exclusive, rename_no_clobber
 
 from .gl import RenderError
 from .options import VideoOptions
@@ -40,12 +43,43 @@ def h264_encoder() -> str:
                       "pip install --force-reinstall av (PyPI wheels ship libx264)")
 
 
+#: Inserted before the suffix of the video an interrupted render keeps (``case2.mp4`` ->
+#: ``case2.interrupted.mp4``; ``-1``, ``-2`` ... are added rather than replace one).
+INTERRUPTED_INFIX = ".interrupted"
+
+
+class RenderInterruptedError(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM during :func:`render_video`: the frames so far are kept.
+
+    Attributes:
+        path: the finished, playable video of the frames so far
+            (``<stem>.interrupted<suffix>``), or None when no frame was written.
+        frames: frames in it.
+    """
+
+    def __init__(self, path: Path | None, frames: int) -> None:
+        super().__init__(f"interrupted after {frames} frames")
+        self.path, self.frames = path, frames
+
+
+def interrupted_path(path: Path) -> Path:
+    """Where an interrupted render of ``path`` keeps its frames: ``<stem>.interrupted<suffix>``."""
+    return path.with_name(f"{path.stem}{INTERRUPTED_INFIX}{path.suffix}")
+
+
 class VideoWriter:
     """H.264 MP4 (yuv420p) writer that encodes in a background thread.
 
     ``write`` hands a frame over and returns at once (blocking only when
     :data:`QUEUE_FRAMES` wait); ``close`` flushes, finishes the file and re-raises an
     encoder error.
+
+    The video is written to ``<path>.<random>.partial`` (:attr:`partial`, created exclusively
+    in the folder of ``path``, whose missing folders are made) and only :meth:`commit` renames
+    it over ``path``, so an earlier video at ``path`` is intact until the new one is finished.
+    As a context manager: a normal exit commits; Ctrl-C (KeyboardInterrupt, SIGTERM in the
+    CLI) finishes the frames so far and keeps them (:meth:`keep_interrupted`); any other
+    exception deletes the partial file.
     """
 
     def __init__(self, path: str | os.PathLike[str], width: int, height: int, fps: int,
@@ -56,10 +90,18 @@ class VideoWriter:
         codec = h264_encoder()
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._container = av.open(str(self.path), mode="w", format="mp4",
+            fd, self.partial = create_exclusive(self.path.parent, self.path.name + ".",
+                                                ".partial")
+            os.close(fd)  # FFmpeg opens it by name: +faststart reopens the file to move the index
+        except OSError as exc:
+            raise RenderError(f"--out: cannot write {str(self.path)!r}: {exc}") from exc
+        try:
+            self._container = av.open(str(self.partial), mode="w", format="mp4",
                                       options={"movflags": "+faststart"})
         except (OSError, av.error.FFmpegError) as exc:
+            self.partial.unlink(missing_ok=True)
             raise RenderError(f"--out: cannot write {str(self.path)!r}: {exc}") from exc
+        self.frames = 0
         stream = self._container.add_stream(codec, rate=Fraction(fps))
         stream.width, stream.height, stream.pix_fmt = width, height, "yuv420p"
         if codec == "libx264":
@@ -93,6 +135,7 @@ class VideoWriter:
         """Queue one (height, width, 3) uint8 RGB frame."""
         self._raise_error()
         self._queue.put(frame)
+        self.frames += 1
 
     def close(self) -> None:
         """Flush the encoder and finish the file (once; later calls do nothing)."""
@@ -104,11 +147,46 @@ class VideoWriter:
         self._container.close()
         self._raise_error()
 
+    def commit(self) -> Path:
+        """Finish the file and rename it over :attr:`path` (atomic); returns the path."""
+        try:
+            self.close()
+        except BaseException:
+            self.discard()
+            raise
+        os.replace(self.partial, self.path)
+        return self.path
+
+    def keep_interrupted(self) -> Path | None:
+        """Finish the frames so far as a playable file at :func:`interrupted_path` (never over
+        an existing file); None, and nothing kept, when no frame was written."""
+        try:
+            self.close()
+        except Exception:
+            self.discard()
+            return None
+        if self.frames == 0:
+            self.discard()
+            return None
+        return rename_no_clobber(self.partial, interrupted_path(self.path))
+
+    def discard(self) -> None:
+        """Close (errors ignored) and delete the partial file; :attr:`path` is untouched."""
+        with contextlib.suppress(Exception):
+            self.close()
+        self.partial.unlink(missing_ok=True)
+
     def __enter__(self) -> VideoWriter:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: object) -> None:
+        if exc is None:
+            self.commit()
+        elif isinstance(exc, KeyboardInterrupt) and not isinstance(exc, RenderInterruptedError):
+            raise RenderInterruptedError(self.keep_interrupted(), self.frames) from None
+        else:
+            self.discard()
 
 
 def write_png(path: str | os.PathLike[str], frame: np.ndarray) -> None:
@@ -138,7 +216,13 @@ def render_video(source: Source, out: str | os.PathLike[str], options: VideoOpti
                  progress: Callable[[int], None] | None = None) -> VideoStats:
     """Render ``source`` into an H.264 MP4 at ``out``; ``progress(frames_done)`` per frame.
 
-    Rendering runs in the calling thread (it owns the GL context), encoding in another.
+    Rendering runs in the calling thread (it owns the GL context), encoding in another. The
+    video is renamed over ``out`` only when finished (:class:`VideoWriter`).
+
+    Raises:
+        RenderInterruptedError: Ctrl-C (or SIGTERM turned into KeyboardInterrupt): the frames
+            so far are in its ``path``, ``out`` is untouched.
+        RenderError: a bad camera, no GL, an unwritable output, an encoder error.
     """
     frames = render_frames(source.model, source.handles, source.recording, options)
     first = next(frames)  # camera and GL errors surface before the output file is created
