@@ -11,11 +11,14 @@ import signal
 import stat
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import av
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 
 from quad_vtol.cli.main import main
@@ -370,3 +373,59 @@ def test_render_replaces_its_output_only_when_finished_and_creates_folders(tmp_p
     assert out.stat().st_ino != first  # a new file renamed into place, not rewritten
     assert stat.S_IMODE(out.stat().st_mode) == FILE_MODE
     assert sorted(p.name for p in out.parent.iterdir()) == ["v.mp4"]
+
+
+# ------------------------------------------------------------ property: failures change nothing
+def snapshot(folder: Path) -> dict[str, tuple]:
+    """Every entry under ``folder``: (mode, inode, rdev, mtime ns, bytes of a regular file)."""
+    out = {}
+    for path in sorted(folder.rglob("*")):
+        st = os.lstat(path)
+        data = path.read_bytes() if stat.S_ISREG(st.st_mode) else None
+        out[str(path.relative_to(folder))] = (st.st_mode, st.st_ino, st.st_rdev,
+                                              st.st_mtime_ns, data)
+    return out
+
+
+#: Commands that must fail ({f} is a pre-existing file of the folder, drawn).
+FAILING = [
+    ["run", "{toml}", "--out", "{f}", "--set", "vehicle.colour=1"],
+    ["run", "{toml}", "--out", "{f}", "--set", "sim.duration=-1"],
+    ["run", "{toml}", "--out", "{f}", "--set", 'name="../x"'],
+    ["run", "{toml}", "--out", "{f}", "--duration", "nan"],
+    ["run", "{toml}", "--out", "{toml}"],
+    ["run", "{toml}", "--out", "{fifo}"],
+    ["run", "{f}", "--out", "{f}"],
+    ["recover", "{garbage}", "--out", "{f}"],
+    ["recover", "{log}", "--out", "{log}"],
+    ["recover", "{log}", "--out", "{fifo}"],
+    ["render", "{log}", "--out", "{log}"],
+    ["render", "{toml}", "--out", "{f}", "--fps", "0"],
+    ["render", "{toml}", "--out", "{f}", "--camera", "nowhere", "--duration", "0.1"],
+    ["render", "{garbage}", "--out", "{f}"],
+    ["inspect", "{garbage}"],
+]
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(argv=st.sampled_from(FAILING), target=st.sampled_from(
+    ["toml", "log", "garbage", "notes", "video", "fifo", "link"]))
+def test_no_failing_command_changes_a_file_on_disk(argv, target):
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        files = {"toml": folder / "s.toml", "log": folder / "good.mcap",
+                 "garbage": folder / "garbage.mcap", "notes": folder / "notes.txt",
+                 "video": folder / "old.mp4", "fifo": folder / "fifo",
+                 "link": folder / "link.mcap"}
+        files["toml"].write_bytes(Path(CASE2).read_bytes())
+        synthetic_log(files["log"], 20)
+        files["garbage"].write_bytes(b"\x89MCAP0\r\n" + bytes(4096))
+        files["notes"].write_text("keep me\n")
+        files["video"].write_bytes(b"an old video")
+        os.mkfifo(files["fifo"])
+        files["link"].symlink_to(files["log"])
+        before = snapshot(folder)
+        words = {name: str(path) for name, path in files.items()} | {"f": str(files[target])}
+        code = main([word.format(**words) for word in argv])
+        assert code != 0, argv
+        assert snapshot(folder) == before, argv
