@@ -6,11 +6,11 @@
 Rows (medians of ``--repeats``; each repeat builds its own model):
   bare mj_step     the scenario's model, integrator and step; constant hover ctrl, no Python
                    work besides the loop calling mujoco.mj_step
-  closed loop      MujocoRunner.run without a log (controller, mixer, disturbances, checks,
+  closed loop      Flight.run without a log (controller, mixer, disturbances, checks,
                    recording)
   closed loop+log  the same writing the full-rate MCAP log (quad_vtol.sim.logged_run.run_with_log)
-  analytic model   AnalyticRunner.run without a log (the paper's eq. 1-2, RK4)
-  batch, per member  BatchRunner of --batch-members copies of the scenario (mass spread
+  analytic model   Flight.analytic(...).run without a log (the paper's eq. 1-2, RK4)
+  batch, per member  the batch plant flying --batch-members copies of the scenario (mass spread
                    +-20 % so the controller's arrays differ) flown --batch-duration seconds,
                    wall time / members, scaled to --duration: what one run costs inside the
                    sweep executor's batches
@@ -31,7 +31,6 @@ from pathlib import Path
 import mujoco
 
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.batch import BatchRunner
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.logged_run import run_with_log
 
@@ -49,10 +48,10 @@ def cpu_model() -> str:
 
 
 def bare_loop(scenario, steps: int) -> float:
-    runner = Flight.mujoco(scenario)
-    model, data = runner.model, runner.data
-    data.ctrl[:] = runner.vehicle.mass * runner.vehicle.gravity / 4.0
-    data.qpos[runner.handles.qpos_adr + 2] += 1.0  # clear of the ground, like the flight
+    flight = Flight.mujoco(scenario)
+    model, data = flight.plant.model, flight.plant.data
+    data.ctrl[:] = flight.vehicle.mass * flight.vehicle.gravity / 4.0
+    data.qpos[flight.plant.handles.qpos_adr + 2] += 1.0  # clear of the ground, like the flight
     start = time.perf_counter()
     for _ in range(steps):
         mujoco.mj_step(model, data)
@@ -60,12 +59,15 @@ def bare_loop(scenario, steps: int) -> float:
 
 
 def batch_per_member(path: str, members: int, duration: float) -> float:
-    """Wall seconds per member of a BatchRunner flying ``members`` variants for ``duration``."""
+    """Wall seconds per member of a batch (the batch plant) flying ``members`` variants for
+    ``duration`` (building the members' models not included)."""
     masses = [1.5 * (0.8 + 0.4 * i / max(members - 1, 1)) for i in range(members)]
     scenarios = [load_scenario(path, [f"sim.duration={duration!r}", f"vehicle.mass={m!r}"])
                  for m in masses]
-    batch = BatchRunner(scenarios)
-    return timed(batch.run) / members
+    from quad_vtol.sim.batch import fly_group
+
+    flights = [Flight.mujoco(s) for s in scenarios]
+    return timed(lambda: fly_group(flights)) / members
 
 
 def timed(fn) -> float:

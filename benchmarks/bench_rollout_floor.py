@@ -1,11 +1,18 @@
-"""The physics floor of a batched sweep: N vehicles stepped in C by ``mujoco.rollout``.
+"""The physics floor of a batched sweep: the members' models rolled out open loop in C.
 
-    python benchmarks/bench_rollout_floor.py [--runs 256] [--periods 1000] [--repeats 3]
+    python benchmarks/bench_rollout_floor.py [--sweep scenarios/sweeps/case2_256.toml]
+                                             [--batch 128] [--repeats 3]
 
-Each call steps every vehicle one 1 ms RK4 step from the previous state with constant hover
-controls (what a batched closed loop would do once per control period, with no controller
-cost at all), on a persistent pool of one thread per core. Prints quad-steps per second;
-a 256-run, 30 s sweep needs 7.68 M quad-steps, so its time is at least 7.68e6 / that.
+The floor of a sweep is the time MuJoCo alone takes for the same physics steps: every
+member's own model (its vehicle variant), the sweep's integrator, step and duration, rolled
+out by ``mujoco.rollout`` with constant hover controls (the member's m g / 4 per rotor) from
+its start state raised 1 m clear of the ground (no contact to solve, so the floor is, if
+anything, low), no controller, no Python per step. Each batch of members (the sweep
+executor's batch size) is rolled out by one call per 1000 steps on a persistent pool of one
+thread per core, the steps of all its members spread over both cores.
+
+Prints the floor in seconds and quad-steps per second. :func:`sweep_floor` is what
+``bench_sweep.py`` measures beside the sweep itself.
 """
 
 from __future__ import annotations
@@ -14,50 +21,89 @@ import argparse
 import os
 import statistics
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from mujoco import rollout
 
-from quad_vtol.scenario.params import VehicleParams
-from quad_vtol.vehicle.model import build
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.sim.flight import Flight
+from quad_vtol.studies.sweep import expand, load_sweep
+
+ROOT = Path(__file__).resolve().parent.parent
+CHUNK_STEPS = 1000
+
+
+def sweep_models(sweep: Path) -> tuple[list[mujoco.MjModel], list[np.ndarray], list[float], int]:
+    """Every member's compiled model, initial full-physics state (raised 1 m), hover force
+    per rotor (N), and the sweep's number of physics steps."""
+    spec = load_sweep(sweep)
+    models, states, hover = [], [], []
+    steps = 0
+    for task in expand(spec):
+        flight = Flight.mujoco(load_scenario(spec.base, task.overrides))
+        plant = flight.plant
+        plant.data.qpos[plant.handles.qpos_adr + 2] += 1.0
+        mujoco.mj_forward(plant.model, plant.data)
+        spec_bits = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state = np.empty(mujoco.mj_stateSize(plant.model, spec_bits))
+        mujoco.mj_getState(plant.model, plant.data, state, spec_bits)
+        models.append(plant.model)
+        states.append(state)
+        hover.append(flight.vehicle.mass * flight.vehicle.gravity / 4.0)
+        steps = round(flight.scenario.sim.duration / plant.timestep)
+    return models, states, hover, steps
+
+
+def roll_out(models: list[mujoco.MjModel], states: list[np.ndarray], hover: list[float],
+             steps: int, batch: int, threads: int) -> float:
+    """Wall seconds to roll every member out ``steps`` physics steps, ``batch`` at a time."""
+    datas = [mujoco.MjData(models[0]) for _ in range(threads)]
+    nu = models[0].nu
+    start = time.perf_counter()
+    for lo in range(0, len(models), batch):
+        group = models[lo:lo + batch]
+        n = len(group)
+        state = np.array(states[lo:lo + batch])
+        control = np.repeat(np.array(hover[lo:lo + batch])[:, None, None], nu, axis=2)
+        out = np.empty((n, CHUNK_STEPS, state.shape[1]))
+        done = 0
+        while done < steps:
+            k = min(CHUNK_STEPS, steps - done)
+            buf = out if k == CHUNK_STEPS else np.empty((n, k, state.shape[1]))
+            rollout.rollout(group, datas, state, control, nstep=k, state=buf,
+                            persistent_pool=True)
+            state = buf[:, k - 1].copy()
+            done += k
+    elapsed = time.perf_counter() - start
+    rollout.shutdown_persistent_pool()
+    return elapsed
+
+
+def sweep_floor(sweep: Path, batch: int = 128, repeats: int = 3,
+                threads: int | None = None) -> dict[str, float]:
+    """Median floor (s) of ``repeats`` and the quad-steps per second it stands for."""
+    models, states, hover, steps = sweep_models(sweep)
+    threads = threads or os.cpu_count() or 1
+    times = [roll_out(models, states, hover, steps, batch, threads) for _ in range(repeats)]
+    floor = statistics.median(times)
+    return {"floor_s": floor, "runs_s": times, "quad_steps": len(models) * steps,
+            "quad_steps_per_s": len(models) * steps / floor, "threads": threads}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=256)
-    parser.add_argument("--periods", type=int, default=1000)
+    parser.add_argument("--sweep", type=Path,
+                        default=ROOT / "scenarios" / "sweeps" / "case2_256.toml")
+    parser.add_argument("--batch", type=int, default=128)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    n = args.runs
-    models = [build(VehicleParams(mass=1.2 + 0.6 * i / max(n - 1, 1)))[0] for i in range(n)]
-    threads = os.cpu_count() or 1
-    datas = [mujoco.MjData(models[0]) for _ in range(threads)]
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    control_spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
-    start = mujoco.MjData(models[0])
-    start.qpos[2] = 1.0
-    s0 = np.empty(mujoco.mj_stateSize(models[0], spec))
-    mujoco.mj_getState(models[0], start, s0, spec)
-    control = np.zeros((n, 1, mujoco.mj_stateSize(models[0], control_spec)))
-    control[:, 0, :4] = 1.5 * 9.81 / 4.0
-    out = np.empty((n, 1, len(s0)))
-    sensors = np.empty((n, 1, models[0].nsensordata))
-    rates = []
-    for _ in range(args.repeats):
-        state = np.tile(s0, (n, 1))
-        t0 = time.perf_counter()
-        for _ in range(args.periods):
-            rollout.rollout(models, datas, state, control, control_spec=control_spec,
-                            skip_checks=True, nstep=1, state=out, sensordata=sensors,
-                            persistent_pool=True)
-            state = out[:, 0, :]
-        rates.append(n * args.periods / (time.perf_counter() - t0))
-    rollout.shutdown_persistent_pool()
-    rate = statistics.median(rates)
-    print(f"{n} vehicles x {args.periods} periods, {threads} threads: median "
-          f"{rate:,.0f} quad-steps/s (runs: {', '.join(f'{r:,.0f}' for r in rates)}); "
-          f"a 256 x 30 s sweep needs >= {7.68e6 / rate:.0f} s")
+    floor = sweep_floor(args.sweep, args.batch, args.repeats)
+    print(f"{args.sweep.name}: {floor['quad_steps']:,} quad-steps on {floor['threads']} threads: "
+          f"floor {floor['floor_s']:.1f} s (median of {args.repeats}: "
+          f"{', '.join(f'{t:.1f}' for t in floor['runs_s'])}), "
+          f"{floor['quad_steps_per_s']:,.0f} quad-steps/s")
 
 
 if __name__ == "__main__":
