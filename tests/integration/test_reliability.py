@@ -213,6 +213,7 @@ def test_a_run_too_long_for_memory_is_refused_before_anything_is_written(tmp_pat
     out.write_bytes(b"an earlier log")
     assert main(["run", CASE2, "--out", str(out), "--duration", "1e9"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("quad-vtol: error: sim.duration: ") and "GB" in err
+    # the bound on physics steps (1e12 > 1e8) refuses it before the memory check
+    assert err.startswith("quad-vtol: error: --duration: ") and "physics steps" in err
     assert len(err.splitlines()) == 1
     assert out.read_bytes() == b"an earlier log" and not partial_path(out).exists()
