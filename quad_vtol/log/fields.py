@@ -16,6 +16,9 @@ CONTROL_TOPIC = "/quad/control"
 DISTURBANCE_TOPIC = "/quad/disturbance"
 TF_TOPIC = "/tf"
 SUMMARY_TOPIC = "/run/summary"
+#: Every controller's internals go to ``CONTROLLER_TOPIC_PREFIX + kind`` (see
+#: :func:`controller_topic`); their fields are the controller's own, known only at run time.
+CONTROLLER_TOPIC_PREFIX = "/quad/controller/"
 
 #: Name of the MCAP metadata record holding the scenario description.
 SCENARIO_METADATA_NAME = "scenario"
@@ -26,13 +29,11 @@ STATE_FIELDS: tuple[str, ...] = (
 REFERENCE_FIELDS: tuple[str, ...] = (
     "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "psi",
 )
-#: All ``/quad/control`` fields; the last one (``saturated``) is a bool, the
-#: others are float64.
+#: All ``/quad/control`` fields: what every controller has (its internals go to
+#: :func:`controller_topic`); the last one (``saturated``) is a bool, the others are float64.
 CONTROL_FIELDS: tuple[str, ...] = (
     "thrust", "tau_phi", "tau_theta", "tau_psi",
     "phi_d", "theta_d", "psi_d",
-    "s_phi", "s_theta", "s_psi",
-    "dhat_phi", "dhat_theta", "dhat_psi",
     "f1", "f2", "f3", "f4",
     "f1_applied", "f2_applied", "f3_applied", "f4_applied",
     "saturated",
@@ -53,6 +54,25 @@ TOPICS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     DISTURBANCE_TOPIC: DISTURBANCE_FIELDS,
     TF_TOPIC: TF_FIELDS,
 })
+
+
+
+def controller_topic(kind: str) -> str:
+    """The topic of a controller's internals.
+
+    Args:
+        kind: the controller kind (``intsm``, ``pid``, ... or a user's name), used as it is.
+
+    Returns:
+        ``/quad/controller/KIND``.
+
+    Raises:
+        ValueError: ``kind`` is empty.
+    """
+    if not kind:
+        raise ValueError("a controller kind must not be empty")
+    return CONTROLLER_TOPIC_PREFIX + kind
+
 
 #: Allowed values of the ``status`` field of ``/run/summary``.
 SUMMARY_STATUSES: tuple[str, ...] = ("completed", "diverged", "interrupted", "error")

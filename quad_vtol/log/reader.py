@@ -10,6 +10,9 @@ fixed layout and are decoded in bulk with :func:`numpy.frombuffer`; any other
 payload on a known topic falls back to the standard protobuf decoder
 (``mcap_protobuf.decoder.DecoderFactory``), so logs written by other protobuf
 writers decode too.
+
+A controller's internals topic (``/quad/controller/KIND``) has fields known only to the
+file: they are taken from the topic's own protobuf schema record.
 """
 
 from __future__ import annotations
@@ -28,7 +31,17 @@ from mcap_protobuf.decoder import DecoderFactory
 from .encoding import FlatEncoder
 from .errors import LogError
 from .scan import MCAP_MAGIC, RecordScan
-from .schemas import FLAT_SPECS, SUMMARY_TOPIC, TF_FIELDS, TF_TOPIC, TOPICS, FlatMessageSpec
+from .schemas import (
+    FLAT_SPECS,
+    SUMMARY_TOPIC,
+    TF_FIELDS,
+    TF_TOPIC,
+    TOPICS,
+    FlatMessageSpec,
+    flat_spec_from_schema,
+    is_controller_topic,
+    schema_numeric_fields,
+)
 
 
 @dataclass
@@ -37,8 +50,10 @@ class RunLog:
 
     :ivar topics: topic -> column -> array, for every topic of
         :data:`~quad_vtol.log.schemas.TOPICS` (empty arrays when the topic has
-        no messages). Each topic has ``log_time_ns`` (int64 [ns]) plus one
-        array per field: float64, except ``saturated`` (bool). ``/tf`` has
+        no messages), then every controller topic (``/quad/controller/KIND``) the
+        file declares, with the fields of its own schema. Each topic has
+        ``log_time_ns`` (int64 [ns]) plus one array per field: float64, except
+        ``saturated`` (and any bool field of a controller topic). ``/tf`` has
         ``x, y, z`` [m] and ``qw, qx, qy, qz``. Rows are in file order.
     :ivar summary: the ``/run/summary`` message (``status``, ``metrics``,
         maybe ``reason``), or None when the run did not finish.
@@ -52,6 +67,12 @@ class RunLog:
     metadata: dict[str, dict[str, str]]
     complete: bool
     stop_reason: str | None = None
+
+    @property
+    def controller_topic(self) -> str | None:
+        """The controller's internals topic (the first ``/quad/controller/KIND`` of
+        :attr:`topics`), or None when the log has none."""
+        return next((t for t in self.topics if is_controller_topic(t)), None)
 
 
 @dataclass
@@ -94,6 +115,7 @@ class _Decoders:
     """Standard protobuf decoders, one per channel."""
 
     def __init__(self, path: Path, schemas: dict[int, Schema], channels: dict[int, Channel]):
+        self.path = path
         self._path = path
         self._schemas = schemas
         self._channels = channels
@@ -129,6 +151,31 @@ def _decode_flat(spec: FlatMessageSpec, data: _TopicData, decoders: _Decoders) -
         )
         for name in spec.fields
     }
+
+
+def _decode_fields(fields: tuple[tuple[str, bool], ...], data: _TopicData,
+                   decoders: _Decoders) -> dict:
+    """Columns of the ``(name, is_bool)`` fields, each message through the protobuf decoder."""
+    msgs = [decoders(c, p) for c, p in zip(data.channel_ids, data.payloads, strict=True)]
+    return {name: np.array([getattr(m, name) for m in msgs],
+                           dtype=bool if is_bool else np.float64)
+            for name, is_bool in fields}
+
+
+def _decode_controller(topic: str, schema: Schema, data: _TopicData,
+                       decoders: _Decoders) -> dict | None:
+    """The columns of a controller topic, in the field order of its own schema; None when
+    the schema is not protobuf (the topic is left out)."""
+    if schema.encoding != "protobuf":
+        return None
+    try:
+        spec = flat_spec_from_schema(topic, schema.name, schema.data)
+        fields = schema_numeric_fields(schema.name, schema.data)
+    except ValueError as exc:
+        raise LogError(f"{str(decoders.path)!r}: topic {topic!r}: {exc}") from exc
+    if spec is not None:
+        return _decode_flat(spec, data, decoders)
+    return _decode_fields(fields, data, decoders)
 
 
 def _decode_tf(data: _TopicData, decoders: _Decoders) -> dict:
@@ -225,6 +272,16 @@ def read_log(path: str | os.PathLike[str]) -> RunLog:
             "log_time_ns": np.array(data.log_times, dtype=np.int64),
             **{name: columns[name] for name in names},
         }
+    for channel_id in sorted(channels):
+        channel = channels[channel_id]
+        schema = schemas.get(channel.schema_id)
+        if not is_controller_topic(channel.topic) or channel.topic in topics or schema is None:
+            continue
+        data = by_topic.get(channel.topic, _TopicData())
+        columns = _decode_controller(channel.topic, schema, data, decoders)
+        if columns is not None:
+            topics[channel.topic] = {
+                "log_time_ns": np.array(data.log_times, dtype=np.int64), **columns}
 
     summary = None
     summary_data = by_topic.get(SUMMARY_TOPIC)

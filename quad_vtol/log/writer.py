@@ -6,7 +6,8 @@ the per-message methods (``write_state`` ... ``write_tf``) give the same bytes o
 a time. The file is written by :class:`~quad_vtol.log.container.McapContainer`.
 
 Layout of a log: schemas, channels and the ``scenario`` metadata record, then chunked
-(zstd) messages on ``/quad/state``, ``/quad/reference``, ``/quad/control``,
+(zstd) messages on ``/quad/state``, ``/quad/reference``, ``/quad/control``, the controller's
+``/quad/controller/KIND`` (when the writer is given a controller with internals),
 ``/quad/disturbance`` and ``/tf`` (hand-packed protobuf, see
 :mod:`quad_vtol.log.encoding`), then one JSON message on ``/run/summary``, then
 the MCAP summary section and footer (written by :meth:`RunLogWriter.finish`).
@@ -59,13 +60,16 @@ from .schemas import (
     SUMMARY_SCHEMA_NAME,
     SUMMARY_TOPIC,
     TF_TOPIC,
+    FlatMessageSpec,
+    controller_spec,
     flat_schema_data,
     frame_transform_schema_data,
     summary_schema_data,
 )
 
 #: Uncompressed MCAP chunk size [bytes]; ~0.18 s of simulated time at 1 kHz
-#: (one step of all five topics is ~700 bytes). Chosen by
+#: (one period of the five fixed topics was ~700 bytes before the internals left
+#: /quad/control). Chosen by
 #: ``benchmarks/bench_log_encoding.py``.
 DEFAULT_CHUNK_SIZE = 128 * 1024
 _MAX_NS = 2**64 - 1
@@ -74,7 +78,8 @@ FLUSH_CHECK_EVERY = 64
 
 Compression = Literal["zstd", "lz4", "none"]
 _COMPRESSION = ("zstd", "lz4", "none")
-#: The flat topics of one period, in record order within the period.
+#: The fixed flat topics of one period, in record order within the period (the controller's
+#: internals topic, when there is one, follows CONTROL_TOPIC).
 _PERIOD_TOPICS = (STATE_TOPIC, REFERENCE_TOPIC, CONTROL_TOPIC, DISTURBANCE_TOPIC)
 
 
@@ -199,6 +204,13 @@ class RunLogWriter:
     :param flush_interval_s: Maximum wall time between flushes of the file [s].
     :param chunk_size: Uncompressed MCAP chunk size [bytes].
     :param compression: Chunk compression.
+    :param controller: ``(kind, internal field names)`` of the controller that flies: when
+        given with at least one name, the log has the topic ``/quad/controller/KIND``
+        (:func:`~quad_vtol.log.schemas.controller_spec`: one float64 field per name, in
+        order) and :meth:`write_periods` takes its ``internals``; None or no names: no
+        such topic.
+    :raises ValueError: a bad ``controller`` (see
+        :func:`~quad_vtol.log.schemas.controller_spec`), flush interval or compression.
     :raises LogError: the file cannot be created or written.
     """
 
@@ -210,12 +222,23 @@ class RunLogWriter:
         flush_interval_s: float = 1.0,
         chunk_size: int = DEFAULT_CHUNK_SIZE,
         compression: Compression = "zstd",
+        controller: tuple[str, tuple[str, ...]] | None = None,
     ) -> None:
         if flush_interval_s <= 0:
             raise ValueError(f"flush_interval_s must be > 0, got {flush_interval_s}")
         if compression not in _COMPRESSION:
             raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}")
         meta = _check_metadata(metadata)
+        internals_spec: FlatMessageSpec | None = None
+        if controller is not None:
+            kind, names = controller
+            if len(names):
+                internals_spec = controller_spec(kind, names)
+        #: The controller's internals topic (``/quad/controller/KIND``), or None.
+        self.controller_topic = None if internals_spec is None else internals_spec.topic
+        #: The fields of :attr:`controller_topic`, in order (``()`` without one).
+        self.internal_fields: tuple[str, ...] = (
+            () if internals_spec is None else internals_spec.double_fields)
         self.path = Path(path)
         self._flush_interval_s = float(flush_interval_s)
         self._finished = False
@@ -243,8 +266,19 @@ class RunLogWriter:
                 SUMMARY_TOPIC, SUMMARY_SCHEMA_NAME, "json", summary_schema_data(),
                 schema_encoding="jsonschema",
             )
-            self._periods = PeriodRecords([FLAT_SPECS[t] for t in _PERIOD_TOPICS],
-                                          [self._channels[t] for t in _PERIOD_TOPICS],
+            specs = {t: FLAT_SPECS[t] for t in _PERIOD_TOPICS}
+            if internals_spec is not None:
+                self._encoders[internals_spec.topic] = FlatEncoder(internals_spec)
+                self._channels[internals_spec.topic] = self._register(
+                    internals_spec.topic, internals_spec.schema_name, "protobuf",
+                    flat_schema_data(internals_spec))
+                order = list(_PERIOD_TOPICS)
+                order.insert(order.index(CONTROL_TOPIC) + 1, internals_spec.topic)
+                specs = {t: specs.get(t, internals_spec) for t in order}
+            #: The flat topics of a period, in record order (then /tf).
+            self._period_topics = tuple(specs)
+            self._periods = PeriodRecords(list(specs.values()),
+                                          [self._channels[t] for t in specs],
                                           self._channels[TF_TOPIC])
             self._file.flush()
         except OSError as exc:
@@ -339,29 +373,64 @@ class RunLogWriter:
 
     def write_periods(self, t_ns: np.ndarray, state: np.ndarray, reference: np.ndarray,
                       control: np.ndarray, saturated: np.ndarray, disturbance: np.ndarray,
-                      quat_wxyz: np.ndarray) -> None:
-        """Log many control periods at once: row k of every array is period k (the
-        per-topic layouts of :meth:`write_state` ... :meth:`write_tf`; the /tf translation
-        is state's x, y, z). ``t_ns``: timestamps [ns], non-decreasing, uint64-convertible.
+                      quat_wxyz: np.ndarray, internals: np.ndarray | None = None) -> None:
+        """Log many control periods at once: row k of every array is period k.
 
-        Same messages (and bytes) as the per-message methods, encoded with numpy."""
+        Same messages (and bytes) as the per-message methods, encoded with numpy: per
+        period one message on each of ``/quad/state``, ``/quad/reference``,
+        ``/quad/control``, :attr:`controller_topic` (when the writer has one),
+        ``/quad/disturbance`` and ``/tf`` (5 or 6 messages).
+
+        Args:
+            t_ns: (n,) timestamps [ns], non-decreasing, uint64-convertible.
+            state: (n, 13) as :meth:`write_state` (the /tf translation is its x, y, z).
+            reference: (n, 10) as :meth:`write_reference`.
+            control: (n, 15) float64 values as :meth:`write_control`.
+            saturated: (n,) bool.
+            disturbance: (n, 6) as :meth:`write_disturbance`.
+            quat_wxyz: (n, 4) as :meth:`write_tf`.
+            internals: (n, len(:attr:`internal_fields`)) the controller's internals, in the
+                order of :attr:`internal_fields` (the controller's units); required when the
+                writer has a controller topic; None or (n, 0) when it has none.
+
+        Raises:
+            ValueError: ``internals`` missing, given without a controller topic, or of the
+                wrong shape.
+            LogError: the writer is finished, or the file cannot be written.
+        """
         self._check_open()
         n = len(t_ns)
+        columns = [state, reference, control, disturbance]
+        flags: list[np.ndarray | None] = [None, None, None, None]
+        if self.controller_topic is None:
+            if internals is not None and np.shape(internals)[-1:] != (0,):
+                raise ValueError("internals given, but this log has no controller topic "
+                                 "(RunLogWriter(..., controller=(kind, names)))")
+        else:
+            if internals is None:
+                raise ValueError(f"this log has the controller topic {self.controller_topic!r}:"
+                                 " write_periods needs its internals")
+            internals = np.asarray(internals, dtype=np.float64)
+            want = (n, len(self.internal_fields))
+            if internals.shape != want:
+                raise ValueError(f"internals must have shape {want} (periods, "
+                                 f"{self.internal_fields}), got {internals.shape}")
+            columns.insert(_PERIOD_TOPICS.index(CONTROL_TOPIC) + 1, internals)
+            flags.append(None)
         if n == 0:
             return
+        flags[_PERIOD_TOPICS.index(CONTROL_TOPIC)] = np.asarray(saturated).reshape(n, 1)
         times = np.asarray(t_ns, dtype=np.uint64)
-        records, starts = self._periods.encode(
-            times, (state, reference, control, disturbance),
-            (None, None, np.asarray(saturated).reshape(n, 1), None), state[:, 1:4], quat_wxyz)
+        records, starts = self._periods.encode(times, columns, flags, state[:, 1:4], quat_wxyz)
         starts += np.uint64(self._pending_size)
-        for topic, offset in zip(_PERIOD_TOPICS, self._periods.offsets, strict=True):
+        for topic, offset in zip(self._period_topics, self._periods.offsets, strict=True):
             t_list, o_list = self._index(self._channels[topic])
             t_list.append(times)
             o_list.append(starts + np.uint64(offset))
         t_list, o_list = self._index(self._ch_tf)
         t_list.append(times)
         o_list.append(starts + np.uint64(self._periods.tf_offset))
-        self._queued(records, int(times[-1]), 5 * n)
+        self._queued(records, int(times[-1]), (len(self._period_topics) + 1) * n)
 
     def write_state(self, t_ns: int, values: Sequence[float]) -> None:
         """Log ``/quad/state``; ``values`` follow ``STATE_FIELDS`` (13 floats, SI)."""
@@ -372,8 +441,25 @@ class RunLogWriter:
         self._add(self._ch_reference, t_ns, self._enc_reference(values))
 
     def write_control(self, t_ns: int, values: Sequence[float], saturated: bool) -> None:
-        """Log ``/quad/control``; ``values`` follow ``CONTROL_FLOAT_FIELDS`` (21 floats)."""
+        """Log ``/quad/control``; ``values`` follow ``CONTROL_FLOAT_FIELDS`` (15 floats)."""
         self._add(self._ch_control, t_ns, self._enc_control(values, (saturated,)))
+
+    def write_internals(self, t_ns: int, values: Sequence[float]) -> None:
+        """Log one message on the controller's topic (:attr:`controller_topic`).
+
+        Args:
+            t_ns: timestamp [ns].
+            values: one float per :attr:`internal_fields`, in that order.
+
+        Raises:
+            LogError: the writer has no controller topic, or is finished.
+            ValueError: the wrong number of values.
+        """
+        if self.controller_topic is None:
+            raise LogError(f"run log {str(self.path)!r} has no controller topic "
+                           "(RunLogWriter(..., controller=(kind, names)))")
+        self._add(self._channels[self.controller_topic], t_ns,
+                  self._encoders[self.controller_topic].encode(values))
 
     def write_disturbance(self, t_ns: int, values: Sequence[float]) -> None:
         """Log ``/quad/disturbance``; ``values`` = fx, fy, fz [N], tx, ty, tz [N m]."""

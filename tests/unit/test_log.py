@@ -53,7 +53,7 @@ def step_values(i: int) -> dict[str, object]:
         "t_ns": sim_time_to_ns(t),
         "state": [t, *vals(10.0, 12)],
         "reference": vals(-20.0, 10),
-        "control": vals(30.5, 21),
+        "control": vals(30.5, len(CONTROL_FLOAT_FIELDS)),
         "saturated": i % 3 == 0,
         "disturbance": vals(-0.75, 6),
         "pos": vals(5.0, 3),
@@ -157,7 +157,7 @@ def test_numpy_inputs_and_special_floats(tmp_path: Path) -> None:
                        1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     with RunLogWriter(path, {}) as w:
         w.write_state(np.int64(7), values)
-        w.write_control(8, np.arange(21.0), np.bool_(True))
+        w.write_control(8, np.arange(float(len(CONTROL_FLOAT_FIELDS))), np.bool_(True))
         w.finish({"status": "diverged", "metrics": {"err": math.nan, "n": np.int64(3)}})
     log = read_log(path)
     got = np.array([log.topics["/quad/state"][f][0] for f in STATE_FIELDS])
@@ -451,8 +451,8 @@ def test_wrong_value_count_and_bad_time(tmp_path: Path) -> None:
     with RunLogWriter(tmp_path / "bad.mcap", METADATA) as w:
         with pytest.raises(ValueError, match="13 values"):
             w.write_state(0, [0.0] * 12)
-        with pytest.raises(ValueError, match="21 values"):
-            w.write_control(0, [0.0] * 22, False)
+        with pytest.raises(ValueError, match=f"{len(CONTROL_FLOAT_FIELDS)} values"):
+            w.write_control(0, [0.0] * (len(CONTROL_FLOAT_FIELDS) + 1), False)
         with pytest.raises(ValueError):
             w.write_tf(0, [0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
         with pytest.raises(ValueError, match="t_ns"):
