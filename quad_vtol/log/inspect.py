@@ -1,4 +1,5 @@
-"""What a run log holds, finished or not: topics, message counts, duration, status, metrics.
+"""What a run log holds, finished or not: topics, message counts, duration, status, metrics,
+and the controller that flew (kind and gains from the metadata, its internals topic and fields).
 
 One sequential pass with :class:`~quad_vtol.log.scan.RecordScan` (CRCs checked), so an
 unfinished file (killed run: ``<path>.partial``) or a truncated one is described up to its
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +23,12 @@ from .errors import LogError
 from .identity import run_identity
 from .reader import _open_mcap
 from .scan import DamagedChunk, RecordScan
-from .schemas import SUMMARY_TOPIC
+from .schemas import (
+    SCENARIO_METADATA_NAME,
+    SUMMARY_TOPIC,
+    is_controller_topic,
+    schema_numeric_fields,
+)
 from .writer import partial_files, partial_path
 
 
@@ -89,7 +96,8 @@ class RecordStream:
 
 @dataclass
 class TopicInfo:
-    """One channel: its messages and their time span (log times, ns)."""
+    """One channel: its messages and their time span (log times, ns); ``fields``: the field
+    names of a controller's internals topic, from its schema (``()`` for other topics)."""
 
     topic: str
     schema_name: str
@@ -97,6 +105,7 @@ class TopicInfo:
     count: int = 0
     first_ns: int | None = None
     last_ns: int | None = None
+    fields: tuple[str, ...] = ()
 
 
 @dataclass
@@ -131,6 +140,11 @@ class LogInfo:
         return str(self.summary.get("status", "?")) if self.summary else "unfinished"
 
     @property
+    def controller_topics(self) -> list[TopicInfo]:
+        """The controllers' internals topics (``/quad/controller/KIND``), channel order."""
+        return [t for t in self.topics if is_controller_topic(t.topic)]
+
+    @property
     def time_span_ns(self) -> tuple[int, int] | None:
         """(first, last) log time over all messages, ns; None without messages."""
         firsts = [t.first_ns for t in self.topics if t.first_ns is not None]
@@ -150,6 +164,7 @@ def inspect_log(path: str | os.PathLike[str]) -> LogInfo:
     metadata: dict[str, dict[str, str]] = {}
     summary_data: bytes | None = None
     unknown = 0
+    problems: list[str] = []
     for record in stream:
         if isinstance(record, Message):
             info = channels.get(record.channel_id)
@@ -167,13 +182,14 @@ def inspect_log(path: str | os.PathLike[str]) -> LogInfo:
         elif isinstance(record, Channel) and record.id not in channels:
             schema = schemas.get(record.schema_id)
             channels[record.id] = TopicInfo(record.topic, schema.name if schema else "",
-                                            record.message_encoding)
+                                            record.message_encoding,
+                                            fields=_controller_fields(record, schema, problems))
         elif isinstance(record, Metadata):
             metadata[record.name] = dict(record.metadata)
     info = LogInfo(path=stream.path, size_bytes=stream.size_bytes, bytes_read=stream.bytes_read,
                    complete=stream.complete, stop_reason=stream.stop_reason,
                    topics=[channels[k] for k in sorted(channels)], metadata=metadata,
-                   summary=None)
+                   summary=None, problems=problems)
     if summary_data is not None:
         try:
             info.summary = json.loads(summary_data)
@@ -187,6 +203,32 @@ def inspect_log(path: str | os.PathLike[str]) -> LogInfo:
     if partial.is_file():
         info.partial = partial
     return info
+
+
+def _controller_fields(channel: Channel, schema: Schema | None,
+                       problems: list[str]) -> tuple[str, ...]:
+    """The field names of a controller topic's protobuf schema (``()`` for another topic;
+    an unreadable schema is added to ``problems``)."""
+    if not is_controller_topic(channel.topic) or schema is None or schema.encoding != "protobuf":
+        return ()
+    try:
+        return tuple(name for name, _ in schema_numeric_fields(schema.name, schema.data))
+    except ValueError as exc:
+        problems.append(f"{channel.topic}: {exc}")
+        return ()
+
+
+def controller_gains(metadata: dict[str, dict[str, str]]) -> dict[str, Any] | None:
+    """The ``[controller]`` table of the resolved scenario in the log's metadata (kind and
+    gains as they flew), or None when the log has none (or its TOML does not parse)."""
+    text = (metadata.get(SCENARIO_METADATA_NAME) or {}).get("toml")
+    if not text:
+        return None
+    try:
+        table = tomllib.loads(text).get("controller")
+    except tomllib.TOMLDecodeError:
+        return None
+    return table if isinstance(table, dict) else None
 
 
 def _seconds(t_ns: int | None) -> str:
@@ -217,6 +259,10 @@ def format_info(info: LogInfo) -> str:
         lines.append(f"overrides: {run.overrides_text}")
     if run.controller is not None:
         lines.append(f"controller: {run.controller}")
+    gains = [f"{key} = {_value(value)}"
+             for key, value in (controller_gains(info.metadata) or {}).items() if key != "kind"]
+    if gains:
+        lines.append("controller gains: " + ", ".join(gains))
     reason = (info.summary or {}).get("reason")
     lines.append(f"status: {info.status}" + (f" ({reason})" if reason else "")
                  + ("" if info.summary else " (no /run/summary)"))
@@ -230,6 +276,9 @@ def format_info(info: LogInfo) -> str:
     for t in info.topics:
         lines.append(f"  {t.topic:<{width}}  {t.schema_name:<{swidth}}  {t.count:>8} messages  "
                      f"{_seconds(t.first_ns)} .. {_seconds(t.last_ns)} s")
+    for t in info.controller_topics:
+        lines.append(f"controller topic: {t.topic} ({t.schema_name}): "
+                     + (", ".join(t.fields) or "no readable fields"))
     for record, values in info.metadata.items():
         lines.append(f"metadata {record}: " + ", ".join(values))
     metrics = (info.summary or {}).get("metrics") or {}

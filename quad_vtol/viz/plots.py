@@ -5,8 +5,10 @@ Figures (file names): ``fig3_attitude_errors.png`` (Fig. 3: e_phi, e_theta, e_ps
 reference), ``fig7_position_errors.png`` (Fig. 7: position tracking errors),
 ``rotor_forces.png`` (commanded and applied: min/max band and mean per window, a zoom on
 the raw samples, saturation shaded), ``sliding_and_estimate.png`` (s of eq. 24 and D-hat of
-eq. 32). Every figure's title names the run (scenario and overrides, from the log's
-metadata); Fig. 4 and 7 shade the intervals in which the logged wind force is not zero.
+eq. 32, from the controller's own topic ``/quad/controller/KIND``: a panel for each of the two
+the controller logs, and no file when it logs neither, e.g. PID or SE(3)). Every figure's
+title names the run (scenario and overrides, from the log's metadata); Fig. 4 and 7 shade
+the intervals in which the logged wind force is not zero.
 
 Figures are drawn on :class:`matplotlib.figure.Figure` objects, not through pyplot, so no
 backend is chosen at import or at use: PNGs are written by Agg whatever backend the caller
@@ -271,23 +273,45 @@ def rotor_forces(log: RunLog) -> Figure:
     return _finish(fig, left, "Rotor forces", log)
 
 
-def sliding_and_estimate(log: RunLog) -> Figure:
-    """Sliding variables s (eq. 24) and disturbance estimates D-hat (eq. 32, N m)."""
-    c = log.topics["/quad/control"]
-    t = log.topics["/quad/state"]["t"]
-    t_on = _estimator_start(log)
-    fig, (ax_s, ax_d) = _panels(2)
-    for name in AXES:
-        ax_s.plot(t, c[f"s_{name}"], linewidth=0.7, label=f"s_{name}")
-        ax_d.plot(t, c[f"dhat_{name}"], linewidth=1.0, label=f"D̂_{name}")
-    _mark_estimator(ax_d, t_on)
-    _style(ax_s, "s (eq. 24, rad)")
-    _style(ax_d, "D̂ (eq. 32, N m)")
-    return _finish(fig, (ax_s, ax_d), "Sliding variables and disturbance estimates", log)
+def sliding_and_estimate(log: RunLog) -> Figure | None:
+    """Sliding variables s (eq. 24, rad) and disturbance estimates D-hat (eq. 32, N m).
+
+    Args:
+        log: the run log; the values are read from its controller topic
+            (:attr:`RunLog.controller_topic`): ``s_phi, s_theta, s_psi`` and
+            ``dhat_phi, dhat_theta, dhat_psi``.
+
+    Returns:
+        A figure with a panel for each of the two sets the controller logs (intsm: both;
+        ntsm, smc: s only), or None when the log has neither (no controller topic, or a
+        controller with other internals).
+    """
+    topic = log.controller_topic
+    c = log.topics[topic] if topic is not None else {}
+    sets = [(prefix, ylabel) for prefix, ylabel in (("s", "s (eq. 24, rad)"),
+                                                     ("dhat", "D̂ (eq. 32, N m)"))
+            if all(f"{prefix}_{name}" in c for name in AXES)]
+    if not sets:
+        return None
+    t = c["log_time_ns"] * 1e-9   # the simulation time, s
+    fig, axes = _panels(len(sets))
+    for ax, (prefix, ylabel) in zip(axes, sets, strict=True):
+        for name in AXES:
+            if prefix == "s":
+                ax.plot(t, c[f"s_{name}"], linewidth=0.7, label=f"s_{name}")
+            else:
+                ax.plot(t, c[f"dhat_{name}"], linewidth=1.0, label=f"D̂_{name}")
+        if prefix == "dhat":
+            _mark_estimator(ax, _estimator_start(log))
+        _style(ax, ylabel)
+    title = ("Sliding variables and disturbance estimates" if len(sets) == 2 else
+             "Sliding variables" if sets[0][0] == "s" else "Disturbance estimates")
+    return _finish(fig, axes, title, log)
 
 
-#: File name -> the function that draws that figure of a run log.
-FIGURES: dict[str, Callable[[RunLog], Figure]] = {
+#: File name -> the function that draws that figure of a run log (None: the log has nothing
+#: for that figure, and no file is written).
+FIGURES: dict[str, Callable[[RunLog], Figure | None]] = {
     "fig3_attitude_errors.png": attitude_errors,
     "fig4_position_response.png": position_response,
     "fig7_position_errors.png": position_errors,
@@ -304,10 +328,12 @@ def plot_log(log: RunLog, out_dir: Path) -> list[Path]:
         out_dir: folder for the PNGs (created if missing).
 
     Returns:
-        The paths written, in :data:`FIGURES` order.
+        The paths written, in :data:`FIGURES` order; a figure the log has nothing for (e.g.
+        ``sliding_and_estimate.png`` of a PID run) is left out.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [_save(draw(log), out_dir / name) for name, draw in FIGURES.items()]
+    figures = ((name, draw(log)) for name, draw in FIGURES.items())
+    return [_save(fig, out_dir / name) for name, fig in figures if fig is not None]
 
 
 def overlay(logs: dict[str, RunLog], out_dir: Path) -> list[Path]:
