@@ -1,0 +1,157 @@
+"""The PX4 / Crazyflie cascade (control/pid.py) against its equilibria and limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quad_vtol.control import frames
+from quad_vtol.control.pid import PidController, PidState
+from quad_vtol.control.signals import Observation, ReferenceSample
+from quad_vtol.scenario.params import ControllerParams
+from quad_vtol.vehicle import kinematics
+
+MASS, INERTIA, G = 1.5, (0.075, 0.075, 0.13), 9.81
+
+
+def make(**keys: object) -> PidController:
+    return PidController.from_params(
+        ControllerParams(kind="pid", **keys), mass=MASS, inertia=INERTIA,
+        translational_drag=(0.01, 0.01, 0.01), angular_damping=(0.004, 0.004, 0.012),
+        gravity=G)
+
+
+def hover(position=(0.3, -0.2, 1.0), psi=0.4) -> tuple[Observation, ReferenceSample]:
+    obs = Observation(position=position, velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, psi),
+                      euler_rate=(0.0, 0.0, 0.0))
+    ref = ReferenceSample(position=position, velocity=(0.0, 0.0, 0.0),
+                          acceleration=(0.0, 0.0, 0.0), psi=psi)
+    return obs, ref
+
+
+def test_hover_is_an_exact_equilibrium():
+    """At the reference, at rest and level: T = m g and zero torques exactly, the
+    integrators stay at zero and the setpoint is level at the reference yaw."""
+    ctrl = make()
+    obs, ref = hover()
+    out, state = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    assert out.thrust == MASS * G
+    assert out.torque == (0.0, 0.0, 0.0)
+    assert state.vel_int == (0.0, 0.0, 0.0) and state.rate_int == (0.0, 0.0, 0.0)
+    assert out.attitude_d == pytest.approx((0.0, 0.0, 0.4), abs=1e-15)
+    assert out.internals["tilt_cmd"] == 0.0
+
+
+def test_body_rates_are_the_kinematics_ones_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        phi, theta, *rates = rng.normal(size=5).tolist()
+        assert frames.body_rates(phi, theta, *rates) == kinematics.body_rates(
+            phi, theta, *rates)
+
+
+@pytest.mark.parametrize("direction", [0.0, 0.7, 2.5, -1.9])
+def test_tilt_limit_holds_for_a_huge_position_error(direction):
+    """A 100 m horizontal error asks for a far larger tilt: the thrust axis is tilted exactly
+    tilt_max towards the error, and the vertical demand is kept (T = m g / cos tilt_max)."""
+    tilt_max = 0.5
+    ctrl = make(tilt_max=tilt_max)
+    obs, ref = hover(position=(0.0, 0.0, 1.0), psi=0.0)
+    far = (100.0 * math.cos(direction), 100.0 * math.sin(direction), 1.0)
+    ref = ref._replace(position=far)
+    out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    assert out.internals["tilt_cmd"] == pytest.approx(tilt_max, abs=1e-12)
+    phi_d, theta_d, _ = out.attitude_d
+    assert kinematics.tilt(phi_d, theta_d) == pytest.approx(tilt_max, abs=1e-12)
+    b3 = kinematics.rotation_matrix(np.array(out.attitude_d))[:, 2]
+    assert math.atan2(b3[1], b3[0]) == pytest.approx(direction, abs=1e-12)
+    assert out.thrust == pytest.approx(MASS * G / math.cos(tilt_max), rel=1e-12)
+
+
+def test_anti_windup_clamps_both_integrators():
+    """A constant error that never closes: each integrator grows by K_i e h a period and
+    stops at its clamp, on both signs."""
+    limits = dict(vel_int_limit=(0.5, 0.7, 1.1), rate_int_limit=(0.3, 0.4, 0.2))
+    ctrl = make(**limits)
+    obs, ref = hover(position=(0.0, 0.0, 1.0), psi=0.0)
+    ref = ref._replace(position=(-5.0, 5.0, 3.0))
+    obs = obs._replace(euler_rate=(2.0, -2.0, 0.5))      # body rates away from the setpoint
+    state = ctrl.initial_state(obs, ref)
+    first, _ = ctrl.step(0.0, state, obs, ref)
+    _, s1 = ctrl.step(0.0, state, obs, ref)
+    h, g = ctrl.settings.period, ctrl.gains
+    e_vz = g.pos_kp[2] * 2.0                              # v_sp - v on z
+    assert s1.vel_int[2] == pytest.approx(g.vel_ki[2] * e_vz * h)
+    for k in range(20000):
+        _, state = ctrl.step(k * h, state, obs, ref)
+    assert state.vel_int == pytest.approx((-0.5, 0.7, 1.1), abs=0.0)
+    assert [abs(v) for v in state.rate_int] == list(limits["rate_int_limit"])
+    assert first.internals["vel_int_x"] == 0.0
+
+
+def test_rate_loop_torque_by_hand():
+    """Level, on the reference, spinning at (p, q, r): the attitude loop asks for zero rate,
+    so tau = I (-K_p w) + w x I w (integrators at zero, first derivative zero)."""
+    ctrl = make()
+    obs, ref = hover(psi=0.0)
+    w = (0.2, -0.1, 0.05)
+    obs = obs._replace(euler_rate=w)          # level: Euler rates are body rates
+    out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    kp = ctrl.gains.rate_kp
+    i_w = np.array(INERTIA) * w
+    want = np.array(INERTIA) * -np.array(kp) * w + np.cross(w, i_w)
+    assert out.torque == pytest.approx(tuple(want), rel=1e-12)
+    off, _ = make(gyroscopic_feedforward=False).step(0.0, ctrl.initial_state(obs, ref), obs,
+                                                     ref)
+    assert off.torque == pytest.approx(tuple(np.array(INERTIA) * -np.array(kp) * w),
+                                       rel=1e-12)
+
+
+def test_rate_setpoint_is_limited():
+    """A yaw error of 3 rad asks for att_kp * 3 rad/s: the rate loop sees rate_max."""
+    ctrl = make(rate_max=(3.8, 3.8, 0.5), rate_kd=(0.0, 0.0, 0.0))
+    obs, ref = hover(psi=0.0)
+    ref = ref._replace(psi=3.0)
+    out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    assert out.torque[2] == pytest.approx(INERTIA[2] * ctrl.gains.rate_kp[2] * 0.5, rel=1e-9)
+
+
+def test_batched_equals_floats_bit_for_bit_and_take():
+    """The stacked controller stepped once on (3, n) arrays equals each member stepped on
+    floats, bit for bit, also with the tilt limit active for some members."""
+    rng = np.random.default_rng(8)
+    n = 6
+    members = [PidController.from_params(
+        ControllerParams(kind="pid", tilt_max=float(rng.uniform(0.2, 0.8)),
+                         rate_kp=tuple(rng.uniform(10, 40, 3).tolist())),
+        mass=float(rng.uniform(1.2, 1.8)), inertia=(0.075, 0.075, 0.13),
+        translational_drag=(0.01, 0.01, 0.01), angular_damping=(0.004, 0.004, 0.012),
+        gravity=9.81) for _ in range(n)]
+    stacked = PidController.stacked(members)
+    fields = {name: rng.normal(scale=s, size=(3, n)) for name, s in
+              (("position", 2.0), ("velocity", 1.0), ("euler", 0.3), ("euler_rate", 0.5))}
+    obs = Observation(**fields)
+    ref = ReferenceSample(position=(0.1, -0.2, 1.0), velocity=(0.0, 0.0, 0.1),
+                          acceleration=(0.1, 0.0, 0.0), psi=0.2)
+    state = PidState(*(rng.normal(scale=0.1, size=(3, n)) for _ in range(4)))
+    out, nxt = stacked.step(1.0, state, obs, ref)
+    for i, member in enumerate(members):
+        single = Observation(**{k: tuple(v[:, i].tolist()) for k, v in fields.items()})
+        s_i = PidState(*(tuple(a[:, i].tolist()) for a in state))
+        out_i, nxt_i = member.step(1.0, s_i, single, ref)
+        assert all(isinstance(v, float) for v in out_i.wrench)
+        assert [float(w[i]) for w in out.wrench] == list(out_i.wrench)
+        assert [float(a[i]) for a in out.attitude_d] == list(out_i.attitude_d)
+        assert {k: float(v[i]) for k, v in out.internals.items()} == out_i.internals
+        for a, b in zip(nxt, nxt_i, strict=True):
+            assert a[:, i].tolist() == list(b)
+    keep = np.array([1, 4])
+    sub = stacked.take(keep)
+    assert sub.gains.tilt_max.tolist() == [members[1].gains.tilt_max,
+                                           members[4].gains.tilt_max]
+    assert sub.gains.rate_kp[:, 1].tolist() == list(members[4].gains.rate_kp)
+    assert sub.model.mass.tolist() == [members[1].model.mass, members[4].model.mass]
+    with pytest.raises(ValueError, match="batch_key"):
+        PidController.stacked([members[0], make(gyroscopic_feedforward=False)])
