@@ -74,5 +74,11 @@ def controller_topic(kind: str) -> str:
     return CONTROLLER_TOPIC_PREFIX + kind
 
 
+def is_controller_topic(topic: str) -> bool:
+    """Whether ``topic`` is a controller's internals topic (``/quad/controller/KIND``)."""
+    return topic.startswith(CONTROLLER_TOPIC_PREFIX) and len(topic) > len(
+        CONTROLLER_TOPIC_PREFIX)
+
+
 #: Allowed values of the ``status`` field of ``/run/summary``.
 SUMMARY_STATUSES: tuple[str, ...] = ("completed", "diverged", "interrupted", "error")

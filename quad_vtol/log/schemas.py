@@ -59,6 +59,7 @@ from quad_vtol.log.fields import (  # noqa: F401  (re-exported: the tables live 
     TF_TOPIC,
     TOPICS,
     controller_topic,
+    is_controller_topic,
 )
 
 TF_PARENT_FRAME = "world"
@@ -170,12 +171,6 @@ def controller_spec(kind: str, fields: Sequence[str]) -> FlatMessageSpec:
                              f"{name!r} clash (the same, or the same JSON name)")
     return FlatMessageSpec(topic, f"{CONTROLLER_SCHEMA_PACKAGE}."
                            f"{controller_message_name(kind)}", names)
-
-
-def is_controller_topic(topic: str) -> bool:
-    """Whether ``topic`` is a controller's internals topic (``/quad/controller/...``)."""
-    return topic.startswith(CONTROLLER_TOPIC_PREFIX) and len(topic) > len(
-        CONTROLLER_TOPIC_PREFIX)
 
 
 def _scalar_field(name: str, number: int, ftype: int) -> _FDP:
