@@ -19,6 +19,17 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _outside_the_checkout(tmp_path_factory):
+    """Run every test from a scratch folder: MuJoCo writes its warning log MUJOCO_LOG.TXT
+    into the working directory, and nothing a test does may land in the checkout (the tests
+    use absolute paths: ROOT, SCENARIOS)."""
+    previous = os.getcwd()
+    os.chdir(tmp_path_factory.mktemp("cwd"))
+    yield
+    os.chdir(previous)
+
+
 @pytest.fixture
 def write_scenario(tmp_path):
     """Write TOML text to a file in tmp_path and return its path."""

@@ -72,11 +72,28 @@ def build_parser() -> argparse.ArgumentParser:
                      metavar="KEY=VALUE", help="override a scenario key (TOML value)")
     run.add_argument("--duration", type=float, help="simulated seconds (overrides sim.duration)")
     run.add_argument("--no-log", action="store_true", help="do not write a log")
+    add_controller_flag(run)
     add_debug_flag(run)
     run.set_defaults(func=cmd_run)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
+
+
+def add_controller_flag(parser: argparse.ArgumentParser) -> None:
+    """``--controller KIND``: shorthand for ``--set controller.kind=KIND``, applied before the
+    other ``--set`` options (so they may set that kind's gains)."""
+    from quad_vtol.scenario.params import CONTROLLER_KINDS
+
+    parser.add_argument("--controller", choices=CONTROLLER_KINDS, metavar="KIND",
+                        help="fly this controller: " + ", ".join(CONTROLLER_KINDS) +
+                        " (= --set controller.kind=KIND)")
+
+
+def controller_overrides(args: argparse.Namespace) -> list[str]:
+    """The ``--set`` overrides with ``--controller`` first."""
+    kind = getattr(args, "controller", None)
+    return ([f"controller.kind={kind!r}"] if kind else []) + list(args.overrides)
 
 
 def add_debug_flag(parser: argparse.ArgumentParser) -> None:
@@ -101,6 +118,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.duration is not None and not 0 < args.duration < math.inf:
         raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
+    args.overrides = controller_overrides(args)
     scenario = load_scenario(args.scenario, args.overrides)
     if args.duration is not None:
         from quad_vtol.scenario.params import check_physics_steps

@@ -200,6 +200,8 @@ class PidController:
     """
 
     kind = "pid"
+    internal_names = ("vel_int_x", "vel_int_y", "vel_int_z", "rate_int_p", "rate_int_q",
+                      "rate_int_r", "tilt_cmd")
 
     def __init__(self, settings: PidSettings, gains: PidGains, model: DesignModel) -> None:
         self.settings = settings

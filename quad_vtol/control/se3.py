@@ -142,6 +142,7 @@ class Se3Controller:
     """
 
     kind = "se3"
+    internal_names = ("eR_x", "eR_y", "eR_z", "eOmega_x", "eOmega_y", "eOmega_z")
 
     def __init__(self, settings: Se3Settings, gains: Se3Gains, model: DesignModel) -> None:
         self.settings = settings

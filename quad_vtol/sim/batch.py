@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from quad_vtol.control.registry import batchable
 from quad_vtol.control.stacking import stack_values
 from quad_vtol.scenario.params import Scenario
 from quad_vtol.sim.batch_plant import BatchPlant
@@ -77,9 +78,12 @@ def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None
     """Fly every scenario on MuJoCo, compatible ones together; results in order."""
     flights = [Flight.mujoco(s) for s in scenarios]
     groups: dict[tuple, list[int]] = {}
-    for i, flight in enumerate(flights):
-        groups.setdefault(member_key(flight), []).append(i)
     results: list[RunResult | None] = [None] * len(flights)
+    for i, flight in enumerate(flights):
+        if batchable(flight.controller):
+            groups.setdefault(member_key(flight), []).append(i)
+        else:                     # a user controller whose numbers do not stack: alone
+            results[i] = flight.run(duration=duration)
     for members in groups.values():
         for i, result in zip(members, fly_group([flights[i] for i in members], duration),
                              strict=True):

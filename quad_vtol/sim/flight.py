@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from quad_vtol.control.controller import PaperController
 from quad_vtol.control.protocol import Controller
+from quad_vtol.control.registry import build_controller
 from quad_vtol.scenario.params import Scenario, SimParams, VehicleParams
 from quad_vtol.sim.analytic import AnalyticPlant
 from quad_vtol.sim.disturbances import Combined, make_disturbances
@@ -55,9 +55,10 @@ def nominal_vehicle(nominal: VehicleParams, sim: SimParams) -> Vehicle:
     return build(nominal, sim)[1]
 
 
-def make_controller(scenario: Scenario, vehicle: Vehicle) -> PaperController:
-    """The paper's controller with ``vehicle``'s physical values as its design model."""
-    return PaperController.from_params(
+def make_controller(scenario: Scenario, vehicle: Vehicle) -> Controller:
+    """The scenario's controller (``controller.kind``) with ``vehicle``'s physical values as
+    its design model."""
+    return build_controller(
         scenario.controller, mass=vehicle.mass, inertia=vehicle.inertia,
         translational_drag=vehicle.translational_drag,
         angular_damping=vehicle.angular_damping, gravity=vehicle.gravity)

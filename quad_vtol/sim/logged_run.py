@@ -17,10 +17,11 @@ import mujoco
 import tomli_w
 
 from quad_vtol import __version__
+from quad_vtol.control.registry import provenance
 from quad_vtol.log import LogError, RunLogWriter
 from quad_vtol.scenario.params import Scenario, to_dict
 from quad_vtol.sim.flight import Flight
-from quad_vtol.sim.loop import Progress, RunResult
+from quad_vtol.sim.loop import Progress, RunResult, internal_names
 from quad_vtol.vehicle.model import Vehicle
 
 
@@ -47,10 +48,13 @@ def log_metadata(scenario: Scenario, vehicle: Vehicle,
 
     Returns:
         ``name`` (the scenario name), ``overrides`` (a JSON list of the override strings),
-        ``toml`` (the resolved scenario), ``quad_vtol_version`` and ``mujoco_version``.
+        ``toml`` (the resolved scenario: its [controller] table holds the kind and the gains
+        that flew), ``controller`` (JSON: the kind, and for a user controller its path and
+        the SHA-256 of its file), ``quad_vtol_version`` and ``mujoco_version``.
     """
     return {"name": scenario.name, "overrides": json.dumps(list(overrides)),
             "toml": tomli_w.dumps(resolved_scenario(scenario, vehicle)),
+            "controller": json.dumps(provenance(scenario.controller)),
             "quad_vtol_version": __version__, "mujoco_version": mujoco.__version__}
 
 
@@ -114,8 +118,10 @@ def run_with_log(runner: Flight, out: str | Path, *,
     scenario = runner.scenario
     runner.periods(duration)
     with _TerminateAsInterrupt():
+        names = internal_names(runner.controller)
         writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle, overrides),
-                              flush_interval_s=scenario.log.flush_interval)
+                              flush_interval_s=scenario.log.flush_interval,
+                              controller=(runner.controller.kind, names) if names else None)
         guard = _LogFailureGuard(writer)
         result: RunResult | None = None
         try:

@@ -21,10 +21,10 @@ import numpy as np
 
 from quad_vtol.control.protocol import Controller
 from quad_vtol.control.stacking import take_members
-from quad_vtol.errors import ScenarioError
+from quad_vtol.errors import ScenarioError, SimulationDivergedError
 from quad_vtol.sim.metrics import compute_metrics
 from quad_vtol.sim.plant import Plant
-from quad_vtol.sim.table import ROW_WIDTH, Trajectory, period_values
+from quad_vtol.sim.table import ROW_WIDTH, Trajectory, period_values, row_width
 from quad_vtol.vehicle.mixer import Mixer
 
 Progress = Callable[[float], None]
@@ -88,14 +88,17 @@ class _Recorder:
     (one transposing copy), not member by member.
     """
 
-    def __init__(self, n_periods: int, members: int, batched: bool) -> None:
+    def __init__(self, n_periods: int, members: int, batched: bool,
+                 internals: tuple[str, ...] = ()) -> None:
         self.batched = batched
-        shape = (members, n_periods, ROW_WIDTH) if batched else (n_periods, ROW_WIDTH)
+        self.internals = internals
+        width = row_width(internals)
+        shape = (members, n_periods, width) if batched else (n_periods, width)
         self.table = np.zeros(shape)
         self.count = np.zeros(members, dtype=int)
         if batched:
-            self._chunk = np.zeros((RECORD_CHUNK, ROW_WIDTH, members))
-            self._row = np.empty((ROW_WIDTH, members))
+            self._chunk = np.zeros((RECORD_CHUNK, width, members))
+            self._row = np.empty((width, members))
             self._first = 0             # the period the chunk's first row belongs to
             self._filled = 0
 
@@ -126,7 +129,8 @@ class _Recorder:
 
     def trajectory(self, member: int) -> Trajectory:
         """Member ``member``'s recorded rows (after :meth:`flush` for a batch)."""
-        traj = Trajectory(0, table=self.table[member] if self.batched else self.table)
+        traj = Trajectory(0, table=self.table[member] if self.batched else self.table,
+                          internals=self.internals)
         traj.n = int(self.count[member])
         return traj
 
@@ -145,7 +149,8 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     (the caller adds the summary).
     """
     n = plant.members
-    rec = _Recorder(n_periods, n, plant.batched)
+    names = internal_names(controller)
+    rec = _Recorder(n_periods, n, plant.batched, names)
     status, reasons = ["completed"] * n, [""] * n
     errors: list[BaseException | None] = [None] * n
     diverged_at: list[float | None] = [None] * n
@@ -163,14 +168,20 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
             forces, saturated = mixer.forces(out.wrench)
             applied, dist = plant.hold_and_step(k, forces)
             rec.record(k, period_values(t, obs.position, obs.velocity, obs.euler, omega, quat,
-                                        ref, out.wrench, out.attitude_d, out.internals,
-                                        forces, applied, saturated, dist),
+                                        ref, out.wrench, out.attitude_d, forces, applied,
+                                        saturated, dist, out.internals, names),
                        live, len(live) == n)
             if writer is not None and k + 1 - logged >= LOG_BATCH:
                 logged = write_rows(writer, rec.trajectory(0), logged)
             if progress is not None and k % 100 == 0:
                 progress(t)
-            failures = plant.check(k)
+            failures = [(j, SimulationDivergedError(  # the cause, before what it did
+                "the controller returned a non-finite command", t)) for j in nonfinite(out.wrench)]
+            if failures:
+                failed = {j for j, _ in failures}
+                failures += [f for f in plant.check(k) if f[0] not in failed]
+            else:
+                failures = plant.check(k)
             if failures:
                 for j, error in failures:
                     i = int(live[j])
@@ -208,13 +219,29 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     return results
 
 
+def internal_names(controller: Controller) -> tuple[str, ...]:
+    """The names of the internals a controller logs (its ``internal_names``; none declared:
+    none logged)."""
+    return tuple(getattr(controller, "internal_names", ()))
+
+
+def nonfinite(wrench: tuple) -> list[int]:
+    """The members (positions among the live ones) whose command is not finite."""
+    total = wrench[0] + wrench[1] + wrench[2] + wrench[3]
+    if isinstance(total, np.ndarray):
+        return np.nonzero(~np.isfinite(total))[0].tolist()
+    return [] if math.isfinite(total) else [0]
+
+
 def write_rows(writer: Any, traj: Trajectory, start: int) -> int:
     """Hand rows [start, traj.n) to the log writer (one block); returns the new start."""
     end = traj.n
     if end > start:
         rows = slice(start, end)
         t_ns = np.rint(traj.time[rows] * 1e9)   # round(t * 1e9), as sim_time_to_ns
+        extra = {"internals": traj.block("internals")[rows]} if traj.internals else {}
         writer.write_periods(t_ns, traj.block("state")[rows], traj.block("reference")[rows],
                              traj.block("control")[rows], traj.saturated[rows] != 0.0,
-                             traj.block("disturbance")[rows], traj.block("quat")[rows])
+                             traj.block("disturbance")[rows], traj.block("quat")[rows],
+                             **extra)
     return end

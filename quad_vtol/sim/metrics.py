@@ -67,7 +67,9 @@ def estimator_convergence(traj: Trajectory, control_period: float,
     the mean of each per axis (N m) and the largest gap |mean D-hat - mean d|."""
     n = traj.n
     k = max(1, min(n, round(window_s / control_period)))
-    d_hat = traj.columns("control", "dhat_phi", "dhat_theta", "dhat_psi")[n - k:].mean(axis=0)
+    if not traj.has("internals", "dhat_phi"):
+        return {}                       # a controller without a disturbance estimate
+    d_hat = traj.columns("internals", "dhat_phi", "dhat_theta", "dhat_psi")[n - k:].mean(axis=0)
     d_true = traj.columns("disturbance", "tx", "ty", "tz")[n - k:].mean(axis=0)
     out = {f"dhat_final_{a}_Nm": float(v) for a, v in zip(("phi", "theta", "psi"), d_hat,
                                                           strict=True)}

@@ -6,16 +6,19 @@ topic and the columns it is written from cannot drift apart. Read them by name:
 block, ``traj.block("reference")``. No module but this one knows a column's position.
 
 Blocks, in row order: ``state`` (STATE_FIELDS: t, position, velocity, Euler angles, body
-rates), ``quat`` (w, x, y, z), ``reference`` (REFERENCE_FIELDS), ``control`` (CONTROL_FIELDS
-without 'saturated'), ``saturated`` (1.0 where the mixer saturated, else 0.0),
-``disturbance`` (DISTURBANCE_FIELDS: world force, body torque). All rows live in one float
-array ``table`` (capacity, ROW_WIDTH), so a period is recorded with one assignment.
+rates), ``quat`` (w, x, y, z), ``reference`` (REFERENCE_FIELDS), ``control`` (what every
+controller has: wrench, desired attitude, rotor forces commanded and applied), ``saturated``
+(1.0 where the mixer saturated, else 0.0), ``disturbance`` (DISTURBANCE_FIELDS: world force,
+body torque), then ``internals``: the controller's own values (its ``internal_names``, the
+fields of its ``/quad/controller/KIND`` topic), which differ from controller to controller.
+All rows live in one float array ``table`` (capacity, width), so a period is recorded with
+one assignment.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
@@ -28,21 +31,22 @@ from quad_vtol.log.fields import (
     STATE_FIELDS,
 )
 
-#: Column names of each block, in row order.
+#: /quad/control's float fields every controller has (the log's table may still carry the
+#: paper controller's s_* and dhat_*; those are internals here).
+CONTROL_COLUMNS: tuple[str, ...] = tuple(
+    name for name in CONTROL_FLOAT_FIELDS if not name.startswith(("s_", "dhat_")))
+
+#: Column names of each fixed block, in row order (``internals`` follows them).
 BLOCKS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "state": STATE_FIELDS,
     "quat": ("w", "x", "y", "z"),
     "reference": REFERENCE_FIELDS,
-    "control": CONTROL_FLOAT_FIELDS,
+    "control": CONTROL_COLUMNS,
     "saturated": ("saturated",),
     "disturbance": DISTURBANCE_FIELDS,
 })
-#: Columns of one row: everything recorded in one control period.
+#: Columns of the fixed blocks of one row.
 ROW_WIDTH = sum(len(names) for names in BLOCKS.values())
-
-#: /quad/control fields that come from a controller's internals (by name; NaN if it has none).
-INTERNAL_FIELDS: tuple[str, ...] = tuple(
-    name for name in CONTROL_FLOAT_FIELDS if name.startswith(("s_", "dhat_")))
 
 
 def _slices() -> dict[str, slice]:
@@ -57,11 +61,10 @@ _SLICES = _slices()
 
 
 def _check_layout() -> None:
-    """The control block must be wrench, desired attitude, internals, forces, applied, in
-    this order: :func:`period_values` writes it so."""
+    """The control block must be wrench, desired attitude, forces, applied, in this order:
+    :func:`period_values` writes it so."""
     expected = ("thrust", "tau_phi", "tau_theta", "tau_psi", "phi_d", "theta_d", "psi_d",
-                *INTERNAL_FIELDS, "f1", "f2", "f3", "f4",
-                "f1_applied", "f2_applied", "f3_applied", "f4_applied")
+                "f1", "f2", "f3", "f4", "f1_applied", "f2_applied", "f3_applied", "f4_applied")
     if BLOCKS["control"] != expected:
         raise RuntimeError("the /quad/control fields changed: update sim.table.period_values")
 
@@ -69,23 +72,29 @@ def _check_layout() -> None:
 _check_layout()
 
 
+def row_width(internals: Sequence[str] = ()) -> int:
+    """Columns of one row with the controller internals ``internals``."""
+    return ROW_WIDTH + len(internals)
+
+
 def period_values(t: float, position: Any, velocity: Any, euler: Any, omega: Any, quat: Any,
-                  ref: Any, wrench: Any, attitude_d: Any, internals: Mapping[str, Any],
-                  forces: Any, applied: Any, saturated: Any, disturbance: Any) -> tuple:
+                  ref: Any, wrench: Any, attitude_d: Any, forces: Any, applied: Any,
+                  saturated: Any, disturbance: Any, internals: Mapping[str, Any],
+                  names: Sequence[str]) -> tuple:
     """The values of one period's row, in column order: floats for one run, or floats and
     (n,) arrays for a batch (the blocks' per-axis values are iterated).
 
     Args:
         t: time at the period's start, s. position, velocity (world, m, m/s), euler (ZYX,
         rad), omega (body rates, rad/s), quat (w, x, y, z): the state at t. ref: the
-        ReferenceSample. wrench (T N, tau N m), attitude_d (rad), internals: the
-        ControlOutput. forces, applied: rotor forces commanded and applied at t (N).
-        saturated: the mixer's flag. disturbance: force world N then torque body N m.
+        ReferenceSample. wrench (T N, tau N m), attitude_d (rad): the ControlOutput.
+        forces, applied: rotor forces commanded and applied at t (N). saturated: the
+        mixer's flag. disturbance: force world N then torque body N m. internals: the
+        ControlOutput's named internals, recorded in the order ``names`` (NaN if missing).
     """
     return (t, *position, *velocity, *euler, *omega, *quat, *ref.position, *ref.velocity,
-            *ref.acceleration, ref.psi, *wrench, *attitude_d,
-            *[internals.get(name, math.nan) for name in INTERNAL_FIELDS], *forces, *applied,
-            saturated * 1.0, *disturbance)
+            *ref.acceleration, ref.psi, *wrench, *attitude_d, *forces, *applied,
+            saturated * 1.0, *disturbance, *[internals.get(name, math.nan) for name in names])
 
 
 class Trajectory:
@@ -93,30 +102,45 @@ class Trajectory:
 
     Args:
         capacity: rows to allocate (ignored when ``table`` is given).
-        table: an existing (rows, ROW_WIDTH) array to wrap.
+        table: an existing (rows, row_width(internals)) array to wrap.
+        internals: the controller's internal value names (the ``internals`` block).
     """
 
-    def __init__(self, capacity: int, table: np.ndarray | None = None) -> None:
+    def __init__(self, capacity: int, table: np.ndarray | None = None,
+                 internals: Sequence[str] = ()) -> None:
         self.n = 0
-        self.table = np.zeros((capacity, ROW_WIDTH)) if table is None else table
-        if self.table.ndim != 2 or self.table.shape[1] != ROW_WIDTH:
-            raise ValueError(f"a run table has {ROW_WIDTH} columns")
+        self.internals = tuple(internals)
+        width = row_width(self.internals)
+        self.table = np.zeros((capacity, width)) if table is None else table
+        if self.table.ndim != 2 or self.table.shape[1] != width:
+            raise ValueError(f"this run table has {width} columns")
 
     @property
     def capacity(self) -> int:
         return len(self.table)
 
+    def _layout(self, block: str) -> tuple[int, tuple[str, ...]]:
+        if block == "internals":
+            return ROW_WIDTH, self.internals
+        return _SLICES[block].start, BLOCKS[block]
+
+    def has(self, block: str, name: str) -> bool:
+        """Whether the table has the column ``name`` in ``block``."""
+        return name in self._layout(block)[1]
+
     def block(self, name: str) -> np.ndarray:
         """The recorded rows of one block, (n, block width): e.g. block('reference')."""
-        return self.table[: self.n, _SLICES[name]]
+        start, fields = self._layout(name)
+        return self.table[: self.n, start:start + len(fields)]
 
     def column(self, block: str, name: str) -> np.ndarray:
         """The recorded rows of one field, (n,): e.g. column('state', 'z')."""
-        return self.table[: self.n, _SLICES[block].start + BLOCKS[block].index(name)]
+        start, fields = self._layout(block)
+        return self.table[: self.n, start + fields.index(name)]
 
     def columns(self, block: str, *names: str) -> np.ndarray:
         """The recorded rows of several fields of one block, (n, len(names))."""
-        start, fields = _SLICES[block].start, BLOCKS[block]
+        start, fields = self._layout(block)
         index = [start + fields.index(name) for name in names]
         if index == list(range(index[0], index[0] + len(index))):
             return self.table[: self.n, index[0]:index[0] + len(index)]   # a view

@@ -60,7 +60,7 @@ def case1_study(gains: Sequence[float] = (1.0, 100.0, 1e4)) -> dict[str, Any]:
                      "reduction": (np.array(before["rms_rad"]) / np.array(after["rms_rad"])
                                    ).tolist(),
                      "dhat_final_Nm": traj.columns(
-                         "control", "dhat_phi", "dhat_theta", "dhat_psi")[-1].tolist()})
+                         "internals", "dhat_phi", "dhat_theta", "dhat_psi")[-1].tolist()})
     return {"rows": rows}
 
 
@@ -115,7 +115,7 @@ def eq31_study(initial_errors: Sequence[float] = (0.005, 0.01, 0.05, 0.1, 0.3),
             f"sim.timestep={1.0 / rate!r}", f"sim.duration={duration!r}"])
         traj = _flown(Flight.analytic(sc).run()).trajectory
         t = traj.time
-        s = traj.column("control", "s_phi")
+        s = traj.column("internals", "s_phi")
         e1 = _attitude_error(traj)[:, 0]
         crossing = np.nonzero(np.sign(s[1:]) != np.sign(s[0]))[0]
         k_r = int(crossing[0]) + 1 if len(crossing) else traj.n - 1

@@ -114,7 +114,7 @@ def test_same_scenario_gives_byte_identical_messages(tmp_path):
         assert main(["run", CASE2, "--out", str(path), "--duration", "1.0"]) == 0
         logs.append(path)
     a, b = messages(logs[0]), messages(logs[1])
-    assert set(a) == set(b) and len(a) == 6
+    assert set(a) == set(b) and len(a) == 7    # 5 period topics, /quad/controller/intsm, summary
     for topic in a:
         if topic != SUMMARY_TOPIC:
             assert len(a[topic]) == 1000 and a[topic] == b[topic], topic

@@ -257,17 +257,17 @@ def test_the_laws_take_floats_and_arrays_alike():
                           acceleration=(0.0, 0.0, 0.0), psi=0.2)
     obs = Observation(**fields)
     state = stacked.initial_state(obs, ref)
-    state = state._replace(d_hat=rng.normal(scale=0.01, size=(3, n)))
+    state = state._replace(law=rng.normal(scale=0.01, size=(3, n)))
     out, next_state = stacked.step(1.0, state, obs, ref)
     for i, member in enumerate(members):
         single = Observation(**{k: tuple(v[:, i].tolist()) for k, v in fields.items()})
-        s_i = type(state)(*(tuple(a[:, i].tolist()) for a in state))
+        s_i = type(state)(*(tuple(a[:, i].tolist()) for a in state[:3]))
         out_i, next_i = member.step(1.0, s_i, single, ref)
         assert all(isinstance(v, float) for v in out_i.wrench)
         assert [float(w[i]) for w in out.wrench] == list(out_i.wrench)
         assert [float(a[i]) for a in out.attitude_d] == list(out_i.attitude_d)
         assert {k: float(v[i]) for k, v in out.internals.items()} == out_i.internals
-        for a, b in zip(next_state, next_i, strict=True):
+        for a, b in zip(next_state[:3], next_i[:3], strict=True):
             assert a[:, i].tolist() == list(b)
     keep = np.array([1, 3])
     sub = stacked.take(keep)

@@ -18,11 +18,14 @@ from quad_vtol.sim.table import BLOCKS, Trajectory
 H = 0.001                     # control period, s
 
 
+INTERNALS = ("s_phi", "s_theta", "s_psi", "dhat_phi", "dhat_theta", "dhat_psi")
+
+
 def column_index(block, name):
     """Position of a named column in a row: the widths of the blocks before it, then the
-    field's place in its block."""
+    field's place in its block (the controller's internals come after the fixed blocks)."""
     start = 0
-    for key, names in BLOCKS.items():
+    for key, names in {**BLOCKS, "internals": INTERNALS}.items():
         if key == block:
             return start + names.index(name)
         start += len(names)
@@ -32,7 +35,7 @@ def column_index(block, name):
 def table(n, **columns):
     """A Trajectory of n recorded rows, zero but for ``columns``: {'block__name': values}
     (values broadcast over the rows); the state's t column is k H."""
-    traj = Trajectory(n)
+    traj = Trajectory(n, internals=INTERNALS)
     traj.n = n
     traj.table[:, column_index("state", "t")] = np.arange(n) * H
     for key, values in columns.items():
@@ -147,7 +150,7 @@ def test_estimator_gap_over_the_last_second():
     dhat_phi = np.where(k >= n - window, 0.03, 100.0)
     dhat_psi = np.where(k >= n - window, -0.004, 100.0)
     tx = 0.02 + 0.05 * np.sin(2.0 * np.pi * k * H)
-    traj = table(n, control__dhat_phi=dhat_phi, control__dhat_psi=dhat_psi,
+    traj = table(n, internals__dhat_phi=dhat_phi, internals__dhat_psi=dhat_psi,
                  disturbance__tx=tx)
     m = compute_metrics(traj, H)
     assert m["dhat_final_phi_Nm"] == pytest.approx(0.03, rel=1e-12)

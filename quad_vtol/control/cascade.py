@@ -1,0 +1,296 @@
+"""The cascade the sliding-mode controllers share: a backstepping position loop (eq. 6-19),
+the command filter that gives the desired angles' derivatives, and an attitude law per axis.
+
+:class:`SlidingCascade` is a pure step (:class:`~quad_vtol.control.protocol.Controller`):
+state in, command and next state out. A subclass gives ``kind``, its gains class ``Gains``
+(a frozen dataclass of numbers with ``k1``, ``k2`` and its own, ``from_params``) and
+:meth:`SlidingCascade.attitude_law`: the torque from the attitude errors. The paper's INTSM
+(:mod:`.controller`), Feng's NTSM (:mod:`.ntsm`) and the linear SMC of the paper's [8]
+(:mod:`.smc`) are the three.
+
+Each loop's law is written once on one axis's values: called per axis on Python floats in a
+single run, or once on (3, n) arrays (a row per axis, a column per member) in a batch, which
+the elementwise laws give the same bits. Numbers are frozen dataclasses stacked field by
+field (:mod:`.stacking`); what is not a number is :class:`CascadeSettings`, which every
+member of a batch shares.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+
+from quad_vtol.control import backstepping as bs
+from quad_vtol.control import intsm
+from quad_vtol.control.command_filter import CommandFilter
+from quad_vtol.control.elementwise import Value, ops
+from quad_vtol.control.signals import (
+    Axes,
+    ControlOutput,
+    Observation,
+    ReferenceSample,
+    axes,
+    reference_axes,
+)
+from quad_vtol.control.stacking import stack_fields, take_members
+from quad_vtol.scenario.params import ControllerParams
+
+
+def per_axis(law: Callable[..., tuple], *args: Any) -> tuple:
+    """``law`` on every axis: once on (3, n) arrays, or three times on per-axis floats
+    (then each output is gathered back into a 3-tuple). Returns the law's outputs."""
+    if isinstance(args[0], np.ndarray):
+        return law(*args)
+    return tuple(zip(*(law(*values) for values in zip(*args, strict=True)), strict=True))
+
+
+@dataclass(frozen=True)
+class DesignModel:
+    """The vehicle the controller is designed for.
+
+    mass: m, kg; inertia: (I_x, I_y, I_z), kg m^2; angular_damping: (l K_phi, l K_theta,
+    K_psi), N m s; drag_per_mass: K/m per axis, 1/s; gravity_up: g e_z = (0, 0, g), m/s^2.
+    """
+
+    mass: Value
+    inertia: Axes
+    angular_damping: Axes
+    drag_per_mass: Axes
+    gravity_up: Axes
+
+    @classmethod
+    def of(cls, *, mass: float, inertia: Sequence[float], translational_drag: Sequence[float],
+           angular_damping: Sequence[float], gravity: float) -> DesignModel:
+        """From physical values: m (kg), I (kg m^2), K (N s/m), D (N m s), g (m/s^2)."""
+        return cls(mass=float(mass), inertia=axes(inertia),
+                   angular_damping=axes(angular_damping),
+                   drag_per_mass=axes(np.asarray(translational_drag, dtype=float) / mass),
+                   gravity_up=(0.0, 0.0, float(gravity)))
+
+
+@dataclass(frozen=True)
+class CascadeSettings:
+    """What is not a number (or is shared by a batch): control period h (s), the switching
+    law ('sgn' or 'sat'), p/q of eq. 24, whether and from when (s) the eq. 32 estimator runs,
+    the position loop ('xyz' or 'z' for Case 1), the command filter's natural frequency
+    (rad/s) and damping, and the protections that extend the paper (off: None /
+    'reference'): the tilt limit of the acceleration command (rad), the yaw that rotates
+    eq. 18-19 ('reference' or 'measured') and the reference prefilter's natural frequency
+    (rad/s)."""
+
+    period: float
+    switching: str
+    p_over_q: float
+    estimator: bool
+    estimator_start: float
+    position_loop: str
+    filter_frequency: float
+    filter_damping: float
+    max_tilt: float | None = None
+    yaw_frame: str = "reference"
+    reference_filter: float | None = None
+
+    @classmethod
+    def from_params(cls, params: ControllerParams) -> CascadeSettings:
+        return cls(period=1.0 / params.rate, switching=params.switching,
+                   p_over_q=params.p / params.q, estimator=params.estimator,
+                   estimator_start=params.estimator_start, position_loop=params.position_loop,
+                   filter_frequency=params.filter_frequency,
+                   filter_damping=params.filter_damping, max_tilt=params.max_tilt,
+                   yaw_frame=params.yaw_frame, reference_filter=params.reference_filter)
+
+
+class CascadeState(NamedTuple):
+    """y, dy: the command filter's desired angle and rate per axis, rad, rad/s; law: the
+    attitude law's own state (the INTSM's D-hat per axis, N m; () for a memoryless law).
+    Per-axis tuples, or (3, n) arrays in a batch. ref: the reference prefilter's (value,
+    rate) per channel (x, y, z m, psi rad), shared by a batch; () when it is off."""
+
+    y: Axes
+    dy: Axes
+    law: Any
+    ref: tuple = ()
+
+#: U_z is kept at least this fraction of g when the tilt is limited (the thrust never
+#: points down; a tilt limit on a falling command would otherwise divide by ~0).
+MIN_VERTICAL_ACCEL = 0.2
+
+
+class SlidingCascade:
+    """Backstepping position loop + command filter + a subclass's attitude law.
+
+    Args:
+        settings: what a batch shares (:class:`CascadeSettings`).
+        gains: the subclass's ``Gains``, per-axis floats or stacked arrays.
+        model: the design model (:class:`DesignModel`), floats or stacked arrays.
+    """
+
+    kind: ClassVar[str]
+    Gains: ClassVar[type]
+
+    def __init__(self, settings: CascadeSettings, gains: Any, model: DesignModel) -> None:
+        self.settings = settings
+        self.gains = gains
+        self.model = model
+        self.filter = CommandFilter(settings.filter_frequency, settings.filter_damping,
+                                    settings.period)
+        self.prefilter = (None if settings.reference_filter is None else
+                          CommandFilter(settings.reference_filter, 1.0, settings.period))
+        self._attitude_only = settings.position_loop == "z"
+
+    @classmethod
+    def from_params(cls, params: ControllerParams, **model: Any) -> SlidingCascade:
+        """From the [controller] table and :meth:`DesignModel.of`'s physical values."""
+        return cls(CascadeSettings.from_params(params), cls.Gains.from_params(params),
+                   DesignModel.of(**model))
+
+    # ------------------------------------------------------------------ batching
+    def batch_key(self) -> tuple:
+        return (self.kind, self.settings)
+
+    @classmethod
+    def stacked(cls, members: Sequence[SlidingCascade]) -> SlidingCascade:
+        """One controller for every member: gains and model stacked field by field."""
+        if len({m.batch_key() for m in members}) != 1:
+            raise ValueError("the controllers of one batch must share batch_key()")
+        return cls(members[0].settings, stack_fields([m.gains for m in members]),
+                   stack_fields([m.model for m in members]))
+
+    def take(self, keep: np.ndarray) -> SlidingCascade:
+        return type(self)(self.settings, take_members(self.gains, keep),
+                          take_members(self.model, keep))
+
+    # ------------------------------------------------------------------ the outer loop
+    @staticmethod
+    def position_axis(p: Value, v: Value, p_d: Value, v_d: Value, a_d: Value, k1: Value,
+                      k2: Value, drag: Value, g: Value) -> tuple[Value, Value, Value]:
+        """One position axis: (xi_1 (m), xi_2 (m/s), U (m/s^2)) of eq. 6-7 and 10."""
+        xi1, xi2 = bs.tracking_errors(p, v, p_d, v_d, k1)
+        return xi1, xi2, bs.virtual_control(v, a_d, xi1, xi2, k1, k2, drag, g)
+
+    def attitude_command(self, obs: Observation, ref: ReferenceSample
+                         ) -> tuple[Value, Axes, Axes, Axes]:
+        """Outer loop: thrust (N), desired (phi, theta, psi) (rad), xi_1, xi_2."""
+        g, m, like = self.gains, self.model, obs.position
+        xi1, xi2, u = per_axis(self.position_axis, obs.position, obs.velocity,
+                               reference_axes(ref.position, like),
+                               reference_axes(ref.velocity, like),
+                               reference_axes(ref.acceleration, like),
+                               g.k1, g.k2, m.drag_per_mass, m.gravity_up)
+        if ref.attitude is not None or self._attitude_only:
+            attitude = ref.attitude if ref.attitude is not None else (0.0, 0.0, ref.psi)
+            thrust = bs.altitude_thrust(u[2], obs.euler[0], obs.euler[1], m.mass)
+            return thrust, reference_axes(attitude, like), xi1, xi2
+        ux, uy, uz = u[0], u[1], u[2]
+        if self.settings.max_tilt is not None:
+            ux, uy, uz = limit_tilt(ux, uy, uz, self.settings.max_tilt, m.gravity_up[2])
+        frame = obs.euler[2] if self.settings.yaw_frame == "measured" else ref.psi
+        thrust, phi_d, theta_d = bs.thrust_and_attitude(ux, uy, uz, frame, m.mass)
+        if isinstance(like, np.ndarray):
+            command = np.array((phi_d, theta_d, np.full_like(phi_d, ref.psi)))
+        else:
+            command = (phi_d, theta_d, ref.psi)
+        return thrust, command, xi1, xi2
+
+    def filter_axis(self, y: Value, dy: Value, command: Value, angle: Value, rate: Value
+                    ) -> tuple[Value, ...]:
+        """One attitude axis's command filter for one period and the errors of eq. 22-23:
+        (desired angle rad, its rate rad/s and acceleration rad/s^2, e_1 wrapped rad,
+        e_2 rad/s, the filter's next angle and rate)."""
+        y, dy, ddy = self.filter.outputs(y, dy, command)
+        y_next, dy_next = self.filter.advance(y, dy, command)
+        return y, dy, ddy, intsm.wrap_angle(angle - y), rate - dy, y_next, dy_next
+
+    # ------------------------------------------------------------------ the attitude law
+    def initial_law(self, like: Axes) -> Any:
+        """The attitude law's state at the start (``like``: the per-axis layout)."""
+        return ()
+
+    def attitude_law(self, t: float, e1: Axes, e2: Axes, accel_d: Axes, rate: Axes,
+                     law: Any) -> tuple[Axes, dict[str, Any], Any]:
+        """Torques (N m) from the angle errors e_1 (rad), rate errors e_2 (rad/s), desired
+        angular accelerations (rad/s^2) and Euler rates (rad/s); the internals to log by
+        name; the law's next state."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ the prefilter
+    def filtered_reference(self, ref: ReferenceSample, channels: tuple
+                           ) -> tuple[ReferenceSample, tuple]:
+        """The prefilter's output for this period as a ReferenceSample (its rates and
+        accelerations as feed-forward) and its next state; ``ref`` unchanged when off."""
+        if self.prefilter is None or ref.attitude is not None:
+            return ref, channels
+        f = self.prefilter
+        raw = (*ref.position, ref.psi)
+        out = [f.outputs(y, dy, u) for (y, dy), u in zip(channels, raw, strict=True)]
+        nxt = tuple(f.advance(y, dy, u) for (y, dy), u in zip(channels, raw, strict=True))
+        (x, vx, ax), (y, vy, ay), (z, vz, az), (psi, _, _) = out
+        return ReferenceSample((x, y, z), (vx, vy, vz), (ax, ay, az), psi), nxt
+
+    def initial_reference(self, ref: ReferenceSample) -> tuple:
+        """The prefilter at rest on the first reference (() when it is off)."""
+        if self.prefilter is None:
+            return ()
+        return tuple(self.prefilter.reset(v) for v in (*ref.position, ref.psi))
+
+    # ------------------------------------------------------------------ the protocol
+    def initial_state(self, obs: Observation, ref: ReferenceSample) -> CascadeState:
+        """Filter at rest on the first command (its yaw unwrapped next to the current yaw)."""
+        channels = self.initial_reference(ref)
+        ref, _ = self.filtered_reference(ref, channels)
+        _, command, _, _ = self.attitude_command(obs, ref)
+        phi_d, theta_d, psi_d = command
+        psi_d = obs.euler[2] + intsm.wrap_angle(psi_d - obs.euler[2])
+        if isinstance(obs.position, np.ndarray):
+            y = np.array(np.broadcast_arrays(phi_d, theta_d, psi_d))
+            return CascadeState(y=y, dy=y * 0.0, law=self.initial_law(y), ref=channels)
+        y = (phi_d, theta_d, psi_d)
+        return CascadeState(y=y, dy=tuple(a * 0.0 for a in y), law=self.initial_law(y),
+                            ref=channels)
+
+    def step(self, t: float, state: CascadeState, obs: Observation, ref: ReferenceSample
+             ) -> tuple[ControlOutput, CascadeState]:
+        """One control period at time t (s): command to hold, and the next state."""
+        ref, channels = self.filtered_reference(ref, state.ref)
+        thrust, command, _, _ = self.attitude_command(obs, ref)
+        y, _, ddy, e1, e2, y_next, dy_next = per_axis(
+            self.filter_axis, state.y, state.dy, command, obs.euler, obs.euler_rate)
+        torque, internals, law = self.attitude_law(t, e1, e2, ddy, obs.euler_rate, state.law)
+        out = ControlOutput(wrench=(thrust, torque[0], torque[1], torque[2]),
+                            attitude_d=y, internals=internals)
+        return out, CascadeState(y=y_next, dy=dy_next, law=law, ref=channels)
+
+
+def limit_tilt(ux: Value, uy: Value, uz: Value, max_tilt: float, gravity: Value
+               ) -> tuple[Value, Value, Value]:
+    """The acceleration command (m/s^2, world) with U_z >= MIN_VERTICAL_ACCEL g and the
+    horizontal part scaled down so that atan2(|U_xy|, U_z) <= max_tilt (rad): the thrust
+    direction R e_z of eq. 16 then tilts at most max_tilt. Elementwise."""
+    xp = ops(ux)
+    uz = xp.maximum(uz, MIN_VERTICAL_ACCEL * gravity)
+    horizontal = xp.sqrt(ux * ux + uy * uy)
+    allowed = math.tan(max_tilt) * uz if max_tilt < 0.5 * math.pi else math.inf
+    scale = xp.minimum(1.0, allowed / xp.maximum(horizontal, 1e-12))
+    return ux * scale, uy * scale, uz
+
+
+def zeros_like(like: Axes) -> Axes:
+    """Zero per axis, in the layout of ``like`` (a tuple of floats or a (3, n) array)."""
+    return like * 0.0 if isinstance(like, np.ndarray) else (0.0, 0.0, 0.0)
+
+
+__all__ = [
+    "Axes",
+    "Callable",
+    "CascadeSettings",
+    "CascadeState",
+    "DesignModel",
+    "SlidingCascade",
+    "axes",
+    "per_axis",
+    "zeros_like",
+]

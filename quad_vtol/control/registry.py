@@ -1,0 +1,129 @@
+"""Which controller flies: the built-in kinds and user controllers by path.
+
+``[controller] kind`` names a built-in (:data:`BUILTIN`) or ``"python"``, whose ``path`` is
+``"file.py:Class"`` (a file, relative to the scenario's folder) or ``"package.module:Class"``.
+A user class is built as ``Class(params, model)`` with the scenario's [controller] table and
+the :class:`~quad_vtol.control.cascade.DesignModel` of the vehicle it is designed for (or
+through its own ``from_params(params, **physical_values)`` when it has one), and must have
+``initial_state(obs, ref)`` and ``step(t, state, obs, ref) -> (ControlOutput, state)``
+(:class:`~quad_vtol.control.protocol.Controller`). It is batchable when it also has
+``batch_key``, ``stacked`` and ``take``; otherwise sweeps fly it member by member.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import sys
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.control.cascade import DesignModel
+from quad_vtol.control.protocol import BatchableController, Controller
+from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.params import ControllerParams
+
+#: kind -> "module:Class" of the built-in controllers.
+BUILTIN = {
+    "intsm": "quad_vtol.control.controller:PaperController",
+    "ntsm": "quad_vtol.control.ntsm:NtsmController",
+    "smc": "quad_vtol.control.smc:SmcController",
+    "pid": "quad_vtol.control.pid:PidController",
+    "se3": "quad_vtol.control.se3:Se3Controller",
+}
+
+#: The methods a controller needs, with the arguments they take after ``self``.
+REQUIRED = {"initial_state": ("obs", "ref"), "step": ("t", "state", "obs", "ref")}
+
+
+def _fail(problem: str) -> ScenarioError:
+    return ScenarioError("", "controller.path", problem)
+
+
+def user_file(path: str) -> Path | None:
+    """The file of a ``"file.py:Class"`` path (None for ``"package.module:Class"``)."""
+    module = path.rpartition(":")[0]
+    return Path(module) if module.endswith(".py") else None
+
+
+def load_class(path: str) -> type:
+    """The class named by ``"file.py:Class"`` or ``"package.module:Class"``; ScenarioError
+    (one line, naming controller.path) for a missing file, an import error or a missing
+    class."""
+    module_name, _, class_name = path.rpartition(":")
+    if not module_name or not class_name:
+        raise _fail(f"expected \"file.py:Class\" or \"package.module:Class\", found {path!r}")
+    file = user_file(path)
+    try:
+        if file is not None:
+            if not file.is_file():
+                raise _fail(f"{file}: no such file")
+            name = f"quad_vtol_user_{hashlib.sha1(str(file.resolve()).encode()).hexdigest()[:8]}"
+            spec = importlib.util.spec_from_file_location(name, file)
+            if spec is None or spec.loader is None:
+                raise _fail(f"{file}: not a Python file")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            spec.loader.exec_module(module)
+        else:
+            module = importlib.import_module(module_name)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # the user's code failed to import: say how, in one line
+        raise _fail(f"{path}: cannot import: {type(exc).__name__}: {exc}") from None
+    cls = getattr(module, class_name, None)
+    if not isinstance(cls, type):
+        raise _fail(f"{path}: {module_name} has no class {class_name!r}")
+    for method, args in REQUIRED.items():
+        fn = getattr(cls, method, None)
+        if not callable(fn):
+            raise _fail(f"{path}: {class_name} has no method {method}{args}")
+        params = list(inspect.signature(fn).parameters)[1:]
+        if len(params) != len(args):
+            raise _fail(f"{path}: {class_name}.{method} must take ({', '.join(args)}), takes "
+                        f"({', '.join(params)})")
+    return cls
+
+
+def controller_class(params: ControllerParams) -> type:
+    """The class that flies ``params.kind``."""
+    if params.kind == "python":
+        return load_class(params.path)
+    module, _, name = BUILTIN[params.kind].partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def build_controller(params: ControllerParams, **physical: Any) -> Controller:
+    """The controller of ``params`` designed on a vehicle's physical values (``mass``,
+    ``inertia``, ``translational_drag``, ``angular_damping``, ``gravity``)."""
+    cls = controller_class(params)
+    if hasattr(cls, "from_params"):
+        controller = cls.from_params(params, **physical)
+    else:
+        try:
+            controller = cls(params, DesignModel.of(**physical))
+        except Exception as exc:
+            raise _fail(f"{params.path}: {cls.__name__}(params, model) failed: "
+                        f"{type(exc).__name__}: {exc}") from None
+    if not hasattr(controller, "kind"):
+        controller.kind = cls.__name__.lower()
+    return controller
+
+
+def batchable(controller: Any) -> bool:
+    """Whether ``controller`` can fly a batch (its numbers stack)."""
+    return isinstance(controller, BatchableController)
+
+
+def provenance(params: ControllerParams) -> dict[str, str]:
+    """What identifies the controller that flew: its kind, and for a user controller its path
+    and the SHA-256 of its file."""
+    out = {"kind": params.kind}
+    if params.kind == "python":
+        out["path"] = params.path
+        file = user_file(params.path)
+        if file is not None and file.is_file():
+            out["sha256"] = hashlib.sha256(file.read_bytes()).hexdigest()
+    return out

@@ -1,0 +1,93 @@
+"""Anyone's controller by path: flown by quad-vtol run, by a sweep and by the env; bad ones
+refused with one line (exit 2); a NaN command ends the run as diverged (exit 1)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from quad_vtol.cli import main
+from quad_vtol.log import read_log
+
+from ..conftest import ROOT, SCENARIOS
+
+FIXTURES = ROOT / "tests" / "fixtures"
+CASE2 = str(SCENARIOS / "case2_vtol.toml")
+
+
+def user(path: str) -> list[str]:
+    return ["--controller", "python", "--set", f"controller.path={path!r}"]
+
+
+def test_run_flies_a_user_controller_and_records_it(tmp_path, capsys):
+    """Relative to the scenario file's folder; the log's metadata names the path and the
+    file's hash, its /quad/controller topic holds the user's internals."""
+    shutil.copy(FIXTURES / "my_controller.py", tmp_path / "my_controller.py")
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text((SCENARIOS / "case2_vtol.toml").read_text())
+    out = tmp_path / "mine.mcap"
+    code = main(["run", str(scenario), "--out", str(out), "--duration", "3",
+                 *user("my_controller.py:MyController")])
+    assert code == 0, capsys.readouterr().err
+    log = read_log(out)
+    controller = json.loads(log.metadata["scenario"]["controller"])
+    assert controller["kind"] == "python"
+    assert controller["path"].endswith("my_controller.py:MyController")
+    assert len(controller["sha256"]) == 64
+    z = np.asarray(log.topics["/quad/state"]["z"])
+    assert abs(z[-1] - z[0] - 0.3) < 0.05                  # climbed at 0.1 m/s for 3 s
+
+
+def test_a_sweep_flies_a_user_controller_member_by_member(tmp_path):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{SCENARIOS / "case2_vtol.toml"}"\nruns = 2\nseed = 1\n'
+                     f'[set]\n"controller.kind" = "python"\n'
+                     f'"controller.path" = "{FIXTURES / "my_controller.py"}:MyController"\n'
+                     f'"sim.duration" = 1.0\n'
+                     '[vary]\n"vehicle.mass" = { uniform = [1.4, 1.6] }\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
+    rows = (tmp_path / "out" / "runs.csv").read_text().splitlines()
+    assert len(rows) == 3 and all(",completed," in r for r in rows[1:])
+
+
+def test_the_env_flies_a_user_controller():
+    from quad_vtol.envs import ScenarioController, load
+    from quad_vtol.scenario.params import load_scenario
+
+    env = load(load_scenario(CASE2, ["sim.duration=1", "controller.kind='python'",
+                                     f"controller.path='{FIXTURES}/my_controller.py:"
+                                     "MyController'"]))
+    policy = ScenarioController(env)
+    timestep = env.reset()
+    while not timestep.last():
+        timestep = env.step(policy(timestep))
+    assert policy.controller.kind == "my_pd" and timestep.discount == 1.0
+
+
+@pytest.mark.parametrize(("path", "message"), [
+    ("missing.py:X", "missing.py: no such file"),
+    (f"{FIXTURES}/broken_import.py:X", "cannot import: ModuleNotFoundError"),
+    (f"{FIXTURES}/my_controller.py:Nope", "has no class 'Nope'"),
+    (f"{FIXTURES}/bad_controllers.py:WrongSignature", "step must take (t, state, obs, ref)"),
+    ("no_colon_here", 'expected "file.py:Class"'),
+])
+def test_bad_user_controllers_exit_2_with_one_line(tmp_path, capsys, path, message):
+    code = main(["run", CASE2, "--out", str(tmp_path / "x.mcap"), "--duration", "0.1",
+                 *user(path)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and "controller.path" in err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "x.mcap").exists()
+
+
+def test_a_nan_command_ends_the_run_as_diverged(tmp_path, capsys):
+    out = tmp_path / "nan.mcap"
+    code = main(["run", CASE2, "--out", str(out), "--duration", "1",
+                 *user(f"{FIXTURES}/bad_controllers.py:NanAfterAWhile")])
+    assert code == 1
+    summary = read_log(out).summary
+    assert summary["status"] == "diverged"
+    assert summary["reason"].endswith("the controller returned a non-finite command")
+    assert summary["metrics"]["diverged_at_s"] == pytest.approx(0.2)

@@ -1,0 +1,110 @@
+"""The paper's predecessors on the shared cascade: Feng's NTSM and the linear SMC of [8].
+
+Each attitude law is checked against its derivation: with the torque it commands applied to
+the error dynamics of eq. 2 (e_1' = e_2, e_2' = (tau - D rate + d) / I - phi_d''), s s' is
+negative whenever K_s > |d| (the reaching condition), and the laws' own identities hold.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quad_vtol.control import intsm, ntsm, smc
+from quad_vtol.control.ntsm import NtsmController
+from quad_vtol.control.registry import build_controller
+from quad_vtol.control.signals import Observation, ReferenceSample
+from quad_vtol.control.smc import SmcController
+from quad_vtol.scenario.params import ControllerParams
+
+RNG = np.random.default_rng(8)
+N = 2000
+E1, E2 = RNG.uniform(-0.5, 0.5, N), RNG.uniform(-2.0, 2.0, N)
+RATE, ACCEL = RNG.uniform(-1.0, 1.0, N), RNG.uniform(-5.0, 5.0, N)
+INERTIA, D, KS = 0.075, 0.004, 0.3
+D_TRUE = RNG.uniform(-0.25, 0.25, N)        # |d| < K_s
+
+
+def e2_rate(tau):
+    """e_2' under the torque ``tau`` (eq. 2's error dynamics with the disturbance d)."""
+    return (tau - D * RATE + D_TRUE) / INERTIA - ACCEL
+
+
+def test_ntsm_is_the_intsm_surface_without_its_e1_power():
+    """Feng's s = e_1 + sig(e_2)^(p/q) / beta and Gamma_2 equal the INTSM's as alpha -> inf."""
+    beta, pq = 1.3, 5.0 / 3.0
+    s, g2 = ntsm.sliding_terms(E1, E2, beta, pq)
+    s_i, g1_i, g2_i, _ = intsm.sliding_terms(E1, E2, 1e300, 4.0, beta, pq)
+    np.testing.assert_allclose(s, s_i, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(g1_i, 1.0)
+    np.testing.assert_allclose(g2, g2_i, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(s, E1 + np.sign(E2) * np.abs(E2) ** pq / beta, rtol=1e-12)
+
+
+@pytest.mark.parametrize("law", ["ntsm", "smc"])
+def test_the_reaching_condition_holds_for_every_bounded_disturbance(law):
+    """s s' <= -(margin) |s| < 0 with K_s > |d|: s' from the closed-loop error dynamics."""
+    if law == "ntsm":
+        beta, pq = 1.0, 5.0 / 3.0
+        s, g2 = ntsm.sliding_terms(E1, E2, beta, pq)
+        tau = ntsm.torque(RATE, ACCEL, g2, intsm.switching_term(s, KS, "sgn", 0.0), INERTIA, D)
+        s_dot = E2 + pq / beta * np.abs(E2) ** (pq - 1.0) * e2_rate(tau)
+        margin = pq / beta * np.abs(E2) ** (pq - 1.0) * (KS - np.abs(D_TRUE)) / INERTIA
+    else:
+        lam = 10.0
+        s = smc.sliding_variable(E1, E2, lam)
+        tau = smc.torque(RATE, ACCEL, E2, lam, intsm.switching_term(s, KS, "sgn", 0.0), INERTIA, D)
+        s_dot = e2_rate(tau) + lam * E2
+        margin = (KS - np.abs(D_TRUE)) / INERTIA
+    assert np.all(s * s_dot <= -margin * np.abs(s) * (1 - 1e-9) + 1e-12)
+
+
+def test_smc_on_its_surface_decays_exponentially_with_rate_lambda():
+    """On s = 0, e_1' = -lambda e_1: e_1(t) = e_1(0) exp(-lambda t) (no finite time)."""
+    lam, h = 4.0, 1e-4
+    e1 = 0.2
+    for _ in range(5000):                      # 0.5 s along the surface
+        e1 += h * -lam * e1                    # e_2 = -lambda e_1 on s = 0
+    assert smc.sliding_variable(e1, -lam * e1, lam) == 0.0
+    assert e1 == pytest.approx(0.2 * np.exp(-lam * 0.5), rel=1e-3)
+
+
+@pytest.mark.parametrize("cls", [NtsmController, SmcController])
+def test_batched_equals_floats_bit_for_bit(cls):
+    """The stacked controller on (3, n) arrays gives each member's float result exactly."""
+    n = 4
+    members = [cls.from_params(ControllerParams(kind=cls.kind, ks=float(k)), mass=1.5,
+                               inertia=np.array([0.075, 0.075, 0.13]),
+                               translational_drag=np.full(3, 0.01),
+                               angular_damping=np.array([0.004, 0.004, 0.012]), gravity=9.81)
+               for k in (0.2, 0.5, 1.0, 3.0)]
+    stacked = cls.stacked(members)
+    fields = {k: RNG.normal(scale=0.3, size=(3, n)) for k in
+              ("position", "velocity", "euler", "euler_rate")}
+    ref = ReferenceSample((0.1, -0.2, 1.0), (0.0, 0.0, 0.1), (0.0, 0.0, 0.0), 0.3)
+    obs = Observation(**fields)
+    state = stacked.initial_state(obs, ref)
+    out, _ = stacked.step(0.5, state, obs, ref)
+    for i, member in enumerate(members):
+        single = Observation(**{k: tuple(v[:, i].tolist()) for k, v in fields.items()})
+        s_i = member.initial_state(single, ref)
+        out_i, _ = member.step(0.5, s_i, single, ref)
+        assert [float(w[i]) for w in out.wrench] == list(out_i.wrench)
+        assert {k: float(v[i]) for k, v in out.internals.items()} == out_i.internals
+    assert set(out.internals) == set(cls.internal_names)
+
+
+def test_the_registry_builds_every_sliding_kind_on_the_shared_outer_loop():
+    """intsm, ntsm and smc command the same thrust and desired attitude (eq. 6-19)."""
+    obs = Observation((0.1, 0.0, 0.9), (0.0, 0.1, 0.0), (0.02, -0.01, 0.1), (0.0, 0.0, 0.0))
+    ref = ReferenceSample((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.1)
+    thrusts = set()
+    for kind in ("intsm", "ntsm", "smc"):
+        c = build_controller(ControllerParams(kind=kind), mass=1.5,
+                             inertia=np.array([0.075, 0.075, 0.13]),
+                             translational_drag=np.full(3, 0.01),
+                             angular_damping=np.array([0.004, 0.004, 0.012]), gravity=9.81)
+        assert c.kind == kind
+        out, _ = c.step(0.0, c.initial_state(obs, ref), obs, ref)
+        thrusts.add(out.wrench[0])
+    assert len(thrusts) == 1
