@@ -16,7 +16,7 @@ import pytest
 from quad_vtol.cli.main import main
 from quad_vtol.log import read_log
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.mujoco_plant import MujocoRunner
+from quad_vtol.sim.flight import Flight
 from quad_vtol.viz.render import FramePlan, Recording
 from tests.conftest import SCENARIOS
 
@@ -75,7 +75,7 @@ def test_replay_from_log_matches_the_simulation(tmp_path):
     log_path = tmp_path / "run.mcap"
     assert main(["run", CASE2, "--out", str(log_path), "--duration", "3"]) == 0
     from_log = Recording.from_log(read_log(log_path).topics, str(log_path))
-    fresh = MujocoRunner(load_scenario(CASE2)).run(duration=3.0)
+    fresh = Flight.mujoco(load_scenario(CASE2)).run(duration=3.0)
     from_sim = Recording.from_trajectory(fresh.trajectory)
     for name in ("time_s", "position_m", "quat_wxyz", "reference_m", "rotor_force_n",
                  "wind_force_n"):
