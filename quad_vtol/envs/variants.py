@@ -65,9 +65,10 @@ class Randomization:
             if key not in RANDOMIZABLE:
                 raise ScenarioError("randomize", key, "cannot be randomised; choose from "
                                     + ", ".join(RANDOMIZABLE))
-            if key in REAL_ROTOR_ONLY and self.base.rotor != "real":
-                raise ScenarioError("randomize", key, "acts on real rotors only, but "
-                                    "vehicle.rotor = 'ideal' (set vehicle.rotor = 'real')")
+            if key in REAL_ROTOR_ONLY and self.base.rotor != "lagged":
+                raise ScenarioError("randomize", key, "acts on lagged rotors only, but "
+                                    f"vehicle.rotor = '{self.base.rotor}' (set vehicle.rotor "
+                                    "= 'lagged')")
             if not isinstance(bounds, Sequence) or len(bounds) != 2:
                 raise ScenarioError("randomize", key, f"expected (lo, hi), found {bounds!r}")
             lo, hi = (np.asarray(b, dtype=float) for b in bounds)

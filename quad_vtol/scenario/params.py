@@ -131,7 +131,7 @@ def _doc(text: str, check: Check | None = None, kinds: tuple[str, ...] | None = 
         kinds: for a key that only one or some kinds of its table use (``[controller]
             kind``), those kinds; short for ``when={"kind": kinds}``.
         when: for a key that applies only at some values of other fields of its table, field
-            name -> those values (``[vehicle] thrust_max``: ``{"rotor": ("real",)}``). A key
+            name -> those values (``[vehicle] thrust_max``: ``{"rotor": LAGGED}``). A key
             given where it does not apply is an error (:func:`_check_kind_keys`).
     """
     return {"doc": text, "check": check, "kinds": kinds, "when": when}

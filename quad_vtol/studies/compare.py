@@ -27,6 +27,7 @@ from quad_vtol.sim.logged_run import run_with_log
 from quad_vtol.sim.loop import RunResult
 from quad_vtol.sim.metrics import APPLIED
 from quad_vtol.sim.table import Trajectory
+from quad_vtol.vehicle.presets import resolve
 
 Notify = Callable[[str], None]
 
@@ -87,12 +88,27 @@ EFFECTS = (
            lambda s: s.sim.gyroscopic, lambda s: _sim(s, gyroscopic=False)),
     Effect("rotor limits", "actuators clamp the force to [0, f_max] (the paper's rotors have no "
            "limit; the mixer keeps to it in both models)",
-           lambda s: s.vehicle.rotor == "real" and s.sim.actuator_limits,
+           lambda s: s.vehicle.rotor in ("lagged", "speed") and s.sim.actuator_limits,
            lambda s: _sim(s, actuator_limits=False)),
-    Effect("motor lag", "first-order rotor thrust lag (the paper applies u, tau at once)",
-           lambda s: s.vehicle.rotor == "real" and s.vehicle.motor_time_constant > 0,
-           lambda s: _vehicle(s, motor_time_constant=0.0)),
+    Effect("motor lag", "first-order rotor thrust lag, or rotor-speed spin-up/down (the paper "
+           "applies u, tau at once)", lambda s: _motor_lag(s), lambda s: _without_lag(s)),
 )
+
+
+def _motor_lag(scenario: Scenario) -> bool:
+    """Whether the scenario's rotors lag (lagged: tau > 0; speed: a spin time constant > 0),
+    with the preset's values where the scenario sets none."""
+    v = resolve(scenario.vehicle)
+    if v.rotor == "speed":
+        return v.spin_up > 0 or v.spin_down > 0
+    return v.rotor == "lagged" and v.motor_time_constant > 0
+
+
+def _without_lag(scenario: Scenario) -> Scenario:
+    """The scenario with its rotors' lag switched off (time constants 0)."""
+    if scenario.vehicle.rotor == "speed":
+        return _vehicle(scenario, spin_up=0.0, spin_down=0.0)
+    return _vehicle(scenario, motor_time_constant=0.0)
 
 
 def paper_matched(scenario: Scenario) -> Scenario:

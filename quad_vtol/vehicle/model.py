@@ -17,10 +17,17 @@ import numpy as np
 from quad_vtol.errors import ModelError
 from quad_vtol.scenario.params import SimParams, VehicleParams
 from quad_vtol.shipped import models_dir
+from quad_vtol.vehicle.presets import Geometry, preset, resolve
+from quad_vtol.vehicle.rotors import RotorSpeedModel
 
 BODY = "quadrotor"
 ROTORS = ("thrust1", "thrust2", "thrust3", "thrust4")
 FEET = ("foot1", "foot2", "foot3", "foot4")
+#: Quadrant signs (x, y) of rotor, arm, leg and foot i: eq. 4's X layout.
+QUADRANTS = ((1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0), (1.0, 1.0))
+#: The MJCF numeric that carries the rotor-speed model of ``rotor = "speed"`` (kf, km,
+#: spin_up, spin_down, omega_min, omega_max, esc_delay), read back by :func:`read_vehicle`.
+ROTOR_SPEED = "rotor_speed"
 GROUND = "floor"
 
 
@@ -49,6 +56,9 @@ class Vehicle:
         thrust_min, thrust_max: per-rotor force range, N (-inf/inf for ideal rotors).
         motor_time_constant: first-order lag, s (0 for ideal rotors).
         rest_height: CoM height when standing level on the ground, m.
+        rotor_speed: the rotor-speed model for ``vehicle.rotor = "speed"`` (the actuators are
+            then ideal force actuators, force = ctrl, within [thrust_min, thrust_max], whose
+            ctrl the plant sets to ``rotor_speed.thrust(omega)``), else None.
     """
 
     mass: float
@@ -62,6 +72,7 @@ class Vehicle:
     thrust_max: float
     motor_time_constant: float
     rest_height: float
+    rotor_speed: RotorSpeedModel | None = None
 
     @property
     def angular_damping(self) -> np.ndarray:
@@ -88,9 +99,48 @@ def _find(spec_list, name: str, what: str):
     raise ModelError(f"the MJCF has no {what} named '{name}'")
 
 
+def _quadrant(xyz: tuple[float, float, float], i: int) -> list[float]:
+    """The first-quadrant point ``xyz`` moved to rotor i's quadrant (:data:`QUADRANTS`)."""
+    sx, sy = QUADRANTS[i]
+    return [sx * xyz[0], sy * xyz[1], xyz[2]]
+
+
+def _apply_geometry(spec: mujoco.MjSpec, g: Geometry, arm: float) -> None:
+    """Shape the MJCF as a preset's vehicle (:class:`Geometry`): hull and its collision box,
+    arms to the rotors at ``arm`` (m, along x and y), thrust sites, rotor discs, legs, feet,
+    the chase camera's offset."""
+    rotor = (arm, arm, 0.0)
+    _find(spec.geoms, "hull", "geom").size = list(g.hull)
+    _find(spec.geoms, "hull_collision", "geom").size = list(g.hull_collision)
+    for i in range(4):
+        n = i + 1
+        site = _quadrant(rotor, i)
+        _find(spec.sites, ROTORS[i], "site").pos = site
+        arm_geom = _find(spec.geoms, f"arm{n}", "geom")
+        arm_geom.fromto = [0.0, 0.0, 0.0, *site]
+        arm_geom.size = [g.arm_radius, 0.0, 0.0]
+        disc = _find(spec.geoms, f"rotor{n}", "geom")
+        disc.pos = [site[0], site[1], g.rotor_height]
+        disc.size = [g.rotor_radius, g.rotor_half_height, 0.0]
+        leg = _find(spec.geoms, f"leg{n}", "geom")
+        leg.fromto = [*_quadrant(g.leg_top, i), *_quadrant(g.foot, i)]
+        leg.size = [g.leg_radius, 0.0, 0.0]
+        foot = _find(spec.geoms, FEET[i], "geom")
+        foot.pos = _quadrant(g.foot, i)
+        foot.size = [g.foot_radius, 0.0, 0.0]
+    for camera in spec.cameras:
+        if camera.name == "chase":
+            camera.pos = [c * g.camera_scale for c in camera.pos]
+
+
 def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams, actuator_limits: bool = True
                    ) -> None:
+    """Write a resolved scenario vehicle (:func:`quad_vtol.vehicle.presets.resolve`) into the
+    spec: the preset's geometry, the body values, the rotors' actuators, the hover key."""
     body = _find(spec.bodies, BODY, "body")
+    geometry = preset(vehicle.preset).geometry
+    if geometry is not None:
+        _apply_geometry(spec, geometry, preset(vehicle.preset).arm)
     if vehicle.mass is not None:
         body.mass = vehicle.mass
     if vehicle.inertia is not None:
@@ -102,21 +152,31 @@ def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams, actuator_limits:
             site = _find(spec.sites, name, "site")
             site.pos = [site.pos[0] * scale, site.pos[1] * scale, site.pos[2]]
         for geom in spec.geoms:
-            if geom.name.startswith("rotor"):
+            if geom.name.startswith("rotor"):  # discs keep their share of the arm
                 geom.pos = [geom.pos[0] * scale, geom.pos[1] * scale, geom.pos[2]]
+                geom.size = [geom.size[0] * scale, geom.size[1], geom.size[2]]
             elif geom.name.startswith("arm"):
                 ft = np.array(geom.fromto)
                 geom.fromto = [ft[0], ft[1], ft[2], ft[3] * scale, ft[4] * scale, ft[5]]
+    speed = _rotor_speed(vehicle)
+    c = speed.yaw_moment_coeff if speed is not None else vehicle.yaw_moment_coeff
     for name, scale in zip(ROTORS, vehicle.thrust_scale, strict=True):
         act = _find(spec.actuators, name, "actuator")
         gain = np.array(act.gainprm)
         gain[0] = scale
         act.gainprm = gain
-        if vehicle.yaw_moment_coeff is not None:
+        if c is not None:
             gear = np.array(act.gear)
-            gear[5] = np.sign(gear[5]) * vehicle.yaw_moment_coeff
+            gear[5] = np.sign(gear[5]) * c
             act.gear = gear
-        if vehicle.rotor == "real":
+        if speed is not None:
+            # ideal force actuators (force = ctrl); the plant sets ctrl = kf omega^2, so the
+            # range recorded (the mixer reads it) is [kf omega_min^2, kf omega_max^2]
+            act.ctrllimited = 1 if actuator_limits else 0
+            act.ctrlrange = [speed.thrust_min, speed.thrust_max]
+            act.forcelimited = 1 if actuator_limits else 0
+            act.forcerange = [speed.thrust_min, speed.thrust_max]
+        elif vehicle.rotor == "lagged":
             # the range is always recorded (the mixer reads it); MuJoCo clamps only if asked
             act.ctrllimited = 1 if actuator_limits else 0
             act.ctrlrange = [0.0, vehicle.thrust_max]
@@ -132,6 +192,28 @@ def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams, actuator_limits:
                        ("rotational_drag", vehicle.rotational_drag)):
         if value is not None:
             _find(spec.numerics, key, "numeric").data = list(value)
+    if speed is not None:
+        spec.add_numeric(name=ROTOR_SPEED, data=[
+            speed.kf, speed.km, speed.spin_up, speed.spin_down, speed.omega_min,
+            speed.omega_max, float(speed.esc_delay)])
+    _set_hover_key(spec, body.mass)
+
+
+def _rotor_speed(vehicle: VehicleParams) -> RotorSpeedModel | None:
+    """The rotor-speed model of a resolved ``rotor = "speed"`` vehicle, else None."""
+    if vehicle.rotor != "speed":
+        return None
+    return RotorSpeedModel(kf=vehicle.kf, km=vehicle.km, spin_up=vehicle.spin_up,
+                           spin_down=vehicle.spin_down, omega_min=vehicle.omega_min,
+                           omega_max=vehicle.omega_max, esc_delay=vehicle.esc_delay)
+
+
+def _set_hover_key(spec: mujoco.MjSpec, mass: float) -> None:
+    """The ``hover`` keyframe's ctrl: m g / 4 per rotor (N) for the vehicle's mass (kg)."""
+    g = -float(spec.option.gravity[2])
+    for key in spec.keys:
+        if key.name == "hover":
+            key.ctrl = [mass * g / 4.0] * len(ROTORS)
 
 
 def _set_options(spec: mujoco.MjSpec, sim: SimParams) -> None:
@@ -145,7 +227,7 @@ def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
           ) -> tuple[mujoco.MjModel, Vehicle, Handles]:
     """Compile the scene with the scenario's vehicle and physics options applied
     (defaults: the MJCF as it is, RK4 at 1 ms)."""
-    vehicle = vehicle or VehicleParams()
+    vehicle = resolve(vehicle or VehicleParams())
     sim = sim or SimParams()
     path = resolve_model_path(vehicle.model)
     try:
@@ -210,6 +292,10 @@ def read_vehicle(model: mujoco.MjModel, h: Handles) -> Vehicle:
     tau = float(model.actuator_dynprm[acts[0], 0]) if model.actuator_dyntype[acts[0]] else 0.0
     feet = [model.geom(n) for n in FEET]
     rest = max(-(model.geom_pos[f.id][2]) + model.geom_size[f.id][0] for f in feet)
+    speed = _read_rotor_speed(model)
+    if speed is not None and not np.isclose(c, speed.yaw_moment_coeff, rtol=1e-12, atol=0):
+        raise ModelError(f"the yaw gear {c!r} m is not km / kf = {speed.yaw_moment_coeff!r} m "
+                         f"of the rotor-speed model")
     return Vehicle(
         mass=float(model.body_mass[h.body]),
         inertia=model.body_inertia[h.body].copy(),
@@ -222,4 +308,16 @@ def read_vehicle(model: mujoco.MjModel, h: Handles) -> Vehicle:
         thrust_max=float(hi),
         motor_time_constant=tau,
         rest_height=float(rest),
+        rotor_speed=speed,
     )
+
+
+def _read_rotor_speed(model: mujoco.MjModel) -> RotorSpeedModel | None:
+    """The rotor-speed model from the :data:`ROTOR_SPEED` numeric, or None without one."""
+    try:
+        data = _numeric(model, ROTOR_SPEED)
+    except KeyError:
+        return None
+    kf, km, up, down, lo, hi, delay = (float(v) for v in data)
+    return RotorSpeedModel(kf=kf, km=km, spin_up=up, spin_down=down, omega_min=lo,
+                           omega_max=hi, esc_delay=int(delay))

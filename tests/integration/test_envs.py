@@ -147,7 +147,7 @@ def test_bad_arguments_raise_scenario_errors():
         load(CASE2, action="thrust")
     with pytest.raises(ScenarioError, match="cannot be randomised"):
         load(CASE2, randomize={"thrust_scale": (0.5, 1.0)})
-    with pytest.raises(ScenarioError, match="real rotors only"):
+    with pytest.raises(ScenarioError, match="lagged rotors only"):
         load(CASE2, randomize={"thrust_max": (6.0, 8.0)})
     with pytest.raises(ScenarioError, match="lo <= hi"):
         load(CASE2, randomize={"mass": (2.0, 1.0)})
