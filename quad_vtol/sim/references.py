@@ -1,18 +1,21 @@
 """Desired trajectories (world frame, m, m/s, m/s^2, rad), all relative to an origin.
 
 The origin is the vehicle's start position, so Table III's (0, 0, 0) at t = 0 is where the
-vehicle stands. Each reference is a callable t -> ReferenceSample.
+vehicle stands. Each reference is a callable t -> ReferenceSample. The smooth ones (circle,
+lemniscate, minimum snap) and user functions live in :mod:`quad_vtol.sim.trajectories`.
 """
 
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from quad_vtol.control.controller import Axes, ReferenceSample, axes
 from quad_vtol.scenario.params import ReferenceParams
+from quad_vtol.sim.trajectories import Circle, Lemniscate, MinimumSnap, RampedAngle, UserReference
 
 _ZERO = (0.0, 0.0, 0.0)
 
@@ -97,19 +100,64 @@ class AttitudeHold:
                                psi=self.attitude[2], attitude=self.attitude)
 
 
-Reference = VtolProfile | Hover | Waypoints | AttitudeHold
+Reference = (VtolProfile | Hover | Waypoints | AttitudeHold | Circle | Lemniscate | MinimumSnap
+             | UserReference)
+
+#: Lap time of a lemniscate given no reference.period, s; speed of a circle given neither
+#: reference.speed nor reference.period, m/s.
+LEMNISCATE_PERIOD = 10.0
+CIRCLE_SPEED = 1.0
 
 
 def make_reference(params: ReferenceParams, origin: np.ndarray) -> Reference:
-    """The reference named by ``params.kind``, anchored at ``origin`` (world, m)."""
+    """The reference named by ``params.kind``, anchored at ``origin``.
+
+    Args:
+        params: the scenario's [reference] table.
+        origin: the vehicle's start position (world, m), shape (3,).
+
+    Returns:
+        A callable t (s) -> ReferenceSample.
+
+    Raises:
+        ScenarioError: for a python reference that cannot be loaded or fails at t = 0.
+    """
     origin = axes(origin)
     if params.kind == "vtol":
         return VtolProfile(origin, float(params.climb_rate), float(params.hover_height),
                            float(params.hover_duration), float(params.psi))
     if params.kind == "hover":
         return Hover(origin, axes(params.position), float(params.psi))
+    rows = tuple(tuple(row) for row in np.asarray(params.waypoints, dtype=float).tolist())
     if params.kind == "waypoints":
-        rows = tuple(tuple(row) for row in np.asarray(params.waypoints, dtype=float).tolist())
         return Waypoints(origin, tuple(float(t) for t in params.times), rows,
                          params.interpolation)
+    if params.kind == "polynomial":
+        return MinimumSnap.through(origin, params.times, rows)
+    if params.kind == "circle":
+        return _circle(params, origin)
+    if params.kind == "lemniscate":
+        period = LEMNISCATE_PERIOD if params.period is None else params.period
+        center = (0.0, 0.0) if params.center is None else params.center
+        return Lemniscate(origin, center, params.size, params.height,
+                          _angle(params, 2 * math.pi / period), params.yaw, params.psi)
+    if params.kind == "python":
+        return UserReference.load(origin, params.path)
     return AttitudeHold(origin, axes(params.attitude))
+
+
+def _angle(params: ReferenceParams, rate: float) -> RampedAngle:
+    """theta(t) at ``rate`` rad/s (|rate|; the sign from reference.direction) after the ramp."""
+    return RampedAngle(rate if params.direction == "ccw" else -rate, params.ramp_time)
+
+
+def _circle(params: ReferenceParams, origin: tuple[float, float, float]) -> Circle:
+    """The circle of ``params``: its centre (default: (-radius, 0), through the start) and the
+    angle of its start, the circle's point nearest the vehicle's start."""
+    radius = params.radius
+    center = (-radius, 0.0) if params.center is None else params.center
+    speed = CIRCLE_SPEED if params.speed is None else params.speed
+    rate = speed / radius if params.period is None else 2 * math.pi / params.period
+    phase = math.atan2(-center[1], -center[0])
+    return Circle(origin, center, radius, params.height, _angle(params, rate), phase,
+                  params.yaw, params.psi)

@@ -1,0 +1,70 @@
+"""User code named in a scenario by path: ``"file.py:name"`` or ``"package.module:name"``.
+
+A file path is relative to the scenario file's folder (resolved when the scenario is
+loaded, :func:`quad_vtol.scenario.params.load_scenario`); a module path is imported from
+``sys.path``. Every failure is a one-line :class:`ScenarioError` naming the scenario key
+that gave the path (``controller.path``, ``reference.path``), so the CLI exits 2.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.errors import ScenarioError
+
+
+def user_file(path: str) -> Path | None:
+    """The file of a ``"file.py:name"`` path (None for ``"package.module:name"``)."""
+    module = path.rpartition(":")[0]
+    return Path(module) if module.endswith(".py") else None
+
+
+def load_object(path: str, key: str, what: str = "name") -> Any:
+    """The object named by ``"file.py:name"`` or ``"package.module:name"``.
+
+    Args:
+        path: the path as the scenario gives it (a file path already resolved against the
+            scenario's folder).
+        key: the dotted scenario key that gave it, named in every error.
+        what: what the name is, for the messages ("Class", "function").
+
+    Returns:
+        The module's attribute ``name`` (a file is imported once per resolved path, as
+        module ``quad_vtol_user_<hash>``).
+
+    Raises:
+        ScenarioError: (one line, naming ``key``) for a malformed path, a missing file, an
+            import error or a missing name.
+    """
+    module_name, _, name = path.rpartition(":")
+    if not module_name or not name:
+        raise ScenarioError("", key, f"expected \"file.py:{what}\" or \"package.module:{what}\""
+                                     f", found {path!r}")
+    file = user_file(path)
+    try:
+        if file is not None:
+            if not file.is_file():
+                raise ScenarioError("", key, f"{file}: no such file")
+            unique = hashlib.sha1(str(file.resolve()).encode()).hexdigest()[:8]
+            module_id = f"quad_vtol_user_{unique}"
+            spec = importlib.util.spec_from_file_location(module_id, file)
+            if spec is None or spec.loader is None:
+                raise ScenarioError("", key, f"{file}: not a Python file")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[module_id] = module
+            spec.loader.exec_module(module)
+        else:
+            module = importlib.import_module(module_name)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # the user's code failed to import: say how, in one line
+        raise ScenarioError("", key, f"{path}: cannot import: {type(exc).__name__}: "
+                                     f"{exc}") from None
+    if not hasattr(module, name):
+        raise ScenarioError("", key, f"{path}: {module_name} has no {what.lower()} {name!r}")
+    return getattr(module, name)
