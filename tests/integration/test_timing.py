@@ -16,6 +16,7 @@ import pytest
 
 from quad_vtol.scenario.params import load_scenario
 from quad_vtol.sim.flight import Flight
+from quad_vtol.vehicle.presets import resolve
 
 from ..conftest import ROOT, SCENARIOS
 
@@ -74,8 +75,9 @@ def test_applied_force_is_the_force_at_the_period_start(path, rate, integrator):
     plant.reset()
     acts = plant.handles.actuators
     rng = np.random.default_rng(11)
-    f_max = scenario.vehicle.thrust_max
-    tau, h = scenario.vehicle.motor_time_constant, scenario.sim.timestep
+    vehicle = resolve(scenario.vehicle)  # the preset's numbers where the file sets none
+    f_max = vehicle.thrust_max
+    tau, h = vehicle.motor_time_constant, scenario.sim.timestep
     clamped = differs_after_step = 0
     for k in range(40):
         forces = rng.uniform(-0.5 * f_max, 1.6 * f_max, 4).tolist()
