@@ -11,6 +11,8 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 STATE_TOPIC = "/quad/state"
+#: What the controller saw (same fields as /quad/state), when [sensors] is on.
+MEASURED_TOPIC = "/quad/measured"
 REFERENCE_TOPIC = "/quad/reference"
 CONTROL_TOPIC = "/quad/control"
 DISTURBANCE_TOPIC = "/quad/disturbance"

@@ -30,6 +30,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from .encoding import FlatEncoder
 from .errors import LogError
+from .fields import MEASURED_TOPIC
 from .scan import MCAP_MAGIC, RecordScan
 from .schemas import (
     FLAT_SPECS,
@@ -275,7 +276,8 @@ def read_log(path: str | os.PathLike[str]) -> RunLog:
     for channel_id in sorted(channels):
         channel = channels[channel_id]
         schema = schemas.get(channel.schema_id)
-        if not is_controller_topic(channel.topic) or channel.topic in topics or schema is None:
+        known = is_controller_topic(channel.topic) or channel.topic == MEASURED_TOPIC
+        if not known or channel.topic in topics or schema is None:
             continue
         data = by_topic.get(channel.topic, _TopicData())
         columns = _decode_controller(channel.topic, schema, data, decoders)

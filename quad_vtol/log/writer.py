@@ -49,6 +49,7 @@ from quad_vtol.paths import create_exclusive
 from .container import McapContainer, message_record
 from .encoding import FlatEncoder, PeriodRecords, encode_frame_transform, encode_summary
 from .errors import LogError
+from .fields import MEASURED_TOPIC, STATE_FIELDS
 from .schemas import (
     CONTROL_TOPIC,
     DISTURBANCE_TOPIC,
@@ -223,6 +224,7 @@ class RunLogWriter:
         chunk_size: int = DEFAULT_CHUNK_SIZE,
         compression: Compression = "zstd",
         controller: tuple[str, tuple[str, ...]] | None = None,
+        measured: bool = False,
     ) -> None:
         if flush_interval_s <= 0:
             raise ValueError(f"flush_interval_s must be > 0, got {flush_interval_s}")
@@ -275,6 +277,14 @@ class RunLogWriter:
                 order = list(_PERIOD_TOPICS)
                 order.insert(order.index(CONTROL_TOPIC) + 1, internals_spec.topic)
                 specs = {t: specs.get(t, internals_spec) for t in order}
+            if measured:                 # what the controller saw: /quad/state's fields
+                spec = FlatMessageSpec(MEASURED_TOPIC, "quad_vtol.Measured",
+                                       FLAT_SPECS[STATE_TOPIC].double_fields)
+                self._channels[MEASURED_TOPIC] = self._register(
+                    MEASURED_TOPIC, spec.schema_name, "protobuf", flat_schema_data(spec))
+                specs = {t: s for t, s in specs.items()} | {MEASURED_TOPIC: spec}
+            #: Whether the log has /quad/measured.
+            self.measured = measured
             #: The flat topics of a period, in record order (then /tf).
             self._period_topics = tuple(specs)
             self._periods = PeriodRecords(list(specs.values()),
@@ -373,7 +383,8 @@ class RunLogWriter:
 
     def write_periods(self, t_ns: np.ndarray, state: np.ndarray, reference: np.ndarray,
                       control: np.ndarray, saturated: np.ndarray, disturbance: np.ndarray,
-                      quat_wxyz: np.ndarray, internals: np.ndarray | None = None) -> None:
+                      quat_wxyz: np.ndarray, internals: np.ndarray | None = None,
+                      measured: np.ndarray | None = None) -> None:
         """Log many control periods at once: row k of every array is period k.
 
         Same messages (and bytes) as the per-message methods, encoded with numpy: per
@@ -419,6 +430,12 @@ class RunLogWriter:
             flags.append(None)
         if n == 0:
             return
+        if self.measured:
+            if measured is None or np.shape(measured) != (n, len(STATE_FIELDS)):
+                raise ValueError(f"this log has {MEASURED_TOPIC}: write_periods needs "
+                                 f"measured of shape {(n, len(STATE_FIELDS))}")
+            columns.append(np.asarray(measured, dtype=np.float64))
+            flags.append(None)
         flags[_PERIOD_TOPICS.index(CONTROL_TOPIC)] = np.asarray(saturated).reshape(n, 1)
         times = np.asarray(t_ns, dtype=np.uint64)
         records, starts = self._periods.encode(times, columns, flags, state[:, 1:4], quat_wxyz)

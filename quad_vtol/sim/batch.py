@@ -45,8 +45,15 @@ def member_key(flight: Flight) -> tuple:
     return (flight.controller.batch_key(), disturbance_key(flight.disturbance),
             (m.arm, m.yaw_moment_coeff, m.thrust_min, m.thrust_max),
             tuple(flight.start_position.tolist()), plant.substeps, plant.timestep,
+            flight.scenario.sensors.enabled and sensors_key(flight),
             plant.tilt_limit, plant.rotors, forcing.euler_damping is None,
             forcing.inertia is None, flight.scenario.reference, flight.scenario.sim.duration)
+
+
+def sensors_key(flight: Flight) -> tuple:
+    """What the members' sensor models must share (their structure: latency, rates)."""
+    model = flight.sensors(1)
+    return () if model is None else model.batch_key()
 
 
 def stack_forcing(flights: Sequence[Flight]) -> Forcing:
@@ -70,7 +77,11 @@ def fly_group(flights: Sequence[Flight], duration: float | None = None) -> list[
     check_row_memory(n_periods, duration, runs=len(flights))
     plant = BatchPlant([f.plant for f in flights], stack_forcing(flights))
     controller = type(first.controller).stacked([f.controller for f in flights])
-    return fly(plant, controller, first.mixer, first.reference, n_periods)
+    sensors = [f.sensors(n_periods) for f in flights]
+    if any(s is None for s in sensors) and any(s is not None for s in sensors):
+        raise ValueError("the flights of one batch must all have sensors or none")
+    stacked = None if sensors[0] is None else type(sensors[0]).stacked(sensors)
+    return fly(plant, controller, first.mixer, first.reference, n_periods, sensors=stacked)
 
 
 def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None

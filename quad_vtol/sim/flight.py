@@ -149,8 +149,19 @@ class Flight:
         check_row_memory(n_periods, duration)
         return n_periods
 
+    def sensors(self, n_periods: int) -> Any:
+        """The sensor model for ``n_periods`` control periods, or None (perfect state
+        feedback: [sensors] off, as in the paper)."""
+        if not self.scenario.sensors.enabled:
+            return None
+        from quad_vtol.sim.sensors import SensorModel
+
+        model = SensorModel.from_scenario(self.scenario, n_periods)
+        return None if model.ideal else model
+
     def run(self, writer: Any = None, progress: Progress | None = None,
             duration: float | None = None) -> RunResult:
         """Fly from the plant's current (initial) state; see :func:`quad_vtol.sim.loop.fly`."""
-        return fly(self.plant, self.controller, self.mixer, self.reference,
-                   self.periods(duration), writer=writer, progress=progress)[0]
+        n_periods = self.periods(duration)
+        return fly(self.plant, self.controller, self.mixer, self.reference, n_periods,
+                   sensors=self.sensors(n_periods), writer=writer, progress=progress)[0]

@@ -121,7 +121,8 @@ def run_with_log(runner: Flight, out: str | Path, *,
         names = internal_names(runner.controller)
         writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle, overrides),
                               flush_interval_s=scenario.log.flush_interval,
-                              controller=(runner.controller.kind, names) if names else None)
+                              controller=(runner.controller.kind, names) if names else None,
+                              measured=runner.sensors(1) is not None)
         guard = _LogFailureGuard(writer)
         result: RunResult | None = None
         try:

@@ -89,10 +89,11 @@ class _Recorder:
     """
 
     def __init__(self, n_periods: int, members: int, batched: bool,
-                 internals: tuple[str, ...] = ()) -> None:
+                 internals: tuple[str, ...] = (), measured: bool = False) -> None:
         self.batched = batched
         self.internals = internals
-        width = row_width(internals)
+        self.measured = measured
+        width = row_width(internals, measured)
         shape = (members, n_periods, width) if batched else (n_periods, width)
         self.table = np.zeros(shape)
         self.count = np.zeros(members, dtype=int)
@@ -130,19 +131,21 @@ class _Recorder:
     def trajectory(self, member: int) -> Trajectory:
         """Member ``member``'s recorded rows (after :meth:`flush` for a batch)."""
         traj = Trajectory(0, table=self.table[member] if self.batched else self.table,
-                          internals=self.internals)
+                          internals=self.internals, measured=self.measured)
         traj.n = int(self.count[member])
         return traj
 
 
 def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[[float], Any],
-        n_periods: int, *, writer: Any = None, progress: Progress | None = None
-        ) -> list[RunResult]:
+        n_periods: int, *, sensors: Any = None, writer: Any = None,
+        progress: Progress | None = None) -> list[RunResult]:
     """Fly every member of ``plant`` for ``n_periods`` control periods from its current
     (initial) state; one RunResult per member, in order.
 
     ``controller`` is the members' (stacked, on a batch plant); ``reference`` maps t (s) to
-    the ReferenceSample every member shares. Rows go to ``writer`` (a RunLogWriter, one run
+    the ReferenceSample every member shares; ``sensors`` (a
+    :class:`~quad_vtol.sim.sensors.SensorModel`, None: perfect state feedback) makes what the
+    controller sees, recorded beside the truth. Rows go to ``writer`` (a RunLogWriter, one run
     only) every LOG_BATCH periods. KeyboardInterrupt ends the live members with status
     'interrupted'; a divergence the member with 'diverged'; any other exception the live
     members with 'error'. The writer receives every row recorded and is *not* finished here
@@ -150,7 +153,8 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     """
     n = plant.members
     names = internal_names(controller)
-    rec = _Recorder(n_periods, n, plant.batched, names)
+    rec = _Recorder(n_periods, n, plant.batched, names, measured=sensors is not None)
+    seen = None
     status, reasons = ["completed"] * n, [""] * n
     errors: list[BaseException | None] = [None] * n
     diverged_at: list[float | None] = [None] * n
@@ -158,18 +162,25 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     logged = 0
     wall0 = time.perf_counter()
     try:
-        obs, _, _ = plant.observe()
+        obs, _, omega = plant.observe()
+        if sensors is not None:
+            sstate = sensors.initial_state(obs, omega)
+            obs = sensors.measure(0, obs, omega, sstate)[0].observation
         cstate = controller.initial_state(obs, reference(plant.period_time(0)))
         for k in range(n_periods):
             t = plant.period_time(k)
             obs, quat, omega = plant.observe()
             ref = reference(t)
-            out, cstate = controller.step(t, cstate, obs, ref)
+            if sensors is not None:
+                seen, sstate = sensors.measure(k, obs, omega, sstate)
+                out, cstate = controller.step(t, cstate, seen.observation, ref)
+            else:
+                out, cstate = controller.step(t, cstate, obs, ref)
             forces, saturated = mixer.forces(out.wrench)
             applied, dist = plant.hold_and_step(k, forces)
             rec.record(k, period_values(t, obs.position, obs.velocity, obs.euler, omega, quat,
                                         ref, out.wrench, out.attitude_d, forces, applied,
-                                        saturated, dist, out.internals, names),
+                                        saturated, dist, out.internals, names, seen),
                        live, len(live) == n)
             if writer is not None and k + 1 - logged >= LOG_BATCH:
                 logged = write_rows(writer, rec.trajectory(0), logged)
@@ -193,6 +204,8 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
                 plant.keep(keep)
                 controller = controller.take(keep)
                 cstate = take_members(cstate, keep)
+                if sensors is not None:
+                    sensors, sstate = sensors.take(keep), take_members(sstate, keep)
     except KeyboardInterrupt:
         for i in live:
             status[i], reasons[i] = "interrupted", "interrupted by the user"
@@ -240,6 +253,8 @@ def write_rows(writer: Any, traj: Trajectory, start: int) -> int:
         rows = slice(start, end)
         t_ns = np.rint(traj.time[rows] * 1e9)   # round(t * 1e9), as sim_time_to_ns
         extra = {"internals": traj.block("internals")[rows]} if traj.internals else {}
+        if traj.measured:
+            extra["measured"] = traj.block("measured")[rows]
         writer.write_periods(t_ns, traj.block("state")[rows], traj.block("reference")[rows],
                              traj.block("control")[rows], traj.saturated[rows] != 0.0,
                              traj.block("disturbance")[rows], traj.block("quat")[rows],

@@ -10,7 +10,8 @@ rates), ``quat`` (w, x, y, z), ``reference`` (REFERENCE_FIELDS), ``control`` (wh
 controller has: wrench, desired attitude, rotor forces commanded and applied), ``saturated``
 (1.0 where the mixer saturated, else 0.0), ``disturbance`` (DISTURBANCE_FIELDS: world force,
 body torque), then ``internals``: the controller's own values (its ``internal_names``, the
-fields of its ``/quad/controller/KIND`` topic), which differ from controller to controller.
+fields of its ``/quad/controller/KIND`` topic), which differ from controller to controller,
+and, when [sensors] is on, ``measured``: what the controller saw (STATE_FIELDS, /quad/measured).
 All rows live in one float array ``table`` (capacity, width), so a period is recorded with
 one assignment.
 """
@@ -72,15 +73,16 @@ def _check_layout() -> None:
 _check_layout()
 
 
-def row_width(internals: Sequence[str] = ()) -> int:
-    """Columns of one row with the controller internals ``internals``."""
-    return ROW_WIDTH + len(internals)
+def row_width(internals: Sequence[str] = (), measured: bool = False) -> int:
+    """Columns of one row with the controller internals ``internals`` (and the measured
+    state)."""
+    return ROW_WIDTH + len(internals) + (len(STATE_FIELDS) if measured else 0)
 
 
 def period_values(t: float, position: Any, velocity: Any, euler: Any, omega: Any, quat: Any,
                   ref: Any, wrench: Any, attitude_d: Any, forces: Any, applied: Any,
                   saturated: Any, disturbance: Any, internals: Mapping[str, Any],
-                  names: Sequence[str]) -> tuple:
+                  names: Sequence[str], seen: Any = None) -> tuple:
     """The values of one period's row, in column order: floats for one run, or floats and
     (n,) arrays for a batch (the blocks' per-axis values are iterated).
 
@@ -91,10 +93,15 @@ def period_values(t: float, position: Any, velocity: Any, euler: Any, omega: Any
         forces, applied: rotor forces commanded and applied at t (N). saturated: the
         mixer's flag. disturbance: force world N then torque body N m. internals: the
         ControlOutput's named internals, recorded in the order ``names`` (NaN if missing).
+        seen: the sensors' Measurement (observation and body rates) when [sensors] is on.
     """
-    return (t, *position, *velocity, *euler, *omega, *quat, *ref.position, *ref.velocity,
-            *ref.acceleration, ref.psi, *wrench, *attitude_d, *forces, *applied,
-            saturated * 1.0, *disturbance, *[internals.get(name, math.nan) for name in names])
+    row = (t, *position, *velocity, *euler, *omega, *quat, *ref.position, *ref.velocity,
+           *ref.acceleration, ref.psi, *wrench, *attitude_d, *forces, *applied,
+           saturated * 1.0, *disturbance, *[internals.get(name, math.nan) for name in names])
+    if seen is None:
+        return row
+    m = seen.observation
+    return (*row, t, *m.position, *m.velocity, *m.euler, *seen.body_rate)
 
 
 class Trajectory:
@@ -107,10 +114,11 @@ class Trajectory:
     """
 
     def __init__(self, capacity: int, table: np.ndarray | None = None,
-                 internals: Sequence[str] = ()) -> None:
+                 internals: Sequence[str] = (), measured: bool = False) -> None:
         self.n = 0
         self.internals = tuple(internals)
-        width = row_width(self.internals)
+        self.measured = measured
+        width = row_width(self.internals, measured)
         self.table = np.zeros((capacity, width)) if table is None else table
         if self.table.ndim != 2 or self.table.shape[1] != width:
             raise ValueError(f"this run table has {width} columns")
@@ -122,6 +130,8 @@ class Trajectory:
     def _layout(self, block: str) -> tuple[int, tuple[str, ...]]:
         if block == "internals":
             return ROW_WIDTH, self.internals
+        if block == "measured":
+            return ROW_WIDTH + len(self.internals), STATE_FIELDS if self.measured else ()
         return _SLICES[block].start, BLOCKS[block]
 
     def has(self, block: str, name: str) -> bool:
