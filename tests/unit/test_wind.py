@@ -1,0 +1,251 @@
+"""Wind as an air velocity: the Dryden filters against their closed forms, the 1 - cosine gust,
+CSV series, the scenario keys, and stacks of runs equal to their members bit for bit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quad_vtol.control.stacking import stack_fields, take_members
+from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.params import load_scenario, scenario_from_dict
+from quad_vtol.sim.wind import (
+    FOOT,
+    KNOT,
+    MIN_AIRSPEED,
+    CsvWind,
+    Dryden,
+    FormingFilterStep,
+    OneMinusCosine,
+    SteadyWind,
+    low_altitude_turbulence,
+    make_wind,
+)
+
+STATIONARY = np.array([[1.0, 0.5], [0.5, 0.5]])   # covariance of the normalised filter state
+
+
+def _wind(table: dict, **sim) -> object:
+    sc = scenario_from_dict({"disturbance": {"wind": table}, "sim": sim})
+    return make_wind(sc.disturbance.wind, sc.sim.timestep, sc.sim.duration, sc.sim.seed)
+
+
+# ----------------------------------------------------------------------------- Dryden filters
+@pytest.mark.parametrize("ah", [1e-6, 1e-4, 1e-2, 0.3, 1.0, 4.0])
+def test_the_filter_step_keeps_the_stationary_covariance_exactly(ah):
+    """Exact discretisation: P = A_d P A_d^T + Q at every a h (a white-noise variance off by
+    a factor of h, or Euler's A_d, would break it), and Q -> 2 a h (Euler's per-sample
+    variance of unit-intensity noise times h^2) for a h -> 0."""
+    step = FormingFilterStep.of(ah, 1.0)
+    ad = step.phi * np.array([[1.0, 0.0], [ah, 1.0]])
+    q = np.array(step.cov)
+    np.testing.assert_allclose(ad @ STATIONARY @ ad.T + q, STATIONARY, rtol=0, atol=1e-15)
+    chol = np.array(step.chol)
+    np.testing.assert_allclose(chol @ chol.T, q, rtol=1e-12, atol=0)
+    # Q against the integral 2 a int_0^h e^(-2 a s) [[1, a s], [a s, (a s)^2]] ds (Simpson)
+    s = np.linspace(0.0, 1.0, 20001)
+    g = np.exp(-2.0 * ah * s)
+    w = np.ones_like(s)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    quad = [2.0 * ah * np.sum(w * g * f) / 60000.0 for f in (1.0, ah * s, (ah * s) ** 2)]
+    np.testing.assert_allclose([q[0, 0], q[0, 1], q[1, 1]], quad, rtol=1e-9)
+    if ah <= 1e-4:
+        assert q[0, 0] == pytest.approx(2.0 * ah, rel=2 * ah)
+
+
+def _autocorrelation(x: np.ndarray, lags: int) -> np.ndarray:
+    """Normalised sample autocorrelation of each column at lags 0 .. lags - 1 (FFT)."""
+    x = x - x.mean(axis=0)
+    n = x.shape[0]
+    size = 1 << (2 * n - 1).bit_length()                # zero-padded: no wrap-around
+    spectrum = np.fft.rfft(x, size, axis=0)
+    acov = np.fft.irfft(spectrum * spectrum.conj(), size, axis=0)[:lags] / n
+    return acov / acov[0]
+
+
+def _trapezoid(y: np.ndarray, h: float) -> float:
+    """The trapezoid rule's integral of samples y at spacing h."""
+    return h * (float(np.sum(y)) - 0.5 * (y[0] + y[-1]))
+
+
+def test_dryden_standard_deviations_and_correlation_lengths():
+    """A long seeded series against the filters' closed forms: sigma per axis; u's
+    autocorrelation e^(-V tau / L_u) (1/e at L_u / V); v's and w's e^(-x)(1 - x/2),
+    x = V tau / L (zero at tau = 2 L / V); integral scales L_u / V and L / (2 V)."""
+    sigma, length, airspeed, h = (1.0, 2.0, 0.5), (10.0, 5.0, 2.0), 10.0, 0.02
+    d = Dryden.generate(speed=0.0, direction=(1.0, 0.0, 0.0), sigma=sigma,
+                        length_scale=length, airspeed=airspeed, seed=7, duration=8000.0,
+                        timestep=h)
+    uvw = d.velocity                          # mean 0 along +x: world axes are (u, v, w)
+    np.testing.assert_allclose(uvw.std(axis=0), sigma, rtol=0.04)
+    tau = np.arange(400) * h                  # 8 s: 8 L_u / V
+    rho = _autocorrelation(uvw, 400)
+    x = airspeed * tau[:, None] / np.array(length)
+    closed = np.stack([np.exp(-x[:, 0]), np.exp(-x[:, 1]) * (1 - x[:, 1] / 2),
+                       np.exp(-x[:, 2]) * (1 - x[:, 2] / 2)], axis=1)
+    np.testing.assert_allclose(rho, closed, atol=0.04)
+    t_e = tau[np.argmax(rho[:, 0] < 1 / math.e)]                 # 1/e point of u
+    assert t_e == pytest.approx(length[0] / airspeed, rel=0.06)
+    for axis in (1, 2):                                          # zero crossing of v, w
+        t_0 = tau[np.argmax(rho[:, axis] < 0.0)]
+        assert t_0 == pytest.approx(2 * length[axis] / airspeed, rel=0.06)
+    scale_u = _trapezoid(rho[:, 0], h)                      # to 8 L_u / V
+    assert scale_u == pytest.approx(length[0] / airspeed, rel=0.06)
+    scale_w = _trapezoid(rho[:100, 2], h)                   # to 10 L_w / V
+    assert scale_w == pytest.approx(length[2] / (2 * airspeed), rel=0.06)
+
+
+def test_dryden_is_seeded_and_exactly_a_lookup_of_its_steps():
+    kw = dict(speed=5.0, direction=(0.0, 2.0, 0.0), sigma=(1.5, 1.5, 0.75),
+              length_scale=(23.0, 23.0, 3.0), airspeed=5.0, duration=3.0, timestep=0.001)
+    a, b, c = (Dryden.generate(seed=s, **kw) for s in (3, 3, 4))
+    assert a.velocity.shape == (3001, 3)
+    assert np.array_equal(a.velocity, b.velocity)               # same seed: same bits
+    assert not np.any(a.velocity == c.velocity)                 # another seed: other noise
+    for k in (0, 1, 1234, 3000):
+        assert a(k * 0.001) == tuple(a.velocity[k])
+    assert a(0.0012) == a(0.001) and a(50.0) == tuple(a.velocity[-1])   # held at the end
+    calm = Dryden.generate(seed=3, **{**kw, "sigma": (0.0, 0.0, 0.0)})
+    assert np.array_equal(calm.velocity, np.tile([0.0, 5.0, 0.0], (3001, 1)))
+    only_u = Dryden.generate(seed=3, **{**kw, "sigma": (1.0, 0.0, 0.0)})
+    assert np.all(only_u.velocity[:, 0] == 0.0) and np.all(only_u.velocity[:, 2] == 0.0)
+    assert np.std(only_u.velocity[:, 1]) > 0.1                   # u along the mean wind (+y)
+
+
+def test_mil_f_8785c_low_altitude_values_by_hand():
+    h_ft = 100.0 / FOOT
+    sigma, length = low_altitude_turbulence(100.0, "moderate")
+    base = 0.177 + 0.000823 * h_ft
+    assert sigma[2] == pytest.approx(0.1 * 30 * KNOT, rel=1e-15)
+    assert sigma[0] == sigma[1] == pytest.approx(sigma[2] / base ** 0.4, rel=1e-14)
+    assert length[2] == pytest.approx(100.0, rel=1e-15)
+    assert length[0] == length[1] == pytest.approx(h_ft / base ** 1.2 * FOOT, rel=1e-14)
+    # floored at 10 ft; light : moderate : severe = 15 : 30 : 45 kt
+    assert low_altitude_turbulence(0.0, "light") == low_altitude_turbulence(3.048, "light")
+    low = [low_altitude_turbulence(1.0, k)[0][2] for k in ("light", "moderate", "severe")]
+    np.testing.assert_allclose(low, np.array([1.5, 3.0, 4.5]) * KNOT, rtol=1e-15)
+    with pytest.raises(ValueError, match="1000 ft"):
+        low_altitude_turbulence(400.0, "light")
+
+
+# ----------------------------------------------------------------------------- 1 - cosine
+def test_one_minus_cosine_shape_exact_at_start_peak_and_end():
+    g = OneMinusCosine.from_length(4.0, 8.0, 2.0, (1.0,), (0.6, 0.8, 0.0))   # rise 4 s
+    assert g.rise_time == 4.0
+    assert g(1.0) == (0.0, 0.0, 0.0)                            # start: 1 - cos 0 = 0
+    assert g(5.0) == (4.0 * 0.6, 4.0 * 0.8, 0.0)                # peak x = d_m: V_m
+    assert g(9.0) == (0.0, 0.0, 0.0)                            # end x = 2 d_m: 0
+    assert g(0.999) == g(9.001) == g(-5.0) == (0.0, 0.0, 0.0)   # outside: 0
+    t = 3.0                                                     # x = d_m / 2: V_m / 2
+    assert g(t)[1] == pytest.approx(0.8 * 2.0 * (1 - math.cos(math.pi * 0.5)), abs=1e-15)
+    two = OneMinusCosine(4.0, 4.0, (1.0, 3.0), (1.0, 0.0, 0.0))                # overlap adds
+    assert two(5.0)[0] == pytest.approx(4.0 + 2.0 * (1 - math.cos(math.pi * 0.5)))
+
+
+# ----------------------------------------------------------------------------- CSV
+def test_csv_interpolates_linearly_and_holds_at_both_ends(tmp_path):
+    path = tmp_path / "wind.csv"
+    path.write_text("# measured\nt,wx,wy,wz\n0.0, 1.0, 0.0, 0.0\n\n2.0, 3.0, -2.0, 0.5\n"
+                    "4.0, 3.0, 2.0, 0.0\n")
+    w = CsvWind.read(path)
+    assert w(0.0) == (1.0, 0.0, 0.0) and w(2.0) == (3.0, -2.0, 0.5)
+    assert w(1.0) == (2.0, -1.0, 0.25) and w(3.0) == (3.0, 0.0, 0.25)
+    assert w(-1.0) == (1.0, 0.0, 0.0) and w(100.0) == (3.0, 2.0, 0.0)
+    assert CsvWind.read(path, scale=2.0)(1.0) == (4.0, -2.0, 0.5)
+    single = tmp_path / "one.csv"
+    single.write_text("0, 1, 2, 3\n")
+    assert CsvWind.read(single)(7.0) == (1.0, 2.0, 3.0)
+
+
+@pytest.mark.parametrize(("text", "key", "problem"), [
+    ("0, 1, 2\n", "line 1", "expected 4 columns"),
+    ("t,wx,wy,wz\n0, 1, 2, x\n", "line 2", "expected numbers"),
+    ("0, 1, 2, nan\n", "line 1", "finite"),
+    ("0, 1, 2, 3\n1, 1, 2, 3\n1, 0, 0, 0\n", "line 3", "times must increase"),
+    ("# nothing\n", "", "no data rows"),
+])
+def test_a_bad_csv_names_the_file_the_line_and_the_problem(tmp_path, text, key, problem):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=problem) as info:
+        CsvWind.read(path)
+    assert info.value.source == str(path) and info.value.key == key
+    with pytest.raises(ScenarioError, match="no such file"):
+        CsvWind.read(tmp_path / "missing.csv")
+
+
+# ----------------------------------------------------------------------------- scenario
+def test_make_wind_from_the_scenario(tmp_path):
+    assert _wind({"kind": "gusts"}) is None and _wind({"kind": "none"}) is None
+    steady = _wind({"kind": "steady", "speed": 5.0, "direction": [3.0, 4.0, 0.0],
+                    "scale": 2.0})
+    assert steady == SteadyWind((6.0, 8.0, 0.0))
+    gust = _wind({"kind": "one_minus_cosine", "amplitude": 3.0, "gust_length": 10.0,
+                  "airspeed": 4.0, "gust_times": [2.0], "direction": [0, 0, 2]})
+    assert gust == OneMinusCosine(3.0, 2.5, (2.0,), (0.0, 0.0, 1.0))
+    d = _wind({"kind": "dryden", "speed": 0.0, "intensity": "severe", "altitude": 50.0},
+              duration=2.0, seed=5)
+    assert d.velocity.shape == (2001, 3)
+    sigma, length = low_altitude_turbulence(50.0, "severe")
+    same = Dryden.generate(speed=0.0, direction=(1.0, 0.0, 0.0), sigma=sigma,
+                           length_scale=length, airspeed=MIN_AIRSPEED, seed=5, duration=2.0,
+                           timestep=0.001)
+    assert np.array_equal(d.velocity, same.velocity)            # V floored at 1 m/s
+    (tmp_path / "w.csv").write_text("0, 1, 0, 0\n1, 2, 0, 0\n")
+    (tmp_path / "s.toml").write_text('[disturbance.wind]\nkind = "csv"\npath = "w.csv"\n')
+    sc = load_scenario(tmp_path / "s.toml")                    # relative to the scenario
+    assert make_wind(sc.disturbance.wind, 0.001, 1.0, 0)(0.5) == (1.5, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(("table", "key", "problem"), [
+    ({"kind": "dryden", "force": [1, 0, 0]}, "disturbance.wind.force", "'gusts' or 'constant'"),
+    ({"kind": "dryden", "sigma": [1, 1, 1]}, "disturbance.wind.sigma", "'explicit'"),
+    ({"kind": "dryden", "intensity": "explicit", "altitude": 5.0}, "disturbance.wind.altitude",
+     "'light'"),
+    ({"kind": "steady", "gust_times": [1.0]}, "disturbance.wind.gust_times", "kind"),
+    ({"kind": "dryden", "direction": [1, 0, 1]}, "disturbance.wind.direction", "horizontal"),
+    ({"kind": "steady", "direction": [0, 0, 0]}, "disturbance.wind.direction", "non-zero"),
+    ({"kind": "dryden", "altitude": 400.0}, "disturbance.wind.altitude", "1000 ft"),
+    ({"kind": "csv"}, "disturbance.wind.path", "needs the file"),
+    ({"kind": "gusts", "path": "w.csv"}, "disturbance.wind.path", "'csv'"),
+])
+def test_a_wind_key_that_does_not_apply_or_is_out_of_range_is_an_error(table, key, problem):
+    with pytest.raises(ScenarioError, match=problem) as info:
+        scenario_from_dict({"disturbance": {"wind": table}})
+    assert info.value.key == key
+
+
+# ----------------------------------------------------------------------------- stacks
+def _bits_equal(stacked: tuple, members: list[tuple], i: int) -> bool:
+    return all(np.asarray(np.broadcast_to(s, (len(members),))[i]).tobytes()
+               == np.float64(m).tobytes() for s, m in zip(stacked, members[i], strict=True))
+
+
+def test_a_stack_of_winds_gives_every_member_exactly_its_own(tmp_path):
+    times = [*np.linspace(-1.0, 5.0, 601), 0.5, 1.0, 1.75, 3.0]
+    for k, (a, b) in enumerate([("0, 1, 2, 3\n1.3, -1, 0.1, 7\n2, 5, 5, 5\n",
+                                 "0.2, 2, 2, 2\n1, 0, 0, 1\n3, 1, 1, 1\n")]):
+        (tmp_path / f"a{k}.csv").write_text(a)
+        (tmp_path / f"b{k}.csv").write_text(b)
+    kw = dict(direction=(1.0, 1.0, 0.0), length_scale=(20.0, 10.0, 3.0), duration=4.0,
+              timestep=0.001)
+    families = [
+        [SteadyWind((1.0, 2.0, 0.0)), SteadyWind((-0.3, 0.0, 0.7))],
+        [OneMinusCosine.from_length(3.0, 2.0, 2.0, (0.5, 2.0), (1.0, 0.0, 0.0)),
+         OneMinusCosine.from_length(1.7, 3.1, 5.0, (0.2, 1.0), (0.0, 0.6, 0.8))],
+        [Dryden.generate(speed=s, sigma=(1.0, 0.5 * s, 0.3), airspeed=1.0 + s, seed=s, **kw)
+         for s in (1, 2, 3)],
+        [CsvWind.read(tmp_path / "a0.csv"), CsvWind.read(tmp_path / "b0.csv")],
+    ]
+    for members in families:
+        stacked = stack_fields(members)
+        for t in times:
+            values = [m(t) for m in members]
+            got = stacked(t)
+            for i in range(len(members)):
+                assert _bits_equal(got, values, i), (type(members[0]).__name__, t, i)
+        keep = np.array([len(members) - 1])
+        sub = take_members(stacked, keep)
+        assert all(_bits_equal(sub(t), [members[-1](t)], 0) for t in times[::50])
