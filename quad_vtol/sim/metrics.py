@@ -6,6 +6,8 @@ errors are the Euler angles minus the filtered desired angles the inner loop tra
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from quad_vtol.control.intsm import wrap_angle
@@ -38,6 +40,10 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
         out[f"max_e{axis}_m"] = _max_abs(err[:, i])
         out[f"rms_e{axis}_m"] = _rms(err[:, i])
     out["max_lateral_m"] = float(np.max(np.hypot(err[:, 0], err[:, 1])))
+    distance = np.linalg.norm(err, axis=1)
+    out["rms_position_error_m"] = _rms(distance)            # 3D: sqrt(mean |p - p_d|^2)
+    out["max_position_error_m"] = float(np.max(distance))
+    out.update(gust_recovery(traj.time, distance, traj.columns("disturbance", "fx", "fy", "fz")))
     out["final_error_m"] = float(np.linalg.norm(err[-1]))
     euler = traj.columns("state", "phi", "theta", "psi")
     att_d = traj.columns("control", "phi_d", "theta_d", "psi_d")
@@ -59,6 +65,57 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
         out["chattering_Nm_per_s"] = float(np.sqrt(np.mean(np.sum(rate**2, axis=1))))
     out.update(estimator_convergence(traj, control_period))
     return out
+
+
+#: Position error within which a vehicle has recovered from a gust, m.
+RECOVERY_RADIUS_M = 0.05
+#: A disturbance force of at most this norm is no gust, N.
+GUST_FORCE_TOL_N = 1e-9
+
+
+def gust_windows(force: np.ndarray, tol: float = GUST_FORCE_TOL_N) -> list[tuple[int, int]]:
+    """The gusts in a recorded disturbance force: maximal runs of rows with ``|f| > tol``.
+
+    Args:
+        force: (n, 3) world disturbance force per row, N.
+        tol: largest norm that is no gust, N.
+
+    Returns:
+        (first row, first row after) of each gust, in time order; a gust still on at the
+        last row is left out (it has not ended).
+    """
+    active = np.linalg.norm(force, axis=1) > tol
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], active.astype(np.int8), [0]])))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)
+            if b < len(active)]
+
+
+def gust_recovery(t: np.ndarray, distance: np.ndarray, force: np.ndarray,
+                  radius: float = RECOVERY_RADIUS_M) -> dict[str, float]:
+    """Time to recover after each gust: from the gust's end t_e (its first row without force)
+    to the first time after which the position error stays below ``radius`` until the next
+    gust starts (or the run ends); NaN for a gust never recovered from in that span.
+
+    Args:
+        t: (n,) row times, s. distance: (n,) position error |p - p_d|, m.
+        force: (n, 3) world disturbance force, N (:func:`gust_windows`).
+        radius: the recovery radius, m.
+
+    Returns:
+        ``gusts`` (ended gusts), ``recovery_max_s`` and ``recovery_mean_s`` over them (NaN
+        when any was never recovered from); empty when no gust ended.
+    """
+    windows = gust_windows(force)
+    times = []
+    for j, (_, end) in enumerate(windows):
+        stop = windows[j + 1][0] if j + 1 < len(windows) else len(t)
+        outside = np.flatnonzero(distance[end:stop] >= radius)
+        first = end if len(outside) == 0 else end + int(outside[-1]) + 1
+        times.append(float(t[first] - t[end]) if first < stop else math.nan)
+    if not times:
+        return {}
+    return {"gusts": float(len(times)), "recovery_max_s": float(np.max(times)),
+            "recovery_mean_s": float(np.mean(times))}   # NaN if any is NaN
 
 
 def estimator_convergence(traj: Trajectory, control_period: float,
