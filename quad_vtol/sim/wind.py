@@ -419,6 +419,19 @@ def _csv_lines(path: Path) -> list[tuple[int, str]]:
 Wind = SteadyWind | OneMinusCosine | Dryden | CsvWind
 
 
+def batch_key(wind: Wind | None) -> tuple:
+    """What the winds of one batch must share to stack (:func:`~quad_vtol.control.stacking.
+    stack_fields`): the class and the array shapes (Dryden: steps; CSV: rows; gusts: how
+    many); every number may differ."""
+    if wind is None:
+        return (None,)
+    if isinstance(wind, OneMinusCosine):
+        return (type(wind).__name__, len(wind.times))
+    if isinstance(wind, (Dryden, CsvWind)):
+        return (type(wind).__name__, wind.velocity.shape)
+    return (type(wind).__name__,)
+
+
 def _unit(vector: tuple[float, float, float]) -> tuple[float, float, float]:
     """``vector`` normalised (it is checked non-zero when the scenario is read)."""
     norm = math.sqrt(sum(v * v for v in vector))

@@ -20,6 +20,7 @@ from quad_vtol.sim.wind import (
     FormingFilterStep,
     OneMinusCosine,
     SteadyWind,
+    batch_key,
     low_altitude_turbulence,
     make_wind,
 )
@@ -240,6 +241,7 @@ def test_a_stack_of_winds_gives_every_member_exactly_its_own(tmp_path):
         [CsvWind.read(tmp_path / "a0.csv"), CsvWind.read(tmp_path / "b0.csv")],
     ]
     for members in families:
+        assert len({batch_key(m) for m in members}) == 1
         stacked = stack_fields(members)
         for t in times:
             values = [m(t) for m in members]
@@ -249,3 +251,13 @@ def test_a_stack_of_winds_gives_every_member_exactly_its_own(tmp_path):
         keep = np.array([len(members) - 1])
         sub = take_members(stacked, keep)
         assert all(_bits_equal(sub(t), [members[-1](t)], 0) for t in times[::50])
+
+
+def test_winds_of_other_shapes_do_not_share_a_batch():
+    kw = dict(speed=1.0, direction=(1.0, 0.0, 0.0), sigma=(1.0, 1.0, 1.0),
+              length_scale=(5.0, 5.0, 2.0), airspeed=2.0, seed=0, timestep=0.01)
+    assert batch_key(Dryden.generate(duration=1.0, **kw)) != batch_key(
+        Dryden.generate(duration=2.0, **kw))
+    assert batch_key(OneMinusCosine(1.0, 1.0, (1.0,), (1.0, 0.0, 0.0))) != batch_key(
+        OneMinusCosine(1.0, 1.0, (1.0, 2.0), (1.0, 0.0, 0.0)))
+    assert batch_key(None) != batch_key(SteadyWind((0.0, 0.0, 0.0)))
