@@ -14,16 +14,14 @@ from __future__ import annotations
 
 import hashlib
 import importlib
-import importlib.util
 import inspect
-import sys
-from pathlib import Path
 from typing import Any
 
 from quad_vtol.control.cascade import DesignModel
 from quad_vtol.control.protocol import BatchableController, Controller
 from quad_vtol.errors import ScenarioError
 from quad_vtol.scenario.params import ControllerParams
+from quad_vtol.scenario.user_code import load_object, user_file
 
 #: kind -> "module:Class" of the built-in controllers.
 BUILTIN = {
@@ -42,38 +40,13 @@ def _fail(problem: str) -> ScenarioError:
     return ScenarioError("", "controller.path", problem)
 
 
-def user_file(path: str) -> Path | None:
-    """The file of a ``"file.py:Class"`` path (None for ``"package.module:Class"``)."""
-    module = path.rpartition(":")[0]
-    return Path(module) if module.endswith(".py") else None
-
-
 def load_class(path: str) -> type:
     """The class named by ``"file.py:Class"`` or ``"package.module:Class"``; ScenarioError
     (one line, naming controller.path) for a missing file, an import error or a missing
-    class."""
+    class (the loader shared with user references: :func:`~quad_vtol.scenario.user_code.
+    load_object`)."""
     module_name, _, class_name = path.rpartition(":")
-    if not module_name or not class_name:
-        raise _fail(f"expected \"file.py:Class\" or \"package.module:Class\", found {path!r}")
-    file = user_file(path)
-    try:
-        if file is not None:
-            if not file.is_file():
-                raise _fail(f"{file}: no such file")
-            name = f"quad_vtol_user_{hashlib.sha1(str(file.resolve()).encode()).hexdigest()[:8]}"
-            spec = importlib.util.spec_from_file_location(name, file)
-            if spec is None or spec.loader is None:
-                raise _fail(f"{file}: not a Python file")
-            module = importlib.util.module_from_spec(spec)
-            sys.modules[name] = module
-            spec.loader.exec_module(module)
-        else:
-            module = importlib.import_module(module_name)
-    except ScenarioError:
-        raise
-    except Exception as exc:  # the user's code failed to import: say how, in one line
-        raise _fail(f"{path}: cannot import: {type(exc).__name__}: {exc}") from None
-    cls = getattr(module, class_name, None)
+    cls = load_object(path, "controller.path", "Class")
     if not isinstance(cls, type):
         raise _fail(f"{path}: {module_name} has no class {class_name!r}")
     for method, args in REQUIRED.items():
