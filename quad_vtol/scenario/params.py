@@ -848,7 +848,8 @@ def _check_kind_keys(fields: dict[str, dataclasses.Field], data: dict[str, Any],
         source: the file, for the message.
         prefix: the table's dotted prefix (``"reference."``).
     """
-    for key in data:
+    deciding = {n for f in fields.values() for n in _conditions(f)}
+    for key in sorted(data, key=lambda k: k not in deciding):  # yaw's own kind before psi's yaw
         for name, values in _conditions(fields[key]).items():
             value = data.get(name, fields[name].default)
             if value not in values:

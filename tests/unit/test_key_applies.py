@@ -109,3 +109,12 @@ def test_the_key_table_says_where_each_key_applies():
     assert rows["`reference.psi`"].endswith("(kind vtol, hover, circle, lemniscate; yaw "
                                             "fixed) |")
     assert rows["`reference.radius`"].endswith("(kind circle) |")
+
+
+def test_a_deciding_key_that_does_not_apply_is_named_before_the_keys_it_decides():
+    """psi = 0.3 with yaw = "tangent" under kind = "vtol": the problem is yaw (a closed-path
+    key), not psi (which vtol flies)."""
+    with pytest.raises(Exception, match=r"reference\.yaw: belongs to reference\.kind = "
+                                        r"'circle' or 'lemniscate', not to this reference\.kind "
+                                        r"= 'vtol'"):
+        load_scenario(CASE2, ["reference.psi=0.3", "reference.yaw='tangent'"])
