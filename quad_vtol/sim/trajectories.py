@@ -13,7 +13,7 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -27,6 +27,7 @@ Vec3 = tuple[float, float, float]
 #: Polynomial degree of each minimum-snap segment: the Euler-Lagrange equation of the snap
 #: cost, d^8 p / dt^8 = 0, makes every optimal segment a 7th-order polynomial.
 SNAP_DEGREE = 7
+_POWERS = np.arange(SNAP_DEGREE + 1)
 
 
 # ----------------------------------------------------------------------------- time scaling
@@ -242,6 +243,20 @@ class MinimumSnap:
     origin: Vec3
     times: tuple[float, ...]
     coefficients: np.ndarray
+    #: the coefficients of position, velocity and acceleration (per s^order) in s, shape
+    #: (M, 3, 4, 8): one product with (1, s, ..., s^7) per call (``derivative`` checks it)
+    feedforward: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        m = len(self.times) - 1
+        k = np.arange(SNAP_DEGREE + 1)
+        spans = np.diff(np.asarray(self.times, dtype=float))
+        table = np.zeros((m, 3, self.coefficients.shape[1], SNAP_DEGREE + 1))
+        for order in range(3):
+            factor = np.array([math.perm(int(j), order) for j in k[order:]], dtype=float)
+            table[:, order, :, :len(k) - order] = (self.coefficients[:, :, order:] * factor
+                                                   / spans[:, None, None] ** order)
+        object.__setattr__(self, "feedforward", table)
 
     @classmethod
     def through(cls, origin: Vec3, times: tuple[float, ...],
@@ -263,7 +278,11 @@ class MinimumSnap:
         return self.coefficients[i] @ _derivative_row(order, s) / span**order
 
     def __call__(self, t: float) -> ReferenceSample:
-        p, v, a = (self.derivative(t, order).tolist() for order in (0, 1, 2))
+        times = self.times
+        i = min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
+        s = min(max((t - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
+        rows = (self.feedforward[i] @ s ** _POWERS).tolist()
+        p, v, a = rows if times[0] <= t <= times[-1] else (rows[0], [0.0] * 4, [0.0] * 4)
         position = tuple(o + d for o, d in zip(self.origin, p[:3], strict=True))
         return ReferenceSample(position, tuple(v[:3]), tuple(a[:3]), p[3])
 

@@ -230,6 +230,18 @@ def test_minimum_snap_is_continuous_to_the_sixth_derivative_at_interior_waypoint
             assert left(span) == pytest.approx(POINTS[i][axis], abs=1e-12)
 
 
+def test_the_fast_evaluation_equals_the_general_derivative():
+    """__call__'s precomputed position/velocity/acceleration table equals derivative(t, n),
+    built from the coefficients row by row, at 500 times (outside [t_0, t_M] too)."""
+    ref = snap_ref()
+    for t in np.linspace(-1.0, 10.0, 500):
+        s = ref(t)
+        fast = np.array([*s.position, s.psi]) - np.append(ORIGIN, 0.0)
+        np.testing.assert_allclose(fast, ref.derivative(t, 0), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.velocity, ref.derivative(t, 1)[:3], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.acceleration, ref.derivative(t, 2)[:3], rtol=0, atol=1e-12)
+
+
 def test_jerk_is_the_derivative_of_the_acceleration_and_continuous():
     """derivative(t, 3) equals the central difference of derivative(t, 2), over the path."""
     ref = snap_ref()
