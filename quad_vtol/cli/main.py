@@ -55,6 +55,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "quad_vtol.cli.analysis",
     "quad_vtol.cli.render",
     "quad_vtol.cli.sweep",
+    "quad_vtol.cli.benchmark",
     "quad_vtol.cli.logs",
 )
 

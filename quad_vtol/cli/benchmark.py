@@ -1,0 +1,83 @@
+"""``quad-vtol benchmark``: tasks x controllers x seeds -> a scorecard and a report page
+(docs/benchmark.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.cli.progress import ProgressBar
+from quad_vtol.cli.sweep import _run_counter
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from quad_vtol.cli.main import add_debug_flag
+    from quad_vtol.studies.sweep import EXECUTORS
+
+    bench = sub.add_parser("benchmark", help="controllers x tasks x seeds: scorecard and report")
+    bench.add_argument("suite", help="suite TOML file (docs/benchmark.md)")
+    bench.add_argument("--out", required=True, help="output folder (runs.csv, scorecard.csv, "
+                       "scorecard.md, report.html, benchmark.json); new, empty or a previous "
+                       "benchmark's")
+    bench.add_argument("--executor", choices=sorted(EXECUTORS), default="batch",
+                       help="as quad-vtol sweep: batch (default), local or dask")
+    bench.add_argument("--workers", type=int, help="parallel processes (default: CPU count)")
+    bench.add_argument("--scheduler", metavar="ADDR",
+                       help="Dask scheduler address (default: a local cluster of --workers)")
+    bench.add_argument("--quick", action="store_true",
+                       help="few seeds and short runs (the suite's [quick]: 2 seeds, 3 s)")
+    bench.add_argument("--no-report", action="store_true",
+                       help="tables only: no report.html (no re-flown runs, no clips)")
+    bench.add_argument("--no-clips", action="store_true",
+                       help="report.html without the failure clips (no rendering)")
+    add_debug_flag(bench)
+    bench.set_defaults(func=cmd_benchmark)
+
+
+def _clip_maker(enabled: bool) -> Any:
+    """The failure-clip renderer (EGL), or None when clips are off."""
+    if not enabled:
+        return None
+    from quad_vtol.viz.clip import failure_clip
+
+    return failure_clip
+
+
+def format_scorecard(scorecard: list[dict[str, Any]]) -> str:
+    """The scorecard as aligned text: per task, controllers by rank."""
+    lines = []
+    for task in dict.fromkeys(r["task"] for r in scorecard):
+        lines.append(f"  {task}")
+        for r in sorted((r for r in scorecard if r["task"] == task), key=lambda r: r["rank"]):
+            lines.append(f"    {r['rank']:>2}  {r['controller']:<12}  RMSE mean "
+                         f"{r['rmse_mean_m']:.4g} m  p95 {r['rmse_p95_m']:.4g}  CVaR95 "
+                         f"{r['rmse_cvar95_m']:.4g}  failed {r['failures']}/{r['runs']}")
+    return "\n".join(lines)
+
+
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    from quad_vtol.cli.main import EXIT_OK
+    from quad_vtol.studies.benchmark import expand, load_suite, run_benchmark
+
+    suite = load_suite(args.suite)
+    total = sum(len(m) for _, m in expand(suite.quick() if args.quick else suite))
+    with ProgressBar(total, "run") as bar:
+        def phase(name: str) -> None:
+            bar.close()
+            print(f"{suite.path}: runs done; writing the {name}", file=sys.stderr)
+
+        result = run_benchmark(suite, Path(args.out), executor=args.executor,
+                               workers=args.workers, quick=args.quick,
+                               scheduler=args.scheduler, progress=_run_counter(bar),
+                               report=not args.no_report,
+                               make_clip=_clip_maker(not args.no_clips), on_phase=phase)
+    s = result.summary
+    print(f"{suite.path}: {s['runs']} runs ({len(suite.tasks)} tasks x "
+          f"{len(suite.controllers)} controllers), {s['wall_s']:.4g} s"
+          + (f" + report {s['report_s']:.3g} s" if "report_s" in s else ""))
+    print(format_scorecard(result.scorecard))
+    print("results: " + ", ".join(str(p) for p in result.files))
+    # a run that diverged is a result (a row of the scorecard), not a failure of the command
+    return EXIT_OK

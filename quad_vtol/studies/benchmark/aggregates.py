@@ -1,0 +1,170 @@
+"""Benchmark statistics: failures per run, and per (task, controller) the mean, p95 and
+CVaR_0.95 of the position RMSE, the failure rate with its Wilson interval, and the rank.
+
+Definitions (``docs/benchmark.md`` has them with examples):
+
+- a run *fails* when its status is ``diverged`` or ``error``; its kind (:func:`failure_kind`)
+  comes from the reason the plant gave: ``tilt_limit``, ``ground_strike``, ``diverged``
+  (non-finite state or command, a MuJoCo warning) or ``error``. ``interrupted`` runs (Ctrl-C)
+  are left out of every aggregate.
+- RMSE statistics are over the runs that did not fail (a failed run's RMSE stops at its
+  failure, so it is not comparable); failures count in the failure rate and the rank.
+- p95: ``numpy.quantile(x, 0.95)`` (linear interpolation between order statistics).
+- CVaR_a (:func:`cvar`): the mean of the worst (1 - a) of the empirical distribution, each
+  run weighing 1/n; where n (1 - a) is not whole, the boundary run counts with its fraction.
+- Wilson score interval (:func:`wilson`) at z = 1.96.
+- rank (:func:`ranks`): controllers without failures first, by mean RMSE; then those with
+  failures, by failure rate, then mean RMSE; equal keys share the best rank (1, 1, 3).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+#: Statuses of runs that failed, and of runs left out of the statistics.
+FAILED_STATUSES = ("diverged", "error")
+EXCLUDED_STATUSES = ("interrupted",)
+
+#: z of a two-sided 95 % interval.
+Z95 = 1.96
+
+#: CVaR level of the scorecard.
+CVAR_ALPHA = 0.95
+
+#: The loss the scorecard ranks by (sim.metrics: sqrt(mean |p - p_d|^2), m).
+LOSS = "rms_position_error_m"
+
+#: Per-run metrics whose mean over the runs that did not fail is in the scorecard.
+MEAN_METRICS = ("max_position_error_m", "rms_attitude_error_rad", "recovery_max_s",
+                "saturated_time_s", "effort_Ns", "chattering_Nm_per_s", "dhat_gap_Nm")
+
+
+def failure_kind(status: str, reason: str) -> str:
+    """Why a run failed ('' if it did not): tilt_limit, ground_strike, diverged or error."""
+    if status == "error":
+        return "error"
+    if status != "diverged":
+        return ""
+    if "tilt" in reason:
+        return "tilt_limit"
+    if "ground" in reason:
+        return "ground_strike"
+    return "diverged"
+
+
+def cvar(values: Sequence[float], alpha: float = CVAR_ALPHA) -> float:
+    """CVaR_alpha of a loss from n samples: the mean of the worst (1 - alpha) of them.
+
+    With the sorted samples x_(1) >= x_(2) >= ... (worst first) and m = n (1 - alpha) =
+    k + f (k whole, 0 <= f < 1): ``(x_(1) + ... + x_(k) + f x_(k+1)) / m``; so for n < 1 /
+    (1 - alpha) (20 at alpha = 0.95) it is the worst sample, for n = 32 it is (x_(1) +
+    0.6 x_(2)) / 1.6. NaN for no samples.
+
+    Args:
+        values: the losses (any unit). alpha: the level in [0, 1).
+
+    Returns:
+        CVaR in the loss's unit.
+    """
+    x = np.sort(np.asarray(values, float))[::-1]
+    n = len(x)
+    if n == 0:
+        return math.nan
+    m = n * (1.0 - alpha)
+    k = min(n, math.floor(m + 1e-9))   # 1e-9: 20 * 0.05 is 1.0000000000000002
+    f = max(0.0, m - k) if k < n else 0.0
+    if k == 0:                          # fewer than 1 / (1 - alpha) samples: the worst
+        return float(x[0])
+    tail = float(np.sum(x[:k])) + (f * float(x[k]) if f > 1e-9 else 0.0)
+    return tail / (k + (f if f > 1e-9 else 0.0))
+
+
+def wilson(failures: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of a rate ``failures / n``.
+
+    ``centre = (p + z^2 / 2n) / (1 + z^2 / n)``, ``half = z / (1 + z^2 / n) sqrt(p (1 - p) / n
+    + z^2 / 4n^2)``; (NaN, NaN) for n = 0.
+
+    Returns:
+        (low, high), fractions in [0, 1].
+    """
+    if n == 0:
+        return math.nan, math.nan
+    p = failures / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _finite(values: Sequence[Any]) -> np.ndarray:
+    x = np.array([v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)],
+                 float)
+    return x[np.isfinite(x)]
+
+
+def aggregate(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
+              controllers: Sequence[str]) -> list[dict[str, Any]]:
+    """The scorecard: one row per (task, controller), tasks then controllers in the given
+    order, ranked within each task (:func:`ranks`).
+
+    Args:
+        rows: runs.csv rows with ``task``, ``controller``, ``status`` and the metrics.
+        tasks, controllers: names in scorecard order.
+
+    Returns:
+        Rows with task, controller, runs (finished, not interrupted), failures,
+        failure_rate, failure_low, failure_high (Wilson 95 %), each failure kind's count,
+        rmse_mean_m, rmse_p95_m, rmse_cvar95_m (over runs that did not fail), the mean of
+        each of MEAN_METRICS (``mean_<metric>``), not_recovered (runs that did not fail but
+        never came back within 5 cm after some gust), and rank.
+    """
+    out = []
+    for task in tasks:
+        block = []
+        for controller in controllers:
+            runs = [r for r in rows if r["task"] == task and r["controller"] == controller
+                    and r["status"] not in EXCLUDED_STATUSES]
+            ok = [r for r in runs if r["status"] not in FAILED_STATUSES]
+            failures = len(runs) - len(ok)
+            low, high = wilson(failures, len(runs))
+            loss = _finite([r.get(LOSS) for r in ok])
+            row: dict[str, Any] = {
+                "task": task, "controller": controller, "runs": len(runs),
+                "failures": failures,
+                "failure_rate": failures / len(runs) if runs else math.nan,
+                "failure_low": low, "failure_high": high}
+            for kind in ("tilt_limit", "ground_strike", "diverged", "error"):
+                row[f"failed_{kind}"] = sum(
+                    failure_kind(r["status"], str(r.get("reason", ""))) == kind for r in runs)
+            row["rmse_mean_m"] = float(np.mean(loss)) if len(loss) else math.nan
+            row["rmse_p95_m"] = float(np.quantile(loss, 0.95)) if len(loss) else math.nan
+            row["rmse_cvar95_m"] = cvar(loss)
+            for metric in MEAN_METRICS:
+                values = _finite([r.get(metric) for r in ok])
+                row[f"mean_{metric}"] = float(np.mean(values)) if len(values) else math.nan
+            row["not_recovered"] = sum(
+                1 for r in ok if isinstance(r.get("recovery_max_s"), float)
+                and math.isnan(r["recovery_max_s"]))
+            block.append(row)
+        for row, rank in zip(block, ranks(block), strict=True):
+            row["rank"] = rank
+        out += block
+    return out
+
+
+def ranks(block: Sequence[Mapping[str, Any]]) -> list[int]:
+    """Ranks of the controllers of one task (module docstring): sort key (has failures,
+    failure rate if any, mean RMSE with NaN last); equal keys share the smallest rank."""
+    def key(row: Mapping[str, Any]) -> tuple[int, float, float]:
+        failed = row["failures"] > 0 or row["runs"] == 0
+        rate = (row["failure_rate"] if row["runs"] else math.inf) if failed else 0.0
+        mean = row["rmse_mean_m"]
+        return int(failed), rate, math.inf if math.isnan(mean) else mean
+
+    keys = [key(row) for row in block]
+    return [1 + sum(other < mine for other in keys) for mine in keys]

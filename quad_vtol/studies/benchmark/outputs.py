@@ -1,0 +1,131 @@
+"""Benchmark outputs: the output folder's check, runs.csv, scorecard.csv, scorecard.md and
+benchmark.json (the marker that a folder holds a benchmark's output)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.errors import QuadVtolError
+from quad_vtol.studies.benchmark.suite import MEMBER_KEYS, Suite
+from quad_vtol.studies.sweep.outputs import _cell
+
+#: Files a benchmark writes into its folder; ``benchmark.json`` marks the folder as one.
+MARKER = "benchmark.json"
+OUTPUT_FILES = ("runs.csv", "scorecard.csv", "scorecard.md", "report.html", MARKER)
+
+#: runs.csv's first columns (then the drawn keys, STATUS_COLUMNS, the sorted metrics).
+LEADING_COLUMNS = ("index", *MEMBER_KEYS, "seed")
+STATUS_COLUMNS = ("status", "reason", "failure", "physics_steps")
+
+
+def prepare_out_dir(out: Path) -> None:
+    """Create ``out``; refuse a folder that is neither empty nor a previous benchmark's
+    output (one with :data:`MARKER`), whose files would be overwritten. Nothing else in
+    it is touched."""
+    if out.exists() and not out.is_dir():
+        raise QuadVtolError(f"--out {out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).is_file():
+        raise QuadVtolError(f"--out {out}: folder is not empty and holds no previous benchmark "
+                            f"output ({MARKER}); choose another folder")
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def run_columns(suite: Suite, rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """runs.csv's columns: LEADING_COLUMNS, every task's drawn keys (sorted), STATUS_COLUMNS,
+    then every metric seen, sorted."""
+    drawn = sorted({key for task in suite.tasks for key in task.random})
+    fixed = [*LEADING_COLUMNS, *drawn, *STATUS_COLUMNS]
+    metrics = sorted({key for row in rows for key in row} - set(fixed))
+    return [*fixed, *metrics]
+
+
+def write_table(path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
+    """A CSV with ``columns`` (floats as repr, so they read back exactly; NaN as 'nan')."""
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(columns), restval="")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _cell(v) for k, v in row.items() if k in columns})
+
+
+#: scorecard.md's columns: (key, header, format).
+MD_COLUMNS = (
+    ("rank", "rank", "{:d}"), ("controller", "controller", "{}"), ("runs", "runs", "{:d}"),
+    ("failure_rate", "failure rate [95 % CI]", None),
+    ("rmse_mean_m", "RMSE mean (m)", "{:.4f}"), ("rmse_p95_m", "RMSE p95 (m)", "{:.4f}"),
+    ("rmse_cvar95_m", "RMSE CVaR95 (m)", "{:.4f}"),
+    ("mean_max_position_error_m", "max error (m)", "{:.3f}"),
+    ("mean_rms_attitude_error_rad", "att. RMSE (rad)", "{:.4f}"),
+    ("mean_recovery_max_s", "recovery (s)", "{:.2f}"),
+    ("mean_saturated_time_s", "saturated (s)", "{:.2f}"),
+    ("mean_effort_Ns", "effort (N s)", "{:.1f}"),
+    ("mean_chattering_Nm_per_s", "chattering (N m/s)", "{:.3g}"),
+    ("mean_dhat_gap_Nm", "D-hat gap (N m)", "{:.3g}"),
+)
+
+
+def cell_text(row: Mapping[str, Any], key: str, fmt: str | None) -> str:
+    """One scorecard cell as text ('-' for NaN)."""
+    if key == "failure_rate":
+        if not row["runs"]:
+            return "-"
+        return (f"{row['failures']}/{row['runs']} = {row['failure_rate']:.0%} "
+                f"[{row['failure_low']:.0%}, {row['failure_high']:.0%}]")
+    value = row[key]
+    if isinstance(value, float) and math.isnan(value):
+        return "-"
+    return fmt.format(value) if fmt else str(value)
+
+
+def scorecard_markdown(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
+                       note: str = "") -> str:
+    """scorecard.md: one table per task, controllers by rank."""
+    lines = [f"# Benchmark scorecard: {suite.path.name}", ""]
+    if note:
+        lines += [note, ""]
+    lines += ["RMSE: 3D position error sqrt(mean |p - p_d|^2) over the runs that did not fail; "
+              "p95 and CVaR95 of it over seeds; failure rate with its Wilson 95 % interval; "
+              "rank: no failures first by mean RMSE, then by failure rate (docs/benchmark.md).",
+              ""]
+    for task in suite.tasks:
+        rows = sorted((r for r in scorecard if r["task"] == task.name),
+                      key=lambda r: (r["rank"], r["controller"]))
+        lines += [f"## {task.name}", ""]
+        if task.description:
+            lines += [task.description, ""]
+        lines.append("| " + " | ".join(header for _, header, _ in MD_COLUMNS) + " |")
+        lines.append("|" + "|".join("---" for _ in MD_COLUMNS) + "|")
+        lines += ["| " + " | ".join(cell_text(r, k, f) for k, _, f in MD_COLUMNS) + " |"
+                  for r in rows]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_outputs(suite: Suite, rows: Sequence[Mapping[str, Any]],
+                  scorecard: Sequence[Mapping[str, Any]], summary: Mapping[str, Any],
+                  out: Path) -> list[Path]:
+    """runs.csv (sorted by index), scorecard.csv, scorecard.md and benchmark.json."""
+    rows = sorted(rows, key=lambda r: r["index"])
+    write_table(out / "runs.csv", run_columns(suite, rows), rows)
+    write_table(out / "scorecard.csv", list(scorecard[0]) if scorecard else ["task"], scorecard)
+    note = "Interrupted: only the runs that finished are counted." \
+        if summary.get("interrupted") else ""
+    (out / "scorecard.md").write_text(scorecard_markdown(suite, scorecard, note))
+    (out / MARKER).write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
+    return [out / name for name in ("runs.csv", "scorecard.csv", "scorecard.md", MARKER)]
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN and infinities as null (JSON has none)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Mapping):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value

@@ -1,0 +1,143 @@
+"""A whole benchmark: expand and validate the suite, fly every member through the sweep
+executors, aggregate, write the tables, then the report page."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.studies.benchmark.aggregates import aggregate
+from quad_vtol.studies.benchmark.outputs import prepare_out_dir, write_outputs
+from quad_vtol.studies.benchmark.runs import (
+    ClipMaker,
+    Expanded,
+    check_executor,
+    default_workers,
+    failure_clips,
+    overlay_tracks,
+    run_members,
+    worst_failures,
+)
+from quad_vtol.studies.benchmark.suite import Suite, expand, validate_members
+from quad_vtol.studies.sweep.runner import signals_deferred
+
+
+@dataclass
+class BenchmarkResult:
+    """A finished benchmark: the runs (sorted by index), the scorecard, benchmark.json's
+    summary and the files written."""
+
+    rows: list[dict[str, Any]]
+    scorecard: list[dict[str, Any]]
+    summary: dict[str, Any]
+    files: list[Path]
+
+
+def prepare(suite: Suite, *, quick: bool = False) -> tuple[Suite, Expanded]:
+    """The suite to fly (``quick``: :meth:`Suite.quick`) and its validated members."""
+    if quick:
+        suite = suite.quick()
+    expanded = expand(suite)
+    validate_members(suite, expanded)
+    return suite, expanded
+
+
+def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
+                  workers: int | None = None, quick: bool = False,
+                  scheduler: str | None = None,
+                  progress: Callable[[dict[str, Any]], None] | None = None,
+                  report: bool = True, make_clip: ClipMaker | None = None,
+                  on_phase: Callable[[str], None] | None = None) -> BenchmarkResult:
+    """Fly the suite and write runs.csv, scorecard.csv, scorecard.md, benchmark.json and,
+    with ``report``, report.html into ``out``.
+
+    Args:
+        suite: the parsed suite. out: the output folder (new, empty, or a previous
+            benchmark's). executor: a sweep executor (batch, local, dask). workers:
+            processes (default: the CPU count, at most one per run). quick: few seeds, short
+            runs. scheduler: a Dask scheduler address. progress: ``progress(row)`` per run.
+        report: write report.html (re-flies seed 0 of each controller per task, and each
+            controller's worst failure when ``make_clip`` renders clips).
+        make_clip: (scenario, overrides, failure time s) -> MP4 bytes; None: no clips.
+        on_phase: told the name of each phase after the runs ("report").
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C or SIGTERM: the workers are stopped, the tables of the
+            runs that finished are written (``"interrupted": true``, no report).
+        QuadVtolError: bad input, before anything runs or is written.
+    """
+    check_executor(executor, workers, scheduler)
+    suite, expanded = prepare(suite, quick=quick)
+    out = Path(out)
+    prepare_out_dir(out)
+    runs = sum(len(members) for _, members in expanded)
+    n = default_workers(workers, runs)
+    finished: list[dict[str, Any]] = []
+
+    def on_row(row: dict[str, Any]) -> None:
+        finished.append(row)
+        if progress is not None:
+            progress(row)
+
+    tasks = [t.name for t in suite.tasks]
+    controllers = [c.name for c in suite.controllers]
+    base = {"suite": str(suite.path), "quick": quick, "executor": executor,
+            **({"scheduler": scheduler} if scheduler else {"workers": n}),
+            "runs": runs, "tasks": tasks, "controllers": controllers, "seed": suite.seed}
+    wall0 = time.perf_counter()
+    try:
+        run_members(expanded, executor, n, on_row, scheduler)
+    except KeyboardInterrupt:
+        with signals_deferred():  # a second Ctrl-C does not cut the tables short
+            _write(suite, finished, {**base, "interrupted": True}, wall0, out, tasks,
+                   controllers)
+        raise
+    result = _write(suite, finished, {**base, "interrupted": False}, wall0, out, tasks,
+                    controllers)
+    if report:
+        if on_phase is not None:
+            on_phase("report")
+        result.files.append(write_report(suite, expanded, result, out, make_clip))
+        result.summary["report_s"] = time.perf_counter() - wall0 - result.summary["wall_s"]
+    return result
+
+
+def _write(suite: Suite, rows: list[dict[str, Any]], base: Mapping[str, Any], wall0: float,
+           out: Path, tasks: Sequence[str], controllers: Sequence[str]) -> BenchmarkResult:
+    rows = sorted(rows, key=lambda r: r["index"])
+    wall = time.perf_counter() - wall0
+    steps = sum(int(r.get("physics_steps", 0) or 0) for r in rows)
+    summary = {**base, "runs_finished": len(rows), "wall_s": wall, "physics_steps": steps,
+               "quad_steps_per_s": steps / wall if wall > 0 else 0.0}
+    scorecard = aggregate(rows, tasks, controllers)
+    files = write_outputs(suite, rows, scorecard, summary, out)
+    return BenchmarkResult(rows=rows, scorecard=scorecard, summary=summary, files=files)
+
+
+def write_report(suite: Suite, expanded: Expanded, result: BenchmarkResult, out: Path,
+                 make_clip: ClipMaker | None) -> Path:
+    """report.html from the finished runs: figures, overlays (seed 0 re-flown), clips."""
+    from quad_vtol.studies.benchmark.figures import (
+        failure_bars,
+        png,
+        rmse_boxplot,
+        trajectory_overlay,
+    )
+    from quad_vtol.studies.benchmark.report import render_page
+
+    tasks = [t.name for t in suite.tasks]
+    controllers = [c.name for c in suite.controllers]
+    boxes = {t: png(rmse_boxplot(t, result.rows, controllers)) for t in tasks}
+    tracks = overlay_tracks(expanded)
+    overlays = {t: png(trajectory_overlay(t, tracks, controllers)) for t in tasks}
+    failures = png(failure_bars(result.scorecard, tasks, controllers))
+    worst = worst_failures(result.rows, controllers)
+    clips = failure_clips(expanded, worst, make_clip)
+    page = render_page(suite, result.scorecard, result.summary, boxes, overlays, failures,
+                       clips, worst)
+    path = out / "report.html"
+    path.write_text(page, encoding="utf-8")
+    return path

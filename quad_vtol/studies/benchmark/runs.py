@@ -1,0 +1,151 @@
+"""Flying a benchmark: every member through the sweep executors, task by task; then the
+runs the report re-flies (seed 0 of each controller for the trajectory overlays, and each
+controller's worst failure for its clip)."""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quad_vtol.errors import QuadVtolError
+from quad_vtol.studies.benchmark.aggregates import FAILED_STATUSES, failure_kind
+from quad_vtol.studies.benchmark.suite import BenchmarkTask
+from quad_vtol.studies.sweep.executors import EXECUTORS, dask_distributed, execute_dask
+from quad_vtol.studies.sweep.spec import Task
+
+Progress = Callable[[dict[str, Any]], None]
+Expanded = Sequence[tuple[BenchmarkTask, list[Task]]]
+
+#: Most points of a trajectory kept for an overlay (the rest are decimated away).
+OVERLAY_POINTS = 1500
+
+
+def check_executor(executor: str, workers: int | None, scheduler: str | None) -> None:
+    """QuadVtolError (exit 2) for an unknown executor, bad workers, a scheduler without dask,
+    or dask missing, before anything runs."""
+    if executor not in EXECUTORS:
+        raise QuadVtolError(f"--executor {executor}: expected one of {', '.join(EXECUTORS)}")
+    if scheduler is not None and executor != "dask":
+        raise QuadVtolError("--scheduler needs --executor dask")
+    if workers is not None and workers < 1:
+        raise QuadVtolError(f"--workers: expected a positive integer, found {workers}")
+    if executor == "dask":
+        dask_distributed()
+
+
+def run_members(expanded: Expanded, executor: str, workers: int, progress: Progress,
+                scheduler: str | None = None) -> None:
+    """Fly every member with the sweep executor ``executor`` (one call per task, whose
+    scenario is the members' base); ``progress(row)`` for each finished run, with its
+    ``failure`` kind added. KeyboardInterrupt (Ctrl-C, SIGTERM) propagates after the
+    executor has stopped its workers; the rows reported so far are the finished runs."""
+    run = EXECUTORS[executor]
+    if scheduler is not None:
+        run = functools.partial(execute_dask, scheduler=scheduler)
+
+    def done(row: dict[str, Any]) -> None:
+        row["failure"] = failure_kind(row["status"], str(row.get("reason", "")))
+        progress(row)
+
+    for task, members in expanded:
+        run(members, task.scenario, min(workers, len(members)), None, done)
+
+
+def default_workers(workers: int | None, runs: int) -> int:
+    """Worker processes: ``workers`` or the CPU count, at most one per run."""
+    return max(1, min(workers or os.cpu_count() or 1, runs))
+
+
+@dataclass(frozen=True)
+class Track:
+    """A re-flown run for the overlays: time (n,) s, position and reference (n, 3) m (world),
+    status, and the member it re-flies."""
+
+    task: str
+    controller: str
+    time_s: np.ndarray
+    position_m: np.ndarray
+    reference_m: np.ndarray
+    status: str
+
+
+def overlay_tracks(expanded: Expanded) -> list[Track]:
+    """Seed 0 of every controller of every task, re-flown in this process on the batch
+    plant (logging nothing; the same bits as its row), decimated to OVERLAY_POINTS."""
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.batch import fly_batch
+
+    tracks = []
+    for task, members in expanded:
+        firsts = [m for m in members if m.values["replicate"] == 0]
+        scenarios = [load_scenario(task.scenario, m.overrides) for m in firsts]
+        for member, result in zip(firsts, fly_batch(scenarios), strict=True):
+            traj = result.trajectory
+            step = max(1, math.ceil(traj.n / OVERLAY_POINTS))
+            tracks.append(Track(
+                task=task.name, controller=member.values["controller"],
+                time_s=traj.time[::step].copy(),
+                position_m=traj.columns("state", "x", "y", "z")[::step].copy(),
+                reference_m=traj.columns("reference", "x", "y", "z")[::step].copy(),
+                status=result.status))
+    return tracks
+
+
+def worst_failures(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str]
+                   ) -> dict[str, Mapping[str, Any]]:
+    """Each controller's worst failure: of its failed runs (diverged), the one that failed
+    earliest (``diverged_at_s``), ties by the larger position RMSE, then the lower index.
+    Controllers without a diverged run are absent."""
+    out = {}
+    for controller in controllers:
+        failed = [r for r in rows if r["controller"] == controller
+                  and r["status"] in FAILED_STATUSES and r["status"] != "error"]
+        if failed:
+            out[controller] = min(failed, key=lambda r: (
+                _number(r.get("diverged_at_s"), math.inf),
+                -_number(r.get("rms_position_error_m"), 0.0), r["index"]))
+    return out
+
+
+def _number(value: Any, default: float) -> float:
+    return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else default
+
+
+def member_of(expanded: Expanded, index: int) -> tuple[Path, Task]:
+    """(scenario, member) of the member with ``index``."""
+    for task, members in expanded:
+        for member in members:
+            if member.index == index:
+                return task.scenario, member
+    raise KeyError(index)
+
+
+#: A clip maker: (scenario, overrides, failure time s) -> MP4 bytes; raises where it cannot.
+ClipMaker = Callable[[Path, Sequence[str], float], bytes]
+
+
+def failure_clips(expanded: Expanded, worst: Mapping[str, Mapping[str, Any]],
+                  make_clip: ClipMaker | None) -> dict[str, bytes | str]:
+    """Per controller with a failure: its clip's MP4 bytes, or a one-line note of why there
+    is none (no renderer, or rendering failed)."""
+    out: dict[str, bytes | str] = {}
+    for controller, row in worst.items():
+        if make_clip is None:
+            out[controller] = "no clip: rendering is unavailable"
+            continue
+        scenario, member = member_of(expanded, row["index"])
+        try:
+            out[controller] = make_clip(scenario, member.overrides,
+                                        _number(row.get("diverged_at_s"), math.inf))
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # no EGL, no encoder: the page says so
+            out[controller] = f"no clip: {type(exc).__name__}: {exc}"
+    return out

@@ -1,0 +1,343 @@
+"""Benchmark suite files: parsing, validation and expansion into sweep members.
+
+A suite (TOML, format in ``docs/benchmark.md``) names tasks (a scenario, fixed ``--set``
+overrides, what is drawn per seed, a seed count) and controllers (a name, a kind, optional
+gains). Every (task, controller, seed) run is one :class:`~quad_vtol.studies.sweep.Task`:
+the task's scenario plus ``--set`` overrides, flown by the sweep executors.
+
+Common random numbers: the draws and the ``sim.seed`` of seed ``i`` of a task come from
+``numpy.random.SeedSequence([suite seed, crc32(task name), i])`` alone (its first child
+draws the random keys in sorted order, element by element; its second gives ``sim.seed``),
+so every controller of a task meets the same values for seed ``i``, and ``--quick`` (fewer
+seeds) flies a prefix of the full suite's draws.
+"""
+
+from __future__ import annotations
+
+import os
+import zlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.params import (
+    CONTROLLER_KINDS,
+    did_you_mean,
+    load_scenario,
+    read_toml,
+)
+from quad_vtol.studies.sweep.spec import (
+    Distribution,
+    Task,
+    _check_scenario_key,
+    _distribution,
+    _flatten,
+    _is_distribution,
+    _is_int,
+    _is_number,
+    _table,
+    toml_value,
+)
+
+#: Keys of a suite file, of a task and of a controller.
+SUITE_KEYS = ("seed", "seeds", "quick", "tasks", "controllers")
+TASK_KEYS = ("scenario", "seeds", "set", "vary", "description")
+CONTROLLER_KEYS = ("kind", "path", "gains", "description")
+QUICK_KEYS = ("seeds", "duration")
+
+#: ``--quick`` defaults: seeds per task and the longest simulated time per run, s.
+QUICK_SEEDS = 2
+QUICK_DURATION_S = 3.0
+
+#: Most runs of one suite (tasks x controllers x seeds), as a sweep's MAX_RUNS.
+MAX_RUNS = 100_000
+
+#: A drawn value: a distribution, a fixed number, or a list of those (a vector key drawn
+#: element by element, e.g. gust_times or initial.attitude).
+Draw = Distribution | float | tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class BenchmarkTask:
+    """One task: ``name``; ``scenario`` (resolved against the suite file's folder);
+    ``seeds``; ``fixed`` (dotted key -> TOML value, applied to every run); ``random``
+    (dotted key -> :data:`Draw`, sorted by key); ``description``."""
+
+    name: str
+    scenario: Path
+    seeds: int
+    fixed: Mapping[str, Any] = field(default_factory=dict)
+    random: Mapping[str, Draw] = field(default_factory=dict)
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class BenchmarkController:
+    """One controller: ``name`` (its column in the scorecard), ``kind`` (``controller.kind``),
+    ``path`` (a user controller ``file.py:Class``, absolute, for kind ``python``), ``gains``
+    (``[controller]`` key -> TOML value)."""
+
+    name: str
+    kind: str
+    path: str = ""
+    gains: Mapping[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+    def overrides(self) -> tuple[str, ...]:
+        """Its ``--set`` overrides: the kind first (it drops the file's keys of other kinds),
+        then the path and the gains."""
+        out = [f"controller.kind={toml_value(self.kind)}"]
+        if self.path:
+            out.append(f"controller.path={toml_value(self.path)}")
+        out += [f"controller.{k}={toml_value(v)}" for k, v in self.gains.items()]
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A parsed suite: ``path``, ``seed`` (>= 0), ``tasks`` and ``controllers`` in file
+    order, and the ``--quick`` settings ``quick_seeds``, ``quick_duration`` (s)."""
+
+    path: Path
+    seed: int
+    tasks: tuple[BenchmarkTask, ...]
+    controllers: tuple[BenchmarkController, ...]
+    quick_seeds: int = QUICK_SEEDS
+    quick_duration: float = QUICK_DURATION_S
+
+    @property
+    def runs(self) -> int:
+        """Every (task, controller, seed) run."""
+        return sum(t.seeds for t in self.tasks) * len(self.controllers)
+
+    def quick(self) -> Suite:
+        """The suite with at most ``quick_seeds`` seeds a task and ``sim.duration`` capped at
+        ``quick_duration`` s (the first seeds' draws are the full suite's)."""
+        tasks = []
+        for task in self.tasks:
+            duration = load_scenario(task.scenario, fixed_overrides(task)).sim.duration
+            fixed = {**task.fixed, "sim.duration": min(duration, self.quick_duration)}
+            tasks.append(replace(task, seeds=min(task.seeds, self.quick_seeds), fixed=fixed))
+        return replace(self, tasks=tuple(tasks))
+
+
+# ----------------------------------------------------------------------------- parsing
+def load_suite(path: str | Path) -> Suite:
+    """Parse and validate a suite file (not its members: :func:`validate_members`); every
+    problem is a one-line ScenarioError naming the file and the key."""
+    path = Path(path)
+    source = str(path)
+    data = read_toml(path)
+    _known(data, SUITE_KEYS, source, "")
+    seed = data.get("seed", 0)
+    if not _is_int(seed) or seed < 0:
+        raise ScenarioError(source, "seed", f"expected an integer >= 0, found {seed!r}")
+    seeds = _seed_count(data.get("seeds", 32), source, "seeds")
+    quick = _table(data.get("quick", {}), source, "quick")
+    _known(quick, QUICK_KEYS, source, "quick.")
+    quick_seeds = _seed_count(quick.get("seeds", QUICK_SEEDS), source, "quick.seeds")
+    quick_duration = quick.get("duration", QUICK_DURATION_S)
+    if not _is_number(quick_duration) or quick_duration <= 0:
+        raise ScenarioError(source, "quick.duration", "expected a positive number of "
+                            f"seconds, found {quick_duration!r}")
+    tasks_table = _table(data.get("tasks", {}), source, "tasks")
+    controllers_table = _table(data.get("controllers", {}), source, "controllers")
+    if not tasks_table:
+        raise ScenarioError(source, "tasks", "expected at least one task, e.g. [tasks.case2] "
+                            'scenario = "../case2_vtol.toml"')
+    if not controllers_table:
+        raise ScenarioError(source, "controllers", "expected at least one controller, e.g. "
+                            '[controllers.intsm] kind = "intsm"')
+    tasks = tuple(_task(name, value, path, seeds) for name, value in tasks_table.items())
+    controllers = tuple(_controller(name, value, path)
+                        for name, value in controllers_table.items())
+    suite = Suite(path=path, seed=seed, tasks=tasks, controllers=controllers,
+                  quick_seeds=quick_seeds, quick_duration=float(quick_duration))
+    if suite.runs > MAX_RUNS:
+        raise ScenarioError(source, "seeds", f"{suite.runs} runs; a suite has at most "
+                            f"{MAX_RUNS} (split it)")
+    return suite
+
+
+def _known(table: Mapping[str, Any], keys: Sequence[str], source: str, prefix: str) -> None:
+    for key in table:
+        if key not in keys:
+            raise ScenarioError(source, f"{prefix}{key}", f"unknown key{did_you_mean(key, keys)}"
+                                f"; valid keys here: {', '.join(keys)}")
+
+
+def _seed_count(value: Any, source: str, key: str) -> int:
+    if not _is_int(value) or value <= 0:
+        raise ScenarioError(source, key, f"expected a positive number of seeds, found {value!r}")
+    return value
+
+
+def _name(name: str, source: str, where: str) -> None:
+    if not name or not name.replace("_", "").replace("-", "").isalnum():
+        raise ScenarioError(source, where, "expected a name of letters, digits, '_' and '-'")
+
+
+def _task(name: str, value: Any, path: Path, seeds: int) -> BenchmarkTask:
+    source, where = str(path), f"tasks.{name}"
+    _name(name, source, where)
+    table = _table(value, source, where)
+    _known(table, TASK_KEYS, source, f"{where}.")
+    scenario = table.get("scenario")
+    if not isinstance(scenario, str) or not scenario:
+        raise ScenarioError(source, f"{where}.scenario", "expected the scenario's path (a "
+                            "string, relative to the suite file's folder)")
+    scenario_path = Path(os.path.normpath(path.parent / scenario))
+    if not scenario_path.is_file():
+        raise ScenarioError(source, f"{where}.scenario", f"{scenario_path}: no such file (the "
+                            "path is relative to the suite file's folder)")
+    count = _seed_count(table.get("seeds", seeds), source, f"{where}.seeds")
+    fixed = _flatten(_table(table.get("set", {}), source, f"{where}.set"), leaf=None)
+    vary = _flatten(_table(table.get("vary", {}), source, f"{where}.vary"),
+                    leaf=_is_distribution)
+    for kind, keys in (("set", fixed), ("vary", vary)):
+        for key in keys:
+            at = f"{where}.{kind}.{key}"
+            if key == "sim.seed":
+                raise ScenarioError(source, at, "sim.seed is drawn for every seed of the task "
+                                    "from the suite's seed (docs/benchmark.md); remove it")
+            if key.startswith("controller.kind") or key == "controller.path":
+                raise ScenarioError(source, at, "the controller comes from [controllers]; "
+                                    "remove it here")
+            _check_scenario_key(key, source, at)
+    both = sorted(set(fixed) & set(vary))
+    if both:
+        raise ScenarioError(source, f"{where}.vary.{both[0]}", "is also in set; keep it in one")
+    random = {key: _draw(vary[key], source, f"{where}.vary.{key}") for key in sorted(vary)}
+    description = table.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError(source, f"{where}.description", "expected a string")
+    return BenchmarkTask(name=name, scenario=scenario_path, seeds=count, fixed=fixed,
+                         random=random, description=description)
+
+
+def _draw(value: Any, source: str, where: str) -> Draw:
+    """A ``[vary]`` value: a distribution, or a list of distributions and numbers."""
+    if isinstance(value, dict):
+        return _distribution(value, source, where)
+    if isinstance(value, list) and value:
+        out: list[Any] = []
+        for i, item in enumerate(value):
+            if isinstance(item, dict):
+                out.append(_distribution(item, source, f"{where}[{i}]"))
+            elif _is_number(item):
+                out.append(float(item))
+            else:
+                raise ScenarioError(source, f"{where}[{i}]", "expected a distribution or a "
+                                    f"number, found {item!r}")
+        return tuple(out)
+    raise ScenarioError(source, where, "expected {uniform = [lo, hi]}, {normal = [mu, sigma]} "
+                        "or a list of those and numbers (a vector drawn element by element)")
+
+
+def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
+    source, where = str(path), f"controllers.{name}"
+    _name(name, source, where)
+    table = _table(value, source, where)
+    _known(table, CONTROLLER_KEYS, source, f"{where}.")
+    kind = table.get("kind")
+    kinds = CONTROLLER_KINDS
+    if kind not in kinds:
+        hint = did_you_mean(kind, kinds) if isinstance(kind, str) else ""
+        raise ScenarioError(source, f"{where}.kind", f"unknown controller kind {kind!r}{hint}; "
+                            f"expected one of {', '.join(kinds)}")
+    user = table.get("path", "")
+    if (kind == "python") != bool(user):
+        raise ScenarioError(source, f"{where}.path", 'kind = "python" needs path = '
+                            '"file.py:Class" (and only it takes a path)')
+    if not isinstance(user, str):
+        raise ScenarioError(source, f"{where}.path", "expected a string")
+    if ".py:" in user:
+        file, _, cls = user.rpartition(":")
+        if not Path(file).is_absolute():
+            user = f"{os.path.normpath(path.parent / file)}:{cls}"
+        if not Path(user.rpartition(":")[0]).is_file():
+            raise ScenarioError(source, f"{where}.path", f"{user.rpartition(':')[0]}: no such "
+                                "file (the path is relative to the suite file's folder)")
+    gains = _flatten(_table(table.get("gains", {}), source, f"{where}.gains"), leaf=None)
+    for key in gains:
+        if key in ("kind", "path"):
+            raise ScenarioError(source, f"{where}.gains.{key}", f"set {key} beside gains")
+        _check_scenario_key(f"controller.{key}", source, f"{where}.gains.{key}")
+    return BenchmarkController(name=name, kind=kind, path=user, gains=gains,
+                               description=str(table.get("description", "")))
+
+
+# ----------------------------------------------------------------------------- expansion
+def seed_sequence(suite_seed: int, task: str, replicate: int) -> np.random.SeedSequence:
+    """The SeedSequence of seed ``replicate`` of task ``task`` (module docstring)."""
+    return np.random.SeedSequence([suite_seed, zlib.crc32(task.encode()), replicate])
+
+
+def draw_values(suite_seed: int, task: BenchmarkTask, replicate: int
+                ) -> tuple[int, dict[str, Any]]:
+    """(``sim.seed``, the drawn value of every random key) of one seed of a task; the same
+    for every controller (common random numbers)."""
+    draws, seeds = seed_sequence(suite_seed, task.name, replicate).spawn(2)
+    rng = np.random.default_rng(draws)
+    values: dict[str, Any] = {}
+    for key, draw in task.random.items():
+        if isinstance(draw, tuple):
+            values[key] = [d.draw(rng, 1)[0] if isinstance(d, Distribution) else d
+                           for d in draw]
+        elif isinstance(draw, Distribution):
+            values[key] = draw.draw(rng, 1)[0]
+        else:
+            values[key] = draw
+    return int(seeds.generate_state(1)[0]), values
+
+
+def fixed_overrides(task: BenchmarkTask) -> tuple[str, ...]:
+    """The task's ``set`` as ``--set`` overrides."""
+    return tuple(f"{k}={toml_value(v)}" for k, v in task.fixed.items())
+
+
+#: Keys every member's row carries before the drawn values (Task.values).
+MEMBER_KEYS = ("task", "controller", "replicate")
+
+
+def expand(suite: Suite) -> list[tuple[BenchmarkTask, list[Task]]]:
+    """Every member, task by task: ``(task, members)`` with the members ordered controller
+    by controller, seed by seed; ``index`` counts across the whole suite. A member's
+    overrides are ``controller.kind`` (then path, gains), the task's ``set``, the drawn
+    values and ``sim.seed``: ``quad-vtol run SCENARIO --set ...`` with them flies it."""
+    out = []
+    index = 0
+    for task in suite.tasks:
+        draws = [draw_values(suite.seed, task, i) for i in range(task.seeds)]
+        fixed = fixed_overrides(task)
+        members = []
+        for controller in suite.controllers:
+            for i, (seed, values) in enumerate(draws):
+                drawn = tuple(f"{k}={toml_value(v)}" for k, v in values.items())
+                overrides = (*controller.overrides(), *fixed, *drawn, f"sim.seed={seed}")
+                members.append(Task(index=index, seed=seed, overrides=overrides,
+                                    values={"task": task.name, "controller": controller.name,
+                                            "replicate": i, **values}))
+                index += 1
+        out.append((task, members))
+    return out
+
+
+def validate_members(suite: Suite, expanded: Sequence[tuple[BenchmarkTask, list[Task]]]
+                     ) -> None:
+    """Load every member's scenario (nothing is run): a bad value fails before anything
+    runs, as one ScenarioError naming the suite, the task, the controller and the seed."""
+    for task, members in expanded:
+        for member in members:
+            try:
+                load_scenario(task.scenario, member.overrides)
+            except ScenarioError as exc:
+                where = f"tasks.{task.name}"
+                raise ScenarioError(str(suite.path), where, f"controller "
+                                    f"{member.values['controller']}, seed "
+                                    f"{member.values['replicate']}: {exc}") from None
+
