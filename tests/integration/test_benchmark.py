@@ -1,0 +1,325 @@
+"""quad-vtol benchmark: suite parsing, bad suites, common random numbers, a member equals its
+single run, --quick end to end (tables, page), Ctrl-C keeps the finished rows, the output
+folder's check, the dask executor."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+import subprocess
+import time
+
+import pytest
+
+from quad_vtol.cli.main import main
+from quad_vtol.log import read_log
+from quad_vtol.studies.benchmark import expand, load_suite, run_benchmark
+from quad_vtol.studies.sweep import WALL_CLOCK_METRICS
+
+from ..conftest import ROOT, SCENARIOS
+
+BASE = SCENARIOS / "case2_vtol_realistic.toml"
+
+#: A tiny suite: a short gust task with draws, and a task every controller fails at once
+#: (started tilted beyond the tilt limit); intsm, pid with a gain and a user controller.
+TINY = f"""
+seed = 7
+seeds = 2
+quick = {{ seeds = 2, duration = 1.2 }}
+
+[controllers.intsm]
+kind = "intsm"
+
+[controllers.pid]
+kind = "pid"
+gains = {{ pos_kp = [2.0, 2.0, 2.5] }}
+
+[controllers.mine]
+kind = "python"
+path = "my_controller.py:MyController"
+
+[tasks.gust]
+scenario = "sc/case2.toml"
+description = "a short gust"
+[tasks.gust.set]
+"sim.duration" = 1.5
+"disturbance.wind.gust_times" = [0.4]
+"disturbance.wind.gust_duration" = 0.3
+[tasks.gust.vary]
+"disturbance.wind.scale" = {{ uniform = [0.5, 1.5] }}
+"vehicle.mass" = {{ uniform = [1.4, 1.6] }}
+"initial.attitude" = [{{ normal = [0.0, 0.02] }}, {{ normal = [0.0, 0.02] }}, 0.0]
+
+[tasks.tilt]
+scenario = "{BASE}"
+seeds = 1
+set = {{ "sim.duration" = 0.5, "initial.attitude" = [0.8, 0.0, 0.0], "sim.tilt_limit" = 0.5 }}
+"""
+
+
+@pytest.fixture
+def write_suite(tmp_path):
+    """Write a suite beside sc/case2.toml and my_controller.py; return its path."""
+    (tmp_path / "sc").mkdir(exist_ok=True)
+    shutil.copy(BASE, tmp_path / "sc" / "case2.toml")
+    shutil.copy(ROOT / "tests" / "fixtures" / "my_controller.py", tmp_path)
+
+    def write(body: str = TINY, name: str = "suite.toml"):
+        path = tmp_path / name
+        path.write_text(body)
+        return path
+
+    return write
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+# ----------------------------------------------------------------------------- parsing
+def test_a_suite_parses_in_file_order_with_paths_relative_to_it(write_suite, tmp_path):
+    suite = load_suite(write_suite())
+    assert [t.name for t in suite.tasks] == ["gust", "tilt"]
+    assert [c.name for c in suite.controllers] == ["intsm", "pid", "mine"]
+    gust, tilt = suite.tasks
+    assert gust.scenario == tmp_path / "sc" / "case2.toml" and tilt.scenario == BASE
+    assert (gust.seeds, tilt.seeds) == (2, 1)
+    assert list(gust.random) == ["disturbance.wind.scale", "initial.attitude", "vehicle.mass"]
+    assert gust.fixed["disturbance.wind.gust_times"] == [0.4]
+    mine = suite.controllers[2]
+    assert mine.path == f"{tmp_path / 'my_controller.py'}:MyController"
+    assert suite.controllers[1].overrides() == ("controller.kind=\"pid\"",
+                                                "controller.pos_kp=[2.0, 2.0, 2.5]")
+    assert suite.runs == (2 + 1) * 3
+    quick = suite.quick()
+    assert [t.seeds for t in quick.tasks] == [2, 1]
+    assert quick.tasks[0].fixed["sim.duration"] == 1.2      # capped
+    assert quick.tasks[1].fixed["sim.duration"] == 0.5      # shorter already
+
+
+@pytest.mark.parametrize("edit, named", [
+    (('kind = "pid"', 'kind = "pdi"'), "controllers.pid.kind: unknown controller kind 'pdi' "
+                                       "(did you mean 'pid'?)"),
+    (('scenario = "sc/case2.toml"', 'scenario = "sc/nope.toml"'), "tasks.gust.scenario:"),
+    (("seeds = 1", "seeds = 0"), "tasks.tilt.seeds: expected a positive number of seeds"),
+    (('"vehicle.mass" =', '"vehicle.mas" ='), "'vehicle.mas' is not a scenario key "
+                                               "(did you mean 'vehicle.mass'?)"),
+    (('"sim.tilt_limit"', '"sim.tilt_limt"'), "(did you mean 'sim.tilt_limit'?)"),
+    (("pos_kp =", "pos_kpp ="), "controllers.pid.gains.pos_kpp"),
+    (('"vehicle.mass" = {', '"sim.seed" = {'), "sim.seed is drawn for every seed"),
+    (("[1.4, 1.6]", "[-1.6, -1.4]"), "tasks.gust: controller intsm, seed 0:"),
+    (("seed = 7", "seed = 7\nrepeats = 3"), "repeats: unknown key"),
+])
+def test_bad_suites_exit_2_with_one_line(write_suite, tmp_path, capsys, edit, named):
+    path = write_suite(TINY.replace(*edit, 1))
+    assert main(["benchmark", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert named in err and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()               # nothing ran, nothing written
+
+
+# ----------------------------------------------------------------------------- seeds
+def test_every_controller_meets_the_same_seeds_and_draws(write_suite):
+    """Common random numbers: for seed i of a task, every controller has the same sim.seed
+    and drawn values (so the same gust amplitude, mass and start attitude); seeds differ;
+    --quick flies a prefix of the full suite's draws; the suite's seed changes them."""
+    suite = load_suite(write_suite(TINY.replace("seeds = 2\n", "seeds = 5\n", 1)))
+    (_, members), _ = expand(suite)
+    assert len(members) == 3 * 5 and [m.index for m in members] == list(range(15))
+    by_seed: dict[int, set] = {}
+    for m in members:
+        drawn = tuple(o for o in m.overrides if not o.startswith("controller."))
+        by_seed.setdefault(m.values["replicate"], set()).add((m.seed, drawn))
+    assert all(len(v) == 1 for v in by_seed.values())            # one draw per seed
+    seeds = [next(iter(v))[0] for v in by_seed.values()]
+    assert len(set(seeds)) == 5
+    scales = {m.values["disturbance.wind.scale"] for m in members}
+    assert len(scales) == 5 and all(0.5 <= s <= 1.5 for s in scales)
+    assert all(m.values["initial.attitude"][2] == 0.0 for m in members)
+    quick = expand(suite.quick())[0][1]
+    full = {(m.values["controller"], m.values["replicate"]): m for m in members}
+    for m in quick:
+        twin = full[(m.values["controller"], m.values["replicate"])]
+        assert (m.seed, {k: v for k, v in m.values.items()}) == (twin.seed, dict(twin.values))
+    other = expand(load_suite(write_suite(TINY.replace("seed = 7", "seed = 8"), "b.toml")))
+    assert other[0][1][0].seed != members[0].seed
+
+
+# ----------------------------------------------------------------------------- end to end
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """The tiny suite flown once with --quick (batch executor, in this process)."""
+    tmp = tmp_path_factory.mktemp("bench")
+    (tmp / "sc").mkdir()
+    shutil.copy(BASE, tmp / "sc" / "case2.toml")
+    shutil.copy(ROOT / "tests" / "fixtures" / "my_controller.py", tmp)
+    path = tmp / "suite.toml"
+    path.write_text(TINY)
+    out = tmp / "out"
+    t0 = time.perf_counter()
+    code = main(["benchmark", str(path), "--out", str(out), "--quick", "--workers", "1"])
+    return code, path, out, time.perf_counter() - t0
+
+
+def test_quick_suite_end_to_end(quick_run):
+    code, _, out, wall = quick_run
+    assert code == 0
+    assert wall < 30, f"--quick on the tiny suite took {wall:.1f} s"
+    for name in ("runs.csv", "scorecard.csv", "scorecard.md", "report.html", "benchmark.json"):
+        assert (out / name).is_file(), name
+    rows = read_csv(out / "runs.csv")
+    assert len(rows) == 3 * 2 + 3 * 1
+    assert [int(r["index"]) for r in rows] == list(range(9))
+    gust = [r for r in rows if r["task"] == "gust"]
+    assert {r["status"] for r in gust} == {"completed"}
+    assert all(float(r["sim_time_s"]) == pytest.approx(1.2) for r in gust)   # --quick cap
+    tilt = [r for r in rows if r["task"] == "tilt"]
+    assert {(r["status"], r["failure"]) for r in tilt} == {("diverged", "tilt_limit")}
+    card = read_csv(out / "scorecard.csv")
+    assert [(r["task"], r["controller"]) for r in card] == [
+        (t, c) for t in ("gust", "tilt") for c in ("intsm", "pid", "mine")]
+    tilt_card = [r for r in card if r["task"] == "tilt"]
+    assert {r["failure_rate"] for r in tilt_card} == {"1.0"}
+    assert {r["rank"] for r in tilt_card} == {"1"}                 # all equal: a shared rank
+    summary = json.loads((out / "benchmark.json").read_text())
+    assert summary["quick"] is True and summary["interrupted"] is False
+    assert summary["runs_finished"] == 9
+    md = (out / "scorecard.md").read_text()
+    assert "## gust" in md and "## tilt" in md and "| intsm |" in md
+
+
+def test_a_member_equals_the_single_run_with_its_values(quick_run, tmp_path):
+    """Rows of runs.csv re-flown with `quad-vtol run SCENARIO --set ...` (the controller, the
+    task's set, the --quick duration, the drawn values and sim.seed from the row) give the
+    same metrics bit for bit (the batch executor flew them together)."""
+    _, path, out, _ = quick_run
+    suite = load_suite(path)
+    rows = [r for r in read_csv(out / "runs.csv") if r["task"] == "gust"
+            and r["controller"] in ("pid", "intsm")]
+    task = suite.tasks[0]
+    for row in rows:
+        controller = next(c for c in suite.controllers if c.name == row["controller"])
+        sets = [*controller.overrides(), "sim.duration=1.5", "disturbance.wind.gust_times=[0.4]",
+                "disturbance.wind.gust_duration=0.3", "sim.duration=1.2",
+                *(f"{k}={row[k]}" for k in task.random), f"sim.seed={row['seed']}"]
+        log = tmp_path / f"single_{row['index']}.mcap"
+        args = ["run", str(task.scenario), "--out", str(log)]
+        for s in sets:
+            args += ["--set", s]
+        assert main(args) == 0
+        single = read_log(log).summary["metrics"]
+        compared = [k for k in single if k not in WALL_CLOCK_METRICS]
+        assert len(compared) > 20
+        expect = {k: (math.nan if single[k] is None else single[k]) for k in compared}
+        got = {k: float(row[k]) for k in compared}
+        assert {k: v for k, v in got.items() if not math.isnan(v)} == \
+            {k: v for k, v in expect.items() if not math.isnan(v)}
+        assert {k for k, v in got.items() if math.isnan(v)} == \
+            {k for k, v in expect.items() if math.isnan(v)}
+
+
+def test_the_page_is_self_contained(quick_run):
+    _, _, out, _ = quick_run
+    page = (out / "report.html").read_text()
+    assert "http://" not in page and "https://" not in page and "<script" not in page
+    assert page.count("<table") == 2 and page.count('src="data:image/png;base64,') == 5
+    assert page.count('src="data:video/mp4;base64,') == 3 or "no clip:" in page
+
+
+def test_ctrl_c_keeps_the_finished_rows_and_exits_130(write_suite, tmp_path, monkeypatch,
+                                                      capsys):
+    """A KeyboardInterrupt after the third finished run (as Ctrl-C in the executor): exit
+    130, runs.csv and the scorecard hold the finished runs, benchmark.json says so."""
+    import quad_vtol.cli.benchmark as cli
+
+    def counter(bar):
+        seen = []
+
+        def update(row):
+            seen.append(row)
+            if len(seen) == 3:
+                raise KeyboardInterrupt
+
+        return update
+
+    monkeypatch.setattr(cli, "_run_counter", counter)
+    out = tmp_path / "out"
+    code = main(["benchmark", str(write_suite()), "--out", str(out), "--quick",
+                 "--executor", "local", "--workers", "1"])
+    assert code == 130
+    rows = read_csv(out / "runs.csv")
+    assert len(rows) == 3 and [int(r["index"]) for r in rows] == [0, 1, 2]
+    summary = json.loads((out / "benchmark.json").read_text())
+    assert summary["interrupted"] is True and summary["runs_finished"] == 3
+    assert not (out / "report.html").exists()
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_a_folder_that_is_not_a_benchmark_output_is_refused(write_suite, tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main(["benchmark", str(write_suite()), "--out", str(out), "--quick"]) == 2
+    assert "holds no previous benchmark output" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine" and len(list(out.iterdir())) == 1
+
+
+def test_dask_executor_gives_the_rows_of_the_batch_one(write_suite, tmp_path):
+    pytest.importorskip("dask.distributed")
+    suite = load_suite(write_suite())
+    rows = {}
+    for executor in ("batch", "dask"):
+        result = run_benchmark(suite, tmp_path / executor, executor=executor, workers=1,
+                               quick=True, report=False)
+        rows[executor] = [{k: v for k, v in r.items() if k not in WALL_CLOCK_METRICS}
+                          for r in result.rows]
+    assert repr(rows["batch"]) == repr(rows["dask"])
+
+
+# ----------------------------------------------------------------------------- the page in Chromium
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def chromium(tmp_path, *args: str) -> subprocess.CompletedProcess:
+    """Headless Chromium (its own CLI: no driver) with the console on stderr."""
+    return subprocess.run([CHROMIUM, "--headless", "--disable-gpu", "--no-sandbox",
+                           "--hide-scrollbars", "--enable-logging=stderr", "--v=0",
+                           f"--user-data-dir={tmp_path / 'chromium-profile'}", *args],
+                          capture_output=True, text=True, timeout=120, check=False)
+
+
+def console_lines(stderr: str) -> list[str]:
+    """Chromium's console messages (logged as ':CONSOLE' lines) and uncaught errors."""
+    return [line for line in stderr.splitlines() if ":CONSOLE" in line or "Uncaught" in line]
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (apt-get install -y "
+                    "chromium; .ci/run installs it)")
+def test_the_page_renders_in_headless_chromium(quick_run, tmp_path):
+    """report.html in a real browser: it loads with no console message, the DOM holds the
+    tables, the images and the clips, and a screenshot is not blank (pixel variance). The
+    console check is proven on a page with a script error."""
+    from matplotlib.image import imread
+
+    _, _, out, _ = quick_run
+    url = (out / "report.html").as_uri()
+    dom = chromium(tmp_path, "--dump-dom", url)
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    assert not console_lines(dom.stderr), console_lines(dom.stderr)
+    html = dom.stdout
+    assert html.count("<table") == 2 and html.count("<tr") >= 2 * (1 + 3)
+    assert html.count('<img src="data:image/png;base64,') == 5
+    assert html.count('<video') == 3
+    shot = tmp_path / "shot.png"
+    done = chromium(tmp_path, f"--screenshot={shot}", "--window-size=1280,2000", url)
+    assert done.returncode == 0 and shot.is_file(), done.stderr[-2000:]
+    pixels = imread(shot)[..., :3].mean(axis=2)             # grey levels in [0, 1]
+    assert pixels.shape == (2000, 1280)
+    assert pixels.std() > 0.05 and (pixels < 0.5).mean() > 0.005   # text and plots drawn
+    bad = tmp_path / "bad.html"
+    bad.write_text('<p>x</p><script>throw new Error("boom")</script>')
+    assert any("boom" in line for line in console_lines(
+        chromium(tmp_path, "--dump-dom", bad.as_uri()).stderr))

@@ -1,0 +1,93 @@
+"""Benchmark statistics on hand-computed values: CVaR of small samples, the Wilson interval,
+the failure kinds, and a synthetic runs table aggregated into a scorecard with ranks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quad_vtol.studies.benchmark import aggregate, cvar, failure_kind, ranks, wilson
+
+
+def test_cvar_weighs_the_boundary_run_by_its_fraction():
+    """n = 32 at 0.95: the worst 1.6 runs, (x_(1) + 0.6 x_(2)) / 1.6; n = 40: the mean of the
+    worst 2; n = 20: the worst (exactly one run); n < 20: the worst; empty: NaN."""
+    x = list(range(1, 33))                      # worst 32, then 31
+    assert cvar(x) == pytest.approx((32 + 0.6 * 31) / 1.6, rel=1e-12)
+    assert cvar(list(range(1, 41))) == pytest.approx((40 + 39) / 2, rel=1e-12)
+    assert cvar(list(range(1, 21))) == 20
+    assert cvar([0.3, 0.1, 0.2]) == 0.3
+    assert math.isnan(cvar([]))
+    # the general formula: 100 runs at 0.9 -> the mean of the worst 10
+    y = np.random.default_rng(0).normal(size=100)
+    assert cvar(y, 0.9) == pytest.approx(np.mean(np.sort(y)[-10:]), rel=1e-12)
+    # alpha = 0: the mean of all
+    assert cvar([1.0, 2.0, 6.0], 0.0) == pytest.approx(3.0)
+
+
+def test_wilson_interval_matches_the_closed_form():
+    """5/10: centre 0.5, half-width 1.96 / (1 + 1.96^2 / 10) sqrt(0.025 + 1.96^2 / 400) =
+    0.263410...; 0/10: [0, 2 * 0.19208 / 1.38416] = [0, 0.277541...]; 10/10 mirrors it."""
+    lo, hi = wilson(5, 10)
+    half = 1.96 / (1 + 1.96**2 / 10) * math.sqrt(0.025 + 1.96**2 / 400)
+    assert (lo, hi) == pytest.approx((0.5 - half, 0.5 + half), abs=1e-12)
+    assert (lo, hi) == pytest.approx((0.2366, 0.7634), abs=5e-5)   # the tabulated values
+    lo, hi = wilson(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(2 * 0.19208 / 1.38416, abs=1e-12)
+    lo, hi = wilson(10, 10)
+    assert hi == 1.0 and lo == pytest.approx(1 - 2 * 0.19208 / 1.38416, abs=1e-12)
+    assert all(math.isnan(v) for v in wilson(0, 0))
+
+
+def test_failure_kinds_come_from_the_status_and_reason():
+    assert failure_kind("completed", "") == ""
+    assert failure_kind("interrupted", "interrupted by the user") == ""
+    assert failure_kind("diverged", "diverged at t = 1.0 s: tilt 1.5 rad beyond "
+                        "sim.tilt_limit = 1.4 rad") == "tilt_limit"
+    assert failure_kind("diverged", "diverged at t = 2 s: fell through the ground "
+                        "(z = -0.2 m)") == "ground_strike"
+    assert failure_kind("diverged", "diverged at t = 2 s: non-finite state") == "diverged"
+    assert failure_kind("error", "ValueError: x") == "error"
+
+
+def row(controller, rmse, status="completed", reason="", **extra):
+    return {"task": "T", "controller": controller, "status": status, "reason": reason,
+            "rms_position_error_m": rmse, **extra}
+
+
+def test_a_synthetic_table_aggregates_to_hand_computed_values():
+    """a: RMSE 0.1, 0.2, 0.3, 0.4 (mean 0.25, p95 = 0.3 + 0.85 * 0.1 = 0.385, CVaR of 4 =
+    the worst 0.4); b: 0.1, 0.1, 0.2, 0.2 (mean 0.15) plus an interrupted run (left out);
+    c: 0.01, 0.01, 0.01 and one tilt failure (failure rate 1/4, ranked last although its
+    RMSE is the smallest)."""
+    rows = [row("a", v) for v in (0.1, 0.2, 0.3, 0.4)]
+    rows += [row("b", v) for v in (0.1, 0.1, 0.2, 0.2)]
+    rows += [row("b", 9.0, "interrupted")]
+    rows += [row("c", 0.01, recovery_max_s=math.nan) for _ in range(3)]
+    rows += [row("c", 5.0, "diverged", "tilt 1.5 rad beyond sim.tilt_limit")]
+    card = {r["controller"]: r for r in aggregate(rows, ["T"], ["a", "b", "c"])}
+    a, b, c = card["a"], card["b"], card["c"]
+    assert a["runs"] == 4 and a["failures"] == 0 and a["failure_rate"] == 0.0
+    assert a["rmse_mean_m"] == pytest.approx(0.25)
+    assert a["rmse_p95_m"] == pytest.approx(0.385)
+    assert a["rmse_cvar95_m"] == pytest.approx(0.4)
+    assert b["runs"] == 4 and b["rmse_mean_m"] == pytest.approx(0.15)
+    assert c["failures"] == 1 and c["failure_rate"] == 0.25 and c["failed_tilt_limit"] == 1
+    assert (c["failure_low"], c["failure_high"]) == pytest.approx(wilson(1, 4))
+    assert c["rmse_mean_m"] == pytest.approx(0.01)       # over the runs that did not fail
+    assert c["not_recovered"] == 3
+    assert (b["rank"], a["rank"], c["rank"]) == (1, 2, 3)
+
+
+def test_ranks_share_ties_and_order_failures_by_rate_then_rmse():
+    def cell(mean, failures=0, runs=10):
+        return {"rmse_mean_m": mean, "failures": failures, "runs": runs,
+                "failure_rate": failures / runs if runs else math.nan}
+
+    block = [cell(0.2), cell(0.1), cell(0.1), cell(0.05, 2), cell(0.3, 1), cell(math.nan, 0, 0),
+             cell(math.nan, 10)]
+    # 0.1 and 0.1 tie for 1st; 0.2 3rd; the failures: 1/10 (0.3) 4th, 2/10 5th, 10/10 6th,
+    # no finished run at all last
+    assert ranks(block) == [3, 1, 1, 5, 4, 7, 6]
