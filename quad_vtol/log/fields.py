@@ -43,7 +43,8 @@ CONTROL_FIELDS: tuple[str, ...] = (
 #: The float64 part of :data:`CONTROL_FIELDS` (what ``write_control`` takes as values).
 CONTROL_FLOAT_FIELDS: tuple[str, ...] = CONTROL_FIELDS[:-1]
 CONTROL_BOOL_FIELDS: tuple[str, ...] = CONTROL_FIELDS[-1:]
-DISTURBANCE_FIELDS: tuple[str, ...] = ("fx", "fy", "fz", "tx", "ty", "tz")
+DISTURBANCE_FIELDS: tuple[str, ...] = ("fx", "fy", "fz", "tx", "ty", "tz",
+                                       "wind_x", "wind_y", "wind_z")
 #: Columns of ``/tf`` as returned by the reader (translation, then w-first quaternion).
 TF_FIELDS: tuple[str, ...] = ("x", "y", "z", "qw", "qx", "qy", "qz")
 

@@ -145,8 +145,8 @@ class AnalyticPlant:
         for j in range(self.substeps):
             t = (first + j) * h
             force, torque_d = self.disturbance(t)
-            if dist is None:
-                dist = (*force, *torque_d)
+            if dist is None:                      # no air: the paper's model has no wind
+                dist = (*force, *torque_d, 0.0, 0.0, 0.0)
             self.x = rk4(paper_dynamics, t, self.x, (*wrench, *force, *torque_d),
                          self.params, h)
         return tuple(forces), dist

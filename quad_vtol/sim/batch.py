@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from quad_vtol.control.registry import batchable
-from quad_vtol.control.stacking import stack_values
+from quad_vtol.control.stacking import stack_fields, stack_values
 from quad_vtol.scenario.params import Scenario
 from quad_vtol.sim.batch_plant import BatchPlant
 from quad_vtol.sim.disturbances import batch_key as disturbance_key
@@ -22,6 +22,7 @@ from quad_vtol.sim.disturbances import stack_disturbances
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.forcing import Forcing
 from quad_vtol.sim.loop import RunResult, check_row_memory, control_periods, fly
+from quad_vtol.sim.wind import batch_key as wind_key
 
 
 def group_key(scenario: Scenario) -> tuple:
@@ -46,7 +47,8 @@ def member_key(flight: Flight) -> tuple:
             (m.arm, m.yaw_moment_coeff, m.thrust_min, m.thrust_max),
             tuple(flight.start_position.tolist()), plant.substeps, plant.timestep,
             flight.scenario.sensors.enabled and sensors_key(flight),
-            plant.tilt_limit, plant.rotors, forcing.euler_damping is None,
+            plant.tilt_limit, plant.rotors, forcing.euler_damping is None, wind_key(forcing.wind),
+            forcing.aero is None,
             forcing.inertia is None, flight.scenario.reference, flight.scenario.sim.duration)
 
 
@@ -62,6 +64,8 @@ def stack_forcing(flights: Sequence[Flight]) -> Forcing:
     first = forcings[0]
     return Forcing(
         stack_disturbances([f.disturbance for f in forcings]),
+        wind=None if first.wind is None else stack_fields([f.wind for f in forcings]),
+        aero=None if first.aero is None else stack_fields([f.aero for f in forcings]),
         euler_damping=(None if first.euler_damping is None
                        else stack_values([f.euler_damping for f in forcings])),
         inertia=None if first.inertia is None else stack_values([f.inertia for f in forcings]))

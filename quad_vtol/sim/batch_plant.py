@@ -114,7 +114,8 @@ class BatchPlant:
     def _write_inputs(self, t: float) -> tuple:
         qpos, qvel = self._rows(self._qpos, self._pos), self._rows(self._qvel, self._vel)
         m = qpos.shape[1]
-        dist, xfrc, gyro = self.forcing(t, qpos[3:7], qvel[3:6])
+        dist, xfrc, gyro = self.forcing(t, qpos[3:7], qvel[3:6], qvel[0:3],
+                                        tuple(self._rows(self._ctrl, self._rotors)))
         body = self.handles.body
         if self._all:
             self._xfrc[:, body, :] = member_values(xfrc, m)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from quad_vtol.control.elementwise import ops
 from quad_vtol.control.signals import Axes, axes
@@ -79,13 +80,20 @@ class Combined:
         return (fx, fy, fz), (tx, ty, tz)
 
 
-def make_disturbances(params: DisturbanceParams) -> Combined:
-    """The scenario's disturbances as one callable."""
+def make_disturbances(params: DisturbanceParams, vehicle: Any = None) -> Combined:
+    """The scenario's force and torque disturbances as one callable (the air-velocity
+    kinds are :mod:`quad_vtol.sim.wind`'s). With ``scale_to_weight`` the wind force is in
+    units of the vehicle's weight m g and Table I's torque is scaled by its weight moment
+    (:func:`quad_vtol.vehicle.presets.weight_scale`, ``torque_weight_scale``)."""
+    from quad_vtol.vehicle.presets import torque_weight_scale, weight_scale
+
     parts: list = []
     if params.torque.kind == "paper":
-        parts.append(PaperTorque(axes(params.torque.scale)))
+        factor = torque_weight_scale(vehicle) if params.torque.scale_to_weight else 1.0
+        parts.append(PaperTorque(tuple(factor * s for s in axes(params.torque.scale))))
     wind = params.wind
-    wind_force = tuple(wind.scale * f for f in axes(wind.force))
+    factor = weight_scale(vehicle) if wind.scale_to_weight else 1.0
+    wind_force = tuple(factor * wind.scale * f for f in axes(wind.force))
     if wind.kind == "gusts":
         parts.append(SquareGusts(wind_force, tuple(wind.gust_times), wind.gust_duration))
     elif wind.kind == "constant":

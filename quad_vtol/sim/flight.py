@@ -17,6 +17,7 @@ import numpy as np
 from quad_vtol.control.protocol import Controller
 from quad_vtol.control.registry import build_controller
 from quad_vtol.scenario.params import Scenario, SimParams, VehicleParams
+from quad_vtol.sim.aero import make_aero
 from quad_vtol.sim.analytic import AnalyticPlant
 from quad_vtol.sim.disturbances import Combined, make_disturbances
 from quad_vtol.sim.forcing import Forcing
@@ -30,6 +31,8 @@ from quad_vtol.sim.loop import (
 from quad_vtol.sim.mujoco_plant import MujocoPlant, initial_com_position
 from quad_vtol.sim.plant import Plant
 from quad_vtol.sim.references import make_reference
+from quad_vtol.sim.wind import make_wind
+from quad_vtol.vehicle import presets
 from quad_vtol.vehicle.mixer import Mixer
 from quad_vtol.vehicle.model import Vehicle, build
 
@@ -40,8 +43,7 @@ def known_vehicle(scenario: Scenario, vehicle: Vehicle) -> Vehicle:
     if scenario.controller.plant_model == "exact":
         return vehicle
     v = scenario.vehicle
-    nominal = VehicleParams(model=v.model, rotor=v.rotor, thrust_max=v.thrust_max,
-                            motor_time_constant=v.motor_time_constant)
+    nominal = presets.nominal(v)
     if nominal == v:
         return vehicle  # nothing changed from the MJCF: the same values, no second compile
     # the seed and the duration do not enter the model: members differing in them share it
@@ -75,9 +77,12 @@ def steps_per_period(scenario: Scenario) -> int:
 
 
 def make_forcing(scenario: Scenario, vehicle: Vehicle, disturbance: Combined) -> Forcing:
-    """The disturbances and the paper-model switches of [sim] for the MuJoCo plant."""
+    """The disturbances, the wind and drag, and the paper-model switches of [sim] for the
+    MuJoCo plant."""
     sim = scenario.sim
-    return Forcing(disturbance,
+    wind = make_wind(scenario.disturbance.wind, sim.timestep, sim.duration, sim.seed)
+    aero = make_aero(scenario.vehicle.aero, float(vehicle.mass * vehicle.gravity))
+    return Forcing(disturbance, wind=wind, aero=aero,
                    euler_damping=(tuple(vehicle.angular_damping.tolist())
                                   if sim.rotational_drag_frame == "euler" else None),
                    inertia=None if sim.gyroscopic else tuple(vehicle.inertia.tolist()))
@@ -108,7 +113,7 @@ class Flight:
         model, vehicle, handles = build(scenario.vehicle, scenario.sim)
         attitude = scenario.initial.attitude
         start = initial_com_position(model, handles, scenario.initial.position, attitude)
-        disturbance = make_disturbances(scenario.disturbance)
+        disturbance = make_disturbances(scenario.disturbance, vehicle)
         plant = MujocoPlant(model, vehicle, handles, start, attitude,
                             make_forcing(scenario, vehicle, disturbance),
                             steps_per_period(scenario), scenario.sim.tilt_limit)
@@ -121,7 +126,7 @@ class Flight:
         model, vehicle, handles = build(scenario.vehicle, scenario.sim)
         attitude = scenario.initial.attitude
         start = initial_com_position(model, handles, scenario.initial.position, attitude)
-        disturbance = make_disturbances(scenario.disturbance)
+        disturbance = make_disturbances(scenario.disturbance, vehicle)
         plant = AnalyticPlant(vehicle, start, attitude, disturbance,
                               steps_per_period(scenario), scenario.sim.timestep,
                               scenario.sim.tilt_limit)

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from quad_vtol.control.elementwise import Value, ops
+from quad_vtol.sim.aero import aero_force
 from quad_vtol.vehicle.kinematics import euler_rates, quat_to_euler, rotate
 from quad_vtol.vehicle.model import Handles
 
@@ -34,6 +35,9 @@ class Forcing:
 
     Args:
         disturbance: t (s) -> (force world N, torque body N m), elementwise.
+        wind: t (s) -> air velocity (world, m/s) (:mod:`quad_vtol.sim.wind`), or None.
+        aero: the drag coefficients (:class:`quad_vtol.sim.aero.AeroParams`), or None: the
+            air-relative velocity's body and rotor drag is added to the force.
         euler_damping: (l K_phi, l K_theta, K_psi), N m s, when eq. 2's drag acts on the
             Euler rates (``sim.rotational_drag_frame = "euler"``), else None.
         inertia: (I_x, I_y, I_z), kg m^2, when the gyroscopic torque is cancelled
@@ -43,14 +47,25 @@ class Forcing:
     disturbance: Any
     euler_damping: Sequence[Value] | None = None
     inertia: Sequence[Value] | None = None
+    wind: Any = None
+    aero: Any = None
 
-    def __call__(self, t: float, quat: Sequence[Value], omega: Sequence[Value]
+    def __call__(self, t: float, quat: Sequence[Value], omega: Sequence[Value],
+                 velocity: Sequence[Value] = (0.0, 0.0, 0.0),
+                 rotor_forces: Sequence[Value] | None = None
                  ) -> tuple[tuple, tuple, tuple | None]:
-        """At time t (s), attitude ``quat`` (w, x, y, z) and body rates ``omega`` (rad/s):
-        (disturbance: force world N + torque body N m; xfrc_applied: force and torque, world;
-        qfrc_applied on the rotational dofs, N m, or None)."""
+        """At time t (s), attitude ``quat`` (w, x, y, z), body rates ``omega`` (rad/s), world
+        velocity ``velocity`` (m/s) and rotor forces (N, for the rotor drag): (disturbance:
+        force world N (with the drag) + torque body N m + air velocity world m/s;
+        xfrc_applied: force and torque, world; qfrc_applied on the rotational dofs, N m, or
+        None)."""
         force, torque = self.disturbance(t)
-        dist = (*force, *torque)
+        air = self.wind(t) if self.wind is not None else (0.0, 0.0, 0.0)
+        if self.aero is not None:
+            relative = tuple(w - v for w, v in zip(air, velocity, strict=True))
+            drag = aero_force(self.aero, relative, quat, rotor_forces)
+            force = tuple(f + d for f, d in zip(force, drag, strict=True))
+        dist = (*force, *torque, *air)
         if self.euler_damping is not None:
             phi, theta, _ = quat_to_euler(*quat)
             rates = euler_rates(phi, theta, *omega)

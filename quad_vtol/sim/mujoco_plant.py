@@ -89,7 +89,8 @@ class MujocoPlant:
         """Write the forcing at time t (s) for the next physics step; returns the
         disturbance (force world N, torque body N m)."""
         qpos, qvel = self._body_qpos.tolist(), self._body_qvel.tolist()
-        dist, xfrc, gyro = self.forcing(t, qpos[3:7], qvel[3:6])
+        dist, xfrc, gyro = self.forcing(t, qpos[3:7], qvel[3:6], qvel[0:3],
+                                        self._ctrl.tolist())
         self._xfrc[:] = xfrc
         if gyro is not None:
             self._qfrc_rot[:] = gyro

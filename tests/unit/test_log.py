@@ -55,7 +55,7 @@ def step_values(i: int) -> dict[str, object]:
         "reference": vals(-20.0, 10),
         "control": vals(30.5, len(CONTROL_FLOAT_FIELDS)),
         "saturated": i % 3 == 0,
-        "disturbance": vals(-0.75, 6),
+        "disturbance": vals(-0.75, len(DISTURBANCE_FIELDS)),
         "pos": vals(5.0, 3),
         "quat": [w / norm, x / norm, y / norm, z / norm],
     }
@@ -460,7 +460,7 @@ def test_wrong_value_count_and_bad_time(tmp_path: Path) -> None:
         with pytest.raises(TypeError):
             w.write_state(0.5, [0.0] * 13)  # type: ignore[arg-type]
         with pytest.raises(TypeError):
-            w.write_disturbance(0, ["a"] * 6)  # type: ignore[list-item]
+            w.write_disturbance(0, ["a"] * len(DISTURBANCE_FIELDS))  # type: ignore[list-item]
         w.write_state(1, [1.0] * 13)
         with pytest.raises(ValueError, match="status"):
             w.finish({"status": "great"})

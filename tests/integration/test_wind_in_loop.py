@@ -1,0 +1,52 @@
+"""Wind as air velocity on the drag model, in the loop: the logged air velocity is the
+field's, the drag at rest is the closed form, still air with drag off pushes nothing, and
+scale_to_weight gusts are in units of m g."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quad_vtol.scenario.params import load_scenario
+from quad_vtol.sim.flight import Flight
+
+from ..conftest import SCENARIOS
+
+CASE2 = SCENARIOS / "case2_vtol.toml"
+STEADY = ["disturbance.torque.kind='none'", "disturbance.wind.kind='steady'",
+          "disturbance.wind.speed=5.0", "disturbance.wind.direction=[1.0, 0.0, 0.0]",
+          "initial.attitude=[0.0, 0.0, 0.0]", "sim.duration=0.2"]
+
+
+def test_steady_wind_drags_the_resting_vehicle_by_the_closed_form():
+    """At period 0 the vehicle is level and at rest, so v_rel = (5, 0, 0) m/s in body axes:
+    F_x = 1/2 rho CdA_x |v| v + k_r (sum sqrt f_i / (2 sqrt(m g))) v (RotorPy's forms)."""
+    scenario = load_scenario(CASE2, [*STEADY, "vehicle.aero.enabled=true"])
+    traj = Flight.mujoco(scenario).run().trajectory
+    np.testing.assert_array_equal(traj.column("disturbance", "wind_x"), 5.0)
+    aero = scenario.vehicle.aero
+    forces = traj.columns("control", "f1", "f2", "f3", "f4")[0]
+    gain = aero.rotor_drag * np.sum(np.sqrt(np.maximum(forces, 0.0))) / (
+        2.0 * math.sqrt(1.5 * 9.81))
+    expected = 0.5 * aero.air_density * aero.drag_area[0] * 5.0 * 5.0 + gain * 5.0
+    assert traj.column("disturbance", "fx")[0] == pytest.approx(expected, rel=1e-9)
+    assert traj.column("disturbance", "fy")[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_air_velocity_without_the_drag_model_pushes_nothing():
+    traj = Flight.mujoco(load_scenario(CASE2, STEADY)).run().trajectory
+    np.testing.assert_array_equal(traj.column("disturbance", "wind_x"), 5.0)
+    np.testing.assert_array_equal(traj.block("disturbance")[:, :6], 0.0)
+
+
+def test_gusts_scaled_to_weight_are_in_units_of_m_g():
+    scenario = load_scenario(CASE2, ["vehicle.mass=2.0", "disturbance.wind.scale_to_weight=true",
+                                     "disturbance.wind.force=[0.1, 0.0, 0.0]",
+                                     "disturbance.wind.gust_times=[0.1]", "sim.duration=0.3",
+                                     "disturbance.torque.kind='none'"])
+    traj = Flight.mujoco(scenario).run().trajectory
+    fx = traj.column("disturbance", "fx")
+    assert fx.max() == pytest.approx(0.1 * 2.0 * 9.81, rel=1e-12)
+    assert fx[0] == 0.0
