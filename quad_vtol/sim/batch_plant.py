@@ -25,6 +25,7 @@ from quad_vtol.control.signals import Observation
 from quad_vtol.control.stacking import take_members
 from quad_vtol.errors import SimulationDivergedError
 from quad_vtol.sim.forcing import Forcing, member_values, start_forces
+from quad_vtol.sim.motors import MotorState
 from quad_vtol.sim.mujoco_plant import MujocoPlant
 from quad_vtol.sim.plant import WARNING_CHECK_EVERY, Failure, diagnose, observation, suspect
 from quad_vtol.vehicle.kinematics import euler_to_quat
@@ -80,6 +81,10 @@ class BatchPlant:
         self._rot = slice(vadr + 3, vadr + 6)
         self.live = np.arange(self.members)
         self._all = True
+        motor = first.vehicle.rotor_speed
+        if any(p.vehicle.rotor_speed != motor for p in plants):
+            raise ValueError("the plants of one batch must share the rotor-speed model")
+        self.motors = None if motor is None else MotorState(motor, self.members)
         self.reset()
 
     # ------------------------------------------------------------------ the protocol
@@ -93,10 +98,13 @@ class BatchPlant:
         for i, p in enumerate(self.plants):          # once per run, not per period
             self._qpos[i, adr:adr + 3] = p.start
             self._qpos[i, adr + 3:adr + 7] = euler_to_quat(*p.attitude)
-        self.batch.forward()
-        self._warnings0 = self.batch.warning[:, :, WARNING_NUMBER].sum(axis=1)
         self.live = np.arange(self.members)
         self._all = True
+        if self.motors is not None:
+            self.motors.reset()
+            self._ctrl[:, self._rotors] = member_values(self.motors.forces(), self.members)
+        self.batch.forward()
+        self._warnings0 = self.batch.warning[:, :, WARNING_NUMBER].sum(axis=1)
         self.forcing = self._forcing_all
 
     def _rows(self, array: np.ndarray, columns: slice) -> np.ndarray:
@@ -139,20 +147,37 @@ class BatchPlant:
         Returns the applied forces at the start and the disturbance then (per-axis values
         for every member)."""
         m = len(self.live)
-        commands = member_values(forces, m)
-        if self._all:
-            self._ctrl[:, self._rotors] = commands
+        if self.motors is not None:
+            self.motors.order(forces)
+            commands = member_values(self.motors.forces(), m)
         else:
-            self._ctrl[self.live, self._rotors] = commands
+            commands = member_values(forces, m)
+        self._write_ctrl(commands)
         act = None if self._act is None else tuple(self._rows(self._act, self._rotors))
         applied = start_forces(self.rotors, tuple(commands.T), act)
         first = k * self.substeps
         dist = self._write_inputs(first * self.timestep)
         self._step()
+        self._spin()
         for j in range(1, self.substeps):
+            if self.motors is not None:
+                self._write_ctrl(member_values(self.motors.forces(), m))
             self._write_inputs((first + j) * self.timestep)
             self._step()
+            self._spin()
         return applied, dist
+
+    def _write_ctrl(self, commands: np.ndarray) -> None:
+        """Every live member's ctrl of the rotors, (m, 4)."""
+        if self._all:
+            self._ctrl[:, self._rotors] = commands
+        else:
+            self._ctrl[self.live, self._rotors] = commands
+
+    def _spin(self) -> None:
+        """Rotor-speed motors: the speeds after the physics step just taken."""
+        if self.motors is not None:
+            self.motors.advance(self.timestep)
 
     def check(self, k: int) -> list[Failure]:
         """:meth:`MujocoPlant.check` for every live member: a vectorised screen, then the
@@ -187,3 +212,5 @@ class BatchPlant:
         self.live = self.live[live]
         self._all = len(self.live) == self.members
         self.forcing = take_members(self._forcing_all, self.live)
+        if self.motors is not None:
+            self.motors.keep(live)

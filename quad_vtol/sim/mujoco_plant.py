@@ -17,6 +17,7 @@ import numpy as np
 
 from quad_vtol.control.signals import Observation
 from quad_vtol.sim.forcing import Forcing, RotorModel, start_forces
+from quad_vtol.sim.motors import MotorState
 from quad_vtol.sim.plant import WARNING_CHECK_EVERY, Failure, diagnose, observation, suspect
 from quad_vtol.vehicle.kinematics import euler_to_quat
 from quad_vtol.vehicle.model import FEET, Handles, Vehicle
@@ -65,6 +66,7 @@ class MujocoPlant:
         rotor_slice = slice(rotors[0], rotors[0] + len(rotors))
         self._ctrl = self.data.ctrl[rotor_slice]
         self._act = self.data.act[rotor_slice] if self.rotors.tau is not None else None
+        self.motors = None if vehicle.rotor_speed is None else MotorState(vehicle.rotor_speed)
         self.reset()
 
     # ------------------------------------------------------------------ the protocol
@@ -77,6 +79,9 @@ class MujocoPlant:
         adr = self.handles.qpos_adr
         self.data.qpos[adr:adr + 3] = self.start
         self.data.qpos[adr + 3:adr + 7] = euler_to_quat(*self.attitude)
+        if self.motors is not None:
+            self.motors.reset()
+            self._ctrl[:] = self.motors.forces()
         mujoco.mj_forward(self.model, self.data)
         self._warnings0 = int(np.sum(self.data.warning.number))
 
@@ -108,6 +113,8 @@ class MujocoPlant:
         before each physics step. Returns the rotor forces applied at the period's start (N)
         and the disturbance then (force world N, torque body N m)."""
         model, data = self.model, self.data
+        if self.motors is not None:
+            return self._hold_speed_commands(k, forces)
         applied = self.actuate(forces)
         first = k * self.substeps
         dist = self.write_inputs(first * self.timestep)
@@ -115,6 +122,22 @@ class MujocoPlant:
         for j in range(1, self.substeps):
             self.write_inputs((first + j) * self.timestep)
             mujoco.mj_step(model, data)
+        return applied, dist
+
+    def _hold_speed_commands(self, k: int, forces: Sequence[float]) -> tuple[tuple, tuple]:
+        """Rotor-speed motors: the forces become speed commands; before each physics step
+        ctrl is the rotors' thrust k_f omega^2, and the speeds then follow their commands."""
+        motors, h = self.motors, self.timestep
+        motors.order(forces)
+        first, dist, applied = k * self.substeps, None, None
+        for j in range(self.substeps):
+            self._ctrl[:] = motors.forces()
+            if applied is None:
+                applied = start_forces(self.rotors, self._ctrl.tolist(), None)
+            step_dist = self.write_inputs((first + j) * h)
+            dist = step_dist if dist is None else dist
+            mujoco.mj_step(self.model, self.data)
+            motors.advance(h)
         return applied, dist
 
     def check(self, k: int) -> list[Failure]:
