@@ -77,16 +77,17 @@ class Track:
 
 
 def overlay_tracks(expanded: Expanded) -> list[Track]:
-    """Seed 0 of every controller of every task, re-flown in this process on the batch
-    plant (logging nothing; the same bits as its row), decimated to OVERLAY_POINTS."""
+    """Seed 0 of every controller of every task, re-flown in this process one by one
+    (logging nothing; the same bits as its row: the controllers differ, so they could not
+    share a batch, and a batch of one is slower than a single run), decimated to
+    OVERLAY_POINTS."""
     from quad_vtol.scenario.params import load_scenario
-    from quad_vtol.sim.batch import fly_batch
+    from quad_vtol.sim.flight import Flight
 
     tracks = []
     for task, members in expanded:
-        firsts = [m for m in members if m.values["replicate"] == 0]
-        scenarios = [load_scenario(task.scenario, m.overrides) for m in firsts]
-        for member, result in zip(firsts, fly_batch(scenarios), strict=True):
+        for member in (m for m in members if m.values["replicate"] == 0):
+            result = Flight.mujoco(load_scenario(task.scenario, member.overrides)).run()
             traj = result.trajectory
             step = max(1, math.ceil(traj.n / OVERLAY_POINTS))
             tracks.append(Track(
