@@ -93,6 +93,7 @@ class CascadeSettings:
     max_tilt: float | None = None
     yaw_frame: str = "reference"
     reference_filter: float | None = None
+    reference_filter_yaw: float | None = None
 
     @classmethod
     def from_params(cls, params: ControllerParams) -> CascadeSettings:
@@ -101,7 +102,8 @@ class CascadeSettings:
                    estimator_start=params.estimator_start, position_loop=params.position_loop,
                    filter_frequency=params.filter_frequency,
                    filter_damping=params.filter_damping, max_tilt=params.max_tilt,
-                   yaw_frame=params.yaw_frame, reference_filter=params.reference_filter)
+                   yaw_frame=params.yaw_frame, reference_filter=params.reference_filter,
+                   reference_filter_yaw=params.reference_filter_yaw)
 
 
 class CascadeState(NamedTuple):
@@ -140,6 +142,9 @@ class SlidingCascade:
                                     settings.period)
         self.prefilter = (None if settings.reference_filter is None else
                           CommandFilter(settings.reference_filter, 1.0, settings.period))
+        yaw = settings.reference_filter_yaw or settings.reference_filter
+        self.yaw_prefilter = (None if self.prefilter is None else
+                              CommandFilter(yaw, 1.0, settings.period))
         self._attitude_only = settings.position_loop == "z"
 
     @classmethod
@@ -224,10 +229,11 @@ class SlidingCascade:
         accelerations as feed-forward) and its next state; ``ref`` unchanged when off."""
         if self.prefilter is None or ref.attitude is not None:
             return ref, channels
-        f = self.prefilter
+        filters = (self.prefilter,) * 3 + (self.yaw_prefilter,)
         raw = (*ref.position, ref.psi)
-        out = [f.outputs(y, dy, u) for (y, dy), u in zip(channels, raw, strict=True)]
-        nxt = tuple(f.advance(y, dy, u) for (y, dy), u in zip(channels, raw, strict=True))
+        out = [f.outputs(y, dy, u) for f, (y, dy), u in zip(filters, channels, raw, strict=True)]
+        nxt = tuple(f.advance(y, dy, u)
+                    for f, (y, dy), u in zip(filters, channels, raw, strict=True))
         (x, vx, ax), (y, vy, ay), (z, vz, az), (psi, _, _) = out
         return ReferenceSample((x, y, z), (vx, vy, vz), (ax, ay, az), psi), nxt
 

@@ -43,6 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from quad_vtol.control import frames
+from quad_vtol.control.cascade import limit_tilt
 from quad_vtol.control.controller import DesignModel
 from quad_vtol.control.signals import (
     Axes,
@@ -84,14 +85,17 @@ class Se3Gains:
 @dataclass(frozen=True)
 class Se3Settings:
     """What a batch shares: the control period h (s; the law is static, h is kept for the
-    record) and the position loop ('xyz' or 'z' for an attitude reference)."""
+    record), the position loop ('xyz' or 'z' for an attitude reference) and the tilt limit
+    of the desired force (rad; None: Lee's law as published)."""
 
     period: float
     position_loop: str
+    max_tilt: float | None = None
 
     @classmethod
     def from_params(cls, params: ControllerParams) -> Se3Settings:
-        return cls(period=1.0 / params.rate, position_loop=params.position_loop)
+        return cls(period=1.0 / params.rate, position_loop=params.position_loop,
+                   max_tilt=params.max_tilt)
 
 
 class Se3State(NamedTuple):
@@ -190,6 +194,8 @@ class Se3Controller:
         e_v = tuple(obs.velocity[i] - v_d[i] for i in range(3))
         force = desired_force(e_x, e_v, tuple(a_d[i] for i in range(3)), g.kx, g.kv,
                               m.mass, m.gravity_up[2])
+        if self.settings.max_tilt is not None:       # the cascade's protection, on F_d
+            force = limit_tilt(*force, self.settings.max_tilt, m.mass * m.gravity_up[2])
         phi, theta, psi = obs.euler
         rot = frames.euler_matrix(phi, theta, psi)
         b3 = frames.column(rot, 2)

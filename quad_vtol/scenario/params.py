@@ -358,7 +358,7 @@ class ControllerParams:
     max_tilt: float | None = field(default=None, metadata=_doc(
         "protection (not in the paper): the outer loop's acceleration command is limited so "
         "the thrust tilts at most this much, rad, with U_z kept >= 0.2 g (none: the paper)",
-        tilt_angle, SLIDING))
+        tilt_angle, (*SLIDING, "se3")))
     yaw_frame: Literal["reference", "measured"] = field(default="reference", metadata=_doc(
         "protection: rotate eq. 18-19's lateral command by the reference yaw psi_d (the paper) "
         "or by the measured yaw", kinds=SLIDING))
@@ -367,6 +367,10 @@ class ControllerParams:
         "position and yaw, rad/s, whose output (with its derivatives as feed-forward) the "
         "controller tracks, so reference steps are smooth (none: the paper)", positive,
         SLIDING))
+    reference_filter_yaw: float | None = field(default=None, metadata=_doc(
+        "protection: the reference prefilter's natural frequency for the yaw, rad/s (none: "
+        "reference_filter's); the yaw has a fraction of the roll/pitch authority, so a yaw "
+        "step wants a slower filter", positive, SLIDING))
     estimator_bound: Vec3 | None = field(default=None, metadata=_doc(
         "protection: D-hat of eq. 32 is projected onto [-bound, bound] per axis, N m, so the "
         "estimate cannot wind up (none: the paper)", positive, ("intsm",)))
