@@ -323,3 +323,16 @@ def test_the_page_renders_in_headless_chromium(quick_run, tmp_path):
     bad.write_text('<p>x</p><script>throw new Error("boom")</script>')
     assert any("boom" in line for line in console_lines(
         chromium(tmp_path, "--dump-dom", bad.as_uri()).stderr))
+
+
+def test_the_shipped_suite_loads_every_task_with_every_controller():
+    """scenarios/suites/robust.toml: 11 tasks x 5 controllers x 32 seeds, every member's
+    scenario valid (--quick's and the full suite's draws alike)."""
+    from quad_vtol.studies.benchmark import prepare
+
+    suite = load_suite(SCENARIOS / "suites" / "robust.toml")
+    assert [c.kind for c in suite.controllers] == ["intsm", "ntsm", "smc", "pid", "se3"]
+    assert len(suite.tasks) == 11 and {t.seeds for t in suite.tasks} == {32}
+    quick, expanded = prepare(suite, quick=True)
+    assert sum(len(m) for _, m in expanded) == 11 * 5 * 2
+    assert all(t.fixed["sim.duration"] <= 3.0 for t in quick.tasks)
