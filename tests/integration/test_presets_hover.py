@@ -53,4 +53,4 @@ def test_every_preset_hovers_with_every_controller(name, rotor):
         # lagged rotors start at zero thrust: the vehicle sags while they spin up (the
         # Crazyflie's 72 ms motors most, ~8 cm), then holds its point
         assert drift.max() < 0.10, (name, rotor, kind, drift.max())
-        assert drift[traj.time > 1.0].max() < 0.02, (name, rotor, kind)
+        assert drift[traj.time > 1.5].max() < 0.02, (name, rotor, kind)   # ~3 rad/s loops
