@@ -34,7 +34,7 @@ CASES = {
     "members that diverge and drop out: a MuJoCo warning (and reset), a flip": (
         "case2_vtol_realistic.toml", ["sim.duration=0.6"],
         [["disturbance.wind.gust_times=[0.1,12.0,24.0]", "disturbance.wind.force=[1e12,0.0,0.0]"],
-         ["disturbance.torque.scale=[60.0,60.0,0.0]"], ["vehicle.mass=1.6"]]),
+         ["disturbance.torque.scale=[150.0,150.0,0.0]"], ["vehicle.mass=1.6"]]),
 }
 
 
