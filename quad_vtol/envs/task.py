@@ -11,12 +11,18 @@ key                         shape  meaning
 ``velocity``                3      CoM velocity, world frame, m/s
 ``attitude_wxyz``           4      attitude quaternion (w, x, y, z), body FLU -> world
 ``body_rates``              3      angular velocity (p, q, r), body frame, rad/s
+``euler``                   3      ZYX Euler angles (phi, theta, psi) of the quaternion, rad
+``euler_rates``             3      their rates (phi', theta', psi') from the body rates, rad/s
 ``reference_position``      3      desired position at ``time``, world frame, m
 ``reference_velocity``      3      its derivative, m/s
 ``reference_acceleration``  3      its second derivative, m/s^2
 ``reference_yaw``           1      desired yaw psi_d, rad
 ``time``                    1      simulation time, s
 ==========================  =====  ==========================================================
+
+``euler`` and ``euler_rates`` are the controllers' own angles: the plants' conversion
+(:func:`quad_vtol.sim.plant.observation`) of ``attitude_wxyz`` and ``body_rates``, so a policy
+need not rebuild them from the quaternion.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ from quad_vtol.envs.variants import Randomization
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
 from quad_vtol.scenario.params import Scenario
 from quad_vtol.sim.flight import Flight
+from quad_vtol.sim.plant import observation
 
 ActionKind = Literal["rotor_forces", "wrench"]
 ACTION_KINDS: tuple[str, ...] = ("rotor_forces", "wrench")
@@ -46,7 +53,7 @@ REWARD_LENGTH_SCALE = 0.2
 UNBOUNDED = float(mujoco.mjMAXVAL)
 
 _SHAPES = (("position", 3), ("velocity", 3), ("attitude_wxyz", 4), ("body_rates", 3),
-           ("reference_position", 3), ("reference_velocity", 3),
+           ("euler", 3), ("euler_rates", 3), ("reference_position", 3), ("reference_velocity", 3),
            ("reference_acceleration", 3), ("reference_yaw", 1), ("time", 1))
 
 
@@ -126,11 +133,17 @@ class VtolTask(control.Task):
         """The state at the current time and the reference there (see the module table)."""
         t = physics.plant.period_time(self.steps)
         ref = physics.flight.reference(t)
+        position, velocity = physics.com_position(), physics.com_velocity()
+        quat, rates = physics.attitude_wxyz(), physics.body_rates()
+        obs, _, _ = observation([*position.tolist(), *quat.tolist()],
+                                [*velocity.tolist(), *rates.tolist()])
         return collections.OrderedDict((
-            ("position", physics.com_position()),
-            ("velocity", physics.com_velocity()),
-            ("attitude_wxyz", physics.attitude_wxyz()),
-            ("body_rates", physics.body_rates()),
+            ("position", position),
+            ("velocity", velocity),
+            ("attitude_wxyz", quat),
+            ("body_rates", rates),
+            ("euler", np.array(obs.euler, dtype=float)),
+            ("euler_rates", np.array(obs.euler_rate, dtype=float)),
             ("reference_position", np.array(ref.position, dtype=float)),
             ("reference_velocity", np.array(ref.velocity, dtype=float)),
             ("reference_acceleration", np.array(ref.acceleration, dtype=float)),

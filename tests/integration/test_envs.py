@@ -7,6 +7,7 @@ import re
 import unittest
 
 import dm_env
+import mujoco
 import numpy as np
 import pytest
 from dm_env import test_utils
@@ -15,7 +16,8 @@ from quad_vtol.envs import PaperController, ScenarioController, load, variant
 from quad_vtol.errors import ScenarioError
 from quad_vtol.scenario.params import VehicleParams, load_scenario
 from quad_vtol.sim.flight import Flight
-from quad_vtol.vehicle.kinematics import rotation_matrix
+from quad_vtol.sim.plant import observation
+from quad_vtol.vehicle.kinematics import body_rates, rotation_matrix
 from quad_vtol.vehicle.mixer import allocation_matrix
 from quad_vtol.vehicle.model import build
 
@@ -140,6 +142,33 @@ def test_observations_validate_and_are_the_state_at_the_start_of_each_period():
             assert timestep.reward == pytest.approx(np.exp(-0.5 * (error / 0.2) ** 2))
         timestep = env.step(policy(timestep))
     assert timestep.last() and timestep.discount == 1.0
+
+
+def test_euler_observations_are_the_plants_conversion_of_the_quaternion_and_rates():
+    """``euler`` and ``euler_rates`` are quad_vtol.sim.plant.observation of ``attitude_wxyz``
+    and ``body_rates`` bit for bit (what the controllers read), and they are the attitude:
+    R(phi, theta, psi) is the quaternion's rotation matrix and the ZYX kinematics map the
+    Euler rates back to the body rates. Tumbling from a yawed start, so no angle is 0."""
+    env = load(_scenario(CASE2, "sim.duration=0.3", "initial.attitude=[0.3, -0.2, 1.1]"))
+    rng = np.random.default_rng(0)
+    timestep = env.reset()
+    seen = []
+    while not timestep.last():
+        obs = timestep.observation
+        expected, _, _ = observation([*obs["position"], *obs["attitude_wxyz"]],
+                                     [*obs["velocity"], *obs["body_rates"]])
+        np.testing.assert_array_equal(obs["euler"], expected.euler)
+        np.testing.assert_array_equal(obs["euler_rates"], expected.euler_rate)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, obs["attitude_wxyz"])
+        np.testing.assert_allclose(rotation_matrix(obs["euler"]), rot.reshape(3, 3),
+                                   atol=1e-12)
+        np.testing.assert_allclose(body_rates(*obs["euler"][:2], *obs["euler_rates"]),
+                                   obs["body_rates"], atol=1e-12)
+        seen.append(np.concatenate((obs["euler"], obs["euler_rates"])))
+        timestep = env.step(HOVER_FORCE + rng.normal(0.0, 1.0, 4))
+    seen = np.array(seen)
+    assert seen[0, 2] == pytest.approx(1.1) and np.all(np.ptp(seen, axis=0) > 1e-3)
 
 
 def test_bad_arguments_raise_scenario_errors():
