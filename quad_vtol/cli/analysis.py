@@ -21,8 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_debug_flag(compare)
     compare.set_defaults(func=cmd_compare)
 
-    plot = sub.add_parser("plot", help="the paper's figures from a run log")
-    plot.add_argument("log", help="MCAP run log")
+    plot = sub.add_parser("plot", help="the paper's figures from a run log; several logs: "
+                                       "one figure set overlaying the runs")
+    plot.add_argument("log", nargs="+", help="MCAP run log(s)")
     plot.add_argument("--out", required=True, help="output folder for the PNG figures")
     add_debug_flag(plot)
     plot.set_defaults(func=cmd_plot)
@@ -65,16 +66,18 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from quad_vtol.cli.main import EXIT_OK, raise_bad
     from quad_vtol.log import read_log
     from quad_vtol.paths import check_output_dir
-    from quad_vtol.viz.plots import plot_log
+    from quad_vtol.viz.overlays import plot_runs
 
     out = check_output_dir(args.out)
-    log = read_log(args.log)
-    if not len(log.topics["/quad/state"]["t"]):
-        raise_bad(args.log, "the log holds no /quad/state messages to plot")
-    for path in plot_log(log, out):
-        print(path)
-    if not log.complete:
-        print(f"note: {args.log} is unfinished; plotted what it holds", file=sys.stderr)
+    logs = [read_log(path) for path in args.log]
+    for path, log in zip(args.log, logs, strict=True):
+        if not len(log.topics["/quad/state"]["t"]):
+            raise_bad(path, "the log holds no /quad/state messages to plot")
+    for written in plot_runs(logs, out, files=[Path(p).name for p in args.log]):
+        print(written)
+    for path, log in zip(args.log, logs, strict=True):
+        if not log.complete:
+            print(f"note: {path} is unfinished; plotted what it holds", file=sys.stderr)
     return EXIT_OK
 
 
