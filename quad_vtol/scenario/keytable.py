@@ -1,0 +1,66 @@
+"""The key table of docs/scenarios.md, generated from the schema.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+
+from quad_vtol.scenario.checks import (
+    _conditions,
+)
+from quad_vtol.scenario.conversion import (
+    _type_name,
+)
+from quad_vtol.scenario.schema import (
+    Scenario,
+)
+
+
+# ----------------------------------------------------------------------------- docs
+def _default_text(f: dataclasses.Field) -> str:
+    if f.default is not dataclasses.MISSING:
+        value = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        return ""
+    else:
+        return ""
+    if value is None:
+        return f.metadata.get("unset", "from the MJCF")
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, tuple):
+        return "[" + ", ".join(str(list(v)) if isinstance(v, tuple) else f"{v:g}"
+                               for v in value) + "]"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def scenario_key_table() -> str:
+    """Markdown tables of every scenario key (the body of docs/scenarios.md)."""
+    lines: list[str] = []
+
+    def walk(cls: type, prefix: str) -> None:
+        hints = typing.get_type_hints(cls)
+        rows = []
+        nested = []
+        for f in dataclasses.fields(cls):
+            if dataclasses.is_dataclass(hints[f.name]):
+                nested.append((hints[f.name], f"{prefix}{f.name}."))
+                continue
+            only = "; ".join(f"{n} {', '.join(map(str, v))}" for n, v in _conditions(f).items())
+            only = f" ({only})" if only else ""
+            rows.append(f"| `{prefix}{f.name}` | {_type_name(hints[f.name])} | "
+                        f"{_default_text(f)} | {f.metadata.get('doc', '')}{only} |")
+        if rows:
+            title = prefix.rstrip(".") or "top level"
+            lines.extend([f"### `[{title}]`" if prefix else "### top level", "",
+                          (cls.__doc__ or "").strip().splitlines()[0],
+                          "", "| key | type | default | meaning |", "|---|---|---|---|",
+                          *rows, ""])
+        for sub, sub_prefix in nested:
+            walk(sub, sub_prefix)
+
+    walk(Scenario, "")
+    return "\n".join(lines)

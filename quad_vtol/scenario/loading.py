@@ -1,0 +1,218 @@
+"""Reading scenario files: regular files of bounded size, ``--set`` overrides (and the
+keys a changed kind drops), path resolution, loading and writing back as plain dicts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import stat
+import tomllib
+import typing
+from pathlib import Path
+from typing import Any
+
+from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.checks import (
+    MAX_INPUT_BYTES,
+    _conditions,
+)
+from quad_vtol.scenario.conversion import (
+    applies,
+    discriminators,
+    from_mapping,
+    validate,
+)
+from quad_vtol.scenario.schema import (
+    Scenario,
+)
+
+
+# ----------------------------------------------------------------------------- overrides
+def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
+    """Parse ``KEY=VALUE``; VALUE is a TOML value, or a bare string if it is not one."""
+    if "=" not in text:
+        raise ScenarioError(source, text, "expected KEY=VALUE, e.g. controller.ks=[0.5,0.5,0.1]")
+    key, raw = (part.strip() for part in text.split("=", 1))
+    if not key or any(not part for part in key.split(".")):
+        raise ScenarioError(source, key, f"expected a dotted key before '=', found {text!r}")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    except RecursionError:
+        raise ScenarioError(source, key, "the value is nested too deeply") from None
+    return key, value
+
+
+def apply_override(data: dict[str, Any], key: str, value: Any, source: str = "--set") -> None:
+    """Set dotted ``key`` in a nested TOML table (validation happens when it is loaded)."""
+    node = data
+    parts = key.split(".")
+    for i, part in enumerate(parts[:-1]):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ScenarioError(source, ".".join(parts[: i + 1]), "is a value, not a table")
+        node = child
+    node[parts[-1]] = value
+
+
+# ----------------------------------------------------------------------------- loading
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; every failure is a one-line ScenarioError naming the file.
+
+    Only a regular file of at most :data:`MAX_INPUT_BYTES` is read (a device such as
+    /dev/zero would fill the memory, a FIFO could block for ever).
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ScenarioError(str(p), "", "is a directory, expected a TOML file")
+    try:
+        with open(p, "rb", opener=_open_nonblocking) as fh:
+            info = os.fstat(fh.fileno())
+            if not stat.S_ISREG(info.st_mode):
+                raise ScenarioError(str(p), "", "is not a regular file (a device, FIFO or "
+                                    "socket); expected a TOML file")
+            raw = fh.read(MAX_INPUT_BYTES + 1)
+    except FileNotFoundError:
+        raise ScenarioError(str(p), "", "no such file") from None
+    except OSError as exc:
+        raise ScenarioError(str(p), "", f"cannot be read ({exc.strerror})") from None
+    if len(raw) > MAX_INPUT_BYTES:
+        raise ScenarioError(str(p), "", f"is larger than {MAX_INPUT_BYTES >> 20} MiB, the "
+                            "limit for scenario and sweep files")
+    if not raw.strip():
+        raise ScenarioError(str(p), "", "is empty, expected a TOML scenario")
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark is tolerated
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(str(p), "", f"is not UTF-8 text (byte {exc.start})") from None
+    if "\x00" in text:
+        raise ScenarioError(str(p), "", "is binary, expected a TOML text file")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:  # tomllib's message ends "(at line L, column C)"
+        raise ScenarioError(str(p), "", f"TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(str(p), "", "TOML syntax error: arrays or tables nested too "
+                            "deeply") from None
+
+
+def _open_nonblocking(path: str, flags: int) -> int:
+    """``os.open`` that does not wait for a FIFO's writer (the file is checked after)."""
+    return os.open(path, flags | getattr(os, "O_NONBLOCK", 0))
+
+
+def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Scenario:
+    """Load and validate a scenario file, applying ``--set KEY=VALUE`` overrides."""
+    source = str(path)
+    data = read_toml(path)
+    given: list[tuple[str, str]] = []
+    for text in overrides:
+        key, value = parse_override(text)
+        table, _, name = key.rpartition(".")
+        _drop_other_kinds(_subtable(data, table), _table_class(table), value, name)
+        apply_override(data, key, value)
+        given.append((key, text))
+    data.setdefault("name", Path(path).stem)
+    _resolve_controller_path(data.get("controller"), Path(path).parent)
+    _resolve_controller_path(data.get("reference"), Path(path).parent)  # a user reference
+    _resolve_file(_subtable(data, "disturbance.wind"), "path", Path(path).parent)  # csv wind
+    try:
+        return scenario_from_dict(data, source)
+    except ScenarioError as exc:
+        culprit = override_source(exc.key, given)
+        if culprit is None:
+            raise
+        raise ScenarioError(culprit, exc.key, exc.problem) from None
+
+
+def _resolve_controller_path(table: Any, folder: Path) -> None:
+    """A user controller's ``"file.py:Class"`` is relative to the scenario file's folder."""
+    path = table.get("path") if isinstance(table, dict) else None
+    if isinstance(path, str) and ".py:" in path:
+        file, _, cls = path.rpartition(":")
+        if not Path(file).is_absolute():
+            table["path"] = f"{folder / file}:{cls}"
+
+
+def _resolve_file(table: Any, key: str, folder: Path) -> None:
+    """A relative file path at ``key`` of ``table`` is relative to the scenario's folder."""
+    path = table.get(key) if isinstance(table, dict) else None
+    if isinstance(path, str) and path and not Path(path).is_absolute():
+        table[key] = str(folder / path)
+
+
+def _drop_other_kinds(table: Any, cls: type | None, value: Any, name: str = "kind") -> None:
+    """``--set controller.kind=K`` (or ``--controller K``) flies the file's scenario with
+    another controller: the file's keys that belong only to other kinds are dropped (a key
+    of another kind given with ``--set`` after it is still an error). The same for every
+    field keys depend on (``--set vehicle.rotor=ideal`` drops the file's ``thrust_max``).
+
+    Args:
+        table: the file's table (a dict; anything else is left alone).
+        cls: its dataclass (None: not a table of the schema).
+        value: the value the override gives field ``name``.
+        name: the field set.
+    """
+    if not isinstance(table, dict) or cls is None or name not in discriminators(cls):
+        return
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in list(table):
+        values = _conditions(fields[key]).get(name) if key in fields else None
+        if values is not None and value not in values:
+            del table[key]
+
+
+def _table_class(dotted: str) -> type | None:
+    """The dataclass of the scenario table at dotted path ``dotted`` ("" is the top level;
+    None if there is no such table)."""
+    cls: Any = Scenario
+    for part in dotted.split(".") if dotted else ():
+        hint = typing.get_type_hints(cls).get(part)
+        if not dataclasses.is_dataclass(hint):
+            return None
+        cls = hint
+    return cls
+
+
+def _subtable(data: dict[str, Any], dotted: str) -> Any:
+    """The nested table of parsed TOML ``data`` at dotted path ``dotted`` (None if absent)."""
+    node: Any = data
+    for part in dotted.split(".") if dotted else ():
+        node = node.get(part) if isinstance(node, dict) else None
+    return node
+
+
+def override_source(key: str, given: typing.Sequence[tuple[str, str]]) -> str | None:
+    """The source to name for a problem at dotted ``key``: ``--set KEY=VALUE`` of the last
+    override (``(key, text)`` pairs in order) that set ``key``, a table above it or a key
+    below it; None when the key came from the file."""
+    for set_key, text in reversed(given):
+        if key == set_key or key.startswith(set_key + ".") or set_key.startswith(key + "."):
+            shown = text.strip()
+            return "--set " + (shown if len(shown) <= 60 else shown[:57] + "...")
+    return None
+
+
+def scenario_from_dict(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
+    """Validate a scenario given as nested dicts (the parsed TOML)."""
+    return validate(from_mapping(Scenario, data, source), source)
+
+
+def to_dict(obj: Any) -> dict[str, Any]:
+    """The scenario as plain nested dicts and lists (``None`` entries dropped), for TOML."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is None or not applies(obj, f.name):
+            continue
+        if dataclasses.is_dataclass(value):
+            out[f.name] = to_dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = [list(v) if isinstance(v, tuple) else v for v in value]
+        else:
+            out[f.name] = value
+    return out
+
+
