@@ -195,7 +195,8 @@ def check_output_dir(path: str | os.PathLike[str], *, option: str = "--out") -> 
     Missing folders are fine (the commands create them with their parents); the closest
     existing one must be a writable folder.
 
-    :raises ScenarioError: ``path`` or an ancestor is a file, or it is not writable.
+    Raises:
+        ScenarioError: ``path`` or an ancestor is a file, or it is not writable.
     """
     p = Path(path)
     existing = _nearest_existing(p)

@@ -71,8 +71,9 @@ def message_record(channel_id: int, t_ns: int, data: bytes) -> bytes:
 class McapContainer:
     """Writes an MCAP file whose messages arrive a chunk at a time.
 
-    :param stream: A binary stream positioned at its start (``tell`` must work).
-    :param compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
+    Args:
+        stream: A binary stream positioned at its start (``tell`` must work).
+        compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
     """
 
     def __init__(self, stream: IO[bytes], compression: str = "zstd") -> None:
@@ -127,9 +128,10 @@ class McapContainer:
                   ) -> None:
         """Write one Chunk of serialized Message records and its MessageIndex records.
 
-        :param records: The Message records (see :func:`message_record`), concatenated.
-        :param index: channel id -> (log times [ns], offsets of the records within
-            ``records``), both uint64 arrays, in record order.
+        Args:
+            records: The Message records (see :func:`message_record`), concatenated.
+            index: channel id -> (log times [ns], offsets of the records within
+                ``records``), both uint64 arrays, in record order.
         """
         if not records:
             return

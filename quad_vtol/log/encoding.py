@@ -60,7 +60,8 @@ def _tag(number: int, wire_type: int) -> tuple[str, int]:
 class FlatEncoder:
     """Encoder of one flat message type (float64 fields, then bool fields).
 
-    :param spec: The message layout; field ``i`` has protobuf number ``i + 1``.
+    Args:
+        spec: The message layout; field ``i`` has protobuf number ``i + 1``.
     """
 
     __slots__ = ("_n_bool", "_n_double", "_struct", "_template", "size", "spec")
@@ -100,8 +101,9 @@ class FlatEncoder:
     def encode(self, values: Sequence[float], flags: Sequence[bool] = ()) -> bytes:
         """Encode the float64 ``values`` and bool ``flags`` (field order).
 
-        :raises ValueError: wrong number of values or flags.
-        :raises TypeError: a value that is not a real number.
+        Raises:
+            ValueError: wrong number of values or flags.
+            TypeError: a value that is not a real number.
         """
         if isinstance(values, np.ndarray):
             values = values.tolist()  # list slicing is much faster than ndarray
@@ -138,9 +140,10 @@ def encode_frame_transform(
 ) -> bytes:
     """Encode a ``foxglove.FrameTransform`` world -> base_link.
 
-    :param t_ns: Timestamp [ns], non-negative.
-    :param position_xyz: Translation of base_link in world [m].
-    :param quat_wxyz: Rotation world <- base_link as a unit quaternion, scalar first.
+    Args:
+        t_ns: Timestamp [ns], non-negative.
+        position_xyz: Translation of base_link in world [m].
+        quat_wxyz: Rotation world <- base_link as a unit quaternion, scalar first.
     """
     seconds, nanos = divmod(t_ns, 1_000_000_000)
     ts = _SECONDS_TAG + encode_varint(seconds) + _NANOS_TAG + encode_varint(nanos)
@@ -175,11 +178,14 @@ def _json_scalar(key: str, value: Any) -> Any:
 def normalize_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
     """Validate a run summary and return its JSON-ready form.
 
-    :param summary: ``{"status": str, "metrics": {str: float|int|str|bool},
-        "reason": str | None}``; ``metrics`` and ``reason`` are optional.
-        Non-finite float metrics become ``None`` (JSON ``null``).
-    :raises ValueError: unknown key or status.
-    :raises TypeError: a metric of an unsupported type.
+    Args:
+        summary: ``{"status": str, "metrics": {str: float|int|str|bool},
+            "reason": str | None}``; ``metrics`` and ``reason`` are optional.
+            Non-finite float metrics become ``None`` (JSON ``null``).
+
+    Raises:
+        ValueError: unknown key or status.
+        TypeError: a metric of an unsupported type.
     """
     unknown = set(summary) - {"status", "metrics", "reason"}
     if unknown:
@@ -235,9 +241,10 @@ class PeriodRecords:
     period except the /tf timestamp's two varints, which are written padded to their longest
     form; the padding is dropped with a mask when the rows are joined.
 
-    :param specs: The flat topics of a period, in record order.
-    :param channel_ids: Their MCAP channel ids.
-    :param tf_channel_id: The channel of ``/tf``.
+    Args:
+        specs: The flat topics of a period, in record order.
+        channel_ids: Their MCAP channel ids.
+        tf_channel_id: The channel of ``/tf``.
     """
 
     def __init__(self, specs: Sequence[FlatMessageSpec], channel_ids: Sequence[int],

@@ -112,15 +112,16 @@ class TopicInfo:
 class LogInfo:
     """What :func:`inspect_log` found.
 
-    :ivar topics: one entry per channel, in channel-id order.
-    :ivar summary: the last ``/run/summary`` message (status, reason, metrics), or None.
-    :ivar complete: the file ends with a valid MCAP footer.
-    :ivar stop_reason: why reading stopped before a footer (None when complete).
-    :ivar bytes_read: where the last whole record (or chunk) ends, bytes (== size when
-        complete).
-    :ivar partial: ``<path>.partial`` when such a file lies next to ``path`` (a later run
-        writing ``path`` did not finish), else None.
-    :ivar problems: other oddities (an undecodable summary, messages of unknown channels).
+    Attributes:
+        topics: one entry per channel, in channel-id order.
+        summary: the last ``/run/summary`` message (status, reason, metrics), or None.
+        complete: the file ends with a valid MCAP footer.
+        stop_reason: why reading stopped before a footer (None when complete).
+        bytes_read: where the last whole record (or chunk) ends, bytes (== size when
+            complete).
+        partial: ``<path>.partial`` when such a file lies next to ``path`` (a later run
+            writing ``path`` did not finish), else None.
+        problems: other oddities (an undecodable summary, messages of unknown channels).
     """
 
     path: Path
@@ -155,8 +156,9 @@ class LogInfo:
 def inspect_log(path: str | os.PathLike[str]) -> LogInfo:
     """Describe a run log (any MCAP file); never fails on a truncated or unfinished one.
 
-    :raises LogError: the file is missing (pointing at ``<path>.partial`` if that exists),
-        cannot be read, or is not MCAP.
+    Raises:
+        LogError: the file is missing (pointing at ``<path>.partial`` if that exists),
+            cannot be read, or is not MCAP.
     """
     stream = RecordStream(path, skip_damaged_chunks=True)
     schemas: dict[int, Schema] = {}

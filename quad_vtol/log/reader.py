@@ -49,18 +49,19 @@ from .schemas import (
 class RunLog:
     """Contents of one run log.
 
-    :ivar topics: topic -> column -> array, for every topic of
-        :data:`~quad_vtol.log.schemas.TOPICS` (empty arrays when the topic has
-        no messages), then every controller topic (``/quad/controller/KIND``) the
-        file declares, with the fields of its own schema. Each topic has
-        ``log_time_ns`` (int64 [ns]) plus one array per field: float64, except
-        ``saturated`` (and any bool field of a controller topic). ``/tf`` has
-        ``x, y, z`` [m] and ``qw, qx, qy, qz``. Rows are in file order.
-    :ivar summary: the ``/run/summary`` message (``status``, ``metrics``,
-        maybe ``reason``), or None when the run did not finish.
-    :ivar metadata: metadata record name -> key -> value (``scenario`` ...).
-    :ivar complete: True when the file ends with a valid MCAP footer.
-    :ivar stop_reason: why reading stopped early (None when complete).
+    Attributes:
+        topics: topic -> column -> array, for every topic of
+            :data:`~quad_vtol.log.schemas.TOPICS` (empty arrays when the topic has
+            no messages), then every controller topic (``/quad/controller/KIND``) the
+            file declares, with the fields of its own schema. Each topic has
+            ``log_time_ns`` (int64 [ns]) plus one array per field: float64, except
+            ``saturated`` (and any bool field of a controller topic). ``/tf`` has
+            ``x, y, z`` [m] and ``qw, qx, qy, qz``. Rows are in file order.
+        summary: the ``/run/summary`` message (``status``, ``metrics``,
+            maybe ``reason``), or None when the run did not finish.
+        metadata: metadata record name -> key -> value (``scenario`` ...).
+        complete: True when the file ends with a valid MCAP footer.
+        stop_reason: why reading stopped early (None when complete).
     """
 
     topics: dict[str, dict[str, np.ndarray]]
@@ -215,8 +216,9 @@ def read_log(path: str | os.PathLike[str]) -> RunLog:
     A truncated or unfinished file does not raise: what precedes the first
     broken record is returned with ``complete=False``.
 
-    :raises LogError: the file cannot be opened or read, is not MCAP, or holds
-        a message that cannot be decoded.
+    Raises:
+        LogError: the file cannot be opened or read, is not MCAP, or holds
+            a message that cannot be decoded.
     """
     path = Path(path)
     schemas: dict[int, Schema] = {}

@@ -39,12 +39,13 @@ RECOVERY_METADATA_NAME = "recovery"
 class RecoverResult:
     """What :func:`recover_log` wrote.
 
-    :ivar messages: messages copied (the added summary not counted).
-    :ivar source_complete: the source already had a footer (the copy is then just a copy).
-    :ivar stop_reason: why reading the source stopped early (None when complete).
-    :ivar summary_added: the source had no ``/run/summary`` and one was added.
-    :ivar last_time_ns: the latest log time copied, ns (0 without messages).
-    :ivar damaged: the chunks skipped (bad CRC, undecodable), with what they held.
+    Attributes:
+        messages: messages copied (the added summary not counted).
+        source_complete: the source already had a footer (the copy is then just a copy).
+        stop_reason: why reading the source stopped early (None when complete).
+        summary_added: the source had no ``/run/summary`` and one was added.
+        last_time_ns: the latest log time copied, ns (0 without messages).
+        damaged: the chunks skipped (bad CRC, undecodable), with what they held.
     """
 
     source: Path

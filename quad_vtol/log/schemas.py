@@ -76,10 +76,11 @@ CONTROLLER_SCHEMA_PACKAGE = "quad_vtol.controller"
 class FlatMessageSpec:
     """A flat protobuf message: field ``i`` (0-based) has field number ``i + 1``.
 
-    :param topic: MCAP topic name.
-    :param schema_name: Fully qualified protobuf message name.
-    :param double_fields: Names of the float64 fields, in field-number order.
-    :param bool_fields: Names of the bool fields; they follow the doubles.
+    Attributes:
+        topic: MCAP topic name.
+        schema_name: Fully qualified protobuf message name.
+        double_fields: Names of the float64 fields, in field-number order.
+        bool_fields: Names of the bool fields; they follow the doubles.
     """
 
     topic: str

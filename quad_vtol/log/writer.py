@@ -28,7 +28,8 @@ progress is closed and handed to the OS, and a chunk is written as soon as it ho
 :data:`DEFAULT_CHUNK_SIZE` (about 0.2 s of simulated time at 1 kHz; one block of
 :meth:`~RunLogWriter.write_periods` from a run is larger), so a SIGKILL loses at most the
 messages not yet handed over plus one chunk; the ``.partial`` file (and the link to it) is
-left behind for ``quad-vtol recover``.
+left behind for ``quad-vtol recover``. The output files (the partial file, its link, the
+commit) are managed by :mod:`quad_vtol.log.files`; its names are re-exported here.
 """
 
 from __future__ import annotations
@@ -40,16 +41,24 @@ from collections.abc import Mapping, Sequence
 from operator import index
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
-
-from quad_vtol.paths import create_exclusive
 
 from .container import McapContainer, message_record
 from .encoding import FlatEncoder, PeriodRecords, encode_frame_transform, encode_summary
 from .errors import LogError
 from .fields import MEASURED_TOPIC, STATE_FIELDS
+from .files import (  # noqa: F401
+    PARTIAL_SUFFIX,
+    _commit_output,
+    _open_output,
+    _point_partial,
+    _unpoint_partial,
+    glob_escape,
+    partial_files,
+    partial_path,
+)
 from .schemas import (
     CONTROL_TOPIC,
     DISTURBANCE_TOPIC,
@@ -89,91 +98,6 @@ def sim_time_to_ns(sim_time: float) -> int:
     return round(sim_time * 1e9)
 
 
-#: Suffix of the file a log is written to until it is finished.
-PARTIAL_SUFFIX = ".partial"
-
-
-def partial_path(path: str | os.PathLike[str]) -> Path:
-    """The stable name of the log for ``path`` while it is written: ``<path>.partial``, a
-    symbolic link to the writer's own file ``<path>.<random>.partial``
-    (:func:`partial_name_of`). Read, inspect or recover either name."""
-    p = Path(path)
-    return p.with_name(p.name + PARTIAL_SUFFIX)
-
-
-def partial_files(path: str | os.PathLike[str]) -> list[Path]:
-    """The unfinished logs for ``path`` in its folder (``<path>.<random>.partial``: writers
-    running now, or killed), oldest first."""
-    p = Path(path)
-    folder = p.parent if str(p.parent) else Path(".")
-    found = [f for f in folder.glob(glob_escape(p.name) + ".*" + PARTIAL_SUFFIX)
-             if not f.is_symlink() and f.is_file()]
-    return sorted(found, key=lambda f: f.stat().st_mtime)
-
-
-def glob_escape(name: str) -> str:
-    """``name`` with glob's special characters made literal."""
-    return "".join(f"[{c}]" if c in "*?[" else c for c in name)
-
-
-def _open_output(path: Path) -> tuple[IO[bytes], Path]:
-    """Create this writer's own partial file and point ``<path>.partial`` at it. The one
-    place that decides where bytes go.
-
-    The file, ``<path>.<random>.partial`` in the folder of ``path``, is created exclusively
-    (:func:`quad_vtol.paths.create_exclusive`: never an existing file, never through a link
-    left at that name, never shared with another writer; mode 0666 less the umask).
-    :meth:`RunLogWriter.finish` renames it over ``path`` (:func:`_commit_output`).
-    """
-    try:
-        fd, own = create_exclusive(path.parent, path.name + ".", PARTIAL_SUFFIX)
-    except OSError as exc:
-        raise LogError(f"cannot create run log {str(path)!r}: {exc}") from exc
-    _point_partial(path, own)
-    return os.fdopen(fd, "wb"), own  # closed by RunLogWriter.finish
-
-
-def _point_partial(path: Path, own: Path) -> None:
-    """Make ``<path>.partial`` a symbolic link to ``own`` (best effort), so the unfinished log
-    has a name that does not change: created beside it and renamed over it, so an earlier
-    link there is replaced, never written through; a regular file there is left alone."""
-    pointer = partial_path(path)
-    try:
-        if os.path.lexists(pointer) and not os.path.islink(pointer):
-            return  # not ours to replace (e.g. an older run's regular .partial)
-        link = own.with_name(own.name + ".link")
-        os.symlink(own.name, link)
-        os.replace(link, pointer)
-    except OSError:  # no symlinks on this file system: the random name still works
-        with contextlib.suppress(OSError):
-            os.unlink(own.with_name(own.name + ".link"))
-
-
-def _unpoint_partial(path: Path, own: Path) -> None:
-    """Remove ``<path>.partial`` if it still points at ``own`` (another writer may have
-    pointed it at its own file since)."""
-    pointer = partial_path(path)
-    with contextlib.suppress(OSError):
-        if os.readlink(pointer) == own.name:
-            os.unlink(pointer)
-
-
-def _commit_output(file: IO[bytes], own: Path, path: Path) -> None:
-    """Make the finished file ``own`` durable (fsync), rename it over ``path`` (atomic: a
-    reader of ``path`` sees the old log or the new one, never a mix) and drop the link."""
-    file.flush()
-    os.fsync(file.fileno())
-    file.close()
-    os.replace(own, path)
-    _unpoint_partial(path, own)
-    with contextlib.suppress(OSError):  # the rename itself durable
-        folder = os.open(path.parent if str(path.parent) else ".", os.O_RDONLY)
-        try:
-            os.fsync(folder)
-        finally:
-            os.close(folder)
-
-
 def _check_metadata(metadata: Mapping[str, str]) -> dict[str, str]:
     out = dict(metadata)
     for key, value in out.items():
@@ -197,22 +121,25 @@ class RunLogWriter:
     Use as a context manager; leaving the block without :meth:`finish` writes a
     summary with status ``interrupted`` (KeyboardInterrupt) or ``error``.
 
-    :param path: Output file. Written as ``<path>.<random>.partial`` (:attr:`partial`,
-        linked from ``<path>.partial``) and renamed over ``path`` by :meth:`finish`; an
-        existing file at ``path`` is untouched until then.
-    :param metadata: Scenario description (``toml``, ``quad_vtol_version``,
-        ``mujoco_version``, ...), stored as the ``scenario`` metadata record.
-    :param flush_interval_s: Maximum wall time between flushes of the file [s].
-    :param chunk_size: Uncompressed MCAP chunk size [bytes].
-    :param compression: Chunk compression.
-    :param controller: ``(kind, internal field names)`` of the controller that flies: when
-        given with at least one name, the log has the topic ``/quad/controller/KIND``
-        (:func:`~quad_vtol.log.schemas.controller_spec`: one float64 field per name, in
-        order) and :meth:`write_periods` takes its ``internals``; None or no names: no
-        such topic.
-    :raises ValueError: a bad ``controller`` (see
-        :func:`~quad_vtol.log.schemas.controller_spec`), flush interval or compression.
-    :raises LogError: the file cannot be created or written.
+    Args:
+        path: Output file. Written as ``<path>.<random>.partial`` (:attr:`partial`,
+            linked from ``<path>.partial``) and renamed over ``path`` by :meth:`finish`; an
+            existing file at ``path`` is untouched until then.
+        metadata: Scenario description (``toml``, ``quad_vtol_version``,
+            ``mujoco_version``, ...), stored as the ``scenario`` metadata record.
+        flush_interval_s: Maximum wall time between flushes of the file [s].
+        chunk_size: Uncompressed MCAP chunk size [bytes].
+        compression: Chunk compression.
+        controller: ``(kind, internal field names)`` of the controller that flies: when
+            given with at least one name, the log has the topic ``/quad/controller/KIND``
+            (:func:`~quad_vtol.log.schemas.controller_spec`: one float64 field per name, in
+            order) and :meth:`write_periods` takes its ``internals``; None or no names: no
+            such topic.
+
+    Raises:
+        ValueError: a bad ``controller`` (see
+            :func:`~quad_vtol.log.schemas.controller_spec`), flush interval or compression.
+        LogError: the file cannot be created or written.
     """
 
     def __init__(
@@ -510,11 +437,15 @@ class RunLogWriter:
 
         Idempotent: later calls do nothing.
 
-        :param summary: ``{"status": "completed"|"diverged"|"interrupted"|"error",
-            "metrics": {str: float|int|str|bool}, "reason": str}`` (metrics and
-            reason optional).
-        :raises ValueError, TypeError: invalid summary (nothing is written then).
-        :raises LogError: I/O failure; the file is closed anyway.
+        Args:
+            summary: ``{"status": "completed"|"diverged"|"interrupted"|"error",
+                "metrics": {str: float|int|str|bool}, "reason": str}`` (metrics and
+                reason optional).
+
+        Raises:
+            ValueError: invalid summary (nothing is written then).
+            TypeError: invalid summary (nothing is written then).
+            LogError: I/O failure; the file is closed anyway.
         """
         if self._finished:
             return
