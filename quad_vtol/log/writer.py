@@ -135,6 +135,8 @@ class RunLogWriter:
             (:func:`~quad_vtol.log.schemas.controller_spec`: one float64 field per name, in
             order) and :meth:`write_periods` takes its ``internals``; None or no names: no
             such topic.
+        measured: the log has ``/quad/measured`` (what the controller saw, /quad/state's
+            fields), and :meth:`write_periods` takes its ``measured`` rows, (n, 13).
 
     Raises:
         ValueError: a bad ``controller`` (see

@@ -12,6 +12,7 @@ is per member.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 from quad_vtol.control.registry import batchable
 from quad_vtol.control.stacking import stack_fields, stack_values
@@ -98,7 +99,7 @@ def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None
         if batchable(flight.controller):
             groups.setdefault(member_key(flight), []).append(i)
         else:                     # a user controller whose numbers do not stack: alone
-            results[i] = flight.run(duration=duration)
+            results[i] = replace(flight.run(duration=duration), batched=False)
     for members in groups.values():
         for i, result in zip(members, fly_group([flights[i] for i in members], duration),
                              strict=True):

@@ -42,6 +42,8 @@ class RunResult:
     trajectory: Trajectory
     reason: str = ""
     error: BaseException | None = field(default=None, repr=False)
+    #: False for a member a batch had to fly alone (a controller whose numbers do not stack).
+    batched: bool = True
 
 
 def control_periods(duration: float, period: float) -> int:

@@ -51,6 +51,8 @@ def test_a_sweep_flies_a_user_controller_member_by_member(tmp_path):
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
     rows = (tmp_path / "out" / "runs.csv").read_text().splitlines()
     assert len(rows) == 3 and all(",completed," in r for r in rows[1:])
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["flown_alone"] == 2 and "one by one" in summary["note"]
 
 
 def test_the_env_flies_a_user_controller():

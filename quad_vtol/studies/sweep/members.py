@@ -45,9 +45,12 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
 def result_row(task: Task, result: Any, substeps: int) -> dict[str, Any]:
     """The CSV row of a flown member: index, seed, varied values, status, reason,
     physics_steps and the metrics of its RunResult (``substeps`` physics steps a period)."""
-    return {"index": task.index, "seed": task.seed, **task.values, "status": result.status,
-            "reason": result.reason, "physics_steps": result.trajectory.n * substeps,
-            **result.metrics}
+    row = {"index": task.index, "seed": task.seed, **task.values, "status": result.status,
+           "reason": result.reason, "physics_steps": result.trajectory.n * substeps,
+           **result.metrics}
+    if not getattr(result, "batched", True):
+        row["flown_alone"] = 1.0        # its controller does not batch (summary.json says so)
+    return row
 
 
 def error_row(task: Task, reason: str) -> dict[str, Any]:

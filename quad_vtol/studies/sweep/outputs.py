@@ -69,7 +69,10 @@ def summarize(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
             "success_rate": len(completed) / spec.runs, "statuses": statuses,
             "wall_s": wall_s, "physics_steps": steps,
             "quad_steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
-            "varied": list(spec.varied), "quantiles": quantiles}
+            "varied": list(spec.varied), "quantiles": quantiles,
+            "flown_alone": sum(1 for row in rows if row.get("flown_alone")),
+            **({"note": "members whose controller does not batch (no stacked/take) were flown "
+                        "one by one"} if any(row.get("flown_alone") for row in rows) else {})}
 
 
 def write_csv(path: Path, spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> None:
