@@ -45,7 +45,8 @@ def per_axis(law: Callable[..., tuple], *args: Any) -> tuple:
     (then each output is gathered back into a 3-tuple). Returns the law's outputs."""
     if isinstance(args[0], np.ndarray):
         return law(*args)
-    return tuple(zip(*(law(*values) for values in zip(*args, strict=True)), strict=True))
+    x, y, z = zip(*args, strict=True)           # each axis's arguments
+    return tuple(zip(law(*x), law(*y), law(*z), strict=True))
 
 
 @dataclass(frozen=True)
@@ -116,6 +117,9 @@ class CascadeState(NamedTuple):
     dy: Axes
     law: Any
     ref: tuple = ()
+
+#: The attitude axes, as the logged internals name them.
+AXIS_NAMES = ("phi", "theta", "psi")
 
 #: U_z is kept at least this fraction of g when the tilt is limited (the thrust never
 #: points down; a tilt limit on a falling command would otherwise divide by ~0).
@@ -211,16 +215,43 @@ class SlidingCascade:
         return y, dy, ddy, intsm.wrap_angle(angle - y), rate - dy, y_next, dy_next
 
     # ------------------------------------------------------------------ the attitude law
-    def initial_law(self, like: Axes) -> Any:
-        """The attitude law's state at the start (``like``: the per-axis layout)."""
-        return ()
+    #: Per-axis values the law logs, in the order :meth:`axis_law` returns them after its
+    #: torque and next state; logged as NAME_phi, NAME_theta, NAME_psi.
+    logged: ClassVar[tuple[str, ...]] = ("s",)
+    #: The logged internals' names: each of :attr:`logged` per axis (NAME_phi, ...).
+    internal_names: ClassVar[tuple[str, ...]] = ("s_phi", "s_theta", "s_psi")
 
-    def attitude_law(self, t: float, e1: Axes, e2: Axes, accel_d: Axes, rate: Axes,
-                     law: Any) -> tuple[Axes, dict[str, Any], Any]:
-        """Torques (N m) from the angle errors e_1 (rad), rate errors e_2 (rad/s), desired
-        angular accelerations (rad/s^2) and Euler rates (rad/s); the internals to log by
-        name; the law's next state."""
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.internal_names = tuple(f"{n}_{a}" for n in cls.logged for a in AXIS_NAMES)
+
+    def initial_law(self, like: Axes) -> Axes:
+        """The attitude law's state per axis at the start (zero; ``like``: the layout)."""
+        return zeros_like(like)
+
+    def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
+        """The law state each axis uses at time t (s) and the per-axis numbers its
+        :meth:`axis_law` takes after it (each a 3-tuple, or a (3, n) array)."""
         raise NotImplementedError
+
+    def axis_law(self, e1: Value, e2: Value, accel_d: Value, rate: Value, law: Value,
+                 *numbers: Value) -> tuple[Value, ...]:
+        """One axis: the torque (N m) from the angle error e_1 (rad), the rate error e_2
+        (rad/s), the desired angular acceleration (rad/s^2) and the Euler rate (rad/s); the
+        law's next state; then the :attr:`logged` values."""
+        raise NotImplementedError
+
+    def attitude_axis(self, y: Value, dy: Value, command: Value, angle: Value, rate: Value,
+                      law: Value, *numbers: Value) -> tuple[Value, ...]:
+        """One attitude axis for one period: the command filter and eq. 22-23
+        (:meth:`filter_axis`), then the law. Returns (torque, desired angle, the filter's
+        next angle and rate, the law's next state, the logged values)."""
+        f = self.filter                                  # filter_axis, inlined (per period)
+        y, dy, ddy = f.outputs(y, dy, command)
+        y_next, dy_next = f.advance(y, dy, command)
+        torque, law_next, *logged = self.axis_law(intsm.wrap_angle(angle - y), rate - dy, ddy,
+                                                  rate, law, *numbers)
+        return (torque, y, y_next, dy_next, law_next, *logged)
 
     # ------------------------------------------------------------------ the prefilter
     def filtered_reference(self, ref: ReferenceSample, channels: tuple
@@ -263,12 +294,15 @@ class SlidingCascade:
         """One control period at time t (s): command to hold, and the next state."""
         ref, channels = self.filtered_reference(ref, state.ref)
         thrust, command, _, _ = self.attitude_command(obs, ref)
-        y, _, ddy, e1, e2, y_next, dy_next = per_axis(
-            self.filter_axis, state.y, state.dy, command, obs.euler, obs.euler_rate)
-        torque, internals, law = self.attitude_law(t, e1, e2, ddy, obs.euler_rate, state.law)
+        law, numbers = self.law_inputs(t, state.law)
+        torque, y, y_next, dy_next, law_next, *logged = per_axis(
+            self.attitude_axis, state.y, state.dy, command, obs.euler, obs.euler_rate, law,
+            *numbers)
+        internals = dict(zip(self.internal_names, (v for values in logged for v in values),
+                             strict=True))
         out = ControlOutput(wrench=(thrust, torque[0], torque[1], torque[2]),
                             attitude_d=y, internals=internals)
-        return out, CascadeState(y=y_next, dy=dy_next, law=law, ref=channels)
+        return out, CascadeState(y=y_next, dy=dy_next, law=law_next, ref=channels)
 
 
 def limit_tilt(ux: Value, uy: Value, uz: Value, max_tilt: float, gravity: Value

@@ -82,40 +82,41 @@ class PaperController(SlidingCascade):
 
     kind = "intsm"
     Gains = IntsmGains
-    internal_names = ("s_phi", "s_theta", "s_psi", "dhat_phi", "dhat_theta", "dhat_psi")
 
-    def initial_law(self, like: Axes) -> Axes:
-        return zeros_like(like)
+    logged = ("s", "dhat")
 
-    def intsm_axis(self, e1: Value, e2: Value, accel_d: Value, rate: Value, d_hat: Value,
-                   estimating: bool, alpha: Value, r: Value, beta: Value, ks: Value,
-                   width: Value, gain: Value, inertia: Value, damping: Value,
-                   bound: Value) -> tuple[Value, Value, Value]:
-        """One axis: eq. 24's s, the eq. 21 torque (N m) and the eq. 32 update of D-hat."""
+    def __init__(self, settings: CascadeSettings, gains: IntsmGains, model: DesignModel
+                 ) -> None:
+        super().__init__(settings, gains, model)
+        #: Whether D-hat is projected (some estimator_bound is finite).
+        self.bounded = bool(np.isfinite(np.asarray(gains.bound)).any())
+
+    def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
+        """D-hat is used (and updated) from estimator_start on (zero before)."""
+        st, g, m = self.settings, self.gains, self.model
+        estimating = st.estimator and t >= st.estimator_start - 1e-12
+        d_used = law if estimating else zeros_like(law)
+        flags = estimating if isinstance(law, np.ndarray) else (estimating,) * 3
+        return d_used, (flags, g.alpha, g.r, g.beta, g.ks, g.width, g.gain, m.inertia,
+                        m.angular_damping, g.bound)
+
+    def axis_law(self, e1: Value, e2: Value, accel_d: Value, rate: Value, d_hat: Value,
+                 estimating: bool, alpha: Value, r: Value, beta: Value, ks: Value,
+                 width: Value, gain: Value, inertia: Value, damping: Value, bound: Value
+                 ) -> tuple[Value, ...]:
+        """One axis: the eq. 21 torque (N m), the eq. 32 update of D-hat (projected onto
+        +-bound, inf: none), eq. 24's s and the D-hat used."""
         st = self.settings
         s, g1, g2, g3 = intsm.sliding_terms(e1, e2, alpha, r, beta, st.p_over_q)
         switching = intsm.switching_term(s, ks, st.switching, width)
         torque = intsm.torque(rate, accel_d, g1, g2, switching, d_hat, inertia, damping)
         if estimating:
             d_next = d_hat + st.period * intsm.estimator_rate(s, g3, gain)
-            d_next = ops(d_next).clip(d_next, -bound, bound)  # projection (inf: none)
+            if self.bounded:                  # projection onto [-bound, bound]
+                d_next = ops(d_next).clip(d_next, -bound, bound)
         else:
             d_next = d_hat
-        return torque, s, d_next
-
-    def attitude_law(self, t: float, e1: Axes, e2: Axes, accel_d: Axes, rate: Axes,
-                     law: Any) -> tuple[Axes, dict[str, Any], Any]:
-        """Eq. 21-24 and 32; the estimate is used (and updated) from estimator_start on."""
-        st, g, m = self.settings, self.gains, self.model
-        estimating = st.estimator and t >= st.estimator_start - 1e-12
-        d_used = law if estimating else zeros_like(law)
-        flags = estimating if isinstance(e1, np.ndarray) else (estimating,) * 3
-        torque, s, d_next = per_axis(self.intsm_axis, e1, e2, accel_d, rate, d_used, flags,
-                                     g.alpha, g.r, g.beta, g.ks, g.width, g.gain, m.inertia,
-                                     m.angular_damping, g.bound)
-        internals = {"s_phi": s[0], "s_theta": s[1], "s_psi": s[2],
-                     "dhat_phi": d_used[0], "dhat_theta": d_used[1], "dhat_psi": d_used[2]}
-        return torque, internals, d_next
+        return torque, d_next, s, d_hat
 
     @classmethod
     def from_params(cls, params: ControllerParams, **model: Any) -> PaperController:

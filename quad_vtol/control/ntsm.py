@@ -21,12 +21,11 @@ checks that identity and the Lyapunov inequality.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from quad_vtol.control import intsm
-from quad_vtol.control.cascade import SlidingCascade, per_axis
+from quad_vtol.control.cascade import SlidingCascade
 from quad_vtol.control.elementwise import Value, ops
 from quad_vtol.control.signals import Axes, axes
 from quad_vtol.scenario.params import ControllerParams
@@ -73,20 +72,16 @@ class NtsmController(SlidingCascade):
 
     kind = "ntsm"
     Gains = NtsmGains
-    internal_names = ("s_phi", "s_theta", "s_psi")
 
-    def ntsm_axis(self, e1: Value, e2: Value, accel_d: Value, rate: Value, beta: Value,
+    def axis_law(self, e1: Value, e2: Value, accel_d: Value, rate: Value, law: Value, beta: Value,
                   ks: Value, width: Value, inertia: Value, damping: Value
-                  ) -> tuple[Value, Value]:
-        """One axis: (torque N m, s)."""
+                  ) -> tuple[Value, ...]:
+        """One axis: (torque N m, the law's unchanged (zero) state, s)."""
         st = self.settings
         s, gamma2 = sliding_terms(e1, e2, beta, st.p_over_q)
         switching = intsm.switching_term(s, ks, st.switching, width)
-        return torque(rate, accel_d, gamma2, switching, inertia, damping), s
+        return torque(rate, accel_d, gamma2, switching, inertia, damping), law, s
 
-    def attitude_law(self, t: float, e1: Axes, e2: Axes, accel_d: Axes, rate: Axes,
-                     law: Any) -> tuple[Axes, dict[str, Any], Any]:
+    def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
         g, m = self.gains, self.model
-        tau, s = per_axis(self.ntsm_axis, e1, e2, accel_d, rate, g.beta, g.ks, g.width,
-                          m.inertia, m.angular_damping)
-        return tau, {"s_phi": s[0], "s_theta": s[1], "s_psi": s[2]}, law
+        return law, (g.beta, g.ks, g.width, m.inertia, m.angular_damping)

@@ -14,12 +14,11 @@ after which e_1' = -lambda e_1, e_1 decays only exponentially (time constant 1 /
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from quad_vtol.control import intsm
-from quad_vtol.control.cascade import SlidingCascade, per_axis
+from quad_vtol.control.cascade import SlidingCascade
 from quad_vtol.control.elementwise import Value
 from quad_vtol.control.signals import Axes, axes
 from quad_vtol.scenario.params import ControllerParams
@@ -60,19 +59,15 @@ class SmcController(SlidingCascade):
 
     kind = "smc"
     Gains = SmcGains
-    internal_names = ("s_phi", "s_theta", "s_psi")
 
-    def smc_axis(self, e1: Value, e2: Value, accel_d: Value, rate: Value, slope: Value,
+    def axis_law(self, e1: Value, e2: Value, accel_d: Value, rate: Value, law: Value, slope: Value,
                  ks: Value, width: Value, inertia: Value, damping: Value
-                 ) -> tuple[Value, Value]:
-        """One axis: (torque N m, s)."""
+                 ) -> tuple[Value, ...]:
+        """One axis: (torque N m, the law's unchanged (zero) state, s)."""
         s = sliding_variable(e1, e2, slope)
         switching = intsm.switching_term(s, ks, self.settings.switching, width)
-        return torque(rate, accel_d, e2, slope, switching, inertia, damping), s
+        return torque(rate, accel_d, e2, slope, switching, inertia, damping), law, s
 
-    def attitude_law(self, t: float, e1: Axes, e2: Axes, accel_d: Axes, rate: Axes,
-                     law: Any) -> tuple[Axes, dict[str, Any], Any]:
+    def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
         g, m = self.gains, self.model
-        tau, s = per_axis(self.smc_axis, e1, e2, accel_d, rate, g.slope, g.ks, g.width,
-                          m.inertia, m.angular_damping)
-        return tau, {"s_phi": s[0], "s_theta": s[1], "s_psi": s[2]}, law
+        return law, (g.slope, g.ks, g.width, m.inertia, m.angular_damping)

@@ -48,6 +48,8 @@ class SquareGusts:
         blowing = False
         for start in self.times:
             blowing = blowing | ((start <= t) & (t < start + self.duration))
+        if blowing is False:                 # one run, calm: where(False, f, 0) = 0
+            return _ZERO, _ZERO
         xp = ops(blowing)
         fx, fy, fz = self.force
         return (xp.where(blowing, fx, 0.0), xp.where(blowing, fy, 0.0),

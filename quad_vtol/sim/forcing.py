@@ -50,6 +50,12 @@ class Forcing:
     wind: Any = None
     aero: Any = None
 
+    @property
+    def moving(self) -> bool:
+        """Whether the forcing depends on the motion (velocity, body rates): drag, the
+        Euler-rate damping or the gyroscopic cancellation."""
+        return not (self.aero is None and self.euler_damping is None and self.inertia is None)
+
     def __call__(self, t: float, quat: Sequence[Value], omega: Sequence[Value],
                  velocity: Sequence[Value] = (0.0, 0.0, 0.0),
                  rotor_forces: Sequence[Value] | None = None
@@ -97,6 +103,11 @@ class RotorModel:
     tau: float | None
     timestep: float
 
+    @property
+    def ideal(self) -> bool:
+        """No limits and no lag: the force is gain * ctrl."""
+        return self.ctrl_range is None and self.force_range is None and self.tau is None
+
     @classmethod
     def of(cls, model: mujoco.MjModel, handles: Handles) -> RotorModel:
         acts = [int(a) for a in handles.actuators]
@@ -125,6 +136,8 @@ def start_forces(rotors: RotorModel, ctrl: Sequence[Value], act: Sequence[Value]
                  ) -> tuple[Value, ...]:
     """Force of each rotor (N) for commands ``ctrl`` and activations ``act`` (the state's,
     None without lag), as mj_fwdActuation gives it. Elementwise."""
+    if rotors.ideal:                            # force = gain ctrl (the paper's rotors)
+        return tuple(gain * u for gain, u in zip(rotors.gain, ctrl, strict=True))
     xp = ops(ctrl[0])
     out = []
     for j, (gain, u) in enumerate(zip(rotors.gain, ctrl, strict=True)):

@@ -161,6 +161,7 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     errors: list[BaseException | None] = [None] * n
     diverged_at: list[float | None] = [None] * n
     live = np.arange(n)
+    all_live = True
     logged = 0
     wall0 = time.perf_counter()
     try:
@@ -183,16 +184,16 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
             rec.record(k, period_values(t, obs.position, obs.velocity, obs.euler, omega, quat,
                                         ref, out.wrench, out.attitude_d, forces, applied,
                                         saturated, dist, out.internals, names, seen),
-                       live, len(live) == n)
+                       live, all_live)
             if writer is not None and k + 1 - logged >= LOG_BATCH:
                 logged = write_rows(writer, rec.trajectory(0), logged)
             if progress is not None and k % 100 == 0:
                 progress(t)
-            failures = [(j, SimulationDivergedError(  # the cause, before what it did
-                "the controller returned a non-finite command", t)) for j in nonfinite(out.wrench)]
-            if failures:
-                failed = {j for j, _ in failures}
-                failures += [f for f in plant.check(k) if f[0] not in failed]
+            bad = nonfinite(out.wrench)
+            if bad:                          # the cause first, then what it did to the plant
+                failures = [(j, SimulationDivergedError(
+                    "the controller returned a non-finite command", t)) for j in bad]
+                failures += [f for f in plant.check(k) if f[0] not in set(bad)]
             else:
                 failures = plant.check(k)
             if failures:
@@ -203,6 +204,7 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
                 if len(keep) == 0:
                     break
                 live = live[keep]
+                all_live = False
                 plant.keep(keep)
                 controller = controller.take(keep)
                 cstate = take_members(cstate, keep)

@@ -24,6 +24,8 @@ from quad_vtol.vehicle.model import FEET, Handles, Vehicle
 
 __all__ = ["MujocoPlant", "initial_com_position", "observation"]
 
+_REST = (0.0, 0.0, 0.0)
+
 
 class MujocoPlant:
     """One run in MuJoCo. ``model``, ``data`` and ``handles`` are MuJoCo's.
@@ -60,6 +62,7 @@ class MujocoPlant:
         self._qfrc_rot = self.data.qfrc_applied[vadr + 3:vadr + 6]
         self._body_qpos = self.data.qpos[adr:adr + 7]      # position, quaternion (w, x, y, z)
         self._body_qvel = self.data.qvel[vadr:vadr + 6]    # world velocity, body rates
+        self._body_quat = self.data.qpos[adr + 3:adr + 7]
         rotors = [int(a) for a in handles.actuators]
         if rotors != list(range(rotors[0], rotors[0] + len(rotors))):
             raise ValueError("the rotor actuators must be consecutive")
@@ -67,6 +70,7 @@ class MujocoPlant:
         self._ctrl = self.data.ctrl[rotor_slice]
         self._act = self.data.act[rotor_slice] if self.rotors.tau is not None else None
         self.motors = None if vehicle.rotor_speed is None else MotorState(vehicle.rotor_speed)
+        self._unit_gain = self.rotors.ideal and all(g == 1.0 for g in self.rotors.gain)
         self.reset()
 
     # ------------------------------------------------------------------ the protocol
@@ -84,18 +88,27 @@ class MujocoPlant:
             self._ctrl[:] = self.motors.forces()
         mujoco.mj_forward(self.model, self.data)
         self._warnings0 = int(np.sum(self.data.warning.number))
+        self._checked: tuple | None = None
 
     def observe(self) -> tuple[Observation, tuple, tuple]:
         """The controller's observation, the quaternion (w, x, y, z) and body rates (rad/s),
         as Python floats."""
-        return observation(self._body_qpos.tolist(), self._body_qvel.tolist())
+        state, self._checked = self._checked, None      # what check() read, if it was last
+        if state is None:
+            state = self._body_qpos.tolist(), self._body_qvel.tolist()
+        return observation(*state)
 
     def write_inputs(self, t: float) -> tuple:
         """Write the forcing at time t (s) for the next physics step; returns the
         disturbance (force world N, torque body N m)."""
-        qpos, qvel = self._body_qpos.tolist(), self._body_qvel.tolist()
-        dist, xfrc, gyro = self.forcing(t, qpos[3:7], qvel[3:6], qvel[0:3],
-                                        self._ctrl.tolist())
+        forcing = self.forcing
+        if forcing.moving:                   # drag or the paper-model switches: the motion
+            qvel = self._body_qvel.tolist()
+            rotors = self._ctrl.tolist() if forcing.aero is not None else None
+            dist, xfrc, gyro = forcing(t, self._body_quat.tolist(), qvel[3:6], qvel[0:3],
+                                       rotors)
+        else:                                # the disturbance of t, rotated by the attitude
+            dist, xfrc, gyro = forcing(t, self._body_quat.tolist(), _REST)
         self._xfrc[:] = xfrc
         if gyro is not None:
             self._qfrc_rot[:] = gyro
@@ -105,6 +118,8 @@ class MujocoPlant:
         """Rotor force commands (N) into ctrl; returns the forces the rotors apply now
         (:func:`~quad_vtol.sim.forcing.start_forces`; MuJoCo applies limits and lag)."""
         self._ctrl[:] = forces
+        if self._unit_gain:                   # ideal rotors of gain 1: force = ctrl exactly
+            return tuple(forces)
         act = None if self._act is None else self._act.tolist()
         return start_forces(self.rotors, self._ctrl.tolist(), act)
 
@@ -113,6 +128,7 @@ class MujocoPlant:
         before each physics step. Returns the rotor forces applied at the period's start (N)
         and the disturbance then (force world N, torque body N m)."""
         model, data = self.model, self.data
+        self._checked = None                 # the state moves on
         if self.motors is not None:
             return self._hold_speed_commands(k, forces)
         applied = self.actuate(forces)
@@ -145,12 +161,13 @@ class MujocoPlant:
         periods; a warning that made MuJoCo reset the data shows at once as its clock
         running backwards), excessive tilt or falling through the ground."""
         qpos, qvel, clock = self._body_qpos.tolist(), self._body_qvel.tolist(), self.data.time
+        self._checked = qpos, qvel          # the next observe() reads the same state
         flagged = suspect(qpos, qvel, clock, k, self.period, self._cos_tilt_limit)
         if not flagged and k % WARNING_CHECK_EVERY:
             return []
         warnings = int(np.sum(self.data.warning.number))
-        names = [mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning)
-                 if w.number > 0]
+        names = [] if warnings <= self._warnings0 else [
+            mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number > 0]
         error = diagnose(qpos, qvel, clock, warnings, self._warnings0, names, k, self.period,
                          self.tilt_limit)
         return [] if error is None else [(0, error)]

@@ -274,7 +274,10 @@ def test_dask_executor_gives_the_rows_of_the_batch_one(write_suite, tmp_path):
     for executor in ("batch", "dask"):
         result = run_benchmark(suite, tmp_path / executor, executor=executor, workers=1,
                                quick=True, report=False)
-        rows[executor] = [{k: v for k, v in r.items() if k not in WALL_CLOCK_METRICS}
+        # flown_alone: the batch executor marks the user controller's members, which it
+        # flies one by one (dask flies every member alone)
+        rows[executor] = [{k: v for k, v in r.items()
+                           if k not in (*WALL_CLOCK_METRICS, "flown_alone")}
                           for r in result.rows]
     assert repr(rows["batch"]) == repr(rows["dask"])
 
