@@ -39,10 +39,16 @@ def sweep_models(sweep: Path) -> tuple[list[mujoco.MjModel], list[np.ndarray], l
     """Every member's compiled model, initial full-physics state (raised 1 m), hover force
     per rotor (N), and the sweep's number of physics steps."""
     spec = load_sweep(sweep)
+    return member_models([load_scenario(spec.base, task.overrides) for task in expand(spec)])
+
+
+def member_models(scenarios: list) -> tuple[list[mujoco.MjModel], list[np.ndarray], list[float],
+                                            int]:
+    """:func:`sweep_models` for any list of scenarios of one duration and step."""
     models, states, hover = [], [], []
     steps = 0
-    for task in expand(spec):
-        flight = Flight.mujoco(load_scenario(spec.base, task.overrides))
+    for scenario in scenarios:
+        flight = Flight.mujoco(scenario)
         plant = flight.plant
         plant.data.qpos[plant.handles.qpos_adr + 2] += 1.0
         mujoco.mj_forward(plant.model, plant.data)
