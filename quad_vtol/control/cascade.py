@@ -18,7 +18,7 @@ member of a batch shares.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
@@ -27,6 +27,7 @@ import numpy as np
 from quad_vtol.control import backstepping as bs
 from quad_vtol.control import intsm
 from quad_vtol.control.command_filter import CommandFilter
+from quad_vtol.control.design import DesignModel, NumericController
 from quad_vtol.control.elementwise import Value, ops
 from quad_vtol.control.signals import (
     Axes,
@@ -36,7 +37,6 @@ from quad_vtol.control.signals import (
     axes,
     reference_axes,
 )
-from quad_vtol.control.stacking import stack_fields, take_members
 from quad_vtol.scenario.params import ControllerParams
 
 
@@ -47,30 +47,6 @@ def per_axis(law: Callable[..., tuple], *args: Any) -> tuple:
         return law(*args)
     x, y, z = zip(*args, strict=True)           # each axis's arguments
     return tuple(zip(law(*x), law(*y), law(*z), strict=True))
-
-
-@dataclass(frozen=True)
-class DesignModel:
-    """The vehicle the controller is designed for.
-
-    mass: m, kg; inertia: (I_x, I_y, I_z), kg m^2; angular_damping: (l K_phi, l K_theta,
-    K_psi), N m s; drag_per_mass: K/m per axis, 1/s; gravity_up: g e_z = (0, 0, g), m/s^2.
-    """
-
-    mass: Value
-    inertia: Axes
-    angular_damping: Axes
-    drag_per_mass: Axes
-    gravity_up: Axes
-
-    @classmethod
-    def of(cls, *, mass: float, inertia: Sequence[float], translational_drag: Sequence[float],
-           angular_damping: Sequence[float], gravity: float) -> DesignModel:
-        """From physical values: m (kg), I (kg m^2), K (N s/m), D (N m s), g (m/s^2)."""
-        return cls(mass=float(mass), inertia=axes(inertia),
-                   angular_damping=axes(angular_damping),
-                   drag_per_mass=axes(np.asarray(translational_drag, dtype=float) / mass),
-                   gravity_up=(0.0, 0.0, float(gravity)))
 
 
 @dataclass(frozen=True)
@@ -126,7 +102,7 @@ AXIS_NAMES = ("phi", "theta", "psi")
 MIN_VERTICAL_ACCEL = 0.2
 
 
-class SlidingCascade:
+class SlidingCascade(NumericController):
     """Backstepping position loop + command filter + a subclass's attitude law.
 
     Args:
@@ -135,13 +111,10 @@ class SlidingCascade:
         model: the design model (:class:`DesignModel`), floats or stacked arrays.
     """
 
-    kind: ClassVar[str]
-    Gains: ClassVar[type]
+    Settings = CascadeSettings
 
     def __init__(self, settings: CascadeSettings, gains: Any, model: DesignModel) -> None:
-        self.settings = settings
-        self.gains = gains
-        self.model = model
+        super().__init__(settings, gains, model)
         self.filter = CommandFilter(settings.filter_frequency, settings.filter_damping,
                                     settings.period)
         self.prefilter = (None if settings.reference_filter is None else
@@ -149,29 +122,6 @@ class SlidingCascade:
         yaw = settings.reference_filter_yaw or settings.reference_filter
         self.yaw_prefilter = (None if self.prefilter is None else
                               CommandFilter(yaw, 1.0, settings.period))
-        self._attitude_only = settings.position_loop == "z"
-
-    @classmethod
-    def from_params(cls, params: ControllerParams, **model: Any) -> SlidingCascade:
-        """From the [controller] table and :meth:`DesignModel.of`'s physical values."""
-        return cls(CascadeSettings.from_params(params), cls.Gains.from_params(params),
-                   DesignModel.of(**model))
-
-    # ------------------------------------------------------------------ batching
-    def batch_key(self) -> tuple:
-        return (self.kind, self.settings)
-
-    @classmethod
-    def stacked(cls, members: Sequence[SlidingCascade]) -> SlidingCascade:
-        """One controller for every member: gains and model stacked field by field."""
-        if len({m.batch_key() for m in members}) != 1:
-            raise ValueError("the controllers of one batch must share batch_key()")
-        return cls(members[0].settings, stack_fields([m.gains for m in members]),
-                   stack_fields([m.model for m in members]))
-
-    def take(self, keep: np.ndarray) -> SlidingCascade:
-        return type(self)(self.settings, take_members(self.gains, keep),
-                          take_members(self.model, keep))
 
     # ------------------------------------------------------------------ the outer loop
     @staticmethod

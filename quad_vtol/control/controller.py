@@ -3,7 +3,7 @@
 :class:`PaperController` (kind ``intsm``) is the shared cascade of :mod:`.cascade` with the
 improved nonsingular terminal sliding mode attitude law (eq. 21-24) and the adaptive
 disturbance estimator (eq. 32). Its numbers are :class:`IntsmGains` (Table II) and the
-cascade's :class:`~quad_vtol.control.cascade.DesignModel`.
+cascade's :class:`~quad_vtol.control.design.DesignModel`.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from quad_vtol.control.cascade import (
     per_axis,
     zeros_like,
 )
+from quad_vtol.control.design import three
 from quad_vtol.control.elementwise import Value, ops
 from quad_vtol.control.signals import (
     Axes,
@@ -65,8 +66,6 @@ class IntsmGains:
     @classmethod
     def from_params(cls, params: ControllerParams) -> IntsmGains:
         """The [controller] table's gains, each broadcast to three axes."""
-        def three(value: object) -> tuple[float, float, float]:
-            return axes(np.broadcast_to(value, 3))
         return cls(k1=three(params.k1), k2=three(params.k2), alpha=three(params.alpha),
                    r=three(params.r), beta=three(params.beta), ks=three(params.ks),
                    width=three(params.boundary_layer), gain=three(params.adaptation_gain),

@@ -22,12 +22,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from quad_vtol.control import intsm
 from quad_vtol.control.cascade import SlidingCascade
+from quad_vtol.control.design import three
 from quad_vtol.control.elementwise import Value, ops
-from quad_vtol.control.signals import Axes, axes
+from quad_vtol.control.signals import Axes
 from quad_vtol.scenario.params import ControllerParams
 
 
@@ -61,8 +60,6 @@ class NtsmGains:
 
     @classmethod
     def from_params(cls, params: ControllerParams) -> NtsmGains:
-        def three(value: object) -> tuple[float, float, float]:
-            return axes(np.broadcast_to(value, 3))
         return cls(k1=three(params.k1), k2=three(params.k2), beta=three(params.beta),
                    ks=three(params.ks), width=three(params.boundary_layer))
 

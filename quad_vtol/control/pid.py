@@ -42,15 +42,14 @@ controller/controller_pid.c, position_controller_pid.c, attitude_pid_controller.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from quad_vtol.control import frames
 from quad_vtol.control.backstepping import altitude_thrust
-from quad_vtol.control.controller import DesignModel
+from quad_vtol.control.design import NumericController, three
 from quad_vtol.control.elementwise import Value, ops
 from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.control.signals import (
@@ -58,17 +57,11 @@ from quad_vtol.control.signals import (
     ControlOutput,
     Observation,
     ReferenceSample,
-    axes,
     reference_axes,
 )
-from quad_vtol.control.stacking import stack_fields, take_members
 from quad_vtol.scenario.params import ControllerParams
 
 __all__ = ["PidController", "PidGains", "PidSettings", "PidState"]
-
-
-def _three(value: object) -> tuple[float, float, float]:
-    return axes(np.broadcast_to(value, 3))
 
 
 @dataclass(frozen=True)
@@ -97,13 +90,13 @@ class PidGains:
     @classmethod
     def from_params(cls, params: ControllerParams) -> PidGains:
         """The [controller] table's pid keys (each Vec3 broadcast to three axes)."""
-        return cls(pos_kp=_three(params.pos_kp), vel_kp=_three(params.vel_kp),
-                   vel_ki=_three(params.vel_ki), vel_kd=_three(params.vel_kd),
-                   vel_int_limit=_three(params.vel_int_limit),
-                   tilt_max=float(params.tilt_max), att_kp=_three(params.att_kp),
-                   rate_max=_three(params.rate_max), rate_kp=_three(params.rate_kp),
-                   rate_ki=_three(params.rate_ki), rate_kd=_three(params.rate_kd),
-                   rate_int_limit=_three(params.rate_int_limit))
+        return cls(pos_kp=three(params.pos_kp), vel_kp=three(params.vel_kp),
+                   vel_ki=three(params.vel_ki), vel_kd=three(params.vel_kd),
+                   vel_int_limit=three(params.vel_int_limit),
+                   tilt_max=float(params.tilt_max), att_kp=three(params.att_kp),
+                   rate_max=three(params.rate_max), rate_kp=three(params.rate_kp),
+                   rate_ki=three(params.rate_ki), rate_kd=three(params.rate_kd),
+                   rate_int_limit=three(params.rate_int_limit))
 
 
 @dataclass(frozen=True)
@@ -188,13 +181,13 @@ def gyroscopic(p: Value, q: Value, r: Value, inertia: Axes) -> frames.Vec:
     return frames.cross((p, q, r), (ix * p, iy * q, iz * r))
 
 
-class PidController:
+class PidController(NumericController):
     """The PX4 / Crazyflie cascade (module docstring) with the scenario's gains.
 
     Args:
         settings: what a batch shares (:class:`PidSettings`).
         gains: :class:`PidGains`, per-axis floats or stacked arrays.
-        model: the design model (:class:`~quad_vtol.control.controller.DesignModel`): mass
+        model: the design model (:class:`~quad_vtol.control.design.DesignModel`): mass
             for the thrust, inertia for the torques, g (drag and damping are not used: the
             integrators take them out, as in the firmwares).
     """
@@ -203,34 +196,8 @@ class PidController:
     internal_names = ("vel_int_x", "vel_int_y", "vel_int_z", "rate_int_p", "rate_int_q",
                       "rate_int_r", "tilt_cmd")
 
-    def __init__(self, settings: PidSettings, gains: PidGains, model: DesignModel) -> None:
-        self.settings = settings
-        self.gains = gains
-        self.model = model
-        self._attitude_only = settings.position_loop == "z"
-
-    @classmethod
-    def from_params(cls, params: ControllerParams, **model: Any) -> PidController:
-        """From the [controller] table and :meth:`DesignModel.of`'s physical values (mass,
-        inertia, translational_drag, angular_damping, gravity)."""
-        return cls(PidSettings.from_params(params), PidGains.from_params(params),
-                   DesignModel.of(**model))
-
-    # ------------------------------------------------------------------ batching
-    def batch_key(self) -> tuple:
-        return (self.kind, self.settings)
-
-    @classmethod
-    def stacked(cls, members: Sequence[PidController]) -> PidController:
-        """One controller for every member: gains and model stacked field by field."""
-        if len({m.batch_key() for m in members}) != 1:
-            raise ValueError("the controllers of one batch must share batch_key()")
-        return cls(members[0].settings, stack_fields([m.gains for m in members]),
-                   stack_fields([m.model for m in members]))
-
-    def take(self, keep: np.ndarray) -> PidController:
-        return PidController(self.settings, take_members(self.gains, keep),
-                             take_members(self.model, keep))
+    Settings = PidSettings
+    Gains = PidGains
 
     # ------------------------------------------------------------------ the protocol
     def initial_state(self, obs: Observation, ref: ReferenceSample) -> PidState:

@@ -3,7 +3,7 @@
 ``[controller] kind`` names a built-in (:data:`BUILTIN`) or ``"python"``, whose ``path`` is
 ``"file.py:Class"`` (a file, relative to the scenario's folder) or ``"package.module:Class"``.
 A user class is built as ``Class(params, model)`` with the scenario's [controller] table and
-the :class:`~quad_vtol.control.cascade.DesignModel` of the vehicle it is designed for (or
+the :class:`~quad_vtol.control.design.DesignModel` of the vehicle it is designed for (or
 through its own ``from_params(params, **physical_values)`` when it has one), and must have
 ``initial_state(obs, ref)`` and ``step(t, state, obs, ref) -> (ControlOutput, state)``
 (:class:`~quad_vtol.control.protocol.Controller`). It is batchable when it also has

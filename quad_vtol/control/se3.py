@@ -36,7 +36,6 @@ that meets the vertical demand at the measured attitude (the paper's altitude lo
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -44,24 +43,18 @@ import numpy as np
 
 from quad_vtol.control import frames
 from quad_vtol.control.cascade import limit_tilt
-from quad_vtol.control.controller import DesignModel
+from quad_vtol.control.design import NumericController, three
 from quad_vtol.control.signals import (
     Axes,
     ControlOutput,
     Observation,
     ReferenceSample,
-    axes,
     reference_axes,
 )
-from quad_vtol.control.stacking import stack_fields, take_members
 from quad_vtol.scenario.params import ControllerParams
 
 __all__ = ["Se3Controller", "Se3Gains", "Se3Settings", "Se3State", "attitude_errors",
            "desired_force"]
-
-
-def _three(value: object) -> tuple[float, float, float]:
-    return axes(np.broadcast_to(value, 3))
 
 
 @dataclass(frozen=True)
@@ -78,8 +71,8 @@ class Se3Gains:
     @classmethod
     def from_params(cls, params: ControllerParams) -> Se3Gains:
         """The [controller] table's se3 keys, each broadcast to three axes."""
-        return cls(kx=_three(params.kx), kv=_three(params.kv), kr=_three(params.kr),
-                   komega=_three(params.komega))
+        return cls(kx=three(params.kx), kv=three(params.kv), kr=three(params.kr),
+                   komega=three(params.komega))
 
 
 @dataclass(frozen=True)
@@ -135,47 +128,21 @@ def moment(e_r: frames.Vec, e_omega: frames.Vec, omega: frames.Vec, kr: Axes,
                  for i in range(3))  # type: ignore[return-value]
 
 
-class Se3Controller:
+class Se3Controller(NumericController):
     """Lee, Leok & McClamroch (2010) on SE(3) (module docstring) with the scenario's gains.
 
     Args:
         settings: what a batch shares (:class:`Se3Settings`).
         gains: :class:`Se3Gains`, per-axis floats or stacked arrays.
-        model: the design model (:class:`~quad_vtol.control.controller.DesignModel`): mass,
+        model: the design model (:class:`~quad_vtol.control.design.DesignModel`): mass,
             inertia (J) and g are used; drag and damping are not (Lee's model has none).
     """
 
     kind = "se3"
     internal_names = ("eR_x", "eR_y", "eR_z", "eOmega_x", "eOmega_y", "eOmega_z")
 
-    def __init__(self, settings: Se3Settings, gains: Se3Gains, model: DesignModel) -> None:
-        self.settings = settings
-        self.gains = gains
-        self.model = model
-        self._attitude_only = settings.position_loop == "z"
-
-    @classmethod
-    def from_params(cls, params: ControllerParams, **model: Any) -> Se3Controller:
-        """From the [controller] table and :meth:`DesignModel.of`'s physical values (mass,
-        inertia, translational_drag, angular_damping, gravity)."""
-        return cls(Se3Settings.from_params(params), Se3Gains.from_params(params),
-                   DesignModel.of(**model))
-
-    # ------------------------------------------------------------------ batching
-    def batch_key(self) -> tuple:
-        return (self.kind, self.settings)
-
-    @classmethod
-    def stacked(cls, members: Sequence[Se3Controller]) -> Se3Controller:
-        """One controller for every member: gains and model stacked field by field."""
-        if len({m.batch_key() for m in members}) != 1:
-            raise ValueError("the controllers of one batch must share batch_key()")
-        return cls(members[0].settings, stack_fields([m.gains for m in members]),
-                   stack_fields([m.model for m in members]))
-
-    def take(self, keep: np.ndarray) -> Se3Controller:
-        return Se3Controller(self.settings, take_members(self.gains, keep),
-                             take_members(self.model, keep))
+    Settings = Se3Settings
+    Gains = Se3Gains
 
     # ------------------------------------------------------------------ the protocol
     def initial_state(self, obs: Observation, ref: ReferenceSample) -> Se3State:
