@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import mujoco
+from bench_loop import cpu_model
 from bench_rollout_floor import sweep_floor
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -52,7 +53,7 @@ def main() -> None:
     wall = statistics.median(walls)
     result = {"sweep": args.sweep.name, "executor": args.executor, "workers": args.workers,
               "machine": {"cores": os.cpu_count(), "python": platform.python_version(),
-                          "mujoco": mujoco.__version__, "cpu": platform.processor()},
+                          "mujoco": mujoco.__version__, "cpu": cpu_model()},
               "sweep_s": walls, "sweep_median_s": wall, **floor,
               "ratio": wall / floor["floor_s"]}
     print(f"{args.sweep.name}, {args.executor} executor, {args.workers} workers: sweep median "

@@ -41,6 +41,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_loop import cpu_model
 
 from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.scenario.params import Scenario, load_scenario
@@ -58,17 +59,6 @@ HOLD_HEADER = ("controller", "position step: settling (s)", "overshoot (m)", "wr
 HEADER = ("controller", "status", "max \\|e_z\\| (m)", "max lateral (m)",
           "RMS att. err. (rad)", "max tilt (rad)", "saturated", "chattering (N m/s)",
           "effort (N s)", "wall (s)")
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else the platform's processor string."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def fly(path: Path, kind: str, duration: float | None) -> tuple[Scenario, RunResult, float]:
