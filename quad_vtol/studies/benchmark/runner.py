@@ -14,7 +14,6 @@ from quad_vtol.studies.benchmark.outputs import prepare_out_dir, write_outputs
 from quad_vtol.studies.benchmark.runs import (
     ClipMaker,
     Expanded,
-    check_executor,
     default_workers,
     failure_clips,
     overlay_tracks,
@@ -22,6 +21,7 @@ from quad_vtol.studies.benchmark.runs import (
     worst_failures,
 )
 from quad_vtol.studies.benchmark.suite import Suite, expand, validate_members
+from quad_vtol.studies.sweep.executors import check_executor
 from quad_vtol.studies.sweep.runner import signals_deferred
 
 

@@ -14,10 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from quad_vtol.errors import QuadVtolError
 from quad_vtol.studies.benchmark.aggregates import FAILED_STATUSES, failure_kind
 from quad_vtol.studies.benchmark.suite import BenchmarkTask
-from quad_vtol.studies.sweep.executors import EXECUTORS, dask_distributed, execute_dask
+from quad_vtol.studies.sweep.executors import EXECUTORS, execute_dask
 from quad_vtol.studies.sweep.spec import Task
 
 Progress = Callable[[dict[str, Any]], None]
@@ -25,19 +24,6 @@ Expanded = Sequence[tuple[BenchmarkTask, list[Task]]]
 
 #: Most points of a trajectory kept for an overlay (the rest are decimated away).
 OVERLAY_POINTS = 1500
-
-
-def check_executor(executor: str, workers: int | None, scheduler: str | None) -> None:
-    """QuadVtolError (exit 2) for an unknown executor, bad workers, a scheduler without dask,
-    or dask missing, before anything runs."""
-    if executor not in EXECUTORS:
-        raise QuadVtolError(f"--executor {executor}: expected one of {', '.join(EXECUTORS)}")
-    if scheduler is not None and executor != "dask":
-        raise QuadVtolError("--scheduler needs --executor dask")
-    if workers is not None and workers < 1:
-        raise QuadVtolError(f"--workers: expected a positive integer, found {workers}")
-    if executor == "dask":
-        dask_distributed()
 
 
 def run_members(expanded: Expanded, executor: str, workers: int, progress: Progress,

@@ -171,6 +171,19 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
     return rows
 
 
+def check_executor(executor: str, workers: int | None, scheduler: str | None) -> None:
+    """QuadVtolError (exit 2) for an unknown executor, bad workers, a scheduler without dask,
+    or dask missing, before anything runs."""
+    if executor not in EXECUTORS:
+        raise QuadVtolError(f"--executor {executor}: expected one of {', '.join(EXECUTORS)}")
+    if scheduler is not None and executor != "dask":
+        raise QuadVtolError("--scheduler needs --executor dask")
+    if workers is not None and workers < 1:
+        raise QuadVtolError(f"--workers: expected a positive integer, found {workers}")
+    if executor == "dask":
+        dask_distributed()
+
+
 #: Most members flown together in one process by the batch executor. Memory: each member
 #: keeps its rows, 13 MB per 30 s at 1 kHz, so a batch of 64 holds about 0.85 GB; batches
 #: are made smaller where the workers' batches would hold more than a quarter of the

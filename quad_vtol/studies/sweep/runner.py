@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import QuadVtolError
-from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, dask_distributed, execute_dask
+from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executor, execute_dask
 from quad_vtol.studies.sweep.outputs import LOGS_DIR, SweepResult, write_outputs
 from quad_vtol.studies.sweep.spec import SweepSpec, expand, validate_tasks
 
@@ -57,14 +57,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     finished so far are written (``"interrupted": true`` in summary.json, no plots) and
     KeyboardInterrupt propagates.
     """
-    if executor not in EXECUTORS:
-        raise QuadVtolError(f"--executor {executor}: expected one of {', '.join(EXECUTORS)}")
-    if scheduler is not None and executor != "dask":
-        raise QuadVtolError("--scheduler needs --executor dask")
-    if workers is not None and workers < 1:
-        raise QuadVtolError(f"--workers: expected a positive integer, found {workers}")
-    if executor == "dask":
-        dask_distributed()  # fail before anything runs or is written
+    check_executor(executor, workers, scheduler)  # fail before anything runs or is written
     tasks = expand(spec)
     validate_tasks(spec, tasks)
     out = Path(out)
