@@ -126,34 +126,25 @@ class MujocoPlant:
     def hold_and_step(self, k: int, forces: Sequence[float]) -> tuple[tuple, tuple]:
         """Hold rotor commands ``forces`` (N) for control period k, the forcing rewritten
         before each physics step. Returns the rotor forces applied at the period's start (N)
-        and the disturbance then (force world N, torque body N m)."""
-        model, data = self.model, self.data
+        and the disturbance then (force world N, torque body N m). Rotor-speed motors turn
+        the forces into speed commands; ctrl is then the rotors' thrust k_f omega^2 before
+        each physics step, and the speeds follow their commands after it."""
+        model, data, motors, h = self.model, self.data, self.motors, self.timestep
         self._checked = None                 # the state moves on
-        if self.motors is not None:
-            return self._hold_speed_commands(k, forces)
+        if motors is not None:
+            motors.order(forces)
+            forces = motors.forces()
         applied = self.actuate(forces)
         first = k * self.substeps
-        dist = self.write_inputs(first * self.timestep)
-        mujoco.mj_step(model, data)
-        for j in range(1, self.substeps):
-            self.write_inputs((first + j) * self.timestep)
-            mujoco.mj_step(model, data)
-        return applied, dist
-
-    def _hold_speed_commands(self, k: int, forces: Sequence[float]) -> tuple[tuple, tuple]:
-        """Rotor-speed motors: the forces become speed commands; before each physics step
-        ctrl is the rotors' thrust k_f omega^2, and the speeds then follow their commands."""
-        motors, h = self.motors, self.timestep
-        motors.order(forces)
-        first, dist, applied = k * self.substeps, None, None
+        dist = self.write_inputs(first * h)
         for j in range(self.substeps):
-            self._ctrl[:] = motors.forces()
-            if applied is None:
-                applied = start_forces(self.rotors, self._ctrl.tolist(), None)
-            step_dist = self.write_inputs((first + j) * h)
-            dist = step_dist if dist is None else dist
-            mujoco.mj_step(self.model, self.data)
-            motors.advance(h)
+            if j:
+                if motors is not None:
+                    self._ctrl[:] = motors.forces()
+                self.write_inputs((first + j) * h)
+            mujoco.mj_step(model, data)
+            if motors is not None:
+                motors.advance(h)
         return applied, dist
 
     def check(self, k: int) -> list[Failure]:
