@@ -81,6 +81,7 @@ class BatchPlant:
         self._rot = slice(vadr + 3, vadr + 6)
         self.live = np.arange(self.members)
         self._all = True
+        self._errors: dict[int, str] = {}   # MuJoCo errors of the last step, by member
         motor = first.vehicle.rotor_speed
         if any(p.vehicle.rotor_speed != motor for p in plants):
             raise ValueError("the plants of one batch must share the rotor-speed model")
@@ -189,7 +190,7 @@ class BatchPlant:
         counts = warnings.sum(axis=1)[self.live]
         if k % WARNING_CHECK_EVERY == 0:
             flagged = flagged | (counts > self._warnings0[self.live])
-        errors = getattr(self, "_errors", {})
+        errors = self._errors
         failures: list[Failure] = []
         for j in np.nonzero(flagged)[0]:
             i = int(self.live[j])

@@ -19,6 +19,7 @@ from quad_vtol.control.elementwise import ops
 from quad_vtol.control.signals import Axes, axes
 from quad_vtol.control.stacking import stack_fields
 from quad_vtol.scenario.params import DisturbanceParams
+from quad_vtol.vehicle.presets import torque_weight_scale, weight_scale
 
 _ZERO = (0.0, 0.0, 0.0)
 
@@ -87,8 +88,6 @@ def make_disturbances(params: DisturbanceParams, vehicle: Any = None) -> Combine
     kinds are :mod:`quad_vtol.sim.wind`'s). With ``scale_to_weight`` the wind force is in
     units of the vehicle's weight m g and Table I's torque is scaled by its weight moment
     (:func:`quad_vtol.vehicle.presets.weight_scale`, ``torque_weight_scale``)."""
-    from quad_vtol.vehicle.presets import torque_weight_scale, weight_scale
-
     parts: list = []
     if params.torque.kind == "paper":
         factor = torque_weight_scale(vehicle) if params.torque.scale_to_weight else 1.0

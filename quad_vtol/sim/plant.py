@@ -126,4 +126,4 @@ def diagnose(qpos: Sequence[float], qvel: Sequence[float], clock: float, warning
 
 
 __all__ = ["GROUND_PENETRATION_LIMIT", "WARNING_CHECK_EVERY", "Failure", "Plant", "cos_tilt",
-           "diagnose", "observation", "quat_to_euler", "suspect"]
+           "diagnose", "observation", "suspect"]

@@ -32,10 +32,8 @@ from quad_vtol.log.fields import (
     STATE_FIELDS,
 )
 
-#: /quad/control's float fields every controller has (the log's table may still carry the
-#: paper controller's s_* and dhat_*; those are internals here).
-CONTROL_COLUMNS: tuple[str, ...] = tuple(
-    name for name in CONTROL_FLOAT_FIELDS if not name.startswith(("s_", "dhat_")))
+#: /quad/control's float fields: what every controller has (its own values are internals).
+CONTROL_COLUMNS: tuple[str, ...] = CONTROL_FLOAT_FIELDS
 
 #: Column names of each fixed block, in row order (``internals`` follows them).
 BLOCKS: Mapping[str, tuple[str, ...]] = MappingProxyType({
