@@ -34,7 +34,6 @@ from quad_vtol.control.signals import (
     ControlOutput,
     Observation,
     ReferenceSample,
-    axes,
     reference_axes,
 )
 from quad_vtol.scenario.params import ControllerParams
@@ -274,13 +273,10 @@ def zeros_like(like: Axes) -> Axes:
 
 
 __all__ = [
-    "Axes",
-    "Callable",
     "CascadeSettings",
     "CascadeState",
-    "DesignModel",
     "SlidingCascade",
-    "axes",
+    "limit_tilt",
     "per_axis",
     "zeros_like",
 ]

@@ -18,12 +18,11 @@ from quad_vtol.control import intsm
 from quad_vtol.control.cascade import (
     CascadeSettings,
     CascadeState,
-    DesignModel,
     SlidingCascade,
     per_axis,
     zeros_like,
 )
-from quad_vtol.control.design import three
+from quad_vtol.control.design import DesignModel, three
 from quad_vtol.control.elementwise import Value, ops
 from quad_vtol.control.signals import (
     Axes,

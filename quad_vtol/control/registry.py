@@ -17,7 +17,7 @@ import importlib
 import inspect
 from typing import Any
 
-from quad_vtol.control.cascade import DesignModel
+from quad_vtol.control.design import DesignModel
 from quad_vtol.control.protocol import BatchableController, Controller
 from quad_vtol.errors import ScenarioError
 from quad_vtol.scenario.params import ControllerParams
