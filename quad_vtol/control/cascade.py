@@ -18,7 +18,6 @@ member of a batch shares.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
@@ -37,15 +36,6 @@ from quad_vtol.control.signals import (
     reference_axes,
 )
 from quad_vtol.scenario.params import ControllerParams
-
-
-def per_axis(law: Callable[..., tuple], *args: Any) -> tuple:
-    """``law`` on every axis: once on (3, n) arrays, or three times on per-axis floats
-    (then each output is gathered back into a 3-tuple). Returns the law's outputs."""
-    if isinstance(args[0], np.ndarray):
-        return law(*args)
-    x, y, z = zip(*args, strict=True)           # each axis's arguments
-    return tuple(zip(law(*x), law(*y), law(*z), strict=True))
 
 
 @dataclass(frozen=True)
@@ -121,6 +111,12 @@ class SlidingCascade(NumericController):
         yaw = settings.reference_filter_yaw or settings.reference_filter
         self.yaw_prefilter = (None if self.prefilter is None else
                               CommandFilter(yaw, 1.0, settings.period))
+        #: The law's constant numbers (:meth:`law_numbers`) as given, and regrouped per axis
+        #: for the float path (a single run: one tuple of the law's numbers per axis).
+        self._numbers = self.law_numbers()
+        self._axis_numbers = (tuple(zip(*self._numbers, strict=True))
+                              if self._numbers and not isinstance(model.mass, np.ndarray)
+                              else ((), (), ()))
 
     # ------------------------------------------------------------------ the outer loop
     @staticmethod
@@ -134,11 +130,15 @@ class SlidingCascade(NumericController):
                          ) -> tuple[Value, Axes, Axes, Axes]:
         """Outer loop: thrust (N), desired (phi, theta, psi) (rad), xi_1, xi_2."""
         g, m, like = self.gains, self.model, obs.position
-        xi1, xi2, u = per_axis(self.position_axis, obs.position, obs.velocity,
-                               reference_axes(ref.position, like),
-                               reference_axes(ref.velocity, like),
-                               reference_axes(ref.acceleration, like),
-                               g.k1, g.k2, m.drag_per_mass, m.gravity_up)
+        if isinstance(like, np.ndarray):
+            xi1, xi2, u = self.position_axis(
+                like, obs.velocity, reference_axes(ref.position, like),
+                reference_axes(ref.velocity, like), reference_axes(ref.acceleration, like),
+                g.k1, g.k2, m.drag_per_mass, m.gravity_up)
+        else:                                   # one run: the same law per axis, on floats
+            xi1, xi2, u = zip(*map(self.position_axis, like, obs.velocity, ref.position,
+                                   ref.velocity, ref.acceleration, g.k1, g.k2,
+                                   m.drag_per_mass, m.gravity_up), strict=True)
         if ref.attitude is not None or self._attitude_only:
             attitude = ref.attitude if ref.attitude is not None else (0.0, 0.0, ref.psi)
             thrust = bs.altitude_thrust(u[2], obs.euler[0], obs.euler[1], m.mass)
@@ -153,15 +153,6 @@ class SlidingCascade(NumericController):
         else:
             command = (phi_d, theta_d, ref.psi)
         return thrust, command, xi1, xi2
-
-    def filter_axis(self, y: Value, dy: Value, command: Value, angle: Value, rate: Value
-                    ) -> tuple[Value, ...]:
-        """One attitude axis's command filter for one period and the errors of eq. 22-23:
-        (desired angle rad, its rate rad/s and acceleration rad/s^2, e_1 wrapped rad,
-        e_2 rad/s, the filter's next angle and rate)."""
-        y, dy, ddy = self.filter.outputs(y, dy, command)
-        y_next, dy_next = self.filter.advance(y, dy, command)
-        return y, dy, ddy, intsm.wrap_angle(angle - y), rate - dy, y_next, dy_next
 
     # ------------------------------------------------------------------ the attitude law
     #: Per-axis values the law logs, in the order :meth:`axis_law` returns them after its
@@ -178,28 +169,36 @@ class SlidingCascade(NumericController):
         """The attitude law's state per axis at the start (zero; ``like``: the layout)."""
         return zeros_like(like)
 
-    def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
-        """The law state each axis uses at time t (s) and the per-axis numbers its
-        :meth:`axis_law` takes after it (each a 3-tuple, or a (3, n) array)."""
+    def law_numbers(self) -> tuple:
+        """The per-axis numbers (gains, design model) :meth:`axis_law` takes last, each a
+        3-tuple (a single run) or a (3, n) array (a batch); read once, at construction."""
         raise NotImplementedError
 
+    def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
+        """The law state each axis uses at time t (s), and the values of this period that
+        every axis shares, which :meth:`axis_law` takes after the law state (default: the
+        state as it is, nothing shared)."""
+        return law, ()
+
     def axis_law(self, e1: Value, e2: Value, accel_d: Value, rate: Value, law: Value,
-                 *numbers: Value) -> tuple[Value, ...]:
+                 *shared_and_numbers: Value) -> tuple[Value, ...]:
         """One axis: the torque (N m) from the angle error e_1 (rad), the rate error e_2
-        (rad/s), the desired angular acceleration (rad/s^2) and the Euler rate (rad/s); the
-        law's next state; then the :attr:`logged` values."""
+        (rad/s), the desired angular acceleration (rad/s^2) and the Euler rate (rad/s), the
+        law's state, the shared values of :meth:`law_inputs` and the axis's
+        :meth:`law_numbers`; returns the torque, the law's next state, then the
+        :attr:`logged` values."""
         raise NotImplementedError
 
     def attitude_axis(self, y: Value, dy: Value, command: Value, angle: Value, rate: Value,
-                      law: Value, *numbers: Value) -> tuple[Value, ...]:
-        """One attitude axis for one period: the command filter and eq. 22-23
-        (:meth:`filter_axis`), then the law. Returns (torque, desired angle, the filter's
-        next angle and rate, the law's next state, the logged values)."""
-        f = self.filter                                  # filter_axis, inlined (per period)
-        y, dy, ddy = f.outputs(y, dy, command)
-        y_next, dy_next = f.advance(y, dy, command)
+                      law: Value, *shared_and_numbers: Value) -> tuple[Value, ...]:
+        """One attitude axis for one period (floats, or (3, n) arrays for every axis of a
+        batch): the command filter's desired angle y (rad), rate dy (rad/s) and
+        acceleration, eq. 22-23's errors e_1 = wrap(angle - y), e_2 = rate - dy, then the law.
+        Returns (torque, desired angle, the filter's next angle and rate, the law's next
+        state, the logged values)."""
+        ddy, y_next, dy_next = self.filter.step(y, dy, command)
         torque, law_next, *logged = self.axis_law(intsm.wrap_angle(angle - y), rate - dy, ddy,
-                                                  rate, law, *numbers)
+                                                  rate, law, *shared_and_numbers)
         return (torque, y, y_next, dy_next, law_next, *logged)
 
     # ------------------------------------------------------------------ the prefilter
@@ -243,15 +242,33 @@ class SlidingCascade(NumericController):
         """One control period at time t (s): command to hold, and the next state."""
         ref, channels = self.filtered_reference(ref, state.ref)
         thrust, command, _, _ = self.attitude_command(obs, ref)
-        law, numbers = self.law_inputs(t, state.law)
-        torque, y, y_next, dy_next, law_next, *logged = per_axis(
-            self.attitude_axis, state.y, state.dy, command, obs.euler, obs.euler_rate, law,
-            *numbers)
-        internals = dict(zip(self.internal_names, (v for values in logged for v in values),
-                             strict=True))
+        law, shared = self.law_inputs(t, state.law)
+        if isinstance(obs.position, np.ndarray):          # a batch: each law once on (3, n)
+            torque, y, y_next, dy_next, law_next, *logged = self.attitude_axis(
+                state.y, state.dy, command, obs.euler, obs.euler_rate, law, *shared,
+                *self._numbers)
+            values = [v for values in logged for v in values]
+        else:                                             # one run: the same law per axis
+            torque, y, y_next, dy_next, law_next, values = self._attitude_floats(
+                state, command, obs, law, shared)
         out = ControlOutput(wrench=(thrust, torque[0], torque[1], torque[2]),
-                            attitude_d=y, internals=internals)
+                            attitude_d=y,
+                            internals=dict(zip(self.internal_names, values, strict=True)))
         return out, CascadeState(y=y_next, dy=dy_next, law=law_next, ref=channels)
+
+    def _attitude_floats(self, state: CascadeState, command: Axes, obs: Observation,
+                         law: Axes, shared: tuple) -> tuple:
+        """:meth:`attitude_axis` on each axis's floats: (torque, desired angle, the filter's
+        next angle and rate, the law's next state, each a 3-tuple), then the logged values
+        in :attr:`internal_names`' order."""
+        axis = self.attitude_axis
+        a, b, c = [axis(y, dy, u, angle, rate, law_y, *shared, *numbers)
+                   for y, dy, u, angle, rate, law_y, numbers
+                   in zip(state.y, state.dy, command, obs.euler, obs.euler_rate, law,
+                          self._axis_numbers, strict=True)]
+        logged = [v for j in range(5, len(a)) for v in (a[j], b[j], c[j])]
+        return ((a[0], b[0], c[0]), (a[1], b[1], c[1]), (a[2], b[2], c[2]),
+                (a[3], b[3], c[3]), (a[4], b[4], c[4]), logged)
 
 
 def limit_tilt(ux: Value, uy: Value, uz: Value, max_tilt: float, gravity: Value
@@ -277,6 +294,5 @@ __all__ = [
     "CascadeState",
     "SlidingCascade",
     "limit_tilt",
-    "per_axis",
     "zeros_like",
 ]

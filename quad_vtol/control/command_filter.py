@@ -62,6 +62,14 @@ class CommandFilter:
         ddy = self._w2 * (command - y) - self._2zw * dy
         return y, dy, ddy
 
+    def step(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value, Value]:
+        """One period from the state (y, y') with ``command`` held: (y'' now, the next y,
+        the next y'): :meth:`outputs`' acceleration and :meth:`advance` in one call (a single
+        run calls it per axis every period)."""
+        return (self._w2 * (command - y) - self._2zw * dy,
+                self._a00 * y + self._a01 * dy + self._b0 * command,
+                self._a10 * y + self._a11 * dy + self._b1 * command)
+
     def advance(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value]:
         """State (y, y') after one period with ``command`` held (exact for the ZOH input)."""
         return (self._a00 * y + self._a01 * dy + self._b0 * command,

@@ -19,7 +19,6 @@ from quad_vtol.control.cascade import (
     CascadeSettings,
     CascadeState,
     SlidingCascade,
-    per_axis,
     zeros_like,
 )
 from quad_vtol.control.design import DesignModel, three
@@ -38,8 +37,7 @@ IntsmSettings = CascadeSettings
 ControllerState = CascadeState
 
 __all__ = ["Axes", "ControlOutput", "ControllerState", "DesignModel", "IntsmGains",
-           "IntsmSettings", "Observation", "PaperController", "ReferenceSample", "axes",
-           "per_axis"]
+           "IntsmSettings", "Observation", "PaperController", "ReferenceSample", "axes"]
 
 
 @dataclass(frozen=True)
@@ -89,14 +87,17 @@ class PaperController(SlidingCascade):
         #: Whether D-hat is projected (some estimator_bound is finite).
         self.bounded = bool(np.isfinite(np.asarray(gains.bound)).any())
 
+    def law_numbers(self) -> tuple:
+        g, m = self.gains, self.model
+        return (g.alpha, g.r, g.beta, g.ks, g.width, g.gain, m.inertia, m.angular_damping,
+                g.bound)
+
     def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
-        """D-hat is used (and updated) from estimator_start on (zero before)."""
-        st, g, m = self.settings, self.gains, self.model
+        """D-hat is used (and updated) from estimator_start on (zero before); whether it is
+        is the value every axis shares."""
+        st = self.settings
         estimating = st.estimator and t >= st.estimator_start - 1e-12
-        d_used = law if estimating else zeros_like(law)
-        flags = estimating if isinstance(law, np.ndarray) else (estimating,) * 3
-        return d_used, (flags, g.alpha, g.r, g.beta, g.ks, g.width, g.gain, m.inertia,
-                        m.angular_damping, g.bound)
+        return (law if estimating else zeros_like(law)), (estimating,)
 
     def axis_law(self, e1: Value, e2: Value, accel_d: Value, rate: Value, d_hat: Value,
                  estimating: bool, alpha: Value, r: Value, beta: Value, ks: Value,

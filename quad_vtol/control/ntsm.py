@@ -79,6 +79,6 @@ class NtsmController(SlidingCascade):
         switching = intsm.switching_term(s, ks, st.switching, width)
         return torque(rate, accel_d, gamma2, switching, inertia, damping), law, s
 
-    def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
+    def law_numbers(self) -> tuple:
         g, m = self.gains, self.model
-        return law, (g.beta, g.ks, g.width, m.inertia, m.angular_damping)
+        return (g.beta, g.ks, g.width, m.inertia, m.angular_damping)

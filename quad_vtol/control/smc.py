@@ -65,6 +65,6 @@ class SmcController(SlidingCascade):
         switching = intsm.switching_term(s, ks, self.settings.switching, width)
         return torque(rate, accel_d, e2, slope, switching, inertia, damping), law, s
 
-    def law_inputs(self, t: float, law: Axes) -> tuple[Axes, tuple]:
+    def law_numbers(self) -> tuple:
         g, m = self.gains, self.model
-        return law, (g.slope, g.ks, g.width, m.inertia, m.angular_damping)
+        return (g.slope, g.ks, g.width, m.inertia, m.angular_damping)
