@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -99,6 +100,10 @@ class _Recorder:
         shape = (members, n_periods, width) if batched else (n_periods, width)
         self.table = np.zeros(shape)
         self.count = np.zeros(members, dtype=int)
+        if not batched:                  # a row of floats packed straight into the table's
+            self._pack = struct.Struct(f"{width}d").pack_into    # memory (half the time
+            self._memory = memoryview(self.table).cast("B")     # of table[k] = values)
+            self._row_bytes = width * 8
         if batched:
             self._chunk = np.zeros((RECORD_CHUNK, width, members))
             self._row = np.empty((width, members))
@@ -109,7 +114,7 @@ class _Recorder:
         """Period k's row: a tuple of floats, or of floats and (m,) arrays of the live
         members ``live``."""
         if not self.batched:
-            self.table[k] = values
+            self._pack(self._memory, k * self._row_bytes, *values)
             self.count[0] = k + 1
             return
         slot = k - self._first
