@@ -107,16 +107,23 @@ class Trajectory:
 
     Args:
         capacity: rows to allocate (ignored when ``table`` is given).
-        table: an existing (rows, row_width(internals)) array to wrap.
+        table: an existing (rows, row_width(layout)) array to wrap.
         internals: the controller's internal value names (the ``internals`` block).
+        layout: the names of the table's internals columns when they are more than this
+            run's own (a batch of several controllers records the union of their names;
+            each member's trajectory has only its controller's). Default: ``internals``.
     """
 
     def __init__(self, capacity: int, table: np.ndarray | None = None,
-                 internals: Sequence[str] = (), measured: bool = False) -> None:
+                 internals: Sequence[str] = (), measured: bool = False,
+                 layout: Sequence[str] | None = None) -> None:
         self.n = 0
         self.internals = tuple(internals)
         self.measured = measured
-        width = row_width(self.internals, measured)
+        self._internal_layout = self.internals if layout is None else tuple(layout)
+        if not set(self.internals) <= set(self._internal_layout):
+            raise ValueError("a run's internals must be columns of its table")
+        width = row_width(self._internal_layout, measured)
         self.table = np.zeros((capacity, width)) if table is None else table
         if self.table.ndim != 2 or self.table.shape[1] != width:
             raise ValueError(f"this run table has {width} columns")
@@ -127,29 +134,39 @@ class Trajectory:
 
     def _layout(self, block: str) -> tuple[int, tuple[str, ...]]:
         if block == "internals":
-            return ROW_WIDTH, self.internals
+            return ROW_WIDTH, self._internal_layout
         if block == "measured":
-            return ROW_WIDTH + len(self.internals), STATE_FIELDS if self.measured else ()
+            return (ROW_WIDTH + len(self._internal_layout),
+                    STATE_FIELDS if self.measured else ())
         return _SLICES[block].start, BLOCKS[block]
 
     def has(self, block: str, name: str) -> bool:
-        """Whether the table has the column ``name`` in ``block``."""
+        """Whether this run has the column ``name`` in ``block``."""
+        if block == "internals":
+            return name in self.internals
         return name in self._layout(block)[1]
 
     def block(self, name: str) -> np.ndarray:
         """The recorded rows of one block, (n, block width): e.g. block('reference')."""
+        if name == "internals" and self.internals != self._internal_layout:
+            return self.columns("internals", *self.internals)
         start, fields = self._layout(name)
         return self.table[: self.n, start:start + len(fields)]
 
+    def _index(self, block: str, name: str) -> int:
+        """The table column of ``name`` in ``block`` (ValueError if this run has none)."""
+        if block == "internals" and name not in self.internals:
+            raise ValueError(f"this run has no internal {name!r}")
+        start, fields = self._layout(block)
+        return start + fields.index(name)
+
     def column(self, block: str, name: str) -> np.ndarray:
         """The recorded rows of one field, (n,): e.g. column('state', 'z')."""
-        start, fields = self._layout(block)
-        return self.table[: self.n, start + fields.index(name)]
+        return self.table[: self.n, self._index(block, name)]
 
     def columns(self, block: str, *names: str) -> np.ndarray:
         """The recorded rows of several fields of one block, (n, len(names))."""
-        start, fields = self._layout(block)
-        index = [start + fields.index(name) for name in names]
+        index = [self._index(block, name) for name in names]
         if index == list(range(index[0], index[0] + len(index))):
             return self.table[: self.n, index[0]:index[0] + len(index)]   # a view
         return self.table[: self.n, index]
