@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import replace
 
+from quad_vtol.control.groups import ControllerGroups
 from quad_vtol.control.registry import batchable
 from quad_vtol.control.stacking import stack_fields, stack_values
 from quad_vtol.scenario.params import Scenario
@@ -28,29 +29,36 @@ from quad_vtol.sim.wind import batch_key as wind_key
 
 def group_key(scenario: Scenario) -> tuple:
     """Scenarios with equal keys can usually share a batch (a cheap first grouping, before
-    anything is built): the clock, the duration, the reference and start, the [sim]
-    switches and the controller's settings. :func:`member_key` decides on the built flights."""
-    c, sim = scenario.controller, scenario.sim
+    anything is built): the clock (physics step, control rate), the duration, the reference
+    and start and the [sim] switches. The controllers may differ (each flies its own members,
+    :class:`~quad_vtol.control.groups.ControllerGroups`); :func:`plant_key` decides on the
+    built flights."""
+    sim = scenario.sim
     return (sim.timestep, sim.duration, sim.tilt_limit, sim.integrator, sim.contacts,
-            sim.rotational_drag_frame, sim.gyroscopic, c.rate, c.switching, c.estimator,
-            c.estimator_start, c.position_loop, c.p, c.q, c.filter_frequency,
-            c.filter_damping, scenario.reference, scenario.initial)
+            sim.rotational_drag_frame, sim.gyroscopic, scenario.controller.rate,
+            scenario.reference, scenario.initial)
 
 
-def member_key(flight: Flight) -> tuple:
-    """What the members of one batch must share, from their built flights: the controller's
-    structure, the disturbances' kinds, the mixer, the start (hence the reference), the
-    plant's clock, rotor model and forcing switches."""
+def plant_key(flight: Flight) -> tuple:
+    """What the members of one batch plant must share, from their built flights: the
+    disturbances' kinds, the mixer, the start (hence the reference), the plant's clock,
+    rotor model and forcing switches, the sensors' structure and the control period."""
     plant = flight.plant
     forcing = plant.forcing
     m = flight.mixer
-    return (flight.controller.batch_key(), disturbance_key(flight.disturbance),
+    return (disturbance_key(flight.disturbance),
             (m.arm, m.yaw_moment_coeff, m.thrust_min, m.thrust_max),
             tuple(flight.start_position.tolist()), plant.substeps, plant.timestep,
             flight.scenario.sensors.enabled and sensors_key(flight),
             plant.tilt_limit, plant.rotors, forcing.euler_damping is None, wind_key(forcing.wind),
             forcing.aero is None,
             forcing.inertia is None, flight.scenario.reference, flight.scenario.sim.duration)
+
+
+def member_key(flight: Flight) -> tuple:
+    """What the members of one stacked controller must share as well: :func:`plant_key` and
+    the controller's structure (its ``batch_key``)."""
+    return (flight.controller.batch_key(), plant_key(flight))
 
 
 def sensors_key(flight: Flight) -> tuple:
@@ -73,31 +81,50 @@ def stack_forcing(flights: Sequence[Flight]) -> Forcing:
 
 
 def fly_group(flights: Sequence[Flight], duration: float | None = None) -> list[RunResult]:
-    """Fly flights that share :func:`member_key` as one batch."""
-    if len({member_key(f) for f in flights}) != 1:
-        raise ValueError("the flights of one batch must share member_key()")
+    """Fly flights that share :func:`plant_key` as one batch plant: the members of each
+    controller structure (:func:`member_key`) stacked into one controller, the groups side
+    by side (:class:`~quad_vtol.control.groups.ControllerGroups`). Results in order."""
+    if len({plant_key(f) for f in flights}) != 1:
+        raise ValueError("the flights of one batch must share plant_key()")
+    groups: dict[tuple, list[int]] = {}
+    for i, flight in enumerate(flights):
+        groups.setdefault(flight.controller.batch_key(), []).append(i)
+    stacked = [type(flights[members[0]].controller).stacked(
+        [flights[i].controller for i in members]) for members in groups.values()]
+    order = [i for members in groups.values() for i in members]   # each group contiguous
+    flights = [flights[i] for i in order]
     first = flights[0]
     duration = first.scenario.sim.duration if duration is None else duration
     n_periods = control_periods(duration, first.period)
     check_row_memory(n_periods, duration, runs=len(flights))
     plant = BatchPlant([f.plant for f in flights], stack_forcing(flights))
-    controller = type(first.controller).stacked([f.controller for f in flights])
+    if len(stacked) == 1:
+        controller, own = stacked[0], None
+    else:
+        controller = ControllerGroups(stacked, [len(m) for m in groups.values()])
+        own = controller.member_internals()
     sensors = [f.sensors(n_periods) for f in flights]
     if any(s is None for s in sensors) and any(s is not None for s in sensors):
         raise ValueError("the flights of one batch must all have sensors or none")
-    stacked = None if sensors[0] is None else type(sensors[0]).stacked(sensors)
-    return fly(plant, controller, first.mixer, first.reference, n_periods, sensors=stacked)
+    model = None if sensors[0] is None else type(sensors[0]).stacked(sensors)
+    results = fly(plant, controller, first.mixer, first.reference, n_periods, sensors=model,
+                  member_internals=own)
+    out: list[RunResult | None] = [None] * len(order)
+    for position, i in enumerate(order):
+        out[i] = results[position]
+    return [r for r in out if r is not None]
 
 
 def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None
               ) -> list[RunResult]:
-    """Fly every scenario on MuJoCo, compatible ones together; results in order."""
+    """Fly every scenario on MuJoCo, compatible ones together (:func:`plant_key`, whatever
+    their controllers); results in order."""
     flights = [Flight.mujoco(s) for s in scenarios]
     groups: dict[tuple, list[int]] = {}
     results: list[RunResult | None] = [None] * len(flights)
     for i, flight in enumerate(flights):
         if batchable(flight.controller):
-            groups.setdefault(member_key(flight), []).append(i)
+            groups.setdefault(plant_key(flight), []).append(i)
         else:                     # a user controller whose numbers do not stack: alone
             results[i] = replace(flight.run(duration=duration), batched=False)
     for members in groups.values():
@@ -107,4 +134,4 @@ def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None
     return [r for r in results if r is not None]
 
 
-__all__ = ["fly_batch", "fly_group", "group_key", "member_key", "stack_forcing"]
+__all__ = ["fly_batch", "fly_group", "group_key", "member_key", "plant_key", "stack_forcing"]

@@ -14,12 +14,13 @@ import math
 import os
 import struct
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from quad_vtol.control.groups import take_state
 from quad_vtol.control.protocol import Controller
 from quad_vtol.control.stacking import take_members
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
@@ -135,17 +136,21 @@ class _Recorder:
             self.table[:, self._first:end, :] = self._chunk[:self._filled].transpose(2, 0, 1)
             self._first, self._filled = end, 0
 
-    def trajectory(self, member: int) -> Trajectory:
-        """Member ``member``'s recorded rows (after :meth:`flush` for a batch)."""
+    def trajectory(self, member: int, internals: tuple[str, ...] | None = None
+                   ) -> Trajectory:
+        """Member ``member``'s recorded rows (after :meth:`flush` for a batch), with its own
+        ``internals`` where they are fewer than the recorded ones (default: all)."""
         traj = Trajectory(0, table=self.table[member] if self.batched else self.table,
-                          internals=self.internals, measured=self.measured)
+                          internals=self.internals if internals is None else internals,
+                          measured=self.measured, layout=self.internals)
         traj.n = int(self.count[member])
         return traj
 
 
 def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[[float], Any],
         n_periods: int, *, sensors: Any = None, writer: Any = None,
-        progress: Progress | None = None) -> list[RunResult]:
+        progress: Progress | None = None,
+        member_internals: Sequence[tuple[str, ...]] | None = None) -> list[RunResult]:
     """Fly every member of ``plant`` for ``n_periods`` control periods from its current
     (initial) state; one RunResult per member, in order.
 
@@ -156,7 +161,9 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     only) every LOG_BATCH periods. KeyboardInterrupt ends the live members with status
     'interrupted'; a divergence the member with 'diverged'; any other exception the live
     members with 'error'. The writer receives every row recorded and is *not* finished here
-    (the caller adds the summary).
+    (the caller adds the summary). ``member_internals``: each member's own internal names
+    when the controller records more (:class:`~quad_vtol.control.groups.ControllerGroups`),
+    so that each member's trajectory and metrics are its own controller's.
     """
     n = plant.members
     names = internal_names(controller)
@@ -211,8 +218,8 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
                 live = live[keep]
                 all_live = False
                 plant.keep(keep)
+                cstate = take_state(controller, cstate, keep)
                 controller = controller.take(keep)
-                cstate = take_members(cstate, keep)
                 if sensors is not None:
                     sensors, sstate = sensors.take(keep), take_members(sstate, keep)
     except KeyboardInterrupt:
@@ -229,7 +236,7 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     period = plant.period
     results = []
     for i in range(n):
-        traj = rec.trajectory(i)
+        traj = rec.trajectory(i, None if member_internals is None else member_internals[i])
         metrics = compute_metrics(traj, period)
         sim_time = traj.n * period
         metrics.update(wall_s=wall, sim_time_s=sim_time,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.batch import fly_batch, fly_group, group_key, member_key
+from quad_vtol.sim.batch import fly_batch, fly_group, group_key, member_key, plant_key
 from quad_vtol.sim.flight import Flight
 from quad_vtol.studies.sweep import WALL_CLOCK_METRICS
 
@@ -75,6 +75,41 @@ def test_a_batch_of_mixed_scenarios_is_split_into_compatible_groups():
 
 def test_incompatible_members_are_refused_as_one_batch():
     a = load_scenario(SCENARIOS / "case2_vtol.toml")
-    b = load_scenario(SCENARIOS / "case2_vtol.toml", ["controller.switching='sat'"])
-    with pytest.raises(ValueError, match="member_key"):
+    b = load_scenario(SCENARIOS / "case2_vtol.toml", ["sim.tilt_limit=1.2"])
+    with pytest.raises(ValueError, match="plant_key"):
         fly_group([Flight.mujoco(a), Flight.mujoco(b)])
+
+
+def assert_same_member(member, alone):
+    """A member of a batch of several controllers: its rows hold every controller's
+    internals (the others NaN); its own blocks, internals and metrics are its single run's."""
+    assert (member.status, member.reason) == (alone.status, alone.reason)
+    n = alone.trajectory.n
+    assert member.trajectory.n == n > 0
+    assert member.trajectory.internals == alone.trajectory.internals
+    for block in ("state", "quat", "reference", "control", "saturated", "disturbance",
+                  "internals", "measured"):
+        np.testing.assert_array_equal(member.trajectory.block(block),
+                                      alone.trajectory.block(block), err_msg=block)
+    assert ({k: v for k, v in member.metrics.items() if k not in WALL_CLOCK_METRICS}
+            == {k: v for k, v in alone.metrics.items() if k not in WALL_CLOCK_METRICS})
+
+
+@pytest.mark.parametrize("base", ["case2_vtol_realistic.toml", "sensor_noise_delay.toml"])
+def test_every_controller_kind_shares_one_batch_plant(base):
+    """The five built-in controllers, interleaved, flown as one batch plant (each kind's
+    members stacked, ControllerGroups side by side): every member equals its single run, a
+    member that flips drops out alone, and the order is kept."""
+    kinds = ["pid", "intsm", "se3", "ntsm", "smc", "intsm", "pid", "smc", "se3", "ntsm"]
+    scenarios = [load_scenario(SCENARIOS / base, [
+        "sim.duration=0.5", f"controller.kind='{kind}'", f"vehicle.mass={1.3 + 0.04 * i}",
+        *(["disturbance.torque.scale=[150.0,150.0,0.0]"] if i == 6 else [])])
+        for i, kind in enumerate(kinds)]
+    flights = [Flight.mujoco(s) for s in scenarios]
+    assert len({group_key(s) for s in scenarios}) == 1
+    assert len({plant_key(f) for f in flights}) == 1 < len({member_key(f) for f in flights})
+    results = fly_batch(scenarios)
+    assert "tilt" in results[6].reason
+    for member, flight, scenario in zip(results, flights, scenarios, strict=True):
+        assert member.trajectory.internals == flight.controller.internal_names
+        assert_same_member(member, Flight.mujoco(scenario).run())
