@@ -231,7 +231,8 @@ def test_a_batch_that_cannot_be_formed_flies_its_members_one_by_one(write_sweep,
 def test_batches_share_the_work_and_fit_in_memory(write_sweep):
     """Compatible members are cut into batches that give every worker one, at most
     BATCH_SIZE, and small enough that the workers' batches in flight hold at most a quarter
-    of the memory; incompatible members never share a batch."""
+    of the memory; members whose plants differ never share a batch, members whose
+    controllers differ do."""
     from pathlib import Path
 
     from quad_vtol.scenario.params import load_scenario
@@ -250,7 +251,9 @@ def test_batches_share_the_work_and_fit_in_memory(write_sweep):
     tight = 4 * 2 * row_bytes * 3                       # room for 3 members per worker
     assert [len(b) for b in batches(tasks, Path(spec.base), 2, memory=tight)[0]] == [3, 3, 3, 1]
     spec = load_sweep(write_sweep(SHORT + '[vary]\ncontroller.switching = ["sgn", "sat"]\n'
-                                  'vehicle.mass = [1.4, 1.6]\n', name="mixed.toml"))
+                                  'sim.tilt_limit = [1.0, 1.2]\n', name="mixed.toml"))
     work, _ = batches(expand(spec), Path(spec.base), workers=1, memory=plenty)
-    assert sorted(len(b) for b in work) == [2, 2]
-    assert all(len({t.values["controller.switching"] for t in b}) == 1 for b in work)
+    assert sorted(len(b) for b in work) == [2, 2]           # the plant's settings split them
+    assert all(len({t.values["sim.tilt_limit"] for t in b}) == 1 for b in work)
+    # the controllers' do not: each flies its own members of the batch plant
+    assert all(len({t.values["controller.switching"] for t in b}) == 2 for b in work)

@@ -16,7 +16,7 @@ import numpy as np
 
 from quad_vtol.studies.benchmark.aggregates import FAILED_STATUSES, failure_kind
 from quad_vtol.studies.benchmark.suite import BenchmarkTask
-from quad_vtol.studies.sweep.executors import EXECUTORS, execute_dask
+from quad_vtol.studies.sweep.executors import EXECUTORS, execute_batch_members, execute_dask
 from quad_vtol.studies.sweep.spec import Task
 
 Progress = Callable[[dict[str, Any]], None]
@@ -28,18 +28,25 @@ OVERLAY_POINTS = 1500
 
 def run_members(expanded: Expanded, executor: str, workers: int, progress: Progress,
                 scheduler: str | None = None) -> None:
-    """Fly every member with the sweep executor ``executor`` (one call per task, whose
-    scenario is the members' base); ``progress(row)`` for each finished run, with its
-    ``failure`` kind added. KeyboardInterrupt (Ctrl-C, SIGTERM) propagates after the
-    executor has stopped its workers; the rows reported so far are the finished runs."""
-    run = EXECUTORS[executor]
-    if scheduler is not None:
-        run = functools.partial(execute_dask, scheduler=scheduler)
-
+    """Fly every member with the sweep executor ``executor``; ``progress(row)`` for each
+    finished run, with its ``failure`` kind added. The batch executor flies the whole suite
+    in one process pool, members of every task and controller that can share a batch plant
+    together (:func:`~quad_vtol.studies.sweep.executors.member_batches`); the others are
+    called once per task, whose scenario is the members' base. KeyboardInterrupt (Ctrl-C,
+    SIGTERM) propagates after the executor has stopped its workers; the rows reported so
+    far are the finished runs."""
     def done(row: dict[str, Any]) -> None:
         row["failure"] = failure_kind(row["status"], str(row.get("reason", "")))
         progress(row)
 
+    if executor == "batch" and scheduler is None:
+        members = [(task.scenario, member) for task, members in expanded
+                   for member in members]
+        execute_batch_members(members, min(workers, len(members)), done)
+        return
+    run = EXECUTORS[executor]
+    if scheduler is not None:
+        run = functools.partial(execute_dask, scheduler=scheduler)
     for task, members in expanded:
         run(members, task.scenario, min(workers, len(members)), None, done)
 

@@ -10,7 +10,7 @@ from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.scenario.params import Scenario, load_scenario
-from quad_vtol.studies.sweep.members import error_row, run_batch, run_task, run_tasks
+from quad_vtol.studies.sweep.members import error_row, run_batch_members, run_task, run_tasks
 from quad_vtol.studies.sweep.spec import Task
 
 Progress = Callable[[dict[str, Any]], None]
@@ -185,67 +185,103 @@ def check_executor(executor: str, workers: int | None, scheduler: str | None) ->
 
 
 #: Most members flown together in one process by the batch executor. Memory: each member
-#: keeps its rows, 13 MB per 30 s at 1 kHz, so a batch of 64 holds about 0.85 GB; batches
+#: keeps its rows, 13-20 MB per 30 s at 1 kHz, so a batch of 128 holds about 2 GB; batches
 #: are made smaller where the workers' batches would hold more than a quarter of the
-#: machine's memory (:func:`batches`).
+#: machine's memory (:func:`member_batches`).
 BATCH_SIZE = 128
+
+#: Columns a batch member's row may have beyond the fixed blocks: the internals of the
+#: built-in controllers flying side by side (19) and the measured state (13).
+EXTRA_COLUMNS = 32
+
+#: A member of a batch from any scenario file: (its base scenario, the member).
+Member = tuple[Path, Task]
 
 
 def member_row_bytes(scenario: Scenario) -> int:
-    """Memory a batch member's recorded rows take, bytes."""
+    """Memory a batch member's recorded rows may take, bytes."""
     from quad_vtol.sim.flight import steps_per_period
-    from quad_vtol.sim.loop import control_periods, row_bytes
+    from quad_vtol.sim.loop import control_periods
+    from quad_vtol.sim.table import ROW_WIDTH
 
     period = steps_per_period(scenario) * scenario.sim.timestep
-    return row_bytes(control_periods(scenario.sim.duration, period))
+    return control_periods(scenario.sim.duration, period) * (ROW_WIDTH + EXTRA_COLUMNS) * 8
+
+
+def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SIZE,
+                   memory: int | None = None
+                   ) -> tuple[list[list[Member]], list[dict[str, Any]]]:
+    """Members (of one scenario file or several) grouped by
+    :func:`quad_vtol.sim.batch.group_key`, whatever their controllers, and cut into as few
+    batches as fit: at most ``size`` members, and few enough that ``workers`` batches in
+    flight hold at most a quarter of ``memory`` (default: this machine's) in rows; a group
+    is cut further only while there are fewer batches than workers. The batches come
+    largest first (the longest work starts first); plus the error rows of members whose
+    scenario does not load."""
+    from quad_vtol.sim.batch import group_key
+    from quad_vtol.sim.loop import physical_memory
+
+    memory = physical_memory() if memory is None else memory
+    groups: dict[tuple, list[Member]] = {}
+    row_bytes: dict[tuple, int] = {}
+    failed: list[dict[str, Any]] = []
+    for base, task in members:
+        try:
+            scenario = load_scenario(base, task.overrides)
+            key = group_key(scenario)
+        except Exception as exc:
+            failed.append(error_row(task, f"{type(exc).__name__}: {exc}"))
+            continue
+        groups.setdefault(key, []).append((base, task))
+        row_bytes[key] = member_row_bytes(scenario)
+    cap = {key: max(1, min(size, size if memory is None else
+                           memory // (4 * workers * max(row_bytes[key], 1))))
+           for key in groups}
+    count = {key: math.ceil(len(g) / cap[key]) for key, g in groups.items()}
+    while sum(count.values()) < workers:
+        splittable = [key for key in groups if count[key] < len(groups[key])]
+        if not splittable:
+            break
+        count[max(splittable, key=lambda k: len(groups[k]) / count[k])] += 1
+    out = []
+    for key, group in groups.items():
+        step = math.ceil(len(group) / count[key])
+        out += [(row_bytes[key] * step, group[i:i + step])
+                for i in range(0, len(group), step)]
+    out.sort(key=lambda cost_batch: -cost_batch[0])          # stable: ties keep their order
+    return [batch for _, batch in out], failed
 
 
 def batches(tasks: Sequence[Task], base_path: Path, workers: int,
             size: int = BATCH_SIZE, memory: int | None = None
             ) -> tuple[list[list[Task]], list[dict[str, Any]]]:
-    """Tasks grouped by :func:`quad_vtol.sim.batch.group_key` and cut into batches of at most
-    ``size``, small enough that every worker gets one and that ``workers`` batches in flight
-    hold at most a quarter of ``memory`` (default: this machine's) in rows; plus the rows of
-    members whose scenario does not load."""
-    from quad_vtol.sim.batch import group_key
-    from quad_vtol.sim.loop import physical_memory
+    """:func:`member_batches` of one sweep's tasks (their base ``base_path``)."""
+    work, failed = member_batches([(Path(base_path), t) for t in tasks], workers, size,
+                                  memory)
+    return [[task for _, task in batch] for batch in work], failed
 
-    memory = physical_memory() if memory is None else memory
-    groups: dict[tuple, list[Task]] = {}
-    row_bytes: dict[tuple, int] = {}
-    failed: list[dict[str, Any]] = []
-    for task in tasks:
-        try:
-            scenario = load_scenario(base_path, task.overrides)
-            key = group_key(scenario)
-        except Exception as exc:
-            failed.append(error_row(task, f"{type(exc).__name__}: {exc}"))
-            continue
-        groups.setdefault(key, []).append(task)
-        row_bytes[key] = member_row_bytes(scenario)
-    out = []
-    for key, members in groups.items():
-        step = min(size, math.ceil(len(members) / workers))
-        if memory is not None:
-            step = min(step, memory // (4 * workers * max(row_bytes[key], 1)))
-        step = max(1, step)
-        out += [members[i:i + step] for i in range(0, len(members), step)]
-    return out, failed
+
+def execute_batch_members(members: Sequence[Member], workers: int,
+                          progress: Progress | None) -> list[dict[str, Any]]:
+    """Members of any scenario files in batches (:func:`member_batches`), each flown in one
+    process (:func:`run_batch_members`), ``workers`` processes at a time (one pool for
+    all)."""
+    rows, done = _collector(progress)
+    work, failed = member_batches(members, workers)
+    for row in failed:
+        done(row)
+    execute_pool(work, run_batch_members, (), workers, done)
+    return rows
 
 
 def execute_batch(tasks: Sequence[Task], base_path: Path, workers: int,
                   log_dir: Path | None, progress: Progress | None) -> list[dict[str, Any]]:
-    """Batches of compatible members (:func:`batches`), each flown in one process
-    (:func:`run_batch`), ``workers`` processes at a time. With ``log_dir`` (per-run logs) the
-    members go through :func:`execute_local`."""
+    """Batches of compatible members (:func:`member_batches`), each flown in one process,
+    ``workers`` processes at a time. With ``log_dir`` (per-run logs) the members go through
+    :func:`execute_local`."""
     if log_dir is not None:
         return execute_local(tasks, base_path, workers, log_dir, progress)
-    rows, done = _collector(progress)
-    work, failed = batches(tasks, base_path, workers)
-    for row in failed:
-        done(row)
-    execute_pool(work, run_batch, (base_path,), workers, done)
-    return rows
+    return execute_batch_members([(Path(base_path), t) for t in tasks], workers, progress)
 
 
 #: Executors by name; each is ``execute(tasks, base_path, workers, log_dir, progress)``.

@@ -66,17 +66,22 @@ def run_tasks(base_path: str | Path, log_dir: str | Path | None, tasks: Sequence
 
 
 def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, Any]]:
-    """Fly compatible members together on the batch plant (:func:`quad_vtol.sim.batch.
-    fly_batch`): the rows :func:`run_task` gives for each, in order. If the batch fails as a
+    """:func:`run_batch_members` of one sweep's tasks (their base ``base_path``)."""
+    return run_batch_members([(base_path, task) for task in tasks])
+
+
+def run_batch_members(members: Sequence[tuple[str | Path, Task]]) -> list[dict[str, Any]]:
+    """Fly members (each its base scenario and its task) together on the batch plant
+    (:func:`quad_vtol.sim.batch.fly_batch`: compatible ones share a batch, whatever their
+    controllers): the rows :func:`run_task` gives for each, in order. If the batch fails as a
     whole, its members are flown one by one."""
     from quad_vtol.sim.batch import fly_batch
     from quad_vtol.sim.flight import steps_per_period
 
     try:
-        scenarios = [load_scenario(base_path, task.overrides) for task in tasks]
+        scenarios = [load_scenario(base, task.overrides) for base, task in members]
         results = fly_batch(scenarios)
     except Exception:
-        return [run_task(base_path, task) for task in tasks]
+        return [run_task(base, task) for base, task in members]
     return [result_row(task, result, steps_per_period(scenario))
-            for task, result, scenario in zip(tasks, results, scenarios, strict=True)]
-
+            for (_, task), result, scenario in zip(members, results, scenarios, strict=True)]
