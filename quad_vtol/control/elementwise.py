@@ -44,6 +44,12 @@ def _where(condition: bool, a: float, b: float) -> float:
     return a if condition else b
 
 
+def _clip_array(x: np.ndarray, lo: Value, hi: Value) -> np.ndarray:
+    """x limited to [lo, hi] elementwise, as :func:`_clip` (NaN stays NaN): numpy's
+    maximum then minimum, a fifth of ``np.clip``'s call overhead on small arrays."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 def _libm(fn: object, nin: int) -> object:
     """``fn`` (a :mod:`math` function) applied element by element to arrays, float result."""
     ufunc = np.frompyfunc(fn, nin, 1)
@@ -65,7 +71,7 @@ FLOAT_OPS = SimpleNamespace(sqrt=math.sqrt, sin=math.sin, cos=math.cos, tan=math
 ARRAY_OPS = SimpleNamespace(sqrt=np.sqrt, sin=np.sin, cos=np.cos,
                             tan=_libm(math.tan, 1), arcsin=_libm(math.asin, 1),
                             arccos=_libm(math.acos, 1), arctan2=_libm(math.atan2, 2),
-                            power=_libm(math.pow, 2), sign=np.sign, clip=np.clip,
+                            power=_libm(math.pow, 2), sign=np.sign, clip=_clip_array,
                             minimum=np.minimum, maximum=np.maximum, where=np.where)
 
 

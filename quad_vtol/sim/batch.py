@@ -30,13 +30,17 @@ from quad_vtol.sim.wind import batch_key as wind_key
 def group_key(scenario: Scenario) -> tuple:
     """Scenarios with equal keys can usually share a batch (a cheap first grouping, before
     anything is built): the clock (physics step, control rate), the duration, the reference
-    and start and the [sim] switches. The controllers may differ (each flies its own members,
+    and start, the [sim] switches, the vehicle but for its mass and inertia, the kinds of
+    disturbance and the sensors. The controllers may differ (each flies its own members,
     :class:`~quad_vtol.control.groups.ControllerGroups`); :func:`plant_key` decides on the
     built flights."""
-    sim = scenario.sim
+    sim, wind = scenario.sim, scenario.disturbance.wind
     return (sim.timestep, sim.duration, sim.tilt_limit, sim.integrator, sim.contacts,
             sim.rotational_drag_frame, sim.gyroscopic, scenario.controller.rate,
-            scenario.reference, scenario.initial)
+            scenario.reference, scenario.initial,
+            replace(scenario.vehicle, mass=None, inertia=None),   # members' own models
+            scenario.disturbance.torque.kind, wind.kind, len(wind.gust_times),
+            scenario.sensors)
 
 
 def plant_key(flight: Flight) -> tuple:

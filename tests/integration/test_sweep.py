@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import math
 import sys
 
 import numpy as np
@@ -230,13 +231,14 @@ def test_a_batch_that_cannot_be_formed_flies_its_members_one_by_one(write_sweep,
 
 def test_batches_share_the_work_and_fit_in_memory(write_sweep):
     """Compatible members are cut into batches that give every worker one, at most
-    BATCH_SIZE, and small enough that the workers' batches in flight hold at most a quarter
-    of the memory; members whose plants differ never share a batch, members whose
+    BATCH_SIZE, and small enough that the workers' batches in flight hold at most
+    MEMORY_SHARE of the memory; members whose plants differ never share a batch, members whose
     controllers differ do."""
     from pathlib import Path
 
     from quad_vtol.scenario.params import load_scenario
     from quad_vtol.studies.sweep import BATCH_SIZE, batches, member_row_bytes
+    from quad_vtol.studies.sweep.executors import MEMORY_SHARE
 
     spec = load_sweep(write_sweep('runs = 10\nseed = 1\n' + SHORT +
                                   '[vary]\n"vehicle.mass" = { uniform = [1.3, 1.7] }\n'))
@@ -248,7 +250,7 @@ def test_batches_share_the_work_and_fit_in_memory(write_sweep):
     assert [t.index for b in work for t in b] == list(range(10))
     assert [len(b) for b in batches(tasks, Path(spec.base), 1, memory=plenty)[0]] == [10]
     assert BATCH_SIZE >= 10
-    tight = 4 * 2 * row_bytes * 3                       # room for 3 members per worker
+    tight = math.ceil(2 * row_bytes * 3 / MEMORY_SHARE)   # room for 3 members per worker
     assert [len(b) for b in batches(tasks, Path(spec.base), 2, memory=tight)[0]] == [3, 3, 3, 1]
     spec = load_sweep(write_sweep(SHORT + '[vary]\ncontroller.switching = ["sgn", "sat"]\n'
                                   'sim.tilt_limit = [1.0, 1.2]\n', name="mixed.toml"))

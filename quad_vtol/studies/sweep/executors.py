@@ -185,27 +185,40 @@ def check_executor(executor: str, workers: int | None, scheduler: str | None) ->
 
 
 #: Most members flown together in one process by the batch executor. Memory: each member
-#: keeps its rows, 13-20 MB per 30 s at 1 kHz, so a batch of 128 holds about 2 GB; batches
-#: are made smaller where the workers' batches would hold more than a quarter of the
+#: keeps its rows, 13-17 MB per 30 s at 1 kHz, so a batch of 160 holds about 2.7 GB; batches
+#: are made smaller where the workers' batches would hold more than MEMORY_SHARE of the
 #: machine's memory (:func:`member_batches`).
-BATCH_SIZE = 128
+BATCH_SIZE = 160
 
-#: Columns a batch member's row may have beyond the fixed blocks: the internals of the
-#: built-in controllers flying side by side (19) and the measured state (13).
-EXTRA_COLUMNS = 32
+#: The share of this machine's memory the rows of the batches in flight may take.
+MEMORY_SHARE = 1 / 3
 
 #: A member of a batch from any scenario file: (its base scenario, the member).
 Member = tuple[Path, Task]
 
 
-def member_row_bytes(scenario: Scenario) -> int:
-    """Memory a batch member's recorded rows may take, bytes."""
+def _internal_names(scenario: Scenario) -> tuple[str, ...]:
+    """The internals a member's controller logs (a user controller: as its class declares;
+    one that does not load counts as none, its run reports why)."""
+    from quad_vtol.control.registry import controller_class
+
+    try:
+        return tuple(getattr(controller_class(scenario.controller), "internal_names", ()))
+    except Exception:
+        return ()
+
+
+def member_row_bytes(scenario: Scenario, internals: Sequence[str] | None = None) -> int:
+    """Memory a batch member's recorded rows take, bytes, with the internals columns
+    ``internals`` (default: its own controller's)."""
     from quad_vtol.sim.flight import steps_per_period
     from quad_vtol.sim.loop import control_periods
-    from quad_vtol.sim.table import ROW_WIDTH
+    from quad_vtol.sim.table import row_width
 
     period = steps_per_period(scenario) * scenario.sim.timestep
-    return control_periods(scenario.sim.duration, period) * (ROW_WIDTH + EXTRA_COLUMNS) * 8
+    names = _internal_names(scenario) if internals is None else internals
+    return (control_periods(scenario.sim.duration, period) * 8
+            * row_width(tuple(names), scenario.sensors.enabled))
 
 
 def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SIZE,
@@ -214,7 +227,7 @@ def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SI
     """Members (of one scenario file or several) grouped by
     :func:`quad_vtol.sim.batch.group_key`, whatever their controllers, and cut into as few
     batches as fit: at most ``size`` members, and few enough that ``workers`` batches in
-    flight hold at most a quarter of ``memory`` (default: this machine's) in rows; a group
+    flight hold at most MEMORY_SHARE of ``memory`` (default: this machine's) in rows; a group
     is cut further only while there are fewer batches than workers. The batches come
     largest first (the longest work starts first); plus the error rows of members whose
     scenario does not load."""
@@ -223,7 +236,8 @@ def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SI
 
     memory = physical_memory() if memory is None else memory
     groups: dict[tuple, list[Member]] = {}
-    row_bytes: dict[tuple, int] = {}
+    names: dict[tuple, list[str]] = {}      # the union of the group's controllers' internals
+    scenarios: dict[tuple, Scenario] = {}
     failed: list[dict[str, Any]] = []
     for base, task in members:
         try:
@@ -233,9 +247,12 @@ def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SI
             failed.append(error_row(task, f"{type(exc).__name__}: {exc}"))
             continue
         groups.setdefault(key, []).append((base, task))
-        row_bytes[key] = member_row_bytes(scenario)
+        union = names.setdefault(key, [])
+        union += [n for n in _internal_names(scenario) if n not in union]
+        scenarios.setdefault(key, scenario)
+    row_bytes = {key: member_row_bytes(scenarios[key], names[key]) for key in groups}
     cap = {key: max(1, min(size, size if memory is None else
-                           memory // (4 * workers * max(row_bytes[key], 1))))
+                           int(memory * MEMORY_SHARE) // (workers * max(row_bytes[key], 1))))
            for key in groups}
     count = {key: math.ceil(len(g) / cap[key]) for key, g in groups.items()}
     while sum(count.values()) < workers:
