@@ -42,6 +42,7 @@ controller/controller_pid.c, position_controller_pid.c, attitude_pid_controller.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -150,6 +151,27 @@ def pid_axis(error: Value, integral: Value, derivative: Value, feedforward: Valu
     return out, ops(error).clip(integral + ki * error * h, -limit, limit)
 
 
+def velocity_channel(h: float, p: Value, v: Value, v_prev: Value, integral: Value,
+                     p_d: Value, v_d: Value, a_d: Value, pos_kp: Value, kp: Value, ki: Value,
+                     kd: Value, limit: Value) -> tuple[Value, Value]:
+    """Loops 1-2 on one axis (or every axis at once, (3, n) arrays): position P, then the
+    velocity PID with the derivative of the measured velocity v (m/s) over the period h (s)
+    from v_prev. Returns (acceleration demand m/s^2, the velocity integrator's next value)."""
+    v_sp = position_p(p, p_d, v_d, pos_kp)
+    return pid_axis(v_sp - v, integral, (v - v_prev) / h, a_d, kp, ki, kd, limit, h)
+
+
+def rate_channel(h: float, rate_sp: Value, w: Value, w_prev: Value, integral: Value,
+                 rate_max: Value, kp: Value, ki: Value, kd: Value, limit: Value,
+                 inertia: Value) -> tuple[Value, Value]:
+    """Loop 6 on one body axis (or every axis at once): the rate setpoint (rad/s) limited to
+    +-rate_max, the rate PID on the measured rate w with its derivative over h from w_prev,
+    times the inertia (kg m^2). Returns (torque N m, the rate integrator's next value)."""
+    sp = ops(rate_sp).clip(rate_sp, -rate_max, rate_max)
+    out, nxt = pid_axis(sp - w, integral, (w - w_prev) / h, 0.0, kp, ki, kd, limit, h)
+    return inertia * out, nxt
+
+
 def thrust_axis(a_x: Value, a_y: Value, g: Value, tilt_max: Value
                 ) -> tuple[frames.Vec, Value]:
     """Unit thrust axis b3 (world frame) for the horizontal acceleration demand (a_x, a_y),
@@ -225,15 +247,16 @@ class PidController(NumericController):
         a_d = reference_axes(ref.acceleration, like)
         attitude_mode = ref.attitude is not None or self._attitude_only
 
-        # 1-2. position P -> velocity PID, per axis (x, y, z)
-        accel, vel_int = [], []
-        for i in range(3):
-            v_sp = position_p(obs.position[i], p_d[i], v_d[i], g.pos_kp[i])
-            dv = (obs.velocity[i] - state.velocity[i]) / h
-            out, nxt = pid_axis(v_sp - obs.velocity[i], state.vel_int[i], dv, a_d[i],
-                                g.vel_kp[i], g.vel_ki[i], g.vel_kd[i], g.vel_int_limit[i], h)
-            accel.append(out)
-            vel_int.append(nxt)
+        # 1-2. position P -> velocity PID, every axis (x, y, z): once on (3, n) arrays in a
+        # batch, per axis on floats
+        velocity_args = (obs.position, obs.velocity, state.velocity, state.vel_int, p_d, v_d,
+                         a_d, g.pos_kp, g.vel_kp, g.vel_ki, g.vel_kd, g.vel_int_limit)
+        if batch:
+            accel, vel_int = velocity_channel(h, *velocity_args)
+            vel_int = list(vel_int)
+        else:
+            accel, vel_int = (list(v) for v in zip(
+                *map(functools.partial(velocity_channel, h), *velocity_args), strict=True))
         phi, theta, psi = obs.euler
         xp = ops(phi)
         if attitude_mode:
@@ -256,15 +279,15 @@ class PidController(NumericController):
         rate_sp = frames.body_rates(phi, theta, dphi_sp, dtheta_sp, dpsi_sp)
         rates = frames.body_rates(phi, theta, *obs.euler_rate)
 
-        # 6. body-rate PID -> torque
-        torque, rate_int = [], []
-        for i in range(3):
-            sp = xp.clip(rate_sp[i], -g.rate_max[i], g.rate_max[i])
-            dw = (rates[i] - state.rate[i]) / h
-            out, nxt = pid_axis(sp - rates[i], state.rate_int[i], dw, 0.0, g.rate_kp[i],
-                                g.rate_ki[i], g.rate_kd[i], g.rate_int_limit[i], h)
-            torque.append(m.inertia[i] * out)
-            rate_int.append(nxt)
+        # 6. body-rate PID -> torque (every axis: once on (3, n) arrays in a batch)
+        rate_args = (rate_sp, rates, state.rate, state.rate_int, g.rate_max, g.rate_kp,
+                     g.rate_ki, g.rate_kd, g.rate_int_limit, m.inertia)
+        if batch:
+            torque, rate_int = rate_channel(h, *(np.asarray(a) for a in rate_args[:2]),
+                                            *rate_args[2:])
+        else:
+            torque, rate_int = zip(*map(functools.partial(rate_channel, h), *rate_args),
+                                   strict=True)
         if st.gyroscopic_feedforward:
             gyro = gyroscopic(*rates, m.inertia)
             torque = [torque[i] + gyro[i] for i in range(3)]
