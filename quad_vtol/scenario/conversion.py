@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import types
 import typing
@@ -131,11 +132,18 @@ def did_you_mean(word: str, choices: typing.Sequence[str], prefix: str = "",
     return f" (did you mean '{prefix}{near[0]}{suffix}'?)" if near else ""
 
 
+@functools.cache
+def type_hints(cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints(cls)``, evaluated once per class (the schema's dataclasses
+    do not change; evaluating the annotations took most of a scenario's loading time)."""
+    return typing.get_type_hints(cls)
+
+
 def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
     """Build dataclass ``cls`` from a TOML table, validating every key."""
     if not isinstance(data, dict):
         raise ScenarioError(source, prefix.rstrip("."), f"expected a table, found {_found(data)}")
-    hints = typing.get_type_hints(cls)
+    hints = type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for key in data:
         if key not in fields:

@@ -21,6 +21,7 @@ from quad_vtol.scenario.conversion import (
     applies,
     discriminators,
     from_mapping,
+    type_hints,
     validate,
 )
 from quad_vtol.scenario.schema import (
@@ -169,7 +170,7 @@ def _table_class(dotted: str) -> type | None:
     None if there is no such table)."""
     cls: Any = Scenario
     for part in dotted.split(".") if dotted else ():
-        hint = typing.get_type_hints(cls).get(part)
+        hint = type_hints(cls).get(part)
         if not dataclasses.is_dataclass(hint):
             return None
         cls = hint
