@@ -57,6 +57,14 @@ def nominal_vehicle(nominal: VehicleParams, sim: SimParams) -> Vehicle:
     return build(nominal, sim)[1]
 
 
+@functools.lru_cache(maxsize=64)
+def compiled(vehicle: VehicleParams, sim: SimParams) -> tuple:
+    """:func:`~quad_vtol.vehicle.model.build` once per process for the flights that share a
+    vehicle and physics options (a sweep's or benchmark's seeds: compiling took 16 ms of a
+    member's 23 ms set-up); the model is shared read-only (each plant has its own MjData)."""
+    return build(vehicle, sim)
+
+
 def make_controller(scenario: Scenario, vehicle: Vehicle) -> Controller:
     """The scenario's controller (``controller.kind``) with ``vehicle``'s physical values as
     its design model."""
@@ -110,7 +118,9 @@ class Flight:
     @classmethod
     def mujoco(cls, scenario: Scenario) -> Flight:
         """The scenario on the MJCF vehicle stepped by MuJoCo."""
-        model, vehicle, handles = build(scenario.vehicle, scenario.sim)
+        # the seed and the duration do not enter the model: flights differing in them share it
+        model, vehicle, handles = compiled(
+            scenario.vehicle, replace(scenario.sim, seed=0, duration=1.0))
         attitude = scenario.initial.attitude
         start = initial_com_position(model, handles, scenario.initial.position, attitude)
         disturbance = make_disturbances(scenario.disturbance, vehicle)
