@@ -23,7 +23,7 @@ from quad_vtol.sim.disturbances import batch_key as disturbance_key
 from quad_vtol.sim.disturbances import stack_disturbances
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.forcing import Forcing
-from quad_vtol.sim.loop import RunResult, check_row_memory, control_periods, fly
+from quad_vtol.sim.loop import RowMemory, RunResult, check_row_memory, control_periods, fly
 from quad_vtol.sim.wind import batch_key as wind_key
 
 
@@ -84,10 +84,13 @@ def stack_forcing(flights: Sequence[Flight]) -> Forcing:
         inertia=None if first.inertia is None else stack_values([f.inertia for f in forcings]))
 
 
-def fly_group(flights: Sequence[Flight], duration: float | None = None) -> list[RunResult]:
+def fly_group(flights: Sequence[Flight], duration: float | None = None,
+              memory: RowMemory | None = None) -> list[RunResult]:
     """Fly flights that share :func:`plant_key` as one batch plant: the members of each
     controller structure (:func:`member_key`) stacked into one controller, the groups side
-    by side (:class:`~quad_vtol.control.groups.ControllerGroups`). Results in order."""
+    by side (:class:`~quad_vtol.control.groups.ControllerGroups`). Results in order; their
+    rows on ``memory`` (:class:`~quad_vtol.sim.loop.RowMemory`, valid until its next
+    flight) or on fresh memory."""
     if len({plant_key(f) for f in flights}) != 1:
         raise ValueError("the flights of one batch must share plant_key()")
     groups: dict[tuple, list[int]] = {}
@@ -112,17 +115,19 @@ def fly_group(flights: Sequence[Flight], duration: float | None = None) -> list[
         raise ValueError("the flights of one batch must all have sensors or none")
     model = None if sensors[0] is None else type(sensors[0]).stacked(sensors)
     results = fly(plant, controller, first.mixer, first.reference, n_periods, sensors=model,
-                  member_internals=own)
+                  member_internals=own, memory=memory)
     out: list[RunResult | None] = [None] * len(order)
     for position, i in enumerate(order):
         out[i] = results[position]
     return [r for r in out if r is not None]
 
 
-def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None
-              ) -> list[RunResult]:
+def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None,
+              memory: RowMemory | None = None) -> list[RunResult]:
     """Fly every scenario on MuJoCo, compatible ones together (:func:`plant_key`, whatever
-    their controllers); results in order."""
+    their controllers); results in order. With ``memory`` (a
+    :class:`~quad_vtol.sim.loop.RowMemory`) the batches record on it one after the other, so
+    only the last batch's trajectories stay valid: for callers that keep the metrics."""
     flights = [Flight.mujoco(s) for s in scenarios]
     groups: dict[tuple, list[int]] = {}
     results: list[RunResult | None] = [None] * len(flights)
@@ -132,8 +137,8 @@ def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None
         else:                     # a user controller whose numbers do not stack: alone
             results[i] = replace(flight.run(duration=duration), batched=False)
     for members in groups.values():
-        for i, result in zip(members, fly_group([flights[i] for i in members], duration),
-                             strict=True):
+        for i, result in zip(members, fly_group([flights[i] for i in members], duration,
+                                                memory), strict=True):
             results[i] = result
     return [r for r in results if r is not None]
 

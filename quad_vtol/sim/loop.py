@@ -83,6 +83,28 @@ def check_row_memory(n_periods: int, duration: float, runs: int = 1) -> None:
 RECORD_CHUNK = 16
 
 
+class RowMemory:
+    """A process's memory for batch rows, kept from one flight to the next.
+
+    The first touch of fresh memory is the cost of recording a batch's rows (each page
+    faulted in and zeroed: 1-2 us per member-period in this VM, against ~0.1 us for memory
+    touched before, measured); a worker that flies batch after batch hands the same memory
+    to each. The rows of a flight on it are valid until the next flight on it.
+    """
+
+    def __init__(self) -> None:
+        self._buffer: np.ndarray | None = None
+
+    def table(self, shape: tuple[int, ...]) -> np.ndarray:
+        """A float array of ``shape`` on the kept memory (grown when too small). Its values
+        are those of the last flight: a recorder writes every row it hands out."""
+        size = math.prod(shape)
+        if self._buffer is None or self._buffer.size < size:
+            self._buffer = None                 # let the old memory go before the new
+            self._buffer = np.empty(size)
+        return self._buffer[:size].reshape(shape)
+
+
 class _Recorder:
     """The rows of every member, each in its own contiguous (periods, ROW_WIDTH) table, so a
     member's Trajectory (and its metrics) is laid out exactly as a single run's.
@@ -93,13 +115,14 @@ class _Recorder:
     """
 
     def __init__(self, n_periods: int, members: int, batched: bool,
-                 internals: tuple[str, ...] = (), measured: bool = False) -> None:
+                 internals: tuple[str, ...] = (), measured: bool = False,
+                 memory: RowMemory | None = None) -> None:
         self.batched = batched
         self.internals = internals
         self.measured = measured
         width = row_width(internals, measured)
         shape = (members, n_periods, width) if batched else (n_periods, width)
-        self.table = np.zeros(shape)
+        self.table = np.zeros(shape) if memory is None else memory.table(shape)
         self.count = np.zeros(members, dtype=int)
         if not batched:                  # a row of floats packed straight into the table's
             self._pack = struct.Struct(f"{width}d").pack_into    # memory (half the time
@@ -150,7 +173,8 @@ class _Recorder:
 def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[[float], Any],
         n_periods: int, *, sensors: Any = None, writer: Any = None,
         progress: Progress | None = None,
-        member_internals: Sequence[tuple[str, ...]] | None = None) -> list[RunResult]:
+        member_internals: Sequence[tuple[str, ...]] | None = None,
+        memory: RowMemory | None = None) -> list[RunResult]:
     """Fly every member of ``plant`` for ``n_periods`` control periods from its current
     (initial) state; one RunResult per member, in order.
 
@@ -163,11 +187,14 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     members with 'error'. The writer receives every row recorded and is *not* finished here
     (the caller adds the summary). ``member_internals``: each member's own internal names
     when the controller records more (:class:`~quad_vtol.control.groups.ControllerGroups`),
-    so that each member's trajectory and metrics are its own controller's.
+    so that each member's trajectory and metrics are its own controller's. ``memory``: where
+    the rows are recorded (:class:`RowMemory`; default: fresh zeroed memory); the results'
+    trajectories on it are valid until its next flight.
     """
     n = plant.members
     names = internal_names(controller)
-    rec = _Recorder(n_periods, n, plant.batched, names, measured=sensors is not None)
+    rec = _Recorder(n_periods, n, plant.batched, names, measured=sensors is not None,
+                    memory=memory)
     seen = None
     status, reasons = ["completed"] * n, [""] * n
     errors: list[BaseException | None] = [None] * n

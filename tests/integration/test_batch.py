@@ -113,3 +113,33 @@ def test_every_controller_kind_shares_one_batch_plant(base):
     for member, flight, scenario in zip(results, flights, scenarios, strict=True):
         assert member.trajectory.internals == flight.controller.internal_names
         assert_same_member(member, Flight.mujoco(scenario).run())
+
+
+def test_batches_on_kept_row_memory_equal_fresh_ones():
+    """A worker's batches record on the memory of the batch before (RowMemory, not zeroed):
+    each batch's members still equal their single runs, and the memory is the same."""
+    from quad_vtol.sim.loop import RowMemory
+
+    memory = RowMemory()
+    first = [load_scenario(SCENARIOS / "case2_vtol_realistic.toml",
+                           ["sim.duration=0.4", f"vehicle.mass={m}"]) for m in (1.4, 1.6)]
+    second = [load_scenario(SCENARIOS / "case2_vtol.toml",
+                            ["sim.duration=0.3", f"controller.kind='{k}'"])
+              for k in ("pid", "intsm", "se3")]
+    for scenarios in (first, second, first):
+        for member, scenario in zip(fly_batch(scenarios, memory=memory), scenarios,
+                                    strict=True):
+            assert_same_member(member, Flight.mujoco(scenario).run())
+    buffer = memory._buffer
+    fly_batch(second, memory=memory)
+    assert memory._buffer is buffer                      # reused, not reallocated
+
+
+def test_flights_that_differ_in_seed_or_duration_share_one_compiled_model():
+    a = Flight.mujoco(load_scenario(SCENARIOS / "case2_vtol.toml", ["sim.seed=1"]))
+    b = Flight.mujoco(load_scenario(SCENARIOS / "case2_vtol.toml",
+                                    ["sim.seed=2", "sim.duration=5.0"]))
+    c = Flight.mujoco(load_scenario(SCENARIOS / "case2_vtol.toml", ["vehicle.mass=1.6"]))
+    assert a.plant.model is b.plant.model is not c.plant.model
+    assert a.plant.data is not b.plant.data
+    assert c.vehicle.mass == pytest.approx(1.6) != a.vehicle.mass

@@ -65,6 +65,19 @@ def run_tasks(base_path: str | Path, log_dir: str | Path | None, tasks: Sequence
     return [run_task(base_path, task, log_dir) for task in tasks]
 
 
+_ROW_MEMORY: list = []
+
+
+def _row_memory() -> Any:
+    """This process's :class:`~quad_vtol.sim.loop.RowMemory` (made on first use), so a
+    worker's batches record on the memory of the one before."""
+    if not _ROW_MEMORY:
+        from quad_vtol.sim.loop import RowMemory
+
+        _ROW_MEMORY.append(RowMemory())
+    return _ROW_MEMORY[0]
+
+
 def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, Any]]:
     """:func:`run_batch_members` of one sweep's tasks (their base ``base_path``)."""
     return run_batch_members([(base_path, task) for task in tasks])
@@ -80,7 +93,7 @@ def run_batch_members(members: Sequence[tuple[str | Path, Task]]) -> list[dict[s
 
     try:
         scenarios = [load_scenario(base, task.overrides) for base, task in members]
-        results = fly_batch(scenarios)
+        results = fly_batch(scenarios, memory=_row_memory())   # only the metrics are kept
     except Exception:
         return [run_task(base, task) for base, task in members]
     return [result_row(task, result, steps_per_period(scenario))
