@@ -190,15 +190,16 @@ class SlidingCascade(NumericController):
         raise NotImplementedError
 
     def attitude_axis(self, y: Value, dy: Value, command: Value, angle: Value, rate: Value,
-                      law: Value, *shared_and_numbers: Value) -> tuple[Value, ...]:
+                      law: Value, shared: tuple, numbers: tuple) -> tuple[Value, ...]:
         """One attitude axis for one period (floats, or (3, n) arrays for every axis of a
         batch): the command filter's desired angle y (rad), rate dy (rad/s) and
         acceleration, eq. 22-23's errors e_1 = wrap(angle - y), e_2 = rate - dy, then the law.
-        Returns (torque, desired angle, the filter's next angle and rate, the law's next
-        state, the logged values)."""
+        ``shared``, ``numbers``: :meth:`law_inputs`' shared values and the axis's
+        :meth:`law_numbers`. Returns (torque, desired angle, the filter's next angle and
+        rate, the law's next state, the logged values)."""
         ddy, y_next, dy_next = self.filter.step(y, dy, command)
         torque, law_next, *logged = self.axis_law(intsm.wrap_angle(angle - y), rate - dy, ddy,
-                                                  rate, law, *shared_and_numbers)
+                                                  rate, law, *shared, *numbers)
         return (torque, y, y_next, dy_next, law_next, *logged)
 
     # ------------------------------------------------------------------ the prefilter
@@ -245,8 +246,8 @@ class SlidingCascade(NumericController):
         law, shared = self.law_inputs(t, state.law)
         if isinstance(obs.position, np.ndarray):          # a batch: each law once on (3, n)
             torque, y, y_next, dy_next, law_next, *logged = self.attitude_axis(
-                state.y, state.dy, command, obs.euler, obs.euler_rate, law, *shared,
-                *self._numbers)
+                state.y, state.dy, command, obs.euler, obs.euler_rate, law, shared,
+                self._numbers)
             values = [v for values in logged for v in values]
         else:                                             # one run: the same law per axis
             torque, y, y_next, dy_next, law_next, values = self._attitude_floats(
@@ -262,7 +263,7 @@ class SlidingCascade(NumericController):
         next angle and rate, the law's next state, each a 3-tuple), then the logged values
         in :attr:`internal_names`' order."""
         axis = self.attitude_axis
-        a, b, c = [axis(y, dy, u, angle, rate, law_y, *shared, *numbers)
+        a, b, c = [axis(y, dy, u, angle, rate, law_y, shared, numbers)
                    for y, dy, u, angle, rate, law_y, numbers
                    in zip(state.y, state.dy, command, obs.euler, obs.euler_rate, law,
                           self._axis_numbers, strict=True)]
