@@ -259,3 +259,21 @@ def test_batches_share_the_work_and_fit_in_memory(write_sweep):
     assert all(len({t.values["sim.tilt_limit"] for t in b}) == 1 for b in work)
     # the controllers' do not: each flies its own members of the batch plant
     assert all(len({t.values["controller.switching"] for t in b}) == 2 for b in work)
+
+
+def test_an_in_process_batch_sweep_lets_its_row_memory_go(write_sweep):
+    """With one worker the batches fly in this process on one kept RowMemory; it is released
+    when the sweep ends (a library user's process does not keep gigabytes of rows)."""
+    from pathlib import Path
+
+    from quad_vtol.studies.sweep import members
+    from quad_vtol.studies.sweep.executors import execute_batch
+
+    spec = load_sweep(write_sweep('runs = 3\nseed = 1\n' + SHORT +
+                                  '[vary]\n"vehicle.mass" = { uniform = [1.3, 1.7] }\n'))
+    seen = []
+    rows = execute_batch(expand(spec), Path(spec.base), 1, None,
+                         lambda row: seen.append(members._ROW_MEMORY[:]))
+    assert len(rows) == 3 and all(r["status"] == "completed" for r in rows)
+    assert seen and all(len(kept) == 1 for kept in seen)   # kept while the batches fly
+    assert members._ROW_MEMORY == []                       # and let go after

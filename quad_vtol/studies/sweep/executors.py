@@ -10,7 +10,13 @@ from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.scenario.params import Scenario, load_scenario
-from quad_vtol.studies.sweep.members import error_row, run_batch_members, run_task, run_tasks
+from quad_vtol.studies.sweep.members import (
+    error_row,
+    release_row_memory,
+    run_batch_members,
+    run_task,
+    run_tasks,
+)
 from quad_vtol.studies.sweep.spec import Task
 
 Progress = Callable[[dict[str, Any]], None]
@@ -287,7 +293,10 @@ def execute_batch_members(members: Sequence[Member], workers: int,
     work, failed = member_batches(members, workers)
     for row in failed:
         done(row)
-    execute_pool(work, run_batch_members, (), workers, done)
+    try:
+        execute_pool(work, run_batch_members, (), workers, done)
+    finally:                     # workers == 1 flew here: its row memory is not kept after
+        release_row_memory()
     return rows
 
 

@@ -78,6 +78,12 @@ def _row_memory() -> Any:
     return _ROW_MEMORY[0]
 
 
+def release_row_memory() -> None:
+    """Let this process's batch row memory go (after a sweep flown in this process; a worker
+    process's goes with it)."""
+    _ROW_MEMORY.clear()
+
+
 def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, Any]]:
     """:func:`run_batch_members` of one sweep's tasks (their base ``base_path``)."""
     return run_batch_members([(base_path, task) for task in tasks])
