@@ -144,6 +144,7 @@ def test_ctrl_c_in_a_sweep_keeps_the_finished_rows_and_stops_every_worker(tmp_pa
     path.write_text(SWEEP)
     seen = []
     stopped_at: list[float] = []
+    before = set(multiprocessing.active_children())   # other tests' processes, still exiting
 
     def progress(row: dict) -> None:
         seen.append(row["index"])
@@ -155,7 +156,8 @@ def test_ctrl_c_in_a_sweep_keeps_the_finished_rows_and_stops_every_worker(tmp_pa
         run_sweep(load_sweep(path), tmp_path / "out", executor=executor, workers=2,
                   progress=progress, plots=False)
     assert time.monotonic() - stopped_at[0] < 2.0
-    assert not [p for p in multiprocessing.active_children() if p.is_alive()]
+    assert not [p for p in multiprocessing.active_children()
+                if p.is_alive() and p not in before]          # none of this sweep's workers
     rows = read_rows(tmp_path / "out")
     assert [row["index"] for row in rows] == ["0", "1"]
     assert all(row["status"] == "completed" for row in rows)
