@@ -211,10 +211,10 @@ class SlidingCascade(NumericController):
             return ref, channels
         filters = (self.prefilter,) * 3 + (self.yaw_prefilter,)
         raw = (*ref.position, ref.psi)
-        out = [f.outputs(y, dy, u) for f, (y, dy), u in zip(filters, channels, raw, strict=True)]
-        nxt = tuple(f.advance(y, dy, u)
-                    for f, (y, dy), u in zip(filters, channels, raw, strict=True))
-        (x, vx, ax), (y, vy, ay), (z, vz, az), (psi, _, _) = out
+        steps = [f.step(y, dy, u) for f, (y, dy), u in zip(filters, channels, raw, strict=True)]
+        (x, vx), (y, vy), (z, vz), (psi, _) = channels               # the filters' outputs
+        (ax, *_), (ay, *_), (az, *_), _ = steps
+        nxt = tuple((y_next, dy_next) for _, y_next, dy_next in steps)
         return ReferenceSample((x, y, z), (vx, vy, vz), (ax, ay, az), psi), nxt
 
     def initial_reference(self, ref: ReferenceSample) -> tuple:

@@ -55,22 +55,19 @@ class CommandFilter:
         """Filter state (y, y') at rest on ``command``."""
         return command, command * 0.0
 
-    def outputs(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value, Value]:
-        """(y, y', y'') of the state (y, y'), with y'' from the filter ODE at input ``command``.
-
-        Elementwise: each argument is one channel's value (float) or an array of channels."""
-        ddy = self._w2 * (command - y) - self._2zw * dy
-        return y, dy, ddy
-
     def step(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value, Value]:
-        """One period from the state (y, y') with ``command`` held: (y'' now, the next y,
-        the next y'): :meth:`outputs`' acceleration and :meth:`advance` in one call (a single
-        run calls it per axis every period)."""
+        """One period from the state (y, y') with ``command`` held: (y'' now, from the filter
+        ODE, and the next y, y', exact for the ZOH input). Elementwise: each argument is one
+        channel's value (float) or an array of channels."""
         return (self._w2 * (command - y) - self._2zw * dy,
                 self._a00 * y + self._a01 * dy + self._b0 * command,
                 self._a10 * y + self._a11 * dy + self._b1 * command)
 
+    def outputs(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value, Value]:
+        """(y, y', y'') of the state (y, y'), with y'' of :meth:`step`."""
+        return y, dy, self.step(y, dy, command)[0]
+
     def advance(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value]:
-        """State (y, y') after one period with ``command`` held (exact for the ZOH input)."""
-        return (self._a00 * y + self._a01 * dy + self._b0 * command,
-                self._a10 * y + self._a11 * dy + self._b1 * command)
+        """State (y, y') after one period with ``command`` held (:meth:`step`)."""
+        _, y_next, dy_next = self.step(y, dy, command)
+        return y_next, dy_next
