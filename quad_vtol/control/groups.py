@@ -16,12 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from quad_vtol.control.protocol import internal_names
 from quad_vtol.control.signals import ControlOutput, Observation, ReferenceSample
 from quad_vtol.control.stacking import take_members
-
-
-def _names(controller: Any) -> tuple[str, ...]:
-    return tuple(getattr(controller, "internal_names", ()))
 
 
 class ControllerGroups:
@@ -47,13 +44,13 @@ class ControllerGroups:
                                                                         strict=True))
         names: list[str] = []
         for controller in self.controllers:
-            names += [n for n in _names(controller) if n not in names]
+            names += [n for n in internal_names(controller) if n not in names]
         self.internal_names = tuple(names)
         self._rows = {name: i for i, name in enumerate(names)}
 
     def member_internals(self) -> list[tuple[str, ...]]:
         """Each member's own internal names, in member order."""
-        return [_names(c) for c, n in zip(self.controllers, self.sizes, strict=True)
+        return [internal_names(c) for c, n in zip(self.controllers, self.sizes, strict=True)
                 for _ in range(n)]
 
     @staticmethod

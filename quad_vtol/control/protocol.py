@@ -32,6 +32,12 @@ class Controller(Protocol):
         ...
 
 
+def internal_names(controller: Any) -> tuple[str, ...]:
+    """The names of the internals a controller (or controller class) logs: its
+    ``internal_names``; none declared: none logged."""
+    return tuple(getattr(controller, "internal_names", ()))
+
+
 @runtime_checkable
 class BatchableController(Controller, Protocol):
     """A controller that also flies a batch: its laws are elementwise, so the members'

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.control.groups import take_state
-from quad_vtol.control.protocol import Controller
+from quad_vtol.control.protocol import Controller, internal_names
 from quad_vtol.control.stacking import take_members
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
 from quad_vtol.sim.metrics import compute_metrics
@@ -273,12 +273,6 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
         results.append(RunResult(status=status[i], metrics=metrics, trajectory=traj,
                                  reason=reasons[i], error=errors[i]))
     return results
-
-
-def internal_names(controller: Controller) -> tuple[str, ...]:
-    """The names of the internals a controller logs (its ``internal_names``; none declared:
-    none logged)."""
-    return tuple(getattr(controller, "internal_names", ()))
 
 
 def nonfinite(wrench: tuple) -> list[int]:

@@ -206,10 +206,11 @@ Member = tuple[Path, Task]
 def _internal_names(scenario: Scenario) -> tuple[str, ...]:
     """The internals a member's controller logs (a user controller: as its class declares;
     one that does not load counts as none, its run reports why)."""
+    from quad_vtol.control.protocol import internal_names
     from quad_vtol.control.registry import controller_class
 
     try:
-        return tuple(getattr(controller_class(scenario.controller), "internal_names", ()))
+        return internal_names(controller_class(scenario.controller))
     except Exception:
         return ()
 
