@@ -116,10 +116,8 @@ def fly_group(flights: Sequence[Flight], duration: float | None = None,
     model = None if sensors[0] is None else type(sensors[0]).stacked(sensors)
     results = fly(plant, controller, first.mixer, first.reference, n_periods, sensors=model,
                   member_internals=own, memory=memory)
-    out: list[RunResult | None] = [None] * len(order)
-    for position, i in enumerate(order):
-        out[i] = results[position]
-    return [r for r in out if r is not None]
+    return [result for _, result in sorted(zip(order, results, strict=True),
+                                           key=lambda pair: pair[0])]   # back in given order
 
 
 def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None,
