@@ -195,11 +195,22 @@ def interrupt_on_signals() -> Callable[[], None]:
             previous[signal.SIGINT] = signal.signal(signal.SIGINT, _interrupt)
     except ValueError:  # not the main thread
         pass
+    previous_hook = sys.unraisablehook
+
+    def unraisable(info: Any) -> None:
+        """Our KeyboardInterrupt raised where Python cannot propagate it (an import lock's
+        weakref callback, a __del__): no "Exception ignored" traceback; :func:`main` still
+        ends the command as interrupted (``_received``)."""
+        if not (_received and isinstance(info.exc_value, KeyboardInterrupt)):
+            previous_hook(info)
+
+    sys.unraisablehook = unraisable
 
     def restore() -> None:
         for signum, handler in previous.items():
             if handler is not None:
                 signal.signal(signum, handler)
+        sys.unraisablehook = previous_hook
 
     return restore
 
@@ -244,6 +255,8 @@ def main(argv: list[str] | None = None) -> int:
             code = args.func(args)
         finally:
             sys.stdout.flush()  # here, so that EPIPE is seen while it is handled
+        if _received and code == EXIT_OK:   # the signal was swallowed where it landed
+            raise KeyboardInterrupt
         return code
     except KeyboardInterrupt:
         print("quad-vtol: interrupted", file=sys.stderr)

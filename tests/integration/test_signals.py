@@ -256,3 +256,36 @@ def test_every_command_exits_130_on_a_signal_in_start_up(tmp_path, signum):
     for name, proc in procs.items():
         _, err = proc.communicate(timeout=30)
         assert (proc.returncode, "Traceback" in err) == (130, False), (name, err)
+
+
+def test_a_signal_swallowed_where_it_landed_still_ends_the_command_as_interrupted(
+        monkeypatch, capsys):
+    """A signal handled inside a weakref callback (as in an import's module lock, which a
+    fresh-clone CI run hit 50 ms into `inspect`) raises KeyboardInterrupt where Python only
+    prints "Exception ignored" and goes on: the command must still exit 130, quietly."""
+    import argparse
+    import importlib
+    import os
+    import weakref
+
+    cli = importlib.import_module("quad_vtol.cli.main")
+
+    class Thing:
+        pass
+
+    def command(args: argparse.Namespace) -> int:
+        thing = Thing()
+        ref = weakref.ref(thing, lambda _: os.kill(os.getpid(), signal.SIGINT))
+        del thing                               # the callback runs, the signal lands in it
+        assert ref() is None
+        return 0
+
+    def parser() -> argparse.ArgumentParser:
+        p = argparse.ArgumentParser()
+        p.set_defaults(func=command, debug=False)
+        return p
+
+    monkeypatch.setattr(cli, "build_parser", parser)
+    assert cli.main([]) == 130
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "interrupted" in err
