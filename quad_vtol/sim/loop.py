@@ -98,41 +98,59 @@ class RowMemory:
     def table(self, shape: tuple[int, ...]) -> np.ndarray:
         """A float array of ``shape`` on the kept memory (grown when too small). Its values
         are those of the last flight: a recorder writes every row it hands out."""
-        size = math.prod(shape)
-        if self._buffer is None or self._buffer.size < size:
+        return self.tables([shape])[0]
+
+    def tables(self, shapes: Sequence[tuple[int, ...]]) -> list[np.ndarray]:
+        """Float arrays of ``shapes``, one after the other on the kept memory (see
+        :meth:`table`)."""
+        sizes = [math.prod(shape) for shape in shapes]
+        if self._buffer is None or self._buffer.size < sum(sizes):
             self._buffer = None                 # let the old memory go before the new
-            self._buffer = np.empty(size)
-        return self._buffer[:size].reshape(shape)
+            self._buffer = np.empty(sum(sizes))
+        ends = np.cumsum([0, *sizes]).tolist()
+        return [self._buffer[a:b].reshape(shape)
+                for a, b, shape in zip(ends, ends[1:], shapes, strict=False)]
 
 
 class _Recorder:
-    """The rows of every member, each in its own contiguous (periods, ROW_WIDTH) table, so a
+    """The rows of every member, each in its own contiguous (periods, width) table, so a
     member's Trajectory (and its metrics) is laid out exactly as a single run's.
 
-    A batch's period arrives as (ROW_WIDTH, m) values (member axis last); they are gathered
-    in a chunk of RECORD_CHUNK periods and moved to the members' tables one chunk at a time
-    (one transposing copy), not member by member.
+    A batch's period arrives as (width, m) values (member axis last, the internals of every
+    member's controller: ``internals``); they are gathered in a chunk of RECORD_CHUNK periods
+    and moved to the members' tables one chunk at a time (one transposing copy per run of
+    members whose controllers log the same internals, ``member_internals``), each table with
+    only its own controller's internals columns.
     """
 
     def __init__(self, n_periods: int, members: int, batched: bool,
                  internals: tuple[str, ...] = (), measured: bool = False,
-                 memory: RowMemory | None = None) -> None:
+                 memory: RowMemory | None = None,
+                 member_internals: Sequence[tuple[str, ...]] | None = None) -> None:
         self.batched = batched
         self.internals = internals
         self.measured = measured
         width = row_width(internals, measured)
-        shape = (members, n_periods, width) if batched else (n_periods, width)
-        self.table = np.zeros(shape) if memory is None else memory.table(shape)
-        self.count = np.zeros(members, dtype=int)
         if not batched:                  # a row of floats packed straight into the table's
+            self.table = np.zeros((n_periods, width)) if memory is None else memory.table(
+                (n_periods, width))
             self._pack = struct.Struct(f"{width}d").pack_into    # memory (half the time
             self._memory = memoryview(self.table).cast("B")     # of table[k] = values)
             self._row_bytes = width * 8
-        if batched:
+        else:
+            own = [internals] * members if member_internals is None else member_internals
+            self._groups = _internal_runs(own)
+            shapes = [(stop - first, n_periods, row_width(names, measured))
+                      for first, stop, names in self._groups]
+            self._tables = ([np.zeros(shape) for shape in shapes] if memory is None
+                            else memory.tables(shapes))
+            self._columns = [_own_columns(internals, names, measured)
+                             for _, _, names in self._groups]
             self._chunk = np.zeros((RECORD_CHUNK, width, members))
             self._row = np.empty((width, members))
             self._first = 0             # the period the chunk's first row belongs to
             self._filled = 0
+        self.count = np.zeros(members, dtype=int)
 
     def record(self, k: int, values: tuple, live: np.ndarray, all_live: bool) -> None:
         """Period k's row: a tuple of floats, or of floats and (m,) arrays of the live
@@ -156,18 +174,49 @@ class _Recorder:
         """Move the chunk's periods into the members' tables."""
         if self.batched and self._filled:
             end = self._first + self._filled
-            self.table[:, self._first:end, :] = self._chunk[:self._filled].transpose(2, 0, 1)
+            chunk = self._chunk[:self._filled]
+            for (first, stop, _), columns, table in zip(self._groups, self._columns,
+                                                        self._tables, strict=True):
+                table[:, self._first:end, :] = chunk[:, columns, first:stop].transpose(2, 0, 1)
             self._first, self._filled = end, 0
 
-    def trajectory(self, member: int, internals: tuple[str, ...] | None = None
-                   ) -> Trajectory:
+    def trajectory(self, member: int) -> Trajectory:
         """Member ``member``'s recorded rows (after :meth:`flush` for a batch), with its own
-        ``internals`` where they are fewer than the recorded ones (default: all)."""
-        traj = Trajectory(0, table=self.table[member] if self.batched else self.table,
-                          internals=self.internals if internals is None else internals,
-                          measured=self.measured, layout=self.internals)
+        controller's internals."""
+        if not self.batched:
+            table, internals = self.table, self.internals
+        else:
+            g = next(g for g, (first, stop, _) in enumerate(self._groups) if member < stop)
+            first, _, internals = self._groups[g]
+            table = self._tables[g][member - first]
+        traj = Trajectory(0, table=table, internals=internals, measured=self.measured)
         traj.n = int(self.count[member])
         return traj
+
+
+def _internal_runs(own: Sequence[tuple[str, ...]]) -> list[tuple[int, int, tuple[str, ...]]]:
+    """(first, stop, internals) of each run of consecutive members whose controllers log
+    the same internals."""
+    runs: list[tuple[int, int, tuple[str, ...]]] = []
+    for i, names in enumerate(own):
+        if runs and runs[-1][2] == names:
+            runs[-1] = (runs[-1][0], i + 1, names)
+        else:
+            runs.append((i, i + 1, tuple(names)))
+    return runs
+
+
+def _own_columns(recorded: tuple[str, ...], own: tuple[str, ...], measured: bool
+                 ) -> slice | np.ndarray:
+    """The columns of a recorded row (internals ``recorded``) that a member whose controller
+    logs ``own`` keeps, in its table's order: a slice where that is every column."""
+    if own == recorded:
+        return slice(None)
+    columns = [*range(ROW_WIDTH), *(ROW_WIDTH + recorded.index(n) for n in own)]
+    if measured:
+        start = ROW_WIDTH + len(recorded)
+        columns += range(start, row_width(recorded, measured))
+    return np.array(columns)
 
 
 def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[[float], Any],
@@ -194,7 +243,7 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     n = plant.members
     names = internal_names(controller)
     rec = _Recorder(n_periods, n, plant.batched, names, measured=sensors is not None,
-                    memory=memory)
+                    memory=memory, member_internals=member_internals)
     seen = None
     status, reasons = ["completed"] * n, [""] * n
     errors: list[BaseException | None] = [None] * n
@@ -263,7 +312,7 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     period = plant.period
     results = []
     for i in range(n):
-        traj = rec.trajectory(i, None if member_internals is None else member_internals[i])
+        traj = rec.trajectory(i)
         metrics = compute_metrics(traj, period)
         sim_time = traj.n * period
         metrics.update(wall_s=wall, sim_time_s=sim_time,

@@ -81,12 +81,15 @@ def test_incompatible_members_are_refused_as_one_batch():
 
 
 def assert_same_member(member, alone):
-    """A member of a batch of several controllers: its rows hold every controller's
-    internals (the others NaN); its own blocks, internals and metrics are its single run's."""
+    """A member of a batch of several controllers: its table holds only its own
+    controller's internals (each run of members with the same internals records into its
+    own tables), so its rows, blocks and metrics are its single run's."""
     assert (member.status, member.reason) == (alone.status, alone.reason)
     n = alone.trajectory.n
     assert member.trajectory.n == n > 0
     assert member.trajectory.internals == alone.trajectory.internals
+    assert member.trajectory.table.shape[1] == alone.trajectory.table.shape[1]
+    np.testing.assert_array_equal(member.trajectory.table[:n], alone.trajectory.table[:n])
     for block in ("state", "quat", "reference", "control", "saturated", "disturbance",
                   "internals", "measured"):
         np.testing.assert_array_equal(member.trajectory.block(block),

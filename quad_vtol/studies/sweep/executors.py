@@ -191,9 +191,11 @@ def check_executor(executor: str, workers: int | None, scheduler: str | None) ->
 
 
 #: Most members flown together in one process by the batch executor. Memory: each member
-#: keeps its rows, 13-17 MB per 30 s at 1 kHz, so a batch of 160 holds about 2.7 GB; batches
-#: are made smaller where the workers' batches would hold more than MEMORY_SHARE of the
-#: machine's memory (:func:`member_batches`).
+#: keeps its rows (its own controller's columns), 13-17 MB per 30 s at 1 kHz, so a batch of
+#: 160 holds about 2.5 GB; batches are made smaller where the workers' batches would hold
+#: more than MEMORY_SHARE of the machine's memory (:func:`member_batches`). Larger batches
+#: (320, with 40 % of the memory) measured no faster over the whole benchmark suite with two
+#: workers (948.8 against 948.6 worker-seconds; docs/performance.md).
 BATCH_SIZE = 160
 
 #: The share of this machine's memory the rows of the batches in flight may take.
@@ -243,8 +245,7 @@ def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SI
 
     memory = physical_memory() if memory is None else memory
     groups: dict[tuple, list[Member]] = {}
-    names: dict[tuple, list[str]] = {}      # the union of the group's controllers' internals
-    scenarios: dict[tuple, Scenario] = {}
+    row_bytes: dict[tuple, int] = {}        # the most a member of the group takes
     failed: list[dict[str, Any]] = []
     for base, task in members:
         try:
@@ -254,10 +255,7 @@ def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SI
             failed.append(error_row(task, f"{type(exc).__name__}: {exc}"))
             continue
         groups.setdefault(key, []).append((base, task))
-        union = names.setdefault(key, [])
-        union += [n for n in _internal_names(scenario) if n not in union]
-        scenarios.setdefault(key, scenario)
-    row_bytes = {key: member_row_bytes(scenarios[key], names[key]) for key in groups}
+        row_bytes[key] = max(row_bytes.get(key, 0), member_row_bytes(scenario))
     cap = {key: max(1, min(size, size if memory is None else
                            int(memory * MEMORY_SHARE) // (workers * max(row_bytes[key], 1))))
            for key in groups}
