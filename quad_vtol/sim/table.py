@@ -107,23 +107,17 @@ class Trajectory:
 
     Args:
         capacity: rows to allocate (ignored when ``table`` is given).
-        table: an existing (rows, row_width(layout)) array to wrap.
+        table: an existing (rows, row_width(internals, measured)) array to wrap.
         internals: the controller's internal value names (the ``internals`` block).
-        layout: the names of the table's internals columns when they are more than this
-            run's own (a batch of several controllers records the union of their names;
-            each member's trajectory has only its controller's). Default: ``internals``.
+        measured: whether the rows end with the ``measured`` block.
     """
 
     def __init__(self, capacity: int, table: np.ndarray | None = None,
-                 internals: Sequence[str] = (), measured: bool = False,
-                 layout: Sequence[str] | None = None) -> None:
+                 internals: Sequence[str] = (), measured: bool = False) -> None:
         self.n = 0
         self.internals = tuple(internals)
         self.measured = measured
-        self._internal_layout = self.internals if layout is None else tuple(layout)
-        if not set(self.internals) <= set(self._internal_layout):
-            raise ValueError("a run's internals must be columns of its table")
-        width = row_width(self._internal_layout, measured)
+        width = row_width(self.internals, measured)
         self.table = np.zeros((capacity, width)) if table is None else table
         if self.table.ndim != 2 or self.table.shape[1] != width:
             raise ValueError(f"this run table has {width} columns")
@@ -134,10 +128,9 @@ class Trajectory:
 
     def _layout(self, block: str) -> tuple[int, tuple[str, ...]]:
         if block == "internals":
-            return ROW_WIDTH, self._internal_layout
+            return ROW_WIDTH, self.internals
         if block == "measured":
-            return (ROW_WIDTH + len(self._internal_layout),
-                    STATE_FIELDS if self.measured else ())
+            return ROW_WIDTH + len(self.internals), STATE_FIELDS if self.measured else ()
         return _SLICES[block].start, BLOCKS[block]
 
     def has(self, block: str, name: str) -> bool:
@@ -148,8 +141,6 @@ class Trajectory:
 
     def block(self, name: str) -> np.ndarray:
         """The recorded rows of one block, (n, block width): e.g. block('reference')."""
-        if name == "internals" and self.internals != self._internal_layout:
-            return self.columns("internals", *self.internals)
         start, fields = self._layout(name)
         return self.table[: self.n, start:start + len(fields)]
 

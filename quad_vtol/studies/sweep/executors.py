@@ -217,17 +217,16 @@ def _internal_names(scenario: Scenario) -> tuple[str, ...]:
         return ()
 
 
-def member_row_bytes(scenario: Scenario, internals: Sequence[str] | None = None) -> int:
-    """Memory a batch member's recorded rows take, bytes, with the internals columns
-    ``internals`` (default: its own controller's)."""
+def member_row_bytes(scenario: Scenario) -> int:
+    """Memory a batch member's recorded rows take, bytes (its own controller's internals
+    columns: :class:`~quad_vtol.sim.loop.RowMemory` holds each member's own table)."""
     from quad_vtol.sim.flight import steps_per_period
     from quad_vtol.sim.loop import control_periods
     from quad_vtol.sim.table import row_width
 
     period = steps_per_period(scenario) * scenario.sim.timestep
-    names = _internal_names(scenario) if internals is None else internals
     return (control_periods(scenario.sim.duration, period) * 8
-            * row_width(tuple(names), scenario.sensors.enabled))
+            * row_width(_internal_names(scenario), scenario.sensors.enabled))
 
 
 def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SIZE,
