@@ -5,11 +5,17 @@
 
 The floor of a sweep is the time MuJoCo alone takes for the same physics steps: every
 member's own model (its vehicle variant), the sweep's integrator, step and duration, rolled
-out by ``mujoco.rollout`` with constant hover controls (the member's m g / 4 per rotor) from
-its start state raised 1 m clear of the ground (no contact to solve, so the floor is, if
-anything, low), no controller, no Python per step. Each batch of members (the sweep
-executor's batch size) is rolled out by one call per 1000 steps on a persistent pool of one
-thread per core, the steps of all its members spread over both cores.
+out by ``mujoco.rollout`` with constant hover controls from its start state raised 1 m clear
+of the ground, no controller, no Python per step. Hover: every rotor gives m g / 4 (its
+command m g / (4 gain), a weak rotor's too) and a lagged rotor starts at that force, so the
+vehicle stays level in the air and there is no contact to solve: the floor is, if anything,
+low. (Until 2026-12-15 a lagged rotor started at zero force: those vehicles fell to the
+ground, tipped over and rolled out in contact, ~1.5x dearer per step, which made the floor
+of the realistic-vehicle tasks too high; :func:`roll_out` now reports such members.)
+
+Each batch of members (the sweep executor's batch size) is rolled out by one call per 1000
+steps on a persistent pool of one thread per core, the steps of all its members spread over
+both cores.
 
 Prints the floor in seconds and quad-steps per second. :func:`sweep_floor` is what
 ``bench_sweep.py`` measures beside the sweep itself.
@@ -20,6 +26,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -42,37 +49,55 @@ def sweep_models(sweep: Path) -> tuple[list[mujoco.MjModel], list[np.ndarray], l
     return member_models([load_scenario(spec.base, task.overrides) for task in expand(spec)])
 
 
-def member_models(scenarios: list) -> tuple[list[mujoco.MjModel], list[np.ndarray], list[float],
-                                            int]:
-    """:func:`sweep_models` for any list of scenarios of one duration and step."""
+def member_models(scenarios: list) -> tuple[list[mujoco.MjModel], list[np.ndarray],
+                                            list[np.ndarray], int]:
+    """:func:`sweep_models` for any list of scenarios of one duration and step: each
+    member's model, its full-physics start state (1 m up, a lagged rotor's force already at
+    hover), its hover command per actuator (N, (nu,)) and the physics steps."""
     models, states, hover = [], [], []
     steps = 0
     for scenario in scenarios:
         flight = Flight.mujoco(scenario)
         plant = flight.plant
-        plant.data.qpos[plant.handles.qpos_adr + 2] += 1.0
-        mujoco.mj_forward(plant.model, plant.data)
+        model, data = plant.model, plant.data
+        data.qpos[plant.handles.qpos_adr + 2] += 1.0
+        command = np.zeros(model.nu)
+        weight_share = flight.vehicle.mass * flight.vehicle.gravity / 4.0
+        for actuator, gain in zip(plant.handles.actuators, plant.rotors.gain, strict=True):
+            command[int(actuator)] = weight_share / gain        # every rotor gives m g / 4
+            adr = int(model.actuator_actadr[int(actuator)])
+            if adr >= 0:
+                data.act[adr] = command[int(actuator)]           # a lagged rotor: at hover
+        mujoco.mj_forward(model, data)
         spec_bits = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        state = np.empty(mujoco.mj_stateSize(plant.model, spec_bits))
-        mujoco.mj_getState(plant.model, plant.data, state, spec_bits)
-        models.append(plant.model)
+        state = np.empty(mujoco.mj_stateSize(model, spec_bits))
+        mujoco.mj_getState(model, data, state, spec_bits)
+        models.append(model)
         states.append(state)
-        hover.append(flight.vehicle.mass * flight.vehicle.gravity / 4.0)
+        hover.append(command)
         steps = round(flight.scenario.sim.duration / plant.timestep)
     return models, states, hover, steps
 
 
-def roll_out(models: list[mujoco.MjModel], states: list[np.ndarray], hover: list[float],
+#: A member of the floor whose body ends lower than this (m) fell, so it rolled out partly
+#: in contact (reported: the floor is then not the free-flight one).
+FALLEN_Z_M = 0.5
+
+
+def roll_out(models: list[mujoco.MjModel], states: list[np.ndarray], hover: list[np.ndarray],
              steps: int, batch: int, threads: int) -> float:
-    """Wall seconds to roll every member out ``steps`` physics steps, ``batch`` at a time."""
+    """Wall seconds to roll every member out ``steps`` physics steps, ``batch`` at a time
+    (a warning on stderr for members that fell, see FALLEN_Z_M)."""
     datas = [mujoco.MjData(models[0]) for _ in range(threads)]
-    nu = models[0].nu
+    free = list(models[0].jnt_type).index(mujoco.mjtJoint.mjJNT_FREE)
+    z = 1 + int(models[0].jnt_qposadr[free]) + 2     # the body's height in the state (after t)
+    fallen = 0
     start = time.perf_counter()
     for lo in range(0, len(models), batch):
         group = models[lo:lo + batch]
         n = len(group)
         state = np.array(states[lo:lo + batch])
-        control = np.repeat(np.array(hover[lo:lo + batch])[:, None, None], nu, axis=2)
+        control = np.array(hover[lo:lo + batch])[:, None, :]
         out = np.empty((n, CHUNK_STEPS, state.shape[1]))
         done = 0
         while done < steps:
@@ -82,8 +107,12 @@ def roll_out(models: list[mujoco.MjModel], states: list[np.ndarray], hover: list
                             persistent_pool=True)
             state = buf[:, k - 1].copy()
             done += k
+        fallen += int(np.count_nonzero(state[:, z] < FALLEN_Z_M))
     elapsed = time.perf_counter() - start
     rollout.shutdown_persistent_pool()
+    if fallen:
+        print(f"warning: {fallen} of {len(models)} members fell during the floor's roll-out "
+              "(in contact: the floor is too high)", file=sys.stderr)
     return elapsed
 
 
