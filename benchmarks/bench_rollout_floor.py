@@ -5,11 +5,11 @@
 
 The floor of a sweep is the time MuJoCo alone takes for the same physics steps: every
 member's own model (its vehicle variant), the sweep's integrator, step and duration, rolled
-out by ``mujoco.rollout`` with constant hover controls from its start state raised 1 m clear
-of the ground, no controller, no Python per step. Hover: every rotor gives m g / 4 (its
-command m g / (4 gain), a weak rotor's too) and a lagged rotor starts at that force, so the
-vehicle stays level in the air and there is no contact to solve: the floor is, if anything,
-low. (Until 2026-12-15 a lagged rotor started at zero force: those vehicles fell to the
+out by ``mujoco.rollout`` with constant hover controls from its start position raised 1 m
+clear of the ground, level, no controller, no Python per step. Hover: every rotor gives
+m g / 4 (its command m g / (4 gain), a weak rotor's too) and a lagged rotor starts at that
+force, so the vehicle stays where it is and there is no contact to solve: the floor is, if
+anything, low. (Until 2026-12-15 a lagged rotor started at zero force: those vehicles fell to the
 ground, tipped over and rolled out in contact, ~1.5x dearer per step, which made the floor
 of the realistic-vehicle tasks too high; :func:`roll_out` now reports such members.)
 
@@ -52,22 +52,24 @@ def sweep_models(sweep: Path) -> tuple[list[mujoco.MjModel], list[np.ndarray], l
 def member_models(scenarios: list) -> tuple[list[mujoco.MjModel], list[np.ndarray],
                                             list[np.ndarray], int]:
     """:func:`sweep_models` for any list of scenarios of one duration and step: each
-    member's model, its full-physics start state (1 m up, a lagged rotor's force already at
-    hover), its hover command per actuator (N, (nu,)) and the physics steps."""
+    member's model, its full-physics start state (1 m up, level, a lagged rotor's force
+    already at hover), its hover command per actuator (N, (nu,)) and the physics steps."""
     models, states, hover = [], [], []
     steps = 0
     for scenario in scenarios:
         flight = Flight.mujoco(scenario)
         plant = flight.plant
         model, data = plant.model, plant.data
-        data.qpos[plant.handles.qpos_adr + 2] += 1.0
+        adr = plant.handles.qpos_adr
+        data.qpos[adr + 2] += 1.0
+        data.qpos[adr + 3:adr + 7] = (1.0, 0.0, 0.0, 0.0)   # level (a start tilt drifts off)
         command = np.zeros(model.nu)
         weight_share = flight.vehicle.mass * flight.vehicle.gravity / 4.0
         for actuator, gain in zip(plant.handles.actuators, plant.rotors.gain, strict=True):
             command[int(actuator)] = weight_share / gain        # every rotor gives m g / 4
-            adr = int(model.actuator_actadr[int(actuator)])
-            if adr >= 0:
-                data.act[adr] = command[int(actuator)]           # a lagged rotor: at hover
+            act = int(model.actuator_actadr[int(actuator)])
+            if act >= 0:
+                data.act[act] = command[int(actuator)]           # a lagged rotor: at hover
         mujoco.mj_forward(model, data)
         spec_bits = mujoco.mjtState.mjSTATE_FULLPHYSICS
         state = np.empty(mujoco.mj_stateSize(model, spec_bits))
