@@ -261,6 +261,26 @@ def test_batches_share_the_work_and_fit_in_memory(write_sweep):
     assert all(len({t.values["controller.switching"] for t in b}) == 2 for b in work)
 
 
+def test_a_groups_members_are_cut_into_batches_by_controller_kind(write_sweep):
+    """Members that share a plant are ordered by controller kind before they are cut, so
+    each batch holds as few controllers as it can (each costs its own fixed time per
+    period); within a kind the order is kept."""
+    from pathlib import Path
+
+    from quad_vtol.studies.sweep import batches
+    from quad_vtol.studies.sweep.executors import by_controller
+
+    assert by_controller(list("abcdef"), ["pid", "se3", "pid", "intsm", "se3", "pid"]) == [
+        "a", "c", "f", "b", "e", "d"]
+    spec = load_sweep(write_sweep(SHORT + '[vary]\ncontroller.kind = ["pid", "se3"]\n'
+                                  '"vehicle.mass" = [1.4, 1.5, 1.6]\n', name="kinds.toml"))
+    grid = expand(spec)                                    # pid x 3, then se3 x 3
+    tasks = [grid[i] for i in (0, 3, 1, 4, 2, 5)]          # interleaved, as a benchmark's
+    work, _ = batches(tasks, Path(spec.base), workers=2, memory=10**12)
+    assert [[t.index for t in b] for b in work] == [[0, 1, 2], [3, 4, 5]]
+    assert [{t.values["controller.kind"] for t in b} for b in work] == [{"pid"}, {"se3"}]
+
+
 def test_an_in_process_batch_sweep_lets_its_row_memory_go(write_sweep):
     """With one worker the batches fly in this process on one kept RowMemory; it is released
     when the sweep ends (a library user's process does not keep gigabytes of rows)."""

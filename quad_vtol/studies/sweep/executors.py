@@ -236,15 +236,17 @@ def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SI
     :func:`quad_vtol.sim.batch.group_key`, whatever their controllers, and cut into as few
     batches as fit: at most ``size`` members, and few enough that ``workers`` batches in
     flight hold at most MEMORY_SHARE of ``memory`` (default: this machine's) in rows; a group
-    is cut further only while there are fewer batches than workers. The batches come
-    largest first (the longest work starts first); plus the error rows of members whose
-    scenario does not load."""
+    is cut further only while there are fewer batches than workers. Within a group the
+    members are ordered by controller kind (:func:`by_controller`), so a batch holds as few
+    controllers as it can. The batches come largest first (the longest work starts first);
+    plus the error rows of members whose scenario does not load."""
     from quad_vtol.sim.batch import group_key
     from quad_vtol.sim.loop import physical_memory
 
     memory = physical_memory() if memory is None else memory
     groups: dict[tuple, list[Member]] = {}
     row_bytes: dict[tuple, int] = {}        # the most a member of the group takes
+    kinds: dict[tuple, list[str]] = {}      # each member's controller kind
     failed: list[dict[str, Any]] = []
     for base, task in members:
         try:
@@ -254,7 +256,9 @@ def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SI
             failed.append(error_row(task, f"{type(exc).__name__}: {exc}"))
             continue
         groups.setdefault(key, []).append((base, task))
+        kinds.setdefault(key, []).append(scenario.controller.kind)
         row_bytes[key] = max(row_bytes.get(key, 0), member_row_bytes(scenario))
+    groups = {key: by_controller(group, kinds[key]) for key, group in groups.items()}
     cap = {key: max(1, min(size, size if memory is None else
                            int(memory * MEMORY_SHARE) // (workers * max(row_bytes[key], 1))))
            for key in groups}
@@ -271,6 +275,19 @@ def member_batches(members: Sequence[Member], workers: int, size: int = BATCH_SI
                 for i in range(0, len(group), step)]
     out.sort(key=lambda cost_batch: -cost_batch[0])          # stable: ties keep their order
     return [batch for _, batch in out], failed
+
+
+def by_controller(group: Sequence[Member], kinds: Sequence[str]) -> list[Member]:
+    """A group's members ordered by their controllers' kinds (in the order the kinds first
+    appear; stable within a kind). Each controller in a batch costs its own fixed time per
+    control period (~70-150 us, docs/performance.md), so a benchmark's tasks that share one
+    plant (its three hover tasks: 480 members of five controllers) are cut into batches of
+    two controllers each rather than five."""
+    first: dict[str, int] = {}
+    for kind in kinds:
+        first.setdefault(kind, len(first))
+    order = sorted(range(len(group)), key=lambda i: first[kinds[i]])
+    return [group[i] for i in order]
 
 
 def batches(tasks: Sequence[Task], base_path: Path, workers: int,
