@@ -62,12 +62,3 @@ class CommandFilter:
         return (self._w2 * (command - y) - self._2zw * dy,
                 self._a00 * y + self._a01 * dy + self._b0 * command,
                 self._a10 * y + self._a11 * dy + self._b1 * command)
-
-    def outputs(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value, Value]:
-        """(y, y', y'') of the state (y, y'), with y'' of :meth:`step`."""
-        return y, dy, self.step(y, dy, command)[0]
-
-    def advance(self, y: Value, dy: Value, command: Value) -> tuple[Value, Value]:
-        """State (y, y') after one period with ``command`` held (:meth:`step`)."""
-        _, y_next, dy_next = self.step(y, dy, command)
-        return y_next, dy_next

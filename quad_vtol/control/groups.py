@@ -28,8 +28,9 @@ class ControllerGroups:
         controllers: one stacked (batchable) controller per group, in member order.
         sizes: the members of each group (positive), in the same order.
 
-    ``internal_names`` is the union of the groups' names (first seen first); a member's own
-    are :meth:`member_internals`' and the others are NaN in its rows.
+    ``internal_names`` is the union of the groups' names (first seen first), NaN where a
+    group lacks one; a member's own are :meth:`member_internals`', and its recorded table
+    keeps only those (:func:`quad_vtol.sim.loop.fly`).
     """
 
     kind = "groups"

@@ -95,14 +95,10 @@ class RowMemory:
     def __init__(self) -> None:
         self._buffer: np.ndarray | None = None
 
-    def table(self, shape: tuple[int, ...]) -> np.ndarray:
-        """A float array of ``shape`` on the kept memory (grown when too small). Its values
-        are those of the last flight: a recorder writes every row it hands out."""
-        return self.tables([shape])[0]
-
     def tables(self, shapes: Sequence[tuple[int, ...]]) -> list[np.ndarray]:
-        """Float arrays of ``shapes``, one after the other on the kept memory (see
-        :meth:`table`)."""
+        """Float arrays of ``shapes``, one after the other on the kept memory (grown when too
+        small). Their values are those of the last flight: a recorder writes every row it
+        hands out."""
         sizes = [math.prod(shape) for shape in shapes]
         if self._buffer is None or self._buffer.size < sum(sizes):
             self._buffer = None                 # let the old memory go before the new
@@ -132,8 +128,8 @@ class _Recorder:
         self.measured = measured
         width = row_width(internals, measured)
         if not batched:                  # a row of floats packed straight into the table's
-            self.table = np.zeros((n_periods, width)) if memory is None else memory.table(
-                (n_periods, width))
+            shape = (n_periods, width)
+            self.table = np.zeros(shape) if memory is None else memory.tables([shape])[0]
             self._pack = struct.Struct(f"{width}d").pack_into    # memory (half the time
             self._memory = memoryview(self.table).cast("B")     # of table[k] = values)
             self._row_bytes = width * 8

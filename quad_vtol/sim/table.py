@@ -135,8 +135,6 @@ class Trajectory:
 
     def has(self, block: str, name: str) -> bool:
         """Whether this run has the column ``name`` in ``block``."""
-        if block == "internals":
-            return name in self.internals
         return name in self._layout(block)[1]
 
     def block(self, name: str) -> np.ndarray:
@@ -146,9 +144,9 @@ class Trajectory:
 
     def _index(self, block: str, name: str) -> int:
         """The table column of ``name`` in ``block`` (ValueError if this run has none)."""
-        if block == "internals" and name not in self.internals:
-            raise ValueError(f"this run has no internal {name!r}")
         start, fields = self._layout(block)
+        if name not in fields:
+            raise ValueError(f"this run has no {block} column {name!r}")
         return start + fields.index(name)
 
     def column(self, block: str, name: str) -> np.ndarray:

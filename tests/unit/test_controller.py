@@ -191,11 +191,11 @@ def test_command_filter_matches_the_critically_damped_step_response():
     y, dy = filt.reset(0.0)
     u = 1.0
     for k in range(1, 101):
-        y, dy = filt.advance(y, dy, u)
+        _, y, dy = filt.step(y, dy, u)
         t = k * h
         assert y == pytest.approx(1 - (1 + w * t) * np.exp(-w * t), abs=1e-12)
         assert dy == pytest.approx(w * w * t * np.exp(-w * t), abs=1e-10)
-    _, _, ddy = filt.outputs(y, dy, u)
+    ddy = filt.step(y, dy, u)[0]
     assert ddy == pytest.approx(w * w * (1 - y) - 2 * w * dy)
 
 

@@ -24,7 +24,7 @@ from quad_vtol.studies.sweep.members import (
     error_row,
     log_path,
     result_row,
-    run_batch,
+    run_batch_members,
     run_task,
     run_tasks,
 )
@@ -65,6 +65,6 @@ __all__ = [
     "Task", "batches", "columns", "dask_distributed", "error_row", "execute_batch",
     "execute_dask", "execute_local", "execute_pool", "expand", "load_sweep", "log_path",
     "member_row_bytes", "member_seeds", "plot_sweep", "prepare_out_dir", "result_row",
-    "run_batch", "run_sweep", "run_task", "run_tasks", "summarize", "toml_value",
+    "run_batch_members", "run_sweep", "run_task", "run_tasks", "summarize", "toml_value",
     "validate_tasks", "write_csv", "write_outputs",
 ]

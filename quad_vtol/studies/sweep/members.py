@@ -84,11 +84,6 @@ def release_row_memory() -> None:
     _ROW_MEMORY.clear()
 
 
-def run_batch(base_path: str | Path, tasks: Sequence[Task]) -> list[dict[str, Any]]:
-    """:func:`run_batch_members` of one sweep's tasks (their base ``base_path``)."""
-    return run_batch_members([(base_path, task) for task in tasks])
-
-
 def run_batch_members(members: Sequence[tuple[str | Path, Task]]) -> list[dict[str, Any]]:
     """Fly members (each its base scenario and its task) together on the batch plant
     (:func:`quad_vtol.sim.batch.fly_batch`: compatible ones share a batch, whatever their
