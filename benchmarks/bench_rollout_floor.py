@@ -86,13 +86,19 @@ def member_models(scenarios: list) -> tuple[list[mujoco.MjModel], list[np.ndarra
 FALLEN_Z_M = 0.5
 
 
+def body_pose_index(model: mujoco.MjModel) -> int:
+    """Where the free body's qpos (position m, then quaternion) starts in a full-physics
+    state vector (after the time)."""
+    free = list(model.jnt_type).index(mujoco.mjtJoint.mjJNT_FREE)
+    return 1 + int(model.jnt_qposadr[free])
+
+
 def roll_out(models: list[mujoco.MjModel], states: list[np.ndarray], hover: list[np.ndarray],
              steps: int, batch: int, threads: int) -> float:
     """Wall seconds to roll every member out ``steps`` physics steps, ``batch`` at a time
     (a warning on stderr for members that fell, see FALLEN_Z_M)."""
     datas = [mujoco.MjData(models[0]) for _ in range(threads)]
-    free = list(models[0].jnt_type).index(mujoco.mjtJoint.mjJNT_FREE)
-    z = 1 + int(models[0].jnt_qposadr[free]) + 2     # the body's height in the state (after t)
+    z = body_pose_index(models[0]) + 2               # the body's height in the state
     fallen = 0
     start = time.perf_counter()
     for lo in range(0, len(models), batch):

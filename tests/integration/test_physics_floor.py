@@ -47,8 +47,7 @@ def test_the_floor_hovers_in_free_flight(base, overrides):
     out = np.empty((1, steps, state.size))
     rollout.rollout([model], [mujoco.MjData(model)], state[None], hover[0][None, None, :],
                     nstep=steps, state=out)
-    free = list(model.jnt_type).index(mujoco.mjtJoint.mjJNT_FREE)
-    adr = 1 + int(model.jnt_qposadr[free])                 # after the time in the state
+    adr = floor.body_pose_index(model)
     start, end = state[adr:adr + 7], out[0, -1, adr:adr + 7]
     assert start[2] > 1.0                                   # raised clear of the ground
     np.testing.assert_allclose(end[:3], start[:3], atol=0.01)
