@@ -38,6 +38,10 @@ def main() -> None:
     parser.add_argument("--against", type=Path, default=None,
                         help="a benchmark's output folder: the floor of the steps it flew")
     args = parser.parse_args()
+    if args.against is not None and not all((args.against / name).is_file()
+                                            for name in ("runs.csv", "benchmark.json")):
+        parser.error(f"--against {args.against}: expected a benchmark's output folder "
+                     "(runs.csv and benchmark.json)")
     suite = load_suite(args.suite)
     threads = os.cpu_count() or 1
     flown = None if args.against is None else flown_steps(args.against / "runs.csv")
