@@ -8,7 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from quad_vtol.studies.benchmark import aggregate, cvar, failure_kind, ranks, wilson
+from quad_vtol.studies.benchmark import (
+    aggregate,
+    cvar,
+    distinct_outcomes,
+    failure_kind,
+    ranks,
+    wilson,
+)
+from quad_vtol.studies.benchmark.outputs import cell_text
 
 
 def test_cvar_weighs_the_boundary_run_by_its_fraction():
@@ -79,6 +87,29 @@ def test_a_synthetic_table_aggregates_to_hand_computed_values():
     assert c["rmse_mean_m"] == pytest.approx(0.01)       # over the runs that did not fail
     assert c["not_recovered"] == 3
     assert (b["rank"], a["rank"], c["rank"]) == (1, 2, 3)
+    # a: four flights; b: two (0.1 twice, 0.2 twice; the interrupted run left out);
+    # c: the three identical runs are one flight, the failure another
+    assert (a["distinct_outcomes"], b["distinct_outcomes"], c["distinct_outcomes"]) == (4, 2, 2)
+
+
+def test_distinct_outcomes_count_flights_bit_for_bit_whatever_their_timing():
+    """One flight flown three times (different wall times, NaN metrics alike) is one; a
+    last-bit difference in the loss, another reason or another length is another flight."""
+    flight = row("a", 0.1, "diverged", "tilt", physics_steps=1415,
+                 final_error_m=math.nan, wall_s=1.0)
+    same = [flight, {**flight, "wall_s": 2.0, "real_time_factor": 3.0},
+            {**flight, "seed": 7, "replicate": 2}]
+    assert distinct_outcomes(same) == 1
+    assert distinct_outcomes([*same, {**flight, "rms_position_error_m": 0.1 + 2**-56}]) == 2
+    assert distinct_outcomes([*same, {**flight, "reason": "ground"}]) == 2
+    assert distinct_outcomes([*same, {**flight, "physics_steps": 1416}]) == 2
+    assert distinct_outcomes([]) == 0
+
+
+def test_the_runs_cell_says_when_runs_repeat_one_flight():
+    cell = {"runs": 32, "distinct_outcomes": 1}
+    assert cell_text(cell, "runs", "{:d}") == "32 (1 distinct)"
+    assert cell_text({"runs": 32, "distinct_outcomes": 32}, "runs", "{:d}") == "32"
 
 
 def test_ranks_share_ties_and_order_failures_by_rate_then_rmse():

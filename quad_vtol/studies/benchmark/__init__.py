@@ -13,6 +13,7 @@ from quad_vtol.studies.benchmark.aggregates import (
     LOSS,
     aggregate,
     cvar,
+    distinct_outcomes,
     failure_kind,
     ranks,
     wilson,
@@ -34,6 +35,6 @@ from quad_vtol.studies.benchmark.suite import (
 __all__ = [
     "CVAR_ALPHA", "LOSS", "MARKER", "OUTPUT_FILES", "QUICK_DURATION_S", "QUICK_SEEDS",
     "BenchmarkController", "BenchmarkResult", "BenchmarkTask", "Suite", "aggregate", "cvar",
-    "draw_values", "expand", "failure_kind", "load_suite", "prepare", "prepare_out_dir",
-    "ranks", "run_benchmark", "validate_members", "wilson",
+    "distinct_outcomes", "draw_values", "expand", "failure_kind", "load_suite", "prepare",
+    "prepare_out_dir", "ranks", "run_benchmark", "validate_members", "wilson",
 ]

@@ -13,6 +13,9 @@ Definitions (``docs/benchmark.md`` has them with examples):
 - CVaR_a (:func:`cvar`): the mean of the worst (1 - a) of the empirical distribution, each
   run weighing 1/n; where n (1 - a) is not whole, the boundary run counts with its fraction.
 - Wilson score interval (:func:`wilson`) at z = 1.96.
+- distinct outcomes (:func:`distinct_outcomes`): how many different flights a cell's runs
+  flew. Runs whose seeds' draws never act (a vehicle that fails before the first drawn gust)
+  fly one flight n times; the Wilson interval then counts n trials where there is one.
 - rank (:func:`ranks`): controllers without failures first, by mean RMSE; then those with
   failures, by failure rate, then mean RMSE; equal keys share the best rank (1, 1, 3).
 """
@@ -101,6 +104,19 @@ def wilson(failures: int, n: int, z: float = Z95) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+#: What makes two runs one flight: their status, reason and length and the metrics of the
+#: whole trajectory, bit for bit (timings left out: they differ between identical flights).
+OUTCOME_KEYS = ("status", "reason", "physics_steps", LOSS, "max_position_error_m",
+                "rms_attitude_error_rad", "max_tilt_rad", "final_error_m", "effort_Ns",
+                "chattering_Nm_per_s")
+
+
+def distinct_outcomes(runs: Sequence[Mapping[str, Any]]) -> int:
+    """How many different flights ``runs`` flew: distinct tuples of OUTCOME_KEYS, compared
+    as their exact text (``repr``: NaN equals NaN, 0.1 and 0.1 + 1e-17 differ)."""
+    return len({tuple(repr(run.get(key)) for key in OUTCOME_KEYS) for run in runs})
+
+
 def _finite(values: Sequence[Any]) -> np.ndarray:
     x = np.array([v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)],
                  float)
@@ -117,7 +133,8 @@ def aggregate(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
         tasks, controllers: names in scorecard order.
 
     Returns:
-        Rows with task, controller, runs (finished, not interrupted), failures,
+        Rows with task, controller, runs (finished, not interrupted), distinct_outcomes
+        (:func:`distinct_outcomes` of those runs), failures,
         failure_rate, failure_low, failure_high (Wilson 95 %), each failure kind's count,
         rmse_mean_m, rmse_p95_m, rmse_cvar95_m (over runs that did not fail), the mean of
         each of MEAN_METRICS (``mean_<metric>``), not_recovered (runs that did not fail but
@@ -135,6 +152,7 @@ def aggregate(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
             loss = _finite([r.get(LOSS) for r in ok])
             row: dict[str, Any] = {
                 "task": task, "controller": controller, "runs": len(runs),
+                "distinct_outcomes": distinct_outcomes(runs),
                 "failures": failures,
                 "failure_rate": failures / len(runs) if runs else math.nan,
                 "failure_low": low, "failure_high": high}

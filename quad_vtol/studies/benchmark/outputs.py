@@ -76,6 +76,8 @@ def cell_text(row: Mapping[str, Any], key: str, fmt: str | None) -> str:
             return "-"
         return (f"{row['failures']}/{row['runs']} = {row['failure_rate']:.0%} "
                 f"[{row['failure_low']:.0%}, {row['failure_high']:.0%}]")
+    if key == "runs" and row.get("distinct_outcomes", row["runs"]) < row["runs"]:
+        return f"{row['runs']} ({row['distinct_outcomes']} distinct)"
     value = row[key]
     if isinstance(value, float) and math.isnan(value):
         return "-"
@@ -89,7 +91,9 @@ def scorecard_markdown(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
     if note:
         lines += [note, ""]
     lines += ["RMSE: 3D position error sqrt(mean |p - p_d|^2) over the runs that did not fail; "
-              "p95 and CVaR95 of it over seeds; failure rate with its Wilson 95 % interval; "
+              "p95 and CVaR95 of it over seeds; failure rate with its Wilson 95 % interval "
+              "(runs: 'n (k distinct)' where only k different flights were flown, the "
+              "interval then counting n trials where there are k); "
               "rank: no failures first by mean RMSE, then by failure rate (docs/benchmark.md).",
               ""]
     for task in suite.tasks:

@@ -76,7 +76,9 @@ def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
                 if summary.get("interrupted") else "") + "</p>",
              '<p class="note">RMSE: 3D position error, sqrt(mean |p - p<sub>d</sub>|&sup2;), over '
              "the runs that did not fail; p95 and CVaR<sub>0.95</sub> over the seeds; failure "
-             "rate with its Wilson 95 % interval; rank: controllers without failures first by "
+             "rate with its Wilson 95 % interval (runs: &lsquo;n (k distinct)&rsquo; where only k "
+             "different flights were flown: the interval then counts n trials where there "
+             "are k); rank: controllers without failures first by "
              "mean RMSE, then by failure rate (docs/benchmark.md).</p>"]
     if failures is not None:
         parts += ["<h2>Failure rates</h2>", image(failures, "failure rate per task")]
