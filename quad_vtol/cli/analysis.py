@@ -37,7 +37,7 @@ def _say(text: str) -> None:
 def cmd_compare(args: argparse.Namespace) -> int:
     from quad_vtol.cli.main import EXIT_OK, raise_bad
     from quad_vtol.paths import check_output_dir
-    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.studies.compare import compare
 
     overrides = list(args.overrides)
@@ -45,7 +45,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         if not args.duration > 0:
             raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
         overrides.append(f"sim.duration={args.duration!r}")
-    scenario = load_scenario(args.scenario, overrides)
+    scenario = load_flight_scenario(args.scenario, overrides)
     out = check_output_dir(args.out)
     result = compare(scenario, out, with_attribution=not args.no_attribution,
                      notify=_say if sys.stderr.isatty() else None)

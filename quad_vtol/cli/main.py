@@ -115,13 +115,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quad_vtol.cli.progress import ProgressBar
     from quad_vtol.log.files import MCAP_OUTPUT
     from quad_vtol.paths import check_output_file
-    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.sim.logged_run import run_scenario
 
     if args.duration is not None and not 0 < args.duration < math.inf:
         raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
     args.overrides = controller_overrides(args)
-    scenario = load_scenario(args.scenario, args.overrides)
+    scenario = load_flight_scenario(args.scenario, args.overrides)
     if args.duration is not None:
         from quad_vtol.scenario.params import check_physics_steps
 
@@ -133,8 +133,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         option = ("--out" if args.out else f"{args.scenario}: log.path" if scenario.log.path
                   else f"{args.scenario}: name")
         check_output_file(out, option=option, inputs=run_inputs(args.scenario, scenario),
-                          replaces=MCAP_OUTPUT)
-        out.parent.mkdir(parents=True, exist_ok=True)  # checked before simulating
+                          replaces=MCAP_OUTPUT)      # its folder made once the flight is built
     duration = args.duration if args.duration is not None else scenario.sim.duration
     with ProgressBar(duration, "sim s", decimals=1) as bar:
         result = run_scenario(scenario, out, duration=args.duration, progress=bar.to,

@@ -45,9 +45,9 @@ def cmd_render(args: argparse.Namespace) -> int:
                                   quality=args.quality)
     total = 0.0  # a log is read, not simulated: no bar
     if args.input.lower().endswith(".toml"):
-        from quad_vtol.scenario.params import load_scenario
+        from quad_vtol.sim.flight import load_flight_scenario
 
-        scenario = load_scenario(args.input, args.overrides)  # bad input fails before the run
+        scenario = load_flight_scenario(args.input, args.overrides)  # bad input: before the run
         total = args.duration if args.duration is not None else scenario.sim.duration
     with ProgressBar(total, "sim s", decimals=1, enabled=bool(total)) as bar:
         source = render.load_source(args.input, args.overrides, args.duration, bar.to,

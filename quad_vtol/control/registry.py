@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.util
 import inspect
+import re
+from pathlib import Path
 from typing import Any
 
 from quad_vtol.control.design import DesignModel
@@ -36,8 +39,29 @@ BUILTIN = {
 REQUIRED = {"initial_state": ("obs", "ref"), "step": ("t", "state", "obs", "ref")}
 
 
+#: A user controller's ``kind``: it names the log topic ``/quad/controller/<kind>`` and the
+#: scorecard's rows.
+KIND_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
+
+_POSITIONAL = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+
+
 def _fail(problem: str) -> ScenarioError:
     return ScenarioError("", "controller.path", problem)
+
+
+def _check_declarations(cls: type, path: str) -> None:
+    """A user class's ``kind``, where it declares one, is of KIND_PATTERN, and its
+    ``internal_names`` a tuple (that they are field names the log can hold is checked where
+    the log's schemas are known: :func:`quad_vtol.sim.flight.check_controller`)."""
+    name = cls.__name__
+    kind = getattr(cls, "kind", name.lower())
+    if not isinstance(kind, str) or not KIND_PATTERN.fullmatch(kind):
+        raise _fail(f"{path}: {name}.kind must be a name of letters, digits, '_', '.' and "
+                    f"'-', found {kind!r}")
+    names = getattr(cls, "internal_names", ())
+    if isinstance(names, str) or not isinstance(names, (tuple, list)):
+        raise _fail(f"{path}: {name}.internal_names must be a tuple of names, found {names!r}")
 
 
 def load_class(path: str) -> type:
@@ -53,10 +77,12 @@ def load_class(path: str) -> type:
         fn = getattr(cls, method, None)
         if not callable(fn):
             raise _fail(f"{path}: {class_name} has no method {method}{args}")
-        params = list(inspect.signature(fn).parameters)[1:]
-        if len(params) != len(args):
-            raise _fail(f"{path}: {class_name}.{method} must take ({', '.join(args)}), takes "
-                        f"({', '.join(params)})")
+        signature = inspect.signature(fn)
+        params = list(signature.parameters.values())[1:]
+        if len(params) != len(args) or any(p.kind not in _POSITIONAL for p in params):
+            raise _fail(f"{path}: {class_name}.{method} must take ({', '.join(args)}) by "
+                        f"position, its signature is {signature}")
+    _check_declarations(cls, path)
     return cls
 
 
@@ -72,16 +98,21 @@ def build_controller(params: ControllerParams, **physical: Any) -> Controller:
     """The controller of ``params`` designed on a vehicle's physical values (``mass``,
     ``inertia``, ``translational_drag``, ``angular_damping``, ``gravity``)."""
     cls = controller_class(params)
-    if hasattr(cls, "from_params"):
-        controller = cls.from_params(params, **physical)
-    else:
-        try:
-            controller = cls(params, DesignModel.of(**physical))
-        except Exception as exc:
-            raise _fail(f"{params.path}: {cls.__name__}(params, model) failed: "
-                        f"{type(exc).__name__}: {exc}") from None
+    if params.kind != "python":
+        return cls.from_params(params, **physical)
+    built = ".from_params(params, ...)" if hasattr(cls, "from_params") else "(params, model)"
+    try:
+        controller = (cls.from_params(params, **physical) if hasattr(cls, "from_params")
+                      else cls(params, DesignModel.of(**physical)))
+    except Exception as exc:
+        raise _fail(f"{params.path}: {cls.__name__}{built} failed: "
+                    f"{type(exc).__name__}: {exc}") from None
     if not hasattr(controller, "kind"):
-        controller.kind = cls.__name__.lower()
+        try:
+            controller.kind = cls.__name__.lower()
+        except AttributeError:
+            raise _fail(f"{params.path}: {cls.__name__} has no kind and takes none (its "
+                        f"__slots__): declare kind = \"...\" in the class") from None
     return controller
 
 
@@ -96,7 +127,16 @@ def provenance(params: ControllerParams) -> dict[str, str]:
     out = {"kind": params.kind}
     if params.kind == "python":
         out["path"] = params.path
-        file = user_file(params.path)
+        file = user_file(params.path) or _module_file(params.path.rpartition(":")[0])
         if file is not None and file.is_file():
             out["sha256"] = hashlib.sha256(file.read_bytes()).hexdigest()
     return out
+
+
+def _module_file(module: str) -> Path | None:
+    """The source file of an importable module (None where it has none or cannot be found)."""
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):
+        return None
+    return Path(spec.origin) if spec is not None and spec.has_location else None

@@ -129,13 +129,20 @@ def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Sce
         raise ScenarioError(culprit, exc.key, exc.problem) from None
 
 
+def source_of(key: str, path: str | Path, overrides: typing.Sequence[str] = ()) -> str:
+    """What to name for a problem at dotted ``key`` of the scenario ``path`` loaded with
+    ``overrides``: the last ``--set`` that gave it (:func:`override_source`), else the file."""
+    given = [(parse_override(text)[0], text) for text in overrides]
+    return override_source(key, given) or str(path)
+
+
 def _resolve_controller_path(table: Any, folder: Path) -> None:
     """A user controller's ``"file.py:Class"`` is relative to the scenario file's folder."""
     path = table.get("path") if isinstance(table, dict) else None
     if isinstance(path, str) and ".py:" in path:
         file, _, cls = path.rpartition(":")
-        if not Path(file).is_absolute():
-            table["path"] = f"{folder / file}:{cls}"
+        if not Path(file).is_absolute():                     # absolute, as the log records it
+            table["path"] = f"{os.path.abspath(folder / file)}:{cls}"
 
 
 def _resolve_file(table: Any, key: str, folder: Path) -> None:

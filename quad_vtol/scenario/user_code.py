@@ -52,12 +52,18 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
                 raise ScenarioError("", key, f"{file}: no such file")
             unique = hashlib.sha1(str(file.resolve()).encode()).hexdigest()[:8]
             module_id = f"quad_vtol_user_{unique}"
+            if module_id in sys.modules:               # imported before in this process
+                return _attribute(sys.modules[module_id], path, name, key, what)
             spec = importlib.util.spec_from_file_location(module_id, file)
             if spec is None or spec.loader is None:
                 raise ScenarioError("", key, f"{file}: not a Python file")
             module = importlib.util.module_from_spec(spec)
             sys.modules[module_id] = module
-            spec.loader.exec_module(module)
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[module_id]             # never a half-imported module
+                raise
         else:
             module = importlib.import_module(module_name)
     except ScenarioError:
@@ -65,6 +71,12 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
     except Exception as exc:  # the user's code failed to import: say how, in one line
         raise ScenarioError("", key, f"{path}: cannot import: {type(exc).__name__}: "
                                      f"{exc}") from None
+    return _attribute(module, path, name, key, what)
+
+
+def _attribute(module: Any, path: str, name: str, key: str, what: str) -> Any:
+    """``module.name``; ScenarioError naming ``key`` when it has none."""
     if not hasattr(module, name):
-        raise ScenarioError("", key, f"{path}: {module_name} has no {what.lower()} {name!r}")
+        raise ScenarioError("", key, f"{path}: {path.rpartition(':')[0]} has no "
+                                     f"{what.lower()} {name!r}")
     return getattr(module, name)

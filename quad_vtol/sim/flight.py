@@ -9,14 +9,25 @@ through the one closed loop (:func:`quad_vtol.sim.loop.fly`). ``quad-vtol run``,
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from quad_vtol.control.protocol import Controller
-from quad_vtol.control.registry import build_controller
-from quad_vtol.scenario.params import Scenario, SimParams, VehicleParams
+from quad_vtol.control.protocol import Controller, internal_names
+from quad_vtol.control.registry import build_controller, load_class
+from quad_vtol.errors import ScenarioError
+from quad_vtol.log.schemas import controller_spec
+from quad_vtol.scenario.loading import source_of
+from quad_vtol.scenario.params import (
+    ControllerParams,
+    Scenario,
+    SimParams,
+    VehicleParams,
+    load_scenario,
+)
 from quad_vtol.sim.aero import make_aero
 from quad_vtol.sim.analytic import AnalyticPlant
 from quad_vtol.sim.disturbances import Combined, make_disturbances
@@ -35,6 +46,37 @@ from quad_vtol.sim.wind import make_wind
 from quad_vtol.vehicle import presets
 from quad_vtol.vehicle.mixer import Mixer
 from quad_vtol.vehicle.model import Vehicle, build
+
+
+def check_controller(params: ControllerParams) -> None:
+    """A user controller's class imported and checked without building it: its methods'
+    signatures and kind (:func:`~quad_vtol.control.registry.load_class`) and its internals'
+    names, which must be fields the log can hold (:func:`~quad_vtol.log.schemas.
+    controller_spec`). ScenarioError naming controller.path; built-in kinds pass."""
+    if params.kind != "python":
+        return
+    cls = load_class(params.path)
+    names = internal_names(cls)
+    if names:
+        try:
+            controller_spec(getattr(cls, "kind", cls.__name__.lower()), names)
+        except (ValueError, TypeError) as exc:
+            raise ScenarioError("", "controller.path", f"{params.path}: {cls.__name__}."
+                                f"internal_names: {exc}") from None
+
+
+def load_flight_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """:func:`~quad_vtol.scenario.params.load_scenario`, its controller checked
+    (:func:`check_controller`), so that a bad user controller is bad input, refused before
+    anything runs or is written; its ScenarioError names the file or the ``--set`` that gave
+    the path."""
+    scenario = load_scenario(path, overrides)
+    try:
+        check_controller(scenario.controller)
+    except ScenarioError as exc:
+        raise ScenarioError(exc.source or source_of(exc.key, path, overrides), exc.key,
+                            exc.problem) from None
+    return scenario
 
 
 def known_vehicle(scenario: Scenario, vehicle: Vehicle) -> Vehicle:

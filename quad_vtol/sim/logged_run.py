@@ -154,4 +154,5 @@ def run_scenario(scenario: Scenario, out: str | Path | None, *, duration: float 
     runner = Flight.mujoco(scenario)
     if out is None:
         return runner.run(progress=progress)
-    return run_with_log(runner, out, progress=progress, overrides=overrides)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)   # not before: a bad controller
+    return run_with_log(runner, out, progress=progress, overrides=overrides)  # writes nothing

@@ -264,6 +264,9 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
             else:
                 out, cstate = controller.step(t, cstate, obs, ref)
             forces, saturated = mixer.forces(out.wrench)
+            bad = nonfinite(out.wrench, out.attitude_d)
+            if bad:                          # MuJoCo would warn and reset those members
+                forces = without_members(forces, bad)
             applied, dist = plant.hold_and_step(k, forces)
             rec.record(k, period_values(t, obs.position, obs.velocity, obs.euler, omega, quat,
                                         ref, out.wrench, out.attitude_d, forces, applied,
@@ -273,10 +276,10 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
                 logged = write_rows(writer, rec.trajectory(0), logged)
             if progress is not None and k % 100 == 0:
                 progress(t)
-            bad = nonfinite(out.wrench)
             if bad:                          # the cause first, then what it did to the plant
                 failures = [(j, SimulationDivergedError(
-                    "the controller returned a non-finite command", t)) for j in bad]
+                    "the controller returned a non-finite command or desired attitude", t))
+                    for j in bad]
                 failures += [f for f in plant.check(k) if f[0] not in set(bad)]
             else:
                 failures = plant.check(k)
@@ -320,12 +323,27 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     return results
 
 
-def nonfinite(wrench: tuple) -> list[int]:
-    """The members (positions among the live ones) whose command is not finite."""
-    total = wrench[0] + wrench[1] + wrench[2] + wrench[3]
+def nonfinite(wrench: tuple, attitude_d: tuple) -> list[int]:
+    """The members (positions among the live ones) whose command (T, tau_1..3) or desired
+    attitude (rad) is not finite: a NaN or an infinity in any of the seven makes their sum
+    NaN or infinite (floats for one run, (n,) arrays for a batch)."""
+    total = (wrench[0] + wrench[1] + wrench[2] + wrench[3]
+             + attitude_d[0] + attitude_d[1] + attitude_d[2])
     if isinstance(total, np.ndarray):
         return np.nonzero(~np.isfinite(total))[0].tolist()
     return [] if math.isfinite(total) else [0]
+
+
+def without_members(forces: tuple, members: list[int]) -> tuple:
+    """Rotor forces (f1..f4, N: floats, or (n,) arrays) with the given members' set to 0,
+    so that a controller's non-finite command never reaches MuJoCo; those members end
+    diverged after this period."""
+    if not isinstance(forces[0], np.ndarray):
+        return (0.0, 0.0, 0.0, 0.0)
+    out = tuple(np.array(f, dtype=float) for f in forces)
+    for f in out:
+        f[members] = 0.0
+    return out
 
 
 def write_rows(writer: Any, traj: Trajectory, start: int) -> int:

@@ -53,6 +53,7 @@ def test_a_sweep_flies_a_user_controller_member_by_member(tmp_path):
     assert len(rows) == 3 and all(",completed," in r for r in rows[1:])
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["flown_alone"] == 2 and "one by one" in summary["note"]
+    assert "flown_alone" not in rows[0] and "flown_alone" not in summary["quantiles"]
 
 
 def test_the_env_flies_a_user_controller():
@@ -75,13 +76,19 @@ def test_the_env_flies_a_user_controller():
     (f"{FIXTURES}/my_controller.py:Nope", "has no class 'Nope'"),
     (f"{FIXTURES}/bad_controllers.py:WrongSignature", "step must take (t, state, obs, ref)"),
     ("no_colon_here", 'expected "file.py:Class"'),
+    (f"{FIXTURES}/bad_controllers.py:KeywordOnlyStep", "(self, t, state, *, obs, ref)"),
+    (f"{FIXTURES}/bad_controllers.py:SpacedKind", "SpacedKind.kind must be a name"),
+    (f"{FIXTURES}/bad_controllers.py:ClashingInternals", "'e' and 'e' clash"),
+    (f"{FIXTURES}/bad_controllers.py:SlotsWithoutKind", "has no kind and takes none"),
+    (f"{FIXTURES}/bad_controllers.py:FromParamsFails", "from_params(params, ...) failed: "
+                                                        "KeyError"),
 ])
 def test_bad_user_controllers_exit_2_with_one_line(tmp_path, capsys, path, message):
-    code = main(["run", CASE2, "--out", str(tmp_path / "x.mcap"), "--duration", "0.1",
+    code = main(["run", CASE2, "--out", str(tmp_path / "new" / "x.mcap"), "--duration", "0.1",
                  *user(path)])
     err = capsys.readouterr().err.strip()
     assert code == 2 and message in err and "controller.path" in err
-    assert len(err.splitlines()) == 1 and not (tmp_path / "x.mcap").exists()
+    assert len(err.splitlines()) == 1 and not (tmp_path / "new").exists()   # no folder either
 
 
 def test_a_nan_command_ends_the_run_as_diverged(tmp_path, capsys):
@@ -91,5 +98,69 @@ def test_a_nan_command_ends_the_run_as_diverged(tmp_path, capsys):
     assert code == 1
     summary = read_log(out).summary
     assert summary["status"] == "diverged"
-    assert summary["reason"].endswith("the controller returned a non-finite command")
+    assert summary["reason"].endswith(
+        "the controller returned a non-finite command or desired attitude")
     assert summary["metrics"]["diverged_at_s"] == pytest.approx(0.2)
+
+
+def test_a_nan_desired_attitude_ends_the_run_before_mujoco_sees_anything(tmp_path, capfd):
+    """A non-finite desired attitude is a diverged run too (not a completed one with a NaN
+    attitude error), and a non-finite command never reaches MuJoCo: no warning of its on
+    stderr (it would reset the data)."""
+    for name, at in (("NanDesiredAttitude", 0.0), ("NanAfterAWhile", 0.2)):
+        out = tmp_path / f"{name}.mcap"
+        code = main(["run", CASE2, "--out", str(out), "--duration", "0.5",
+                     *user(f"{FIXTURES}/bad_controllers.py:{name}")])
+        assert code == 1
+        summary = read_log(out).summary
+        assert summary["status"] == "diverged" and summary["metrics"]["diverged_at_s"] == (
+            pytest.approx(at))
+        assert "WARNING" not in capfd.readouterr().err
+
+
+def test_a_module_path_is_recorded_with_its_files_hash(tmp_path, monkeypatch, capsys):
+    package = tmp_path / "mypkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "ctrl.py").write_bytes((FIXTURES / "my_controller.py").read_bytes())
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "pkg.mcap"
+    assert main(["run", CASE2, "--out", str(out), "--duration", "0.1",
+                 *user("mypkg.ctrl:MyController")]) == 0, capsys.readouterr().err
+    controller = json.loads(read_log(out).metadata["scenario"]["controller"])
+    import hashlib
+    assert controller["sha256"] == hashlib.sha256((package / "ctrl.py").read_bytes()).hexdigest()
+
+
+def test_bad_user_controllers_of_a_sweep_or_a_suite_exit_2_before_anything_runs(
+        tmp_path, monkeypatch, capsys):
+    """Found when the files are read, not scored as failed runs; a suite's controller path is
+    relative to the suite's folder however the suite is named (a relative suite path)."""
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{SCENARIOS / "case2_vtol.toml"}"\nruns = 2\nseed = 1\n'
+                     f'[set]\n"controller.kind" = "python"\n'
+                     f'"controller.path" = "{FIXTURES / "bad_controllers.py"}:WrongSignature"\n'
+                     '[vary]\n"vehicle.mass" = { uniform = [1.4, 1.6] }\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "sw")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "sweep.toml: set.controller.path" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "sw").exists()
+
+    folder = tmp_path / "suites"
+    folder.mkdir()
+    shutil.copy(FIXTURES / "my_controller.py", folder / "my_controller.py")
+    shutil.copy(FIXTURES / "bad_controllers.py", folder / "bad_controllers.py")
+    for name, cls in (("good", "MyController"), ("bad", "WrongSignature")):
+        (folder / f"{name}.toml").write_text(
+            'seed = 1\nseeds = 1\n'
+            f'[controllers.mine]\nkind = "python"\npath = "'
+            f'{"my_controller" if name == "good" else "bad_controllers"}.py:{cls}"\n'
+            f'[tasks.hover]\nscenario = "{SCENARIOS / "case2_vtol.toml"}"\n'
+            '[tasks.hover.set]\n"sim.duration" = 0.2\n')
+    monkeypatch.chdir(tmp_path)
+    assert main(["benchmark", "suites/bad.toml", "--out", "bad_out", "--no-report"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "suites/bad.toml: controllers.mine.path" in err
+    assert not (tmp_path / "bad_out").exists()
+    assert main(["benchmark", "suites/good.toml", "--out", "good_out", "--no-report"]) == 0
+    assert ",completed," in (tmp_path / "good_out" / "runs.csv").read_text()

@@ -12,7 +12,7 @@ from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.studies.benchmark.suite import MEMBER_KEYS, Suite
-from quad_vtol.studies.sweep.outputs import _cell
+from quad_vtol.studies.sweep.outputs import BOOKKEEPING, _cell
 
 #: Files a benchmark writes into its folder; ``benchmark.json`` marks the folder as one.
 MARKER = "benchmark.json"
@@ -40,7 +40,7 @@ def run_columns(suite: Suite, rows: Sequence[Mapping[str, Any]]) -> list[str]:
     then every metric seen, sorted."""
     drawn = sorted({key for task in suite.tasks for key in task.random})
     fixed = [*LEADING_COLUMNS, *drawn, *STATUS_COLUMNS]
-    metrics = sorted({key for row in rows for key in row} - set(fixed))
+    metrics = sorted({key for row in rows for key in row} - {*fixed, *BOOKKEEPING})
     return [*fixed, *metrics]
 
 

@@ -258,7 +258,7 @@ def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
     if ".py:" in user:
         file, _, cls = user.rpartition(":")
         if not Path(file).is_absolute():
-            user = f"{os.path.normpath(path.parent / file)}:{cls}"
+            user = f"{os.path.abspath(path.parent / file)}:{cls}"
         if not Path(user.rpartition(":")[0]).is_file():
             raise ScenarioError(source, f"{where}.path", f"{user.rpartition(':')[0]}: no such "
                                 "file (the path is relative to the suite file's folder)")
@@ -331,11 +331,17 @@ def validate_members(suite: Suite, expanded: Sequence[tuple[BenchmarkTask, list[
                      ) -> None:
     """Load every member's scenario (nothing is run): a bad value fails before anything
     runs, as one ScenarioError naming the suite, the task, the controller and the seed."""
+    from quad_vtol.sim.flight import load_flight_scenario
+
     for task, members in expanded:
         for member in members:
             try:
-                load_scenario(task.scenario, member.overrides)
+                load_flight_scenario(task.scenario, member.overrides)
             except ScenarioError as exc:
+                if exc.key == "controller.path" and exc.source.startswith("--set "):
+                    raise ScenarioError(str(suite.path), f"controllers."
+                                        f"{member.values['controller']}.path",
+                                        exc.problem) from None   # the suite's, not a --set
                 where = f"tasks.{task.name}"
                 raise ScenarioError(str(suite.path), where, f"controller "
                                     f"{member.values['controller']}, seed "

@@ -49,7 +49,7 @@ def result_row(task: Task, result: Any, substeps: int) -> dict[str, Any]:
            "reason": result.reason, "physics_steps": result.trajectory.n * substeps,
            **result.metrics}
     if not getattr(result, "batched", True):
-        row["flown_alone"] = 1.0        # its controller does not batch (summary.json says so)
+        row["flown_alone"] = 1.0    # its controller does not batch: summary.json counts it
     return row
 
 

@@ -24,6 +24,10 @@ QUANTILES = (("p0", 0.0), ("p5", 0.05), ("p50", 0.5), ("p95", 0.95), ("p100", 1.
 
 #: Columns that come before the varied keys and after them (then the sorted metrics).
 LEADING_COLUMNS = ("index", "seed")
+#: Keys of a member's row that are bookkeeping, not results: counted in summary.json, not
+#: columns of runs.csv (the local and dask executors, which fly every member alone, have
+#: none, and runs.csv is the same whichever executor flew it).
+BOOKKEEPING = ("flown_alone",)
 STATUS_COLUMNS = ("status", "reason", "physics_steps")
 
 #: Files the sweep writes into its output folder (``--force`` may overwrite only these).
@@ -44,7 +48,7 @@ def columns(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[str]:
     """CSV columns: index, seed, the varied keys, status, reason, physics_steps, then every
     metric seen in any row, sorted."""
     fixed = [*LEADING_COLUMNS, *spec.varied, *STATUS_COLUMNS]
-    metrics = sorted({key for row in rows for key in row} - set(fixed))
+    metrics = sorted({key for row in rows for key in row} - {*fixed, *BOOKKEEPING})
     return [*fixed, *metrics]
 
 
@@ -78,10 +82,11 @@ def summarize(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
 def write_csv(path: Path, spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> None:
     """runs.csv, one row per member (floats as repr, so they read back exactly)."""
     with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=columns(spec, rows), restval="")
+        fields = columns(spec, rows)
+        writer = csv.DictWriter(fh, fieldnames=fields, restval="")
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: _cell(v) for k, v in row.items()})
+            writer.writerow({k: _cell(v) for k, v in row.items() if k in fields})
 
 
 def _cell(value: Any) -> Any:

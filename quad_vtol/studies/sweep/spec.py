@@ -36,7 +36,6 @@ from quad_vtol.scenario.params import (
     MAX_MAGNITUDE,
     Scenario,
     did_you_mean,
-    load_scenario,
     read_toml,
 )
 
@@ -307,9 +306,11 @@ def expand(spec: SweepSpec) -> list[Task]:
 def validate_tasks(spec: SweepSpec, tasks: Sequence[Task]) -> None:
     """Load every member's scenario (nothing is run): a bad value fails before the sweep
     starts, as a ScenarioError naming the sweep file, the key and the member."""
+    from quad_vtol.sim.flight import load_flight_scenario
+
     for task in tasks:
         try:
-            load_scenario(spec.base, task.overrides)
+            load_flight_scenario(spec.base, task.overrides)
         except ScenarioError as exc:
             from_member = exc.source == str(spec.base) or exc.source.startswith("--set ")
             if not from_member or not exc.key:  # the base file itself is bad
