@@ -19,6 +19,7 @@ import stat
 import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 from quad_vtol.errors import ScenarioError
 
@@ -79,6 +80,9 @@ Replaceable = tuple[str, Callable[[bytes], bool]]
 
 #: Bytes of an existing output read to tell what it is.
 HEAD_BYTES = 16
+
+#: A PNG image (its 8-byte signature): what ``plot`` and ``compare`` replace.
+PNG_OUTPUT: Replaceable = ("a PNG image", lambda head: head.startswith(b"\x89PNG\r\n\x1a\n"))
 
 
 def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
@@ -235,3 +239,40 @@ def check_output_dir(path: str | os.PathLike[str], *, option: str = "--out") -> 
                             "is a file")
     _probe_writable(existing, option, p)
     return p
+
+
+def write_whole(path: str | os.PathLike[str], write: Callable[[Any], None],
+                *, newline: str | None = None, encoding: str | None = "utf-8",
+                binary: bool = False) -> Path:
+    """Write a text file whole or not at all: ``write(fh)`` fills a fresh file created
+    exclusively beside ``path`` (:func:`create_exclusive`), which is flushed to disk and
+    renamed over ``path`` (:func:`os.replace`, atomic) once ``write`` returns. If ``write``
+    raises, or the process dies, ``path`` keeps what it held before (an earlier result
+    stays whole) and the fresh file is removed (a kill -9 leaves it, named ``.<name>.*.tmp``).
+
+    Returns:
+        ``path``.
+    """
+    target = Path(path)
+    fd, tmp = create_exclusive(target.parent, f".{target.name}.", ".tmp")
+    try:
+        with (open(fd, "wb") if binary else
+              open(fd, "w", newline=newline, encoding=encoding)) as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return target
+
+
+def write_text_whole(path: str | os.PathLike[str], text: str) -> Path:
+    """:func:`write_whole` of ``text``."""
+    return write_whole(path, lambda fh: fh.write(text))
+
+
+def write_bytes_whole(path: str | os.PathLike[str], data: bytes) -> Path:
+    """:func:`write_whole` of ``data``."""
+    return write_whole(path, lambda fh: fh.write(data), binary=True)

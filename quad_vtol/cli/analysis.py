@@ -95,9 +95,10 @@ def register_reproduce(sub: argparse._SubParsersAction) -> None:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from quad_vtol.cli.main import EXIT_OK
+    from quad_vtol.paths import check_output_dir
     from quad_vtol.studies.reproduce import STUDIES, markdown, reproduce
 
-    results = reproduce(Path(args.out), args.only or tuple(STUDIES),
+    results = reproduce(check_output_dir(args.out), args.only or tuple(STUDIES),
                         notify=_say if sys.stderr.isatty() else None)
     print(markdown(results))
     return EXIT_OK

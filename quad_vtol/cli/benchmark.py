@@ -59,9 +59,11 @@ def format_scorecard(scorecard: list[dict[str, Any]]) -> str:
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
     from quad_vtol.cli.main import EXIT_OK
+    from quad_vtol.paths import check_output_dir
     from quad_vtol.studies.benchmark import expand, load_suite, run_benchmark
 
     suite = load_suite(args.suite)
+    check_output_dir(args.out)            # a folder that cannot be made: exit 2, one line
     total = sum(len(m) for _, m in expand(suite.quick() if args.quick else suite))
     with ProgressBar(total, "run") as bar:
         def phase(name: str) -> None:

@@ -128,10 +128,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         check_physics_steps(scenario, args.duration, "", "--duration")
     out = None
     if not args.no_log and scenario.log.enabled:
-        out = Path(args.out or scenario.log.path
+        out = Path(args.out if args.out is not None else scenario.log.path
                    or default_log_path(scenario.name, overrides_of(args.overrides, args.duration)))
-        option = ("--out" if args.out else f"{args.scenario}: log.path" if scenario.log.path
-                  else f"{args.scenario}: name")
+        option = ("--out" if args.out is not None else f"{args.scenario}: log.path"
+                  if scenario.log.path else f"{args.scenario}: name")
         check_output_file(out, option=option, inputs=run_inputs(args.scenario, scenario),
                           replaces=MCAP_OUTPUT)      # its folder made once the flight is built
     duration = args.duration if args.duration is not None else scenario.sim.duration

@@ -21,6 +21,8 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.control.intsm import wrap_angle
+from quad_vtol.log.files import MCAP_OUTPUT
+from quad_vtol.paths import PNG_OUTPUT, Replaceable, check_output_file, write_text_whole
 from quad_vtol.scenario.params import Scenario
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.logged_run import run_with_log
@@ -178,6 +180,7 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     from quad_vtol.log import read_log
     from quad_vtol.viz.plots import overlay
 
+    check_outputs(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {"scenario": scenario.name, "status": {}}
     runs: dict[str, RunResult] = {}
@@ -204,11 +207,27 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     return Comparison(report=report, mujoco=mujoco, analytic=analytic)
 
 
+#: What compare writes into its folder, and the kind of file each may replace there.
+OUTPUTS: dict[str, Replaceable] = {
+    "mujoco.mcap": MCAP_OUTPUT, "analytic.mcap": MCAP_OUTPUT,
+    "report.json": ("a comparison report", lambda head: head.startswith(b'{\n  "')),
+    "report.md": ("a comparison report", lambda head: head.startswith(b"# MuJoCo vs the ")),
+    "overlay.png": PNG_OUTPUT, "difference.png": PNG_OUTPUT}
+
+
+def check_outputs(out_dir: Path) -> None:
+    """Refuse (ScenarioError naming --out) a folder where compare would replace a file that
+    is not its own kind of output, before anything runs."""
+    for name, kind in OUTPUTS.items():
+        check_output_file(out_dir / name, replaces=kind)
+
+
 def _write_report(report: dict[str, Any], out_dir: Path) -> None:
-    """report.json and, when both models have been compared, report.md."""
-    (out_dir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    """report.json and, when both models have been compared, report.md (each whole)."""
+    write_text_whole(out_dir / "report.json", json.dumps(report, indent=2, sort_keys=True)
+                     + "\n")
     if "compared_s" in report:
-        (out_dir / "report.md").write_text(report_markdown(report))
+        write_text_whole(out_dir / "report.md", report_markdown(report))
 
 
 def report_markdown(report: dict[str, Any]) -> str:

@@ -17,6 +17,7 @@ backend is chosen at import or at use: PNGs are written by Agg whatever backend 
 
 from __future__ import annotations
 
+import io
 import itertools
 import tomllib
 from collections.abc import Callable, Sequence
@@ -166,7 +167,14 @@ def _finish(fig: Figure, axes: Sequence[Axes], title: str, log: RunLog | None = 
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI)
+    """The figure as a PNG at ``path``, written whole; an existing file there that is not a
+    PNG (a user's file that happens to have the name) is refused, never replaced."""
+    from quad_vtol.paths import PNG_OUTPUT, check_output_file, write_bytes_whole
+
+    check_output_file(path, replaces=PNG_OUTPUT)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI)
+    write_bytes_whole(path, buffer.getvalue())
     return path
 
 

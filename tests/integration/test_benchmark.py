@@ -258,6 +258,46 @@ def test_ctrl_c_keeps_the_finished_rows_and_exits_130(write_suite, tmp_path, mon
     assert "interrupted" in capsys.readouterr().err
 
 
+def test_an_interrupt_leaves_no_earlier_report_and_one_in_the_report_says_so(
+        write_suite, tmp_path, monkeypatch, capsys):
+    """Into a previous benchmark's folder: interrupted during the runs, that run's report.html
+    goes (it describes other rows); interrupted while the report is made, every row stays,
+    benchmark.json says "report", and there is no report."""
+    import quad_vtol.cli.benchmark as cli
+    import quad_vtol.studies.benchmark.runner as runner
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "benchmark.json").write_text("{}")
+    (out / "report.html").write_text("an earlier run's page")
+
+    def interrupt_at_once(bar):
+        def update(row):
+            raise KeyboardInterrupt
+        return update
+
+    args = ["benchmark", str(write_suite()), "--out", str(out), "--quick", "--executor",
+            "local", "--workers", "1"]
+    with monkeypatch.context() as m:
+        m.setattr(cli, "_run_counter", interrupt_at_once)
+        assert main(args) == 130
+    assert not (out / "report.html").exists()
+
+    (out / "report.html").write_text("an earlier run's page")
+
+    def interrupted_report(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "write_report", interrupted_report)
+    assert main(args) == 130
+    summary = json.loads((out / "benchmark.json").read_text())
+    assert summary["interrupted"] == "report" and summary["runs_finished"] == summary["runs"]
+    assert len(read_csv(out / "runs.csv")) == summary["runs"]
+    assert not (out / "report.html").exists()
+    assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]
+    capsys.readouterr()
+
+
 def test_a_folder_that_is_not_a_benchmark_output_is_refused(write_suite, tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()

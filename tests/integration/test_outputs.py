@@ -154,6 +154,36 @@ def test_an_output_that_is_not_the_commands_kind_of_file_is_never_replaced(
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, log.name])
 
 
+@pytest.mark.parametrize("name", ["mujoco.mcap", "report.md", "report.json", "overlay.png"])
+def test_compare_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path, capsys, name):
+    """compare writes six named files into --out: one of those names holding a user's file
+    is refused before anything runs, the file as it was; its own earlier outputs are
+    replaced. (Until 2026-12-18 compare overwrote them all.)"""
+    out = tmp_path / "cmp"
+    out.mkdir()
+    (out / name).write_bytes(b"my notes\n")
+    args = ["compare", str(SCENARIOS / "case2_vtol.toml"), "--out", str(out), "--duration",
+            "0.2", "--no-attribution"]
+    assert main(args) == 2
+    one_line_error(capsys, "--out", str(out / name), "is never replaced")
+    assert (out / name).read_bytes() == b"my notes\n" and len(list(out.iterdir())) == 1
+    (out / name).unlink()
+    assert main(args) == 0 and main(args) == 0            # a rerun replaces its own files
+    assert len(list(out.iterdir())) == 6
+
+
+def test_plot_never_replaces_a_file_that_is_not_a_png(tmp_path, capsys):
+    log = tmp_path / "in.mcap"
+    assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--out", str(log), "--duration",
+                 "0.2"]) == 0
+    figure = tmp_path / "fig3_attitude_errors.png"
+    figure.write_bytes(b"my notes\n")
+    capsys.readouterr()
+    assert main(["plot", str(log), "--out", str(tmp_path)]) == 2
+    one_line_error(capsys, "--out", str(figure), "is not a PNG image")
+    assert figure.read_bytes() == b"my notes\n"
+
+
 @pytest.mark.parametrize("earlier", ["log", "empty"])
 def test_run_and_recover_replace_an_earlier_log_or_an_empty_file(tmp_path, earlier):
     """What they may replace: their own kind of output (re-running into one --out is how a

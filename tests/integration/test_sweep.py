@@ -297,3 +297,21 @@ def test_an_in_process_batch_sweep_lets_its_row_memory_go(write_sweep):
     assert len(rows) == 3 and all(r["status"] == "completed" for r in rows)
     assert seen and all(len(kept) == 1 for kept in seen)   # kept while the batches fly
     assert members._ROW_MEMORY == []                       # and let go after
+
+
+def test_an_interrupt_while_plotting_keeps_every_row_and_says_so(write_sweep, tmp_path,
+                                                                 monkeypatch, capsys):
+    import quad_vtol.studies.sweep.runner as runner
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "plot_sweep", interrupted)
+    path = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.4, 1.6]\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] == "plots" and summary["finished"] == 2
+    assert len(read_csv(out / "runs.csv")) == 2
+    assert sorted(p.name for p in out.iterdir()) == ["runs.csv", "summary.json"]
+    capsys.readouterr()

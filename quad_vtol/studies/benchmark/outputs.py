@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import QuadVtolError
+from quad_vtol.paths import write_text_whole, write_whole
 from quad_vtol.studies.benchmark.suite import MEMBER_KEYS, Suite
 from quad_vtol.studies.sweep.outputs import BOOKKEEPING, _cell
 
@@ -46,11 +47,13 @@ def run_columns(suite: Suite, rows: Sequence[Mapping[str, Any]]) -> list[str]:
 
 def write_table(path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
     """A CSV with ``columns`` (floats as repr, so they read back exactly; NaN as 'nan')."""
-    with path.open("w", newline="") as fh:
+    def write(fh: Any) -> None:
         writer = csv.DictWriter(fh, fieldnames=list(columns), restval="")
         writer.writeheader()
         for row in rows:
             writer.writerow({k: _cell(v) for k, v in row.items() if k in columns})
+
+    write_whole(path, write, newline="")
 
 
 #: scorecard.md's columns: (key, header, format).
@@ -119,9 +122,14 @@ def write_outputs(suite: Suite, rows: Sequence[Mapping[str, Any]],
     write_table(out / "scorecard.csv", list(scorecard[0]) if scorecard else ["task"], scorecard)
     note = "Interrupted: only the runs that finished are counted." \
         if summary.get("interrupted") else ""
-    (out / "scorecard.md").write_text(scorecard_markdown(suite, scorecard, note))
-    (out / MARKER).write_text(json.dumps(_json_safe(summary), indent=2) + "\n")
+    write_text_whole(out / "scorecard.md", scorecard_markdown(suite, scorecard, note))
+    write_text_whole(out / MARKER, summary_json(summary))
     return [out / name for name in ("runs.csv", "scorecard.csv", "scorecard.md", MARKER)]
+
+
+def summary_json(summary: Mapping[str, Any]) -> str:
+    """benchmark.json's text (NaN as null)."""
+    return json.dumps(_json_safe(summary), indent=2) + "\n"
 
 
 def _json_safe(value: Any) -> Any:

@@ -9,8 +9,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from quad_vtol.paths import write_text_whole
 from quad_vtol.studies.benchmark.aggregates import aggregate
-from quad_vtol.studies.benchmark.outputs import prepare_out_dir, write_outputs
+from quad_vtol.studies.benchmark.outputs import (
+    MARKER,
+    prepare_out_dir,
+    summary_json,
+    write_outputs,
+)
 from quad_vtol.studies.benchmark.runs import (
     ClipMaker,
     Expanded,
@@ -94,15 +100,33 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
         with signals_deferred():  # a second Ctrl-C does not cut the tables short
             _write(suite, finished, {**base, "interrupted": True}, wall0, out, tasks,
                    controllers)
+            _drop_stale_report(out)
         raise
-    result = _write(suite, finished, {**base, "interrupted": False}, wall0, out, tasks,
-                    controllers)
-    if report:
-        if on_phase is not None:
-            on_phase("report")
-        result.files.append(write_report(suite, expanded, result, out, make_clip))
-        result.summary["report_s"] = time.perf_counter() - wall0 - result.summary["wall_s"]
+    result = None
+    try:
+        with signals_deferred():  # the tables are written whole before a signal counts
+            result = _write(suite, finished, {**base, "interrupted": False}, wall0, out,
+                            tasks, controllers)
+        if report:
+            if on_phase is not None:
+                on_phase("report")
+            result.files.append(write_report(suite, expanded, result, out, make_clip))
+            result.summary["report_s"] = (time.perf_counter() - wall0
+                                          - result.summary["wall_s"])
+    except KeyboardInterrupt:  # after the runs: every row is there, the report is not
+        if result is not None:
+            with signals_deferred():
+                result.summary["interrupted"] = "report"
+                write_text_whole(out / MARKER, summary_json(result.summary))
+                _drop_stale_report(out)
+        raise
     return result
+
+
+def _drop_stale_report(out: Path) -> None:
+    """An interrupted benchmark has no report: a previous run's report.html in ``out`` (its
+    own output, the folder being a previous benchmark's) would describe other rows."""
+    (out / "report.html").unlink(missing_ok=True)
 
 
 def _write(suite: Suite, rows: list[dict[str, Any]], base: Mapping[str, Any], wall0: float,
@@ -139,5 +163,5 @@ def write_report(suite: Suite, expanded: Expanded, result: BenchmarkResult, out:
     page = render_page(suite, result.scorecard, result.summary, boxes, overlays, failures,
                        clips, worst)
     path = out / "report.html"
-    path.write_text(page, encoding="utf-8")
+    write_text_whole(path, page)
     return path

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -11,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from quad_vtol.paths import write_bytes_whole, write_text_whole, write_whole
 from quad_vtol.studies.sweep.spec import SweepSpec, _is_number, toml_value
 
 #: Metrics plotted against every varied key.
@@ -81,12 +83,15 @@ def summarize(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
 
 def write_csv(path: Path, spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> None:
     """runs.csv, one row per member (floats as repr, so they read back exactly)."""
-    with path.open("w", newline="") as fh:
-        fields = columns(spec, rows)
+    fields = columns(spec, rows)
+
+    def write(fh: Any) -> None:
         writer = csv.DictWriter(fh, fieldnames=fields, restval="")
         writer.writeheader()
         for row in rows:
             writer.writerow({k: _cell(v) for k, v in row.items() if k in fields})
+
+    write_whole(path, write, newline="")
 
 
 def _cell(value: Any) -> Any:
@@ -100,11 +105,16 @@ def write_outputs(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
     rows = sorted(rows, key=lambda row: row["index"])
     summary = {**summarize(spec, rows, wall_s), **(extra or {})}
     write_csv(out / "runs.csv", spec, rows)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_summary(out, summary)
     files = [out / "runs.csv", out / "summary.json"]
     if plots:
         files += plot_sweep(spec, rows, out / PLOTS_DIR)
     return SweepResult(rows=rows, summary=summary, files=files)
+
+
+def write_summary(out: Path, summary: Mapping[str, Any]) -> Path:
+    """summary.json in ``out``, written whole."""
+    return write_text_whole(out / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
 def plot_sweep(spec: SweepSpec, rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
@@ -134,7 +144,9 @@ def plot_sweep(spec: SweepSpec, rows: Sequence[dict[str, Any]], out: Path) -> li
             if ax.get_legend_handles_labels()[0]:
                 ax.legend()
             path = out / f"{metric}_vs_{key}.png"
-            fig.savefig(path, dpi=100)
+            buffer = io.BytesIO()
+            fig.savefig(buffer, format="png", dpi=100)
             plt.close(fig)
+            write_bytes_whole(path, buffer.getvalue())
             paths.append(path)
     return paths

@@ -13,7 +13,14 @@ from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executor, execute_dask
-from quad_vtol.studies.sweep.outputs import LOGS_DIR, SweepResult, write_outputs
+from quad_vtol.studies.sweep.outputs import (
+    LOGS_DIR,
+    PLOTS_DIR,
+    SweepResult,
+    plot_sweep,
+    write_outputs,
+    write_summary,
+)
 from quad_vtol.studies.sweep.spec import SweepSpec, expand, validate_tasks
 
 
@@ -55,7 +62,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     write ``out/logs/run_XXXX.mcap``. A member's failure is a row, never an exception.
     On Ctrl-C (or SIGTERM, as the CLI maps it) the workers are stopped at once, the rows
     finished so far are written (``"interrupted": true`` in summary.json, no plots) and
-    KeyboardInterrupt propagates.
+    KeyboardInterrupt propagates; one that comes while the plots are drawn leaves every row
+    and ``"interrupted": "plots"``. Each file is written whole (a temporary file renamed).
     """
     check_executor(executor, workers, scheduler)  # fail before anything runs or is written
     tasks = expand(spec)
@@ -85,5 +93,17 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
                           extra={**extra, "interrupted": True})
         raise
     wall = time.perf_counter() - wall0
-    return write_outputs(spec, finished, wall, out, plots=plots, extra=extra)
+    result = None
+    try:
+        with signals_deferred():  # the tables are written whole before a signal counts
+            result = write_outputs(spec, finished, wall, out, plots=False, extra=extra)
+        if plots:
+            result.files += plot_sweep(spec, result.rows, out / PLOTS_DIR)
+    except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
+        if result is not None:
+            with signals_deferred():
+                result.summary["interrupted"] = "plots"
+                write_summary(out, result.summary)
+        raise
+    return result
 

@@ -1,0 +1,37 @@
+"""Results written whole or not at all (quad_vtol.paths.write_whole): an earlier file stays
+intact when writing fails part way, and nothing temporary is left."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from quad_vtol.paths import write_bytes_whole, write_text_whole, write_whole
+
+
+def test_a_failure_part_way_leaves_the_earlier_file_whole(tmp_path):
+    target = tmp_path / "runs.csv"
+    target.write_text("the earlier, complete table\n")
+
+    def half_then_fail(fh):
+        fh.write("index,seed\n0,1\n")
+        raise KeyboardInterrupt                 # as a signal in the middle of the rows
+
+    with pytest.raises(KeyboardInterrupt):
+        write_whole(target, half_then_fail, newline="")
+    assert target.read_text() == "the earlier, complete table\n"
+    assert os.listdir(tmp_path) == ["runs.csv"]
+
+
+def test_a_finished_write_replaces_the_file_with_the_usual_mode(tmp_path):
+    target = tmp_path / "summary.json"
+    target.write_text("old")
+    assert write_text_whole(target, "{}\n") == target
+    assert target.read_text() == "{}\n"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+    write_bytes_whole(tmp_path / "plot.png", b"\x89PNG")
+    assert (tmp_path / "plot.png").read_bytes() == b"\x89PNG"
+    assert sorted(os.listdir(tmp_path)) == ["plot.png", "summary.json"]
