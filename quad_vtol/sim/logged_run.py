@@ -91,6 +91,16 @@ def _log_failed(result: RunResult, failure: LogError, finished: bool) -> RunResu
     return replace(result, status="error", reason=f"{failure} ({state})", error=failure)
 
 
+_terminated = False
+
+
+def terminated() -> bool:
+    """Whether a SIGTERM has ended a logged run in this process: a sweep's worker, told to
+    stop, then flies no further member (it would leave an unfinished log when it is killed
+    after its grace period)."""
+    return _terminated
+
+
 class _TerminateAsInterrupt:
     """Within the block, SIGTERM ends the run like Ctrl-C (log finished, status interrupted)."""
 
@@ -102,6 +112,8 @@ class _TerminateAsInterrupt:
 
     @staticmethod
     def _raise(signum: int, frame: Any) -> None:
+        global _terminated
+        _terminated = True
         raise KeyboardInterrupt
 
     def __exit__(self, *exc: object) -> None:

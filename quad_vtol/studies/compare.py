@@ -175,7 +175,8 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     On Ctrl-C (or SIGTERM, as the CLI maps it) the comparison stops at once: the logs are
     finished, report.json (and report.md once both models have flown) hold what was
     compared, with ``"interrupted": true``, no plots are drawn, and KeyboardInterrupt
-    propagates.
+    propagates; one while the plots are drawn leaves the whole report, ``"interrupted":
+    "plots"``.
     """
     from quad_vtol.log import read_log
     from quad_vtol.viz.plots import overlay
@@ -202,8 +203,12 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
         _write_report({**report, "interrupted": True}, out_dir)
         raise
     _write_report(report, out_dir)
-    overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
-             "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
+    try:
+        overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
+                 "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
+    except KeyboardInterrupt:         # everything compared; the plots may be missing
+        _write_report({**report, "interrupted": "plots"}, out_dir)
+        raise
     return Comparison(report=report, mujoco=mujoco, analytic=analytic)
 
 

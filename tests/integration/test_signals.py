@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from quad_vtol.cli.main import main
+from quad_vtol.scenario.params import load_scenario
 
 from ..conftest import ROOT, SCENARIOS
 
@@ -289,3 +290,24 @@ def test_a_signal_swallowed_where_it_landed_still_ends_the_command_as_interrupte
     assert cli.main([]) == 130
     err = capsys.readouterr().err
     assert "Traceback" not in err and "interrupted" in err
+
+
+def test_a_worker_told_to_stop_flies_no_further_member(tmp_path, monkeypatch):
+    """SIGTERM ends a worker's logged member (log finished); the member the pool had already
+    queued for that worker then returns at once, unflown, with no log: it used to start, and
+    its unfinished log was left when the worker was killed after its grace period."""
+    from quad_vtol.sim import logged_run
+    from quad_vtol.sim.flight import Flight
+    from quad_vtol.studies.sweep.members import run_task
+    from quad_vtol.studies.sweep.spec import Task
+
+    monkeypatch.setattr(logged_run, "_terminated", False)
+    base = SCENARIOS / "case2_vtol.toml"
+    runner = Flight.mujoco(load_scenario(base, ["sim.duration=1"]))
+    result = logged_run.run_with_log(runner, tmp_path / "first.mcap",
+                                     progress=lambda t: os.kill(os.getpid(), signal.SIGTERM))
+    assert result.status == "interrupted" and logged_run.terminated()
+    logs = tmp_path / "logs"
+    row = run_task(base, Task(index=2, seed=1, overrides=("sim.duration=1",), values={}), logs)
+    assert row["status"] == "interrupted" and row["physics_steps"] == 0
+    assert not logs.exists()

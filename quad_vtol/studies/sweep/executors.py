@@ -3,6 +3,7 @@ machine, one member or one batch per task, or a Dask cluster); :data:`EXECUTORS`
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -150,7 +151,8 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=None,   # its workers' warnings (a task
+                               silence_logs=logging.ERROR)  # cancelled by Ctrl-C) unsaid
     try:
         client = Client(cluster if cluster is not None else scheduler)
     except OSError as exc:
@@ -170,6 +172,10 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
             rows.append(row)
             if progress is not None:
                 progress(row)
+    except KeyboardInterrupt:   # what closing the cluster mid-task logs here is not news
+        for name in ("distributed", "tornado"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        raise
     finally:
         client.close()
         if cluster is not None:

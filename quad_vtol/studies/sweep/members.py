@@ -26,9 +26,12 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
     status ``error`` with the reason; this function never raises for a member's failure.
     """
     from quad_vtol.sim.flight import Flight
-    from quad_vtol.sim.logged_run import run_with_log
+    from quad_vtol.sim.logged_run import run_with_log, terminated
 
     row: dict[str, Any] = {"index": task.index, "seed": task.seed, **task.values}
+    if terminated():                  # this worker was told to stop: start nothing more
+        return {**row, "status": "interrupted", "reason": "interrupted by the user",
+                "physics_steps": 0}
     try:
         runner = Flight.mujoco(load_scenario(base_path, task.overrides))
         if log_dir is None:
