@@ -311,3 +311,25 @@ def test_a_worker_told_to_stop_flies_no_further_member(tmp_path, monkeypatch):
     row = run_task(base, Task(index=2, seed=1, overrides=("sim.duration=1",), values={}), logs)
     assert row["status"] == "interrupted" and row["physics_steps"] == 0
     assert not logs.exists()
+
+
+def test_signals_deferred_holds_a_signal_that_another_thread_receives():
+    """A SIGTERM while outputs are written waits for the block's end, even when the kernel
+    hands it to another thread (it picks any thread not blocking it: a pool's, a progress
+    bar's); it is then acted on once, by the handler from before the block."""
+    import threading
+
+    from quad_vtol.studies.sweep.runner import signals_deferred
+
+    seen = []
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append(signum))
+    try:
+        with signals_deferred():
+            sender = threading.Thread(target=os.kill, args=(os.getpid(), signal.SIGTERM))
+            sender.start()
+            sender.join()
+            time.sleep(0.05)                   # the handler would have run by now
+            assert seen == []
+        assert seen == [signal.SIGTERM]
+    finally:
+        signal.signal(signal.SIGTERM, previous)
