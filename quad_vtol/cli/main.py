@@ -113,8 +113,10 @@ def format_metrics(metrics: dict[str, float]) -> str:
 def cmd_run(args: argparse.Namespace) -> int:
     from quad_vtol.cli.naming import default_log_path, overrides_of
     from quad_vtol.cli.progress import ProgressBar
+    from quad_vtol.errors import ScenarioError
     from quad_vtol.log.files import MCAP_OUTPUT
     from quad_vtol.paths import check_output_file
+    from quad_vtol.scenario.loading import source_of
     from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.sim.logged_run import run_scenario
 
@@ -135,9 +137,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         check_output_file(out, option=option, inputs=run_inputs(args.scenario, scenario),
                           replaces=MCAP_OUTPUT)      # its folder made once the flight is built
     duration = args.duration if args.duration is not None else scenario.sim.duration
-    with ProgressBar(duration, "sim s", decimals=1) as bar:
-        result = run_scenario(scenario, out, duration=args.duration, progress=bar.to,
-                              overrides=overrides_of(args.overrides, args.duration))
+    try:
+        with ProgressBar(duration, "sim s", decimals=1) as bar:
+            result = run_scenario(scenario, out, duration=args.duration, progress=bar.to,
+                                  overrides=overrides_of(args.overrides, args.duration))
+    except ScenarioError as exc:  # found when the flight is built (a user's constructor)
+        if exc.source:
+            raise
+        raise ScenarioError(source_of(exc.key, args.scenario, args.overrides), exc.key,
+                            exc.problem) from None
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:

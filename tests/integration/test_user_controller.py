@@ -164,3 +164,24 @@ def test_bad_user_controllers_of_a_sweep_or_a_suite_exit_2_before_anything_runs(
     assert not (tmp_path / "bad_out").exists()
     assert main(["benchmark", "suites/good.toml", "--out", "good_out", "--no-report"]) == 0
     assert ",completed," in (tmp_path / "good_out" / "runs.csv").read_text()
+
+
+def test_a_failing_constructor_names_where_the_path_came_from(tmp_path, capsys):
+    """Found only when the flight is built, it is still bad input naming the --set (or the
+    scenario file) that gave controller.path, with nothing written."""
+    path = f"{FIXTURES}/bad_controllers.py:FromParamsFails"
+    code = main(["run", CASE2, "--out", str(tmp_path / "new" / "x.mcap"), *user(path)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err.startswith("quad-vtol: error: --set controller.path=")
+    assert ": controller.path: " in err and "FromParamsFails.from_params" in err
+    assert not (tmp_path / "new").exists()
+    import tomllib
+
+    import tomli_w
+
+    data = tomllib.loads((SCENARIOS / "case2_vtol.toml").read_text())
+    data["controller"] = {"kind": "python", "path": path}
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text(tomli_w.dumps(data))
+    assert main(["run", str(scenario), "--out", str(tmp_path / "y.mcap")]) == 2
+    assert f"{scenario}: controller.path:" in capsys.readouterr().err
