@@ -244,11 +244,12 @@ def check_output_dir(path: str | os.PathLike[str], *, option: str = "--out") -> 
 def write_whole(path: str | os.PathLike[str], write: Callable[[Any], None],
                 *, newline: str | None = None, encoding: str | None = "utf-8",
                 binary: bool = False) -> Path:
-    """Write a text file whole or not at all: ``write(fh)`` fills a fresh file created
-    exclusively beside ``path`` (:func:`create_exclusive`), which is flushed to disk and
-    renamed over ``path`` (:func:`os.replace`, atomic) once ``write`` returns. If ``write``
-    raises, or the process dies, ``path`` keeps what it held before (an earlier result
-    stays whole) and the fresh file is removed (a kill -9 leaves it, named ``.<name>.*.tmp``).
+    """Write a file whole or not at all (text, or bytes with ``binary``): ``write(fh)`` fills
+    a fresh file created exclusively beside ``path`` (:func:`create_exclusive`), which is
+    flushed to disk and renamed over ``path`` (:func:`os.replace`, atomic) once ``write``
+    returns. If ``write`` raises, ``path`` keeps what it held before (an earlier result stays
+    whole) and the fresh file is removed; a process killed outright leaves that file, named
+    ``.<name>.*.tmp``, and ``path`` as it was.
 
     Returns:
         ``path``.

@@ -116,7 +116,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quad_vtol.errors import ScenarioError
     from quad_vtol.log.files import MCAP_OUTPUT
     from quad_vtol.paths import check_output_file
-    from quad_vtol.scenario.loading import source_of
+    from quad_vtol.scenario.loading import sourced
     from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.sim.logged_run import run_scenario
 
@@ -142,10 +142,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             result = run_scenario(scenario, out, duration=args.duration, progress=bar.to,
                                   overrides=overrides_of(args.overrides, args.duration))
     except ScenarioError as exc:  # found when the flight is built (a user's constructor)
-        if exc.source:
-            raise
-        raise ScenarioError(source_of(exc.key, args.scenario, args.overrides), exc.key,
-                            exc.problem) from None
+        raise sourced(exc, args.scenario, args.overrides) from None
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:

@@ -50,12 +50,17 @@ def _fail(problem: str) -> ScenarioError:
     return ScenarioError("", "controller.path", problem)
 
 
+def declared_kind(cls: type) -> Any:
+    """The kind a controller class declares; without one, its name in lower case."""
+    return getattr(cls, "kind", cls.__name__.lower())
+
+
 def _check_declarations(cls: type, path: str) -> None:
     """A user class's ``kind``, where it declares one, is of KIND_PATTERN, and its
     ``internal_names`` a tuple (that they are field names the log can hold is checked where
     the log's schemas are known: :func:`quad_vtol.sim.flight.check_controller`)."""
     name = cls.__name__
-    kind = getattr(cls, "kind", name.lower())
+    kind = declared_kind(cls)
     if not isinstance(kind, str) or not KIND_PATTERN.fullmatch(kind):
         raise _fail(f"{path}: {name}.kind must be a name of letters, digits, '_', '.' and "
                     f"'-', found {kind!r}")
@@ -109,7 +114,7 @@ def build_controller(params: ControllerParams, **physical: Any) -> Controller:
                     f"{type(exc).__name__}: {exc}") from None
     if not hasattr(controller, "kind"):
         try:
-            controller.kind = cls.__name__.lower()
+            controller.kind = declared_kind(cls)
         except AttributeError:
             raise _fail(f"{params.path}: {cls.__name__} has no kind and takes none (its "
                         f"__slots__): declare kind = \"...\" in the class") from None

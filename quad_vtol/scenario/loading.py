@@ -129,11 +129,16 @@ def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Sce
         raise ScenarioError(culprit, exc.key, exc.problem) from None
 
 
-def source_of(key: str, path: str | Path, overrides: typing.Sequence[str] = ()) -> str:
-    """What to name for a problem at dotted ``key`` of the scenario ``path`` loaded with
-    ``overrides``: the last ``--set`` that gave it (:func:`override_source`), else the file."""
+def sourced(exc: ScenarioError, path: str | Path,
+            overrides: typing.Sequence[str] = ()) -> ScenarioError:
+    """``exc`` where it names its source; else its problem named at the source of its key in
+    the scenario ``path`` loaded with ``overrides``: the last ``--set`` that gave the key
+    (:func:`override_source`), else the file (a problem found after loading, e.g. in a user
+    controller named by ``controller.path``)."""
+    if exc.source:
+        return exc
     given = [(parse_override(text)[0], text) for text in overrides]
-    return override_source(key, given) or str(path)
+    return ScenarioError(override_source(exc.key, given) or str(path), exc.key, exc.problem)
 
 
 def _resolve_controller_path(table: Any, folder: Path) -> None:

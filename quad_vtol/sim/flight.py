@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.control.protocol import Controller, internal_names
-from quad_vtol.control.registry import build_controller, load_class
+from quad_vtol.control.registry import build_controller, declared_kind, load_class
 from quad_vtol.errors import ScenarioError
 from quad_vtol.log.schemas import controller_spec
-from quad_vtol.scenario.loading import source_of
+from quad_vtol.scenario.loading import sourced
 from quad_vtol.scenario.params import (
     ControllerParams,
     Scenario,
@@ -59,7 +59,7 @@ def check_controller(params: ControllerParams) -> None:
     names = internal_names(cls)
     if names:
         try:
-            controller_spec(getattr(cls, "kind", cls.__name__.lower()), names)
+            controller_spec(declared_kind(cls), names)
         except (ValueError, TypeError) as exc:
             raise ScenarioError("", "controller.path", f"{params.path}: {cls.__name__}."
                                 f"internal_names: {exc}") from None
@@ -74,8 +74,7 @@ def load_flight_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Sce
     try:
         check_controller(scenario.controller)
     except ScenarioError as exc:
-        raise ScenarioError(exc.source or source_of(exc.key, path, overrides), exc.key,
-                            exc.problem) from None
+        raise sourced(exc, path, overrides) from None
     return scenario
 
 

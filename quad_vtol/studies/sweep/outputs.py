@@ -99,17 +99,13 @@ def _cell(value: Any) -> Any:
 
 
 def write_outputs(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float, out: Path,
-                  *, plots: bool = True, extra: Mapping[str, Any] | None = None
-                  ) -> SweepResult:
-    """Write runs.csv (rows sorted by index), summary.json and, with ``plots``, the PNGs."""
+                  *, extra: Mapping[str, Any] | None = None) -> SweepResult:
+    """Write runs.csv (rows sorted by index) and summary.json (the plots: :func:`plot_sweep`)."""
     rows = sorted(rows, key=lambda row: row["index"])
     summary = {**summarize(spec, rows, wall_s), **(extra or {})}
     write_csv(out / "runs.csv", spec, rows)
     write_summary(out, summary)
-    files = [out / "runs.csv", out / "summary.json"]
-    if plots:
-        files += plot_sweep(spec, rows, out / PLOTS_DIR)
-    return SweepResult(rows=rows, summary=summary, files=files)
+    return SweepResult(rows=rows, summary=summary, files=[out / "runs.csv", out / "summary.json"])
 
 
 def write_summary(out: Path, summary: Mapping[str, Any]) -> Path:

@@ -104,14 +104,14 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         run(tasks, spec.base, n, log_dir, on_row)
     except KeyboardInterrupt:
         with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
-            write_outputs(spec, finished, time.perf_counter() - wall0, out, plots=False,
+            write_outputs(spec, finished, time.perf_counter() - wall0, out,
                           extra={**extra, "interrupted": True})
         raise
     wall = time.perf_counter() - wall0
     result = None
     try:
         with signals_deferred():  # the tables are written whole before a signal counts
-            result = write_outputs(spec, finished, wall, out, plots=False, extra=extra)
+            result = write_outputs(spec, finished, wall, out, extra=extra)
         if plots:
             result.files += plot_sweep(spec, result.rows, out / PLOTS_DIR)
     except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
