@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bench.add_argument("--quick", action="store_true",
                        help="few seeds and short runs (the suite's [quick]: 2 seeds, 3 s)")
     bench.add_argument("--no-report", action="store_true",
-                       help="tables only: no report.html (no re-flown runs, no clips)")
+                       help="tables only: no report.html (no figures, no re-flown clips)")
     bench.add_argument("--no-clips", action="store_true",
                        help="report.html without the failure clips (no rendering)")
     add_debug_flag(bench)

@@ -11,8 +11,9 @@ is per member.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
+from typing import Any
 
 from quad_vtol.control.groups import ControllerGroups
 from quad_vtol.control.registry import batchable
@@ -121,24 +122,35 @@ def fly_group(flights: Sequence[Flight], duration: float | None = None,
 
 
 def fly_batch(scenarios: Sequence[Scenario], duration: float | None = None,
-              memory: RowMemory | None = None) -> list[RunResult]:
+              memory: RowMemory | None = None,
+              finish: Callable[[int, RunResult], Any] | None = None) -> list[Any]:
     """Fly every scenario on MuJoCo, compatible ones together (:func:`plant_key`, whatever
     their controllers); results in order. With ``memory`` (a
     :class:`~quad_vtol.sim.loop.RowMemory`) the batches record on it one after the other, so
-    only the last batch's trajectories stay valid: for callers that keep the metrics."""
+    only the last batch's trajectories stay valid: for callers that keep the metrics, or that
+    take what they need from each trajectory with ``finish``.
+
+    Args:
+        finish: ``finish(i, result)`` of scenario ``i``'s result, called as soon as its batch
+            is flown (its trajectory still valid); its return value replaces the result in
+            the returned list. None: the results themselves.
+    """
+    def done(i: int, result: RunResult) -> Any:
+        return result if finish is None else finish(i, result)
+
     flights = [Flight.mujoco(s) for s in scenarios]
     groups: dict[tuple, list[int]] = {}
-    results: list[RunResult | None] = [None] * len(flights)
+    results: list[Any] = [None] * len(flights)
     for i, flight in enumerate(flights):
         if batchable(flight.controller):
             groups.setdefault(plant_key(flight), []).append(i)
         else:                     # a user controller whose numbers do not stack: alone
-            results[i] = replace(flight.run(duration=duration), batched=False)
+            results[i] = done(i, replace(flight.run(duration=duration), batched=False))
     for members in groups.values():
         for i, result in zip(members, fly_group([flights[i] for i in members], duration,
                                                 memory), strict=True):
-            results[i] = result
-    return [r for r in results if r is not None]
+            results[i] = done(i, result)
+    return results
 
 
 __all__ = ["fly_batch", "fly_group", "group_key", "member_key", "plant_key", "stack_forcing"]

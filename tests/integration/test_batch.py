@@ -138,6 +138,29 @@ def test_batches_on_kept_row_memory_equal_fresh_ones():
     assert memory._buffer is buffer                      # reused, not reallocated
 
 
+def test_finish_sees_each_batch_before_the_next_records_over_it():
+    """fly_batch's ``finish`` is handed each result while its rows are valid: on kept row
+    memory, two batches flown in one call (two plants) each give their single runs' rows,
+    though the second batch records over the first's memory."""
+    from quad_vtol.sim.loop import RowMemory
+
+    scenarios = [load_scenario(SCENARIOS / name, ["sim.duration=0.3", f"vehicle.mass={m}"])
+                 for name in ("case2_vtol_realistic.toml", "case2_vtol.toml") for m in (1.4, 1.6)]
+    assert len({plant_key(Flight.mujoco(s)) for s in scenarios}) == 2
+
+    def copy(i: int, result):
+        return i, result.status, result.trajectory.table[:result.trajectory.n].copy()
+
+    kept = fly_batch(scenarios, memory=RowMemory(), finish=copy)
+    assert [i for i, _, _ in kept] == [0, 1, 2, 3]
+    for (_, status, table), scenario in zip(kept, scenarios, strict=True):
+        alone = Flight.mujoco(scenario).run()
+        assert status == alone.status
+        np.testing.assert_array_equal(table, alone.trajectory.table[:alone.trajectory.n])
+    late = fly_batch(scenarios, memory=RowMemory())          # without finish: only the last
+    assert not np.array_equal(late[0].trajectory.table[:300], kept[0][2])
+
+
 def test_flights_that_differ_in_seed_or_duration_share_one_compiled_model():
     a = Flight.mujoco(load_scenario(SCENARIOS / "case2_vtol.toml", ["sim.seed=1"]))
     b = Flight.mujoco(load_scenario(SCENARIOS / "case2_vtol.toml",

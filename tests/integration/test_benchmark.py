@@ -187,6 +187,7 @@ def test_quick_suite_end_to_end(quick_run):
     summary = json.loads((out / "benchmark.json").read_text())
     assert summary["quick"] is True and summary["interrupted"] is False
     assert summary["runs_finished"] == 9
+    assert 0 < summary["report_s"] < wall - summary["wall_s"]     # the report's own time
     md = (out / "scorecard.md").read_text()
     assert "## gust" in md and "## tilt" in md and "| intsm |" in md
 
@@ -219,6 +220,50 @@ def test_a_member_equals_the_single_run_with_its_values(quick_run, tmp_path):
             {k: v for k, v in expect.items() if not math.isnan(v)}
         assert {k for k, v in got.items() if math.isnan(v)} == \
             {k for k, v in expect.items() if math.isnan(v)}
+
+
+@pytest.mark.parametrize("executor", ["batch", "local"])
+def test_the_overlay_tracks_are_the_flights_of_seed_0(write_suite, tmp_path, executor):
+    """The tracks the runs keep for the overlays (no re-flight) are seed 0 of every
+    controller of every task, equal bit for bit to that member flown alone and decimated;
+    runs.csv's rows keep none."""
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.flight import Flight
+    from quad_vtol.studies.benchmark.runner import prepare
+    from quad_vtol.studies.sweep.members import flight_track
+
+    suite = load_suite(write_suite())
+    result = run_benchmark(suite, tmp_path / "out", executor=executor, workers=1, quick=True,
+                           report=False)
+    _, expanded = prepare(suite, quick=True)
+    seed0 = {(t.name, m.values["controller"]): (t.scenario, m)
+             for t, members in expanded for m in members if m.values["replicate"] == 0}
+    assert sorted((t.task, t.controller) for t in result.tracks) == sorted(seed0)
+    assert not any("track" in row for row in result.rows)
+    for track in result.tracks:
+        scenario, member = seed0[track.task, track.controller]
+        alone = Flight.mujoco(load_scenario(scenario, member.overrides)).run()
+        expect = flight_track(alone.trajectory)
+        assert track.status == alone.status
+        assert len(track.time_s) == (1200 if track.task == "gust" else 1)  # tilt: at once
+        for name in ("time_s", "position_m", "reference_m"):
+            assert getattr(track, name).tobytes() == expect[name].tobytes(), name
+
+
+def test_a_track_is_decimated_to_at_most_its_points():
+    """flight_track keeps every k-th period from the first, k = ceil(n / points)."""
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.flight import Flight
+    from quad_vtol.studies.sweep.members import flight_track
+
+    flown = Flight.mujoco(load_scenario(BASE, ["sim.duration=0.25"])).run().trajectory
+    assert flown.n == 250
+    for points, kept in ((1500, 250), (250, 250), (100, 84), (7, 7)):
+        track = flight_track(flown, points)
+        assert len(track["time_s"]) == kept == len(track["position_m"])
+        step = math.ceil(250 / points)
+        assert track["time_s"].tobytes() == flown.time[::step].tobytes()
+        assert track["position_m"].shape == track["reference_m"].shape == (kept, 3)
 
 
 def test_the_page_is_self_contained(quick_run):

@@ -2,7 +2,8 @@
 (``docs/benchmark.md``).
 
 One module each: :mod:`.suite` parses a suite file and expands it into sweep members;
-:mod:`.runs` flies them through the sweep executors and re-flies what the report shows;
+:mod:`.runs` flies them through the sweep executors (seed 0 keeping its track for the
+overlays) and re-flies the worst failures the report's clips show;
 :mod:`.aggregates` has the statistics (CVaR, Wilson interval, ranks); :mod:`.outputs` writes
 runs.csv, scorecard.csv, scorecard.md and benchmark.json; :mod:`.figures` draws the plots;
 :mod:`.report` writes report.html; :mod:`.runner` does the whole benchmark.

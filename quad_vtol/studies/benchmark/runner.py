@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +20,11 @@ from quad_vtol.studies.benchmark.outputs import (
 from quad_vtol.studies.benchmark.runs import (
     ClipMaker,
     Expanded,
+    Track,
     default_workers,
     failure_clips,
-    overlay_tracks,
     run_members,
+    take_track,
     worst_failures,
 )
 from quad_vtol.studies.benchmark.suite import Suite, expand, validate_members
@@ -34,12 +35,14 @@ from quad_vtol.studies.sweep.runner import signals_deferred
 @dataclass
 class BenchmarkResult:
     """A finished benchmark: the runs (sorted by index), the scorecard, benchmark.json's
-    summary and the files written."""
+    summary, the files written and the tracks the runs kept (seed 0 of each controller of
+    each task, for the overlays; in the order they finished)."""
 
     rows: list[dict[str, Any]]
     scorecard: list[dict[str, Any]]
     summary: dict[str, Any]
     files: list[Path]
+    tracks: list[Track] = field(default_factory=list)
 
 
 def prepare(suite: Suite, *, quick: bool = False) -> tuple[Suite, Expanded]:
@@ -65,8 +68,8 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             benchmark's). executor: a sweep executor (batch, local, dask). workers:
             processes (default: the CPU count, at most one per run). quick: few seeds, short
             runs. scheduler: a Dask scheduler address. progress: ``progress(row)`` per run.
-        report: write report.html (re-flies seed 0 of each controller per task, and each
-            controller's worst failure when ``make_clip`` renders clips).
+        report: write report.html (with the tracks seed 0 of each controller kept, and each
+            controller's worst failure re-flown when ``make_clip`` renders clips).
         make_clip: (scenario, overrides, failure time s) -> MP4 bytes; None: no clips.
         on_phase: told the name of each phase after the runs ("report").
 
@@ -82,8 +85,12 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
     runs = sum(len(members) for _, members in expanded)
     n = default_workers(workers, runs)
     finished: list[dict[str, Any]] = []
+    tracks: list[Track] = []
 
     def on_row(row: dict[str, Any]) -> None:
+        track = take_track(row)
+        if track is not None:
+            tracks.append(track)
         finished.append(row)
         if progress is not None:
             progress(row)
@@ -107,12 +114,15 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
         with signals_deferred():  # the tables are written whole before a signal counts
             result = _write(suite, finished, {**base, "interrupted": False}, wall0, out,
                             tasks, controllers)
+        result.tracks = tracks
         if report:
             if on_phase is not None:
                 on_phase("report")
             result.files.append(write_report(suite, expanded, result, out, make_clip))
             result.summary["report_s"] = (time.perf_counter() - wall0
                                           - result.summary["wall_s"])
+            with signals_deferred():
+                write_text_whole(out / MARKER, summary_json(result.summary))
     except KeyboardInterrupt:  # after the runs: every row is there, the report is not
         if result is not None:
             with signals_deferred():
@@ -143,7 +153,8 @@ def _write(suite: Suite, rows: list[dict[str, Any]], base: Mapping[str, Any], wa
 
 def write_report(suite: Suite, expanded: Expanded, result: BenchmarkResult, out: Path,
                  make_clip: ClipMaker | None) -> Path:
-    """report.html from the finished runs: figures, overlays (seed 0 re-flown), clips."""
+    """report.html from the finished runs: figures, overlays (the tracks the runs kept),
+    clips (each controller's worst failure re-flown)."""
     from quad_vtol.studies.benchmark.figures import (
         failure_bars,
         png,
@@ -155,7 +166,7 @@ def write_report(suite: Suite, expanded: Expanded, result: BenchmarkResult, out:
     tasks = [t.name for t in suite.tasks]
     controllers = [c.name for c in suite.controllers]
     boxes = {t: png(rmse_boxplot(t, result.rows, controllers)) for t in tasks}
-    tracks = overlay_tracks(expanded)
+    tracks = sorted(result.tracks, key=lambda t: controllers.index(t.controller))
     overlays = {t: png(trajectory_overlay(t, tracks, controllers)) for t in tasks}
     failures = png(failure_bars(result.scorecard, tasks, controllers))
     worst = worst_failures(result.rows, controllers)

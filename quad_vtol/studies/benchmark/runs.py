@@ -1,6 +1,6 @@
-"""Flying a benchmark: every member through the sweep executors, task by task; then the
-runs the report re-flies (seed 0 of each controller for the trajectory overlays, and each
-controller's worst failure for its clip)."""
+"""Flying a benchmark: every member through the sweep executors, task by task (seed 0 of each
+controller keeping its track for the trajectory overlays); then the runs the report re-flies
+(each controller's worst failure, for its clip)."""
 
 from __future__ import annotations
 
@@ -21,10 +21,6 @@ from quad_vtol.studies.sweep.spec import Task
 
 Progress = Callable[[dict[str, Any]], None]
 Expanded = Sequence[tuple[BenchmarkTask, list[Task]]]
-
-#: Most points of a trajectory kept for an overlay (the rest are decimated away).
-OVERLAY_POINTS = 1500
-
 
 def run_members(expanded: Expanded, executor: str, workers: int, progress: Progress,
                 scheduler: str | None = None) -> None:
@@ -58,8 +54,8 @@ def default_workers(workers: int | None, runs: int) -> int:
 
 @dataclass(frozen=True)
 class Track:
-    """A re-flown run for the overlays: time (n,) s, position and reference (n, 3) m (world),
-    status, and the member it re-flies."""
+    """A flown run for the overlays: time (n,) s, position and reference (n, 3) m (world),
+    decimated (``sweep.members.flight_track``), its status and the member it is."""
 
     task: str
     controller: str
@@ -69,27 +65,16 @@ class Track:
     status: str
 
 
-def overlay_tracks(expanded: Expanded) -> list[Track]:
-    """Seed 0 of every controller of every task, re-flown in this process one by one
-    (logging nothing; the same bits as its row: the controllers differ, so they could not
-    share a batch, and a batch of one is slower than a single run), decimated to
-    OVERLAY_POINTS."""
-    from quad_vtol.scenario.params import load_scenario
-    from quad_vtol.sim.flight import Flight
-
-    tracks = []
-    for task, members in expanded:
-        for member in (m for m in members if m.values["replicate"] == 0):
-            result = Flight.mujoco(load_scenario(task.scenario, member.overrides)).run()
-            traj = result.trajectory
-            step = max(1, math.ceil(traj.n / OVERLAY_POINTS))
-            tracks.append(Track(
-                task=task.name, controller=member.values["controller"],
-                time_s=traj.time[::step].copy(),
-                position_m=traj.columns("state", "x", "y", "z")[::step].copy(),
-                reference_m=traj.columns("reference", "x", "y", "z")[::step].copy(),
-                status=result.status))
-    return tracks
+def take_track(row: dict[str, Any]) -> Track | None:
+    """The track a member's row kept (``Task.track``: seed 0 of each controller of each
+    task), removed from the row; None where it kept none (another seed, or an ``error``
+    row)."""
+    kept = row.pop("track", None)
+    if kept is None:
+        return None
+    return Track(task=str(row["task"]), controller=str(row["controller"]),
+                 time_s=kept["time_s"], position_m=kept["position_m"],
+                 reference_m=kept["reference_m"], status=str(row["status"]))
 
 
 def worst_failures(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str]

@@ -308,7 +308,8 @@ def expand(suite: Suite) -> list[tuple[BenchmarkTask, list[Task]]]:
     """Every member, task by task: ``(task, members)`` with the members ordered controller
     by controller, seed by seed; ``index`` counts across the whole suite. A member's
     overrides are ``controller.kind`` (then path, gains), the task's ``set``, the drawn
-    values and ``sim.seed``: ``quad-vtol run SCENARIO --set ...`` with them flies it."""
+    values and ``sim.seed``: ``quad-vtol run SCENARIO --set ...`` with them flies it. Seed 0
+    of each controller keeps its track (``Task.track``) for the report's overlays."""
     out = []
     index = 0
     for task in suite.tasks:
@@ -321,7 +322,7 @@ def expand(suite: Suite) -> list[tuple[BenchmarkTask, list[Task]]]:
                 overrides = (*controller.overrides(), *fixed, *drawn, f"sim.seed={seed}")
                 members.append(Task(index=index, seed=seed, overrides=overrides,
                                     values={"task": task.name, "controller": controller.name,
-                                            "replicate": i, **values}))
+                                            "replicate": i, **values}, track=i == 0))
                 index += 1
         out.append((task, members))
     return out

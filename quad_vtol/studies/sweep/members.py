@@ -4,12 +4,18 @@ members flown together; each gives CSV rows."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from quad_vtol.scenario.params import load_scenario
 from quad_vtol.studies.sweep.spec import Task
+
+#: Most points of a member's kept track (:func:`flight_track`; the rest decimated away).
+TRACK_POINTS = 1500
 
 
 def log_path(log_dir: str | Path, index: int) -> Path:
@@ -22,7 +28,8 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
     """Fly one member (``quad-vtol run BASE --set ...``); with ``log_dir`` also log it.
 
     Returns one CSV row: index, seed, the varied values, status, reason, physics_steps (the
-    simulated MuJoCo steps) and every metric of ``/run/summary``. Any exception becomes
+    simulated MuJoCo steps) and every metric of ``/run/summary`` (and, where ``task.track``,
+    the flight's :func:`flight_track` under ``track``). Any exception becomes
     status ``error`` with the reason; this function never raises for a member's failure.
     """
     from quad_vtol.sim.flight import Flight
@@ -53,7 +60,19 @@ def result_row(task: Task, result: Any, substeps: int) -> dict[str, Any]:
            **result.metrics}
     if not getattr(result, "batched", True):
         row["flown_alone"] = 1.0    # its controller does not batch: summary.json counts it
+    if task.track:
+        row["track"] = flight_track(result.trajectory)
     return row
+
+
+def flight_track(trajectory: Any, points: int = TRACK_POINTS) -> dict[str, np.ndarray]:
+    """A flown trajectory decimated to at most ``points`` rows (every k-th period from the
+    first, k = ceil(n / points)), copied off the trajectory's memory: ``time_s`` (m,),
+    ``position_m`` and ``reference_m`` (m, 3), world frame."""
+    step = max(1, math.ceil(trajectory.n / points))
+    return {"time_s": trajectory.time[::step].copy(),
+            "position_m": trajectory.columns("state", "x", "y", "z")[::step].copy(),
+            "reference_m": trajectory.columns("reference", "x", "y", "z")[::step].copy()}
 
 
 def error_row(task: Task, reason: str) -> dict[str, Any]:
@@ -95,10 +114,11 @@ def run_batch_members(members: Sequence[tuple[str | Path, Task]]) -> list[dict[s
     from quad_vtol.sim.batch import fly_batch
     from quad_vtol.sim.flight import steps_per_period
 
+    def row(i: int, result: Any) -> dict[str, Any]:   # while its trajectory is valid
+        return result_row(members[i][1], result, steps_per_period(scenarios[i]))
+
     try:
         scenarios = [load_scenario(base, task.overrides) for base, task in members]
-        results = fly_batch(scenarios, memory=_row_memory())   # only the metrics are kept
+        return fly_batch(scenarios, memory=_row_memory(), finish=row)
     except Exception:
         return [run_task(base, task) for base, task in members]
-    return [result_row(task, result, steps_per_period(scenario))
-            for (_, task), result, scenario in zip(members, results, scenarios, strict=True)]

@@ -26,10 +26,11 @@ QUANTILES = (("p0", 0.0), ("p5", 0.05), ("p50", 0.5), ("p95", 0.95), ("p100", 1.
 
 #: Columns that come before the varied keys and after them (then the sorted metrics).
 LEADING_COLUMNS = ("index", "seed")
-#: Keys of a member's row that are bookkeeping, not results: counted in summary.json, not
-#: columns of runs.csv (the local and dask executors, which fly every member alone, have
-#: none, and runs.csv is the same whichever executor flew it).
-BOOKKEEPING = ("flown_alone",)
+#: Keys of a member's row that are bookkeeping, not results, and not columns of runs.csv:
+#: ``flown_alone`` is counted in summary.json (the local and dask executors, which fly every
+#: member alone, have none, and runs.csv is the same whichever executor flew it); ``track``
+#: is a kept trajectory (``Task.track``, the benchmark's overlays).
+BOOKKEEPING = ("flown_alone", "track")
 STATUS_COLUMNS = ("status", "reason", "physics_steps")
 
 #: Files the sweep writes into its output folder (``--force`` may overwrite only these).

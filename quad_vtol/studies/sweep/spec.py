@@ -101,12 +101,15 @@ class SweepSpec:
 @dataclass(frozen=True)
 class Task:
     """One sweep member: its index, its ``sim.seed``, the ``--set`` overrides that make it
-    from the base scenario (``KEY=TOML value``) and the varied keys' values."""
+    from the base scenario (``KEY=TOML value``) and the varied keys' values; ``track``: its
+    row keeps the flight's decimated track (``sweep.members.flight_track``), for a report's
+    overlays."""
 
     index: int
     seed: int
     overrides: tuple[str, ...]
     values: Mapping[str, Any]
+    track: bool = False
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
