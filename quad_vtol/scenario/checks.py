@@ -11,6 +11,10 @@ from typing import Any
 
 #: Three per-axis numbers (x, y, z) or (roll, pitch, yaw).
 Vec3 = tuple[float, float, float]
+#: A value of a free-form table (``[controller.params]``, a user controller's own settings):
+#: an integer, a number, true or false, a string or a list of numbers.
+UserValue = int | float | bool | str | tuple[float, ...]
+USER_VALUE_TEXT = "a number, true or false, a string or a list of numbers"
 #: A key's check: None when the value is fine, else what was expected.
 Check = typing.Callable[[Any], str | None]
 

@@ -22,7 +22,7 @@ def _default_text(f: dataclasses.Field) -> str:
     if f.default is not dataclasses.MISSING:
         value = f.default
     elif f.default_factory is not dataclasses.MISSING:
-        return ""
+        return "{}" if isinstance(f.default_factory(), dict) else ""
     else:
         return ""
     if value is None:

@@ -228,6 +228,8 @@ def to_dict(obj: Any) -> dict[str, Any]:
             out[f.name] = to_dict(value)
         elif isinstance(value, tuple):
             out[f.name] = [list(v) if isinstance(v, tuple) else v for v in value]
+        elif isinstance(value, dict):       # a free-form table ([controller.params])
+            out[f.name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
         else:
             out[f.name] = value
     return out

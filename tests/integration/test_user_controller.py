@@ -185,3 +185,61 @@ def test_a_failing_constructor_names_where_the_path_came_from(tmp_path, capsys):
     scenario.write_text(tomli_w.dumps(data))
     assert main(["run", str(scenario), "--out", str(tmp_path / "y.mcap")]) == 2
     assert f"{scenario}: controller.path:" in capsys.readouterr().err
+
+
+def test_a_user_controllers_params_reach_it_from_a_set_a_sweep_and_a_suite(tmp_path, capsys):
+    """[controller.params] is the user class's params.params: the same gain given by --set,
+    by a sweep's [vary] and by a suite's gains flies the same flight, bit for bit, and
+    another value (or the class's default) flies another."""
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.flight import Flight
+
+    path = f"{FIXTURES / 'my_controller.py'}:MyController"
+    sets = ["sim.duration=1.0", "controller.kind='python'", f"controller.path={path!r}"]
+    built = Flight.mujoco(load_scenario(CASE2, [*sets, "controller.params.kp=3.5"])).controller
+    assert (built.kp, built.kd) == (3.5, 2.5)                  # kd: the class's default
+
+    def single(*extra: str) -> dict:
+        out = tmp_path / f"run{len(list(tmp_path.glob('run*.mcap')))}.mcap"
+        args = ["run", CASE2, "--out", str(out)]
+        for s in (*sets, *extra):
+            args += ["--set", s]
+        assert main(args) == 0, capsys.readouterr().err
+        return read_log(out).summary["metrics"]
+
+    stiff, default = single("controller.params.kp=3.5"), single()
+    assert stiff["rms_position_error_m"] != default["rms_position_error_m"]
+
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{CASE2}"\nseed = 1\n[set]\n"controller.kind" = "python"\n'
+                     f'"controller.path" = "{path}"\n"sim.duration" = 1.0\n'
+                     '[vary]\n"controller.params.kp" = [2.0, 3.5]\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "sw"), "--workers", "1"]) == 0
+    suite = tmp_path / "suite.toml"
+    suite.write_text(f'seed = 1\nseeds = 1\n[controllers.mine]\nkind = "python"\npath = '
+                     f'"{path}"\ngains = {{ params = {{ kp = 3.5 }} }}\n[tasks.hover]\n'
+                     f'scenario = "{CASE2}"\n[tasks.hover.set]\n"sim.duration" = 1.0\n')
+    assert main(["benchmark", str(suite), "--out", str(tmp_path / "bm"), "--no-report"]) == 0
+    import csv
+    swept = list(csv.DictReader((tmp_path / "sw" / "runs.csv").open()))
+    suited = list(csv.DictReader((tmp_path / "bm" / "runs.csv").open()))
+    by_kp = {float(r["controller.params.kp"]): r for r in swept}
+    for row, expect in ((by_kp[3.5], stiff), (by_kp[2.0], default), (suited[0], stiff)):
+        assert float(row["rms_position_error_m"]) == expect["rms_position_error_m"]
+        assert float(row["max_lateral_m"]) == expect["max_lateral_m"]
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    ("[[1.0]]", "controller.params.kp: expected a number, true or false, a string or a list"),
+    ("1e300", "controller.params.kp: expected a number within"),
+])
+def test_bad_params_exit_2_naming_the_key(tmp_path, capsys, value, message):
+    out = tmp_path / "x.mcap"
+    code = main(["run", CASE2, "--out", str(out),
+                 *user(f"{FIXTURES / 'my_controller.py'}:MyController"),
+                 "--set", f"controller.params.kp={value}"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and len(err.splitlines()) == 1, err
+    assert not out.exists()
+    assert main(["run", CASE2, "--out", str(out), "--set", "controller.params.kp=1.0"]) == 2
+    assert "controller.params: belongs to controller.kind = 'python'" in capsys.readouterr().err

@@ -205,6 +205,8 @@ def _check_scenario_key(key: str, source: str, where: str) -> None:
             raise ScenarioError(source, where, f"{key!r} is not a scenario key{hint} "
                                 "(docs/scenarios.md lists them)")
         cls = hints[part]
+        if typing.get_origin(cls) is dict and i == len(parts) - 2:
+            return                  # a name in a free-form table (controller.params.kp)
         is_section = isinstance(cls, type) and hasattr(cls, "__dataclass_fields__")
         if is_section != (i < len(parts) - 1):
             raise ScenarioError(source, where, f"{key!r} is a section, not a scenario key"
