@@ -124,6 +124,9 @@ def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Sce
         return scenario_from_dict(data, source)
     except ScenarioError as exc:
         culprit = override_source(exc.key, given)
+        table, _, name = exc.key.rpartition(".")
+        if culprit is None and name == "path" and "path" not in (_subtable(data, table) or {}):
+            culprit = override_source(f"{table}.kind", given)  # a kind given without its path
         if culprit is None:
             raise
         raise ScenarioError(culprit, exc.key, exc.problem) from None

@@ -243,3 +243,16 @@ def test_bad_params_exit_2_naming_the_key(tmp_path, capsys, value, message):
     assert not out.exists()
     assert main(["run", CASE2, "--out", str(out), "--set", "controller.params.kp=1.0"]) == 2
     assert "controller.params: belongs to controller.kind = 'python'" in capsys.readouterr().err
+
+
+def test_a_python_kind_given_without_a_path_names_the_option_not_the_file(tmp_path, capsys):
+    """The file has no controller.path: the problem is the --controller (or --set) that asked
+    for the python kind; a path given empty where it is set stays that key's problem."""
+    out = tmp_path / "x.mcap"
+    assert main(["run", CASE2, "--out", str(out), "--controller", "python"]) == 2
+    err = capsys.readouterr().err
+    assert "error: --set controller.kind='python': controller.path:" in err
+    assert main(["run", CASE2, "--out", str(out), "--controller", "python",
+                 "--set", "controller.path=''"]) == 2
+    assert "error: --set controller.path='': controller.path:" in capsys.readouterr().err
+    assert not out.exists()
