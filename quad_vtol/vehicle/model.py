@@ -14,7 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from quad_vtol.errors import ModelError
+from quad_vtol.errors import ModelError, ScenarioError
 from quad_vtol.scenario.params import SimParams, VehicleParams
 from quad_vtol.shipped import models_dir
 from quad_vtol.vehicle.presets import Geometry, preset, resolve
@@ -32,12 +32,17 @@ GROUND = "floor"
 
 
 def resolve_model_path(name: str) -> Path:
-    """A bare file name is looked up in :func:`models_dir`; a path is taken as it is."""
+    """A bare file name is looked up in :func:`models_dir`; a path is taken as it is.
+
+    Raises:
+        ScenarioError: no such file (key ``vehicle.model``, no source: the caller names the
+            scenario file or the ``--set`` that gave it, ``scenario.loading.sourced``).
+    """
     path = Path(name)
     if not path.is_absolute() and len(path.parts) == 1:
         path = models_dir() / path
-    if not path.is_file():
-        raise ModelError(f"vehicle.model: no MJCF file at {path}")
+    if not path.is_file():       # bad input: the caller names the file or --set that gave it
+        raise ScenarioError("", "vehicle.model", f"no MJCF file at {path}")
     return path
 
 

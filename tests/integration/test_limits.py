@@ -58,6 +58,16 @@ def test_a_scenario_file_over_1_mib_is_refused(tmp_path, capsys):
     assert "1 MiB" in one_line_error(capsys)
 
 
+def test_a_missing_mjcf_names_the_file_or_the_set_that_gave_it(tmp_path, capsys):
+    scenario = tmp_path / "moved.toml"
+    scenario.write_text(BASE.read_text().replace("[vehicle]", '[vehicle]\nmodel = "gone.xml"'))
+    assert main(["run", str(scenario), "--no-log"]) == 2
+    line = one_line_error(capsys)
+    assert line.startswith(f"quad-vtol: error: {scenario}: vehicle.model: no MJCF file at ")
+    assert main(["run", str(BASE), "--no-log", "--set", "vehicle.model='gone.xml'"]) == 2
+    assert "error: --set vehicle.model='gone.xml': vehicle.model: no MJCF" in one_line_error(capsys)
+
+
 # ----------------------------------------------------------------------------- values
 @pytest.mark.parametrize(("override", "key", "accepted"), [
     ("controller.filter_frequency=1e300", "controller.filter_frequency", "1e+12"),
