@@ -20,6 +20,7 @@ from quad_vtol import __version__
 from quad_vtol.control.registry import provenance
 from quad_vtol.log import LogError, RunLogWriter
 from quad_vtol.scenario.params import Scenario, to_dict
+from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.loop import Progress, RunResult, internal_names
 from quad_vtol.vehicle.model import Vehicle
@@ -131,29 +132,41 @@ def run_with_log(runner: Flight, out: str | Path, *,
     runner.periods(duration)
     with _TerminateAsInterrupt():
         names = internal_names(runner.controller)
-        writer = RunLogWriter(out, log_metadata(scenario, runner.vehicle, overrides),
-                              flush_interval_s=scenario.log.flush_interval,
-                              controller=(runner.controller.kind, names) if names else None,
-                              measured=runner.sensors(1) is not None)
-        guard = _LogFailureGuard(writer)
+        writer: RunLogWriter | None = None
         result: RunResult | None = None
         try:
+            with signals_deferred():   # one that lands while the file is begun: acted on
+                writer = RunLogWriter(     # here, inside the try that finishes the log
+                    out, log_metadata(scenario, runner.vehicle, overrides),
+                    flush_interval_s=scenario.log.flush_interval,
+                    controller=(runner.controller.kind, names) if names else None,
+                    measured=runner.sensors(1) is not None)
+            guard = _LogFailureGuard(writer)
             result = runner.run(writer=guard, progress=progress, duration=duration)
             if guard.failure is not None:  # e.g. the disk is full: flown, not logged
                 result = _log_failed(result, guard.failure, finished=False)
         finally:
             # also when a second Ctrl-C arrives outside the loop's own handler
-            summary = (summary_record(result) if result is not None else
-                       {"status": "interrupted", "reason": "interrupted"})
-            try:
-                writer.finish(summary)
-            except LogError as exc:
-                if result is None:  # nothing to report the metrics of: the error is it
-                    raise
-                result = _log_failed(result, guard.failure or exc, finished=False)
-            else:
-                if guard.failure is not None and result is not None:
-                    result = _log_failed(result, guard.failure, finished=True)
+            if writer is not None:         # None: the file could not be begun (LogError)
+                result = _finish(writer, guard if result is not None else None, result)
+    return result
+
+
+def _finish(writer: RunLogWriter, guard: _LogFailureGuard | None,
+            result: RunResult | None) -> RunResult | None:
+    """Finish the log with ``result``'s summary (None: interrupted before the run ended);
+    a failure to write (``guard``'s, or finishing's own) makes the result an ``error``."""
+    summary = (summary_record(result) if result is not None else
+               {"status": "interrupted", "reason": "interrupted"})
+    failure = guard.failure if guard is not None else None
+    try:
+        writer.finish(summary)
+    except LogError as exc:
+        if result is None:  # nothing to report the metrics of: the error is it
+            raise
+        return _log_failed(result, failure or exc, finished=False)
+    if failure is not None and result is not None:
+        return _log_failed(result, failure, finished=True)
     return result
 
 

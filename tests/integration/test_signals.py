@@ -319,7 +319,7 @@ def test_signals_deferred_holds_a_signal_that_another_thread_receives():
     bar's); it is then acted on once, by the handler from before the block."""
     import threading
 
-    from quad_vtol.studies.sweep.runner import signals_deferred
+    from quad_vtol.signals import signals_deferred
 
     seen = []
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append(signum))
@@ -333,3 +333,29 @@ def test_signals_deferred_holds_a_signal_that_another_thread_receives():
         assert seen == [signal.SIGTERM]
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_while_the_log_is_begun_still_finishes_it(tmp_path, monkeypatch, signum):
+    """The window between creating the MCAP file and the try that finishes it: a signal
+    that lands while the writer is made (here: from inside its constructor) is acted on once
+    the log can be finished, so the file is a whole log saying 'interrupted', never a
+    partial one."""
+    from quad_vtol.log import read_log
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim import logged_run
+    from quad_vtol.sim.flight import Flight
+
+    class SignalledWriter(logged_run.RunLogWriter):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            os.kill(os.getpid(), signum)        # the file exists, the writer is not yet kept
+            time.sleep(0.05)                    # the handler would have run by now
+
+    monkeypatch.setattr(logged_run, "RunLogWriter", SignalledWriter)
+    monkeypatch.setattr(logged_run, "_terminated", False)
+    runner = Flight.mujoco(load_scenario(SCENARIOS / "case2_vtol.toml", ["sim.duration=1"]))
+    out = tmp_path / "begun.mcap"
+    with pytest.raises(KeyboardInterrupt):
+        logged_run.run_with_log(runner, out)
+    assert read_log(out).summary["status"] == "interrupted"

@@ -20,7 +20,7 @@ PACKAGE = ROOT / "quad_vtol"
 
 #: Layers from bottom to top; a module may import from its own layer and those below.
 LAYERS = (
-    ("quad_vtol", "errors", "shipped", "paths"),   # the package root and top-level helpers
+    ("quad_vtol", "errors", "shipped", "paths", "signals"),   # the root, top-level helpers
     ("scenario",),
     ("vehicle",),
     ("control",),

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from quad_vtol.paths import write_text_whole
+from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.benchmark.aggregates import aggregate
 from quad_vtol.studies.benchmark.outputs import (
     MARKER,
@@ -29,7 +30,6 @@ from quad_vtol.studies.benchmark.runs import (
 )
 from quad_vtol.studies.benchmark.suite import Suite, expand, validate_members
 from quad_vtol.studies.sweep.executors import check_executor
-from quad_vtol.studies.sweep.runner import signals_deferred
 
 
 @dataclass
