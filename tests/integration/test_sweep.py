@@ -315,3 +315,37 @@ def test_an_interrupt_while_plotting_keeps_every_row_and_says_so(write_sweep, tm
     assert len(read_csv(out / "runs.csv")) == 2
     assert sorted(p.name for p in out.iterdir()) == ["runs.csv", "summary.json"]
     capsys.readouterr()
+
+
+def test_a_forced_sweep_leaves_no_plot_of_the_sweep_before(write_sweep, tmp_path,
+                                                           monkeypatch, capsys):
+    """--force into an earlier sweep's folder: its plots (another varied key) go, whether this
+    sweep draws its own, is cut while drawing them, or is cut while flying; a file of the
+    user's in plots/ stays."""
+    import quad_vtol.studies.sweep.runner as runner
+
+    out = tmp_path / "out"
+    first = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.4, 1.6]\n', name="first.toml")
+    assert main(["sweep", str(first), "--out", str(out), "--workers", "1"]) == 0
+    before = sorted(p.name for p in (out / "plots").iterdir())
+    assert len(before) == 4 and all("_vs_vehicle.mass" in name for name in before)
+    (out / "plots" / "notes.txt").write_text("mine")
+    second = write_sweep(SHORT + '[vary]\n"sim.tilt_limit" = [1.0, 1.1]\n', name="second.toml")
+    assert main(["sweep", str(second), "--out", str(out), "--workers", "1", "--force"]) == 0
+    after = sorted(p.name for p in (out / "plots").iterdir())
+    assert after == sorted(["notes.txt",
+                            *(n.replace("vehicle.mass", "sim.tilt_limit") for n in before)])
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    for cut in ("plot_sweep", "EXECUTORS"):
+        assert main(["sweep", str(first), "--out", str(out), "--workers", "1", "--force"]) == 0
+        if cut == "plot_sweep":
+            monkeypatch.setattr(runner, "plot_sweep", interrupted)
+        else:
+            monkeypatch.setitem(runner.EXECUTORS, "batch", interrupted)
+        assert main(["sweep", str(second), "--out", str(out), "--workers", "1", "--force"]) == 130
+        assert sorted(p.name for p in (out / "plots").iterdir()) == ["notes.txt"], cut
+        monkeypatch.undo()
+    capsys.readouterr()

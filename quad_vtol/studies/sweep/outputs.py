@@ -114,6 +114,18 @@ def write_summary(out: Path, summary: Mapping[str, Any]) -> Path:
     return write_text_whole(out / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
+def drop_plots(folder: Path) -> None:
+    """Remove the plots an earlier sweep drew into ``folder`` (its own ``METRIC_vs_KEY.png``
+    files, whatever it varied; nothing else), so the folder never shows another sweep's
+    figures beside this one's rows."""
+    if not folder.is_dir():
+        return
+    for metric in PLOT_METRICS:
+        for path in folder.glob(f"{metric}_vs_*.png"):
+            if path.is_file() and not path.is_symlink():
+                path.unlink(missing_ok=True)
+
+
 def plot_sweep(spec: SweepSpec, rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
     """One scatter per (metric of PLOT_METRICS, varied key): ``out/METRIC_vs_KEY.png``;
     runs that did not complete are red."""

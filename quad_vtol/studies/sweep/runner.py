@@ -15,6 +15,7 @@ from quad_vtol.studies.sweep.outputs import (
     LOGS_DIR,
     PLOTS_DIR,
     SweepResult,
+    drop_plots,
     plot_sweep,
     write_outputs,
     write_summary,
@@ -73,12 +74,14 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
             write_outputs(spec, finished, time.perf_counter() - wall0, out,
                           extra={**extra, "interrupted": True})
+            drop_plots(out / PLOTS_DIR)   # an earlier sweep's (--force): not of these rows
         raise
     wall = time.perf_counter() - wall0
     result = None
     try:
         with signals_deferred():  # the tables are written whole before a signal counts
             result = write_outputs(spec, finished, wall, out, extra=extra)
+            drop_plots(out / PLOTS_DIR)
         if plots:
             result.files += plot_sweep(spec, result.rows, out / PLOTS_DIR)
     except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
