@@ -6,10 +6,10 @@
 The same floor as ``bench_rollout_floor.py`` (each member's own model, its physics steps,
 constant hover controls from its start raised 1 m, batches of 128 per call on one thread
 per core), summed over the suite's tasks. Compare ``quad-vtol benchmark SUITE --out DIR``'s
-wall time (its runs, not the report) with it, measured in the same sitting: with
-``--against DIR`` (that benchmark's ``--out``) each task's floor is scaled to the physics steps
-its runs flew (``runs.csv``: a failed run stops early) and the ratio of ``benchmark.json``'s
-``wall_s`` to their sum is printed.
+wall time with it, measured in the same sitting: with ``--against DIR`` (that benchmark's
+``--out``) each task's floor is scaled to the physics steps its runs flew (``runs.csv``: a
+failed run stops early) and the ratio of ``benchmark.json``'s ``wall_s`` (the runs) to their
+sum is printed, and of ``wall_s + report_s`` (runs and report) where the report was made.
 """
 
 from __future__ import annotations
@@ -63,10 +63,15 @@ def main() -> None:
     print(f"{args.suite.name}: {steps_total:,} quad-steps on {threads} threads: floor "
           f"{total:.1f} s ({steps_total / total:,.0f} quad-steps/s)")
     if flown is not None:
-        wall = json.loads((args.against / "benchmark.json").read_text())["wall_s"]
+        summary = json.loads((args.against / "benchmark.json").read_text())
+        wall = summary["wall_s"]
         print(f"{args.against}: {sum(flown.values()):,} quad-steps flown, floor "
               f"{flown_floor:.1f} s; its runs took {wall:.1f} s: {wall / flown_floor:.2f}x "
               "the floor")
+        if "report_s" in summary:          # benchmark.json records it since 2026-12-18
+            both = wall + summary["report_s"]
+            print(f"  with the report ({summary['report_s']:.1f} s): {both:.1f} s, "
+                  f"{both / flown_floor:.2f}x the floor")
 
 
 def flown_steps(runs_csv: Path) -> Counter:
