@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 #: Three per-axis numbers (x, y, z) or (roll, pitch, yaw).
@@ -15,6 +17,40 @@ Vec3 = tuple[float, float, float]
 #: an integer, a number, true or false, a string or a list of numbers.
 UserValue = int | float | bool | str | tuple[float, ...]
 USER_VALUE_TEXT = "a number, true or false, a string or a list of numbers"
+#: The names a free-form table may hold: one scenario key's last part each (so
+#: ``controller.params.NAME`` can be set, swept and given as a suite's gains).
+USER_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+class FreeTable(Mapping[str, Any]):
+    """A free-form table of the schema (``[controller.params]``): names to values, read-only
+    and hashable like the frozen dataclasses around it (values: :data:`UserValue`)."""
+
+    __slots__ = ("_items",)
+
+    def __init__(self, items: Mapping[str, Any] | None = None) -> None:
+        self._items = dict(items or {})
+
+    def __getitem__(self, name: str) -> Any:
+        return self._items[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._items.items()))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Mapping) and self._items == dict(other.items())
+
+    def __repr__(self) -> str:
+        return f"FreeTable({self._items!r})"
+
+    def __reduce__(self) -> tuple:
+        return FreeTable, (self._items,)
 #: A key's check: None when the value is fine, else what was expected.
 Check = typing.Callable[[Any], str | None]
 

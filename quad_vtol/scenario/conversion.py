@@ -15,7 +15,10 @@ from typing import Any, Literal
 from quad_vtol.errors import ScenarioError
 from quad_vtol.scenario.checks import (
     MAX_PHYSICS_STEPS,
+    USER_NAME,
     USER_VALUE_TEXT,
+    FreeTable,
+    UserValue,
     Vec3,
     _conditions,
     within_magnitude,
@@ -48,7 +51,7 @@ def _type_name(tp: Any) -> str:
         return f"a list of {len(args)} numbers"
     if origin in (typing.Union, types.UnionType):
         return " or ".join(_type_name(a) for a in typing.get_args(tp) if a is not type(None))
-    if origin is dict:
+    if tp is FreeTable:
         return f"a table: name = {USER_VALUE_TEXT}"
     return str(tp)
 
@@ -161,8 +164,8 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
         if dataclasses.is_dataclass(tp):
             kwargs[name] = from_mapping(tp, value, source, key + ".")
             continue
-        if typing.get_origin(tp) is dict:
-            kwargs[name] = _free_table(value, tp, source, key)
+        if tp is FreeTable:
+            kwargs[name] = _free_table(value, source, key)
             continue
         try:
             converted = _convert(_broadcast_vec3(value, tp), tp)
@@ -187,16 +190,19 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
     return cls(**kwargs)
 
 
-def _free_table(data: Any, tp: Any, source: str, key: str) -> dict[str, Any]:
-    """A free-form table (``dict[str, T]``: ``[controller.params]``): any names, each value
-    converted to ``T`` and within :data:`MAX_MAGNITUDE`; a problem names ``KEY.NAME``."""
+def _free_table(data: Any, source: str, key: str) -> FreeTable:
+    """A free-form table (:class:`FreeTable`: ``[controller.params]``): names of letters,
+    digits and ``_``, each value a :data:`UserValue` within :data:`MAX_MAGNITUDE`; a problem
+    names ``KEY.NAME``."""
     if not isinstance(data, dict):
         raise ScenarioError(source, key, f"expected a table (name = value), found {_found(data)}")
-    element = typing.get_args(tp)[1]
     out: dict[str, Any] = {}
     for name, value in data.items():
+        if not USER_NAME.fullmatch(name):
+            raise ScenarioError(source, f"{key}.{name}", "expected a name of letters, digits "
+                                "and _ (not starting with a digit)")
         try:
-            converted = _convert(value, element)
+            converted = _convert(value, UserValue)
         except _MismatchError:
             raise ScenarioError(source, f"{key}.{name}", f"expected {USER_VALUE_TEXT} (finite "
                                 f"numbers only), found {_found(value)}") from None
@@ -204,7 +210,7 @@ def _free_table(data: Any, tp: Any, source: str, key: str) -> dict[str, Any]:
         if problem:
             raise ScenarioError(source, f"{key}.{name}", f"{problem}, found {_found(value)}")
         out[name] = converted
-    return out
+    return FreeTable(out)
 
 
 def _check_kind_keys(fields: dict[str, dataclasses.Field], data: dict[str, Any], source: str,

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import typing
+from collections.abc import Mapping
 
 from quad_vtol.scenario.checks import (
     _conditions,
@@ -22,7 +23,7 @@ def _default_text(f: dataclasses.Field) -> str:
     if f.default is not dataclasses.MISSING:
         value = f.default
     elif f.default_factory is not dataclasses.MISSING:
-        return "{}" if isinstance(f.default_factory(), dict) else ""
+        return "{}" if isinstance(f.default_factory(), Mapping) else ""
     else:
         return ""
     if value is None:

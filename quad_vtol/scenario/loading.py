@@ -9,6 +9,7 @@ import os
 import stat
 import tomllib
 import typing
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -112,7 +113,8 @@ def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Sce
     for text in overrides:
         key, value = parse_override(text)
         table, _, name = key.rpartition(".")
-        kept = {k.rpartition(".")[2] for k, _ in given if k.rpartition(".")[0] == table}
+        below = f"{table}." if table else ""    # the table's keys given before, nested too
+        kept = {k[len(below):].split(".")[0] for k, _ in given if k.startswith(below)}
         _drop_other_kinds(_subtable(data, table), _table_class(table), value, name, kept)
         apply_override(data, key, value)
         given.append((key, text))
@@ -231,7 +233,7 @@ def to_dict(obj: Any) -> dict[str, Any]:
             out[f.name] = to_dict(value)
         elif isinstance(value, tuple):
             out[f.name] = [list(v) if isinstance(v, tuple) else v for v in value]
-        elif isinstance(value, dict):       # a free-form table ([controller.params])
+        elif isinstance(value, Mapping):    # a free-form table ([controller.params])
             out[f.name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
         else:
             out[f.name] = value

@@ -11,7 +11,7 @@ from quad_vtol.scenario.checks import (
     LAGGED,
     PERIODIC_PATHS,
     SLIDING,
-    UserValue,
+    FreeTable,
     Vec3,
     _doc,
     file_path,
@@ -125,10 +125,11 @@ class ControllerParams:
     path: str = field(default="", metadata=_doc(
         "the user controller, \"file.py:Class\" (relative to the scenario file's folder) or "
         "\"package.module:Class\"", kinds=("python",)))
-    params: dict[str, UserValue] = field(default_factory=dict, metadata=_doc(
+    params: FreeTable = field(default_factory=FreeTable, metadata=_doc(
         "the user controller's own settings, a free-form table (its gains: "
         "[controller.params] kp = 2.0; set, swept and given as a suite's gains like any key, "
-        "controller.params.kp); the class reads them as params.params", kinds=("python",)))
+        "controller.params.kp; names: letters, digits, _); the class reads them as "
+        "params.params (a read-only mapping)", kinds=("python",)))
     k1: Vec3 = field(default=(5.0, 5.0, 5.0), metadata=_doc(
         "backstepping k_{x1}, k_{y1}, k_{z1} of eq. 7, 1/s, Table II: 5", positive, SLIDING))
     k2: Vec3 = field(default=(3.0, 3.0, 3.0), metadata=_doc(

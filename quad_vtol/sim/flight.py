@@ -45,7 +45,7 @@ from quad_vtol.sim.references import make_reference
 from quad_vtol.sim.wind import make_wind
 from quad_vtol.vehicle import presets
 from quad_vtol.vehicle.mixer import Mixer
-from quad_vtol.vehicle.model import Vehicle, build
+from quad_vtol.vehicle.model import Vehicle, build, resolve_model_path
 
 
 def check_controller(params: ControllerParams) -> None:
@@ -66,12 +66,13 @@ def check_controller(params: ControllerParams) -> None:
 
 
 def load_flight_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
-    """:func:`~quad_vtol.scenario.params.load_scenario`, its controller checked
-    (:func:`check_controller`), so that a bad user controller is bad input, refused before
-    anything runs or is written; its ScenarioError names the file or the ``--set`` that gave
-    the path."""
+    """:func:`~quad_vtol.scenario.params.load_scenario`, its MJCF found and its controller
+    checked (:func:`check_controller`), so that a missing model file or a bad user
+    controller is bad input, refused before anything runs or is written; its ScenarioError
+    names the file or the ``--set`` that gave the path."""
     scenario = load_scenario(path, overrides)
     try:
+        resolve_model_path(presets.resolve(scenario.vehicle).model)   # the MJCF is there
         check_controller(scenario.controller)
     except ScenarioError as exc:
         raise sourced(exc, path, overrides) from None

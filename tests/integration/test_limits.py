@@ -66,6 +66,16 @@ def test_a_missing_mjcf_names_the_file_or_the_set_that_gave_it(tmp_path, capsys)
     assert line.startswith(f"quad-vtol: error: {scenario}: vehicle.model: no MJCF file at ")
     assert main(["run", str(BASE), "--no-log", "--set", "vehicle.model='gone.xml'"]) == 2
     assert "error: --set vehicle.model='gone.xml': vehicle.model: no MJCF" in one_line_error(capsys)
+    for command, out in (("render", tmp_path / "x.mp4"), ("compare", tmp_path / "cmp")):
+        assert main([command, str(scenario), "--out", str(out)]) == 2
+        assert f"error: {scenario}: vehicle.model: no MJCF" in one_line_error(capsys)
+        assert not out.exists()
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{BASE}"\n[set]\n"vehicle.model" = "gone.xml"\n'
+                     '[vary]\n"sim.tilt_limit" = [1.0]\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "sw")]) == 2   # before any run
+    assert "sweep.toml: set.vehicle.model: run 0: no MJCF file" in one_line_error(capsys)
+    assert not (tmp_path / "sw").exists()
 
 
 # ----------------------------------------------------------------------------- values

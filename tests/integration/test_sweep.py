@@ -120,14 +120,16 @@ def test_a_sweep_member_equals_the_single_run_with_its_set_values(write_sweep, t
 
 def test_diverging_and_failing_members_are_recorded_and_the_rest_complete(write_sweep,
                                                                           tmp_path):
+    broken = tmp_path / "broken_model.xml"         # there, but no MJCF: found when built
+    broken.write_text("<mujoco><worldbody><body name='quad'/></worldbody></mujoco>")
     path = write_sweep(SHORT + '[vary]\nsim.tilt_limit = [0.001, 1.4]\n'
-                       'vehicle.model = ["scene.xml", "no_such_model.xml"]\n')
+                       f'vehicle.model = ["scene.xml", "{broken}"]\n')
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "2"]) == 0
     rows = read_csv(out / "runs.csv")
     assert [r["index"] for r in rows] == ["0", "1", "2", "3"]          # sorted by index
     assert [r["status"] for r in rows] == ["diverged", "error", "completed", "error"]
-    assert "tilt" in rows[0]["reason"] and "no_such_model" in rows[1]["reason"]
+    assert "tilt" in rows[0]["reason"] and "ModelError" in rows[1]["reason"]
     assert float(rows[2]["sim_time_s"]) == pytest.approx(1.0)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == 4 and summary["completed"] == 1
@@ -222,11 +224,13 @@ def test_batch_executor_gives_the_same_csv_as_the_local_one(write_sweep, tmp_pat
 
 
 def test_a_batch_that_cannot_be_formed_flies_its_members_one_by_one(write_sweep, tmp_path):
-    path = write_sweep(SHORT + '[vary]\nvehicle.model = ["scene.xml", "no_such_model.xml"]\n')
+    broken = tmp_path / "broken_model.xml"         # there, but no MJCF: found when built
+    broken.write_text("<mujoco><worldbody><body name='quad'/></worldbody></mujoco>")
+    path = write_sweep(SHORT + f'[vary]\nvehicle.model = ["scene.xml", "{broken}"]\n')
     assert sweep(path, tmp_path / "out", "--workers", "1") == 0
     rows = read_csv(tmp_path / "out" / "runs.csv")
     assert [r["status"] for r in rows] == ["completed", "error"]
-    assert "no_such_model" in rows[1]["reason"]
+    assert "ModelError" in rows[1]["reason"]
 
 
 def test_batches_share_the_work_and_fit_in_memory(write_sweep):
@@ -349,3 +353,32 @@ def test_a_forced_sweep_leaves_no_plot_of_the_sweep_before(write_sweep, tmp_path
         assert sorted(p.name for p in (out / "plots").iterdir()) == ["notes.txt"], cut
         monkeypatch.undo()
     capsys.readouterr()
+
+
+def test_drop_plots_removes_only_a_sweeps_own_figures(tmp_path):
+    """Named METRIC_vs_KEY.png with a scenario key, and a PNG image: a user's figure with
+    another name, a file that is not a PNG, a link, and a linked plots/ folder stay."""
+    from quad_vtol.studies.sweep.outputs import drop_plots
+
+    png = b"\x89PNG\r\n\x1a\n" + bytes(8)
+    plots = tmp_path / "plots"
+    plots.mkdir()
+    (plots / "max_ez_m_vs_vehicle.mass.png").write_bytes(png)          # a sweep's: goes
+    (plots / "max_tilt_rad_vs_controller.params.kp.png").write_bytes(png)   # goes
+    kept = {"max_ez_m_vs_my_thesis.png": png, "max_lateral_m_vs_sim.tilt_limit.png": b"notes",
+            "other.png": png}
+    for name, data in kept.items():
+        (plots / name).write_bytes(data)
+    outside = tmp_path / "mine"
+    outside.mkdir()
+    (outside / "max_ez_m_vs_vehicle.mass.png").write_bytes(png)
+    (plots / "saturation_fraction_vs_vehicle.mass.png").symlink_to(
+        outside / "max_ez_m_vs_vehicle.mass.png")
+    drop_plots(plots)
+    assert sorted(p.name for p in plots.iterdir()) == sorted(
+        [*kept, "saturation_fraction_vs_vehicle.mass.png"])
+    linked = tmp_path / "linked"
+    linked.mkdir()
+    (linked / "plots").symlink_to(outside)
+    drop_plots(linked / "plots")
+    assert (outside / "max_ez_m_vs_vehicle.mass.png").read_bytes() == png

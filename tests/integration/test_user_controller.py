@@ -243,6 +243,57 @@ def test_bad_params_exit_2_naming_the_key(tmp_path, capsys, value, message):
     assert not out.exists()
     assert main(["run", CASE2, "--out", str(out), "--set", "controller.params.kp=1.0"]) == 2
     assert "controller.params: belongs to controller.kind = 'python'" in capsys.readouterr().err
+    for order in (("controller.params.kp=1.0", "controller.kind='pid'"),
+                  ("controller.kind='pid'", "controller.params.kp=1.0")):   # before or after
+        args = ["run", CASE2, "--out", str(out)]
+        for text in order:
+            args += ["--set", text]
+        assert main(args) == 2
+        assert "controller.params: belongs to controller.kind = 'python'" in \
+            capsys.readouterr().err
+
+
+def test_params_are_a_read_only_hashable_table_of_plain_names(tmp_path, capsys):
+    """The schema stays frozen and hashable with a params table; a name must be one scenario
+    key's last part (a sweep or a suite sets it as controller.params.NAME)."""
+    import pickle
+
+    from quad_vtol.scenario.params import load_scenario
+
+    path = f"{FIXTURES / 'my_controller.py'}:MyController"
+    sets = ["controller.kind='python'", f"controller.path={path!r}"]
+    scenario = load_scenario(CASE2, [*sets, "controller.params.kp=3", "controller.params.v=[1,2]"])
+    params = scenario.controller.params
+    assert dict(params) == {"kp": 3, "v": (1.0, 2.0)} and isinstance(params["kp"], int)
+    assert hash(scenario) == hash(load_scenario(CASE2, [*sets, "controller.params.kp=3",
+                                                        "controller.params.v=[1,2]"]))
+    assert pickle.loads(pickle.dumps(scenario)) == scenario
+    with pytest.raises(TypeError):
+        params["kp"] = 4                                         # read-only
+    for name in ("'a.b'", "'a-b'", "'1st'"):
+        code = main(["run", CASE2, "--no-log", *user(path), "--set",
+                     f"controller.params={{{name} = 1.0}}"])
+        err = capsys.readouterr().err
+        assert code == 2 and "expected a name of letters, digits and _" in err, err
+
+
+@pytest.mark.parametrize("body", [
+    '"controller.params" = [{ kp = 1.0 }, { kp = 2.0 }]',       # a whole table varied
+    '"controller.params.a-b" = [1.0, 2.0]',                      # not a plain name
+])
+def test_a_sweep_sets_params_name_by_name(tmp_path, capsys, body):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{CASE2}"\n[set]\n"controller.kind" = "python"\n'
+                     f'"controller.path" = "{FIXTURES / "my_controller.py"}:MyController"\n'
+                     f'[vary]\n{body}\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "expected controller.params.NAME" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+    sweep.write_text(f'base = "{CASE2}"\n[set]\n"controller.params" = {{}}\n'
+                     '[vary]\n"sim.tilt_limit" = [1.0]\n')              # an empty table too
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
+    assert "set.controller.params" in capsys.readouterr().err
 
 
 def test_a_python_kind_given_without_a_path_names_the_option_not_the_file(tmp_path, capsys):
@@ -256,3 +307,9 @@ def test_a_python_kind_given_without_a_path_names_the_option_not_the_file(tmp_pa
                  "--set", "controller.path=''"]) == 2
     assert "error: --set controller.path='': controller.path:" in capsys.readouterr().err
     assert not out.exists()
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{CASE2}"\n[set]\n"controller.kind" = "python"\n'
+                     '[vary]\n"sim.tilt_limit" = [1.0]\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
+    assert "sweep.toml: set.controller.kind: run 0: controller.path: " in \
+        capsys.readouterr().err

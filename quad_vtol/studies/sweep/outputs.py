@@ -12,8 +12,15 @@ from typing import Any
 
 import numpy as np
 
-from quad_vtol.paths import write_bytes_whole, write_text_whole, write_whole
-from quad_vtol.studies.sweep.spec import SweepSpec, _is_number, toml_value
+from quad_vtol.errors import ScenarioError
+from quad_vtol.paths import (
+    HEAD_BYTES,
+    PNG_OUTPUT,
+    write_bytes_whole,
+    write_text_whole,
+    write_whole,
+)
+from quad_vtol.studies.sweep.spec import SweepSpec, _is_number, check_scenario_key, toml_value
 
 #: Metrics plotted against every varied key.
 PLOT_METRICS = ("max_ez_m", "max_lateral_m", "max_tilt_rad", "saturation_fraction")
@@ -115,15 +122,30 @@ def write_summary(out: Path, summary: Mapping[str, Any]) -> Path:
 
 
 def drop_plots(folder: Path) -> None:
-    """Remove the plots an earlier sweep drew into ``folder`` (its own ``METRIC_vs_KEY.png``
-    files, whatever it varied; nothing else), so the folder never shows another sweep's
-    figures beside this one's rows."""
-    if not folder.is_dir():
+    """Remove the plots an earlier sweep drew into ``folder``, so that the folder never shows
+    another sweep's figures beside this one's rows: regular files named
+    ``METRIC_vs_KEY.png`` with a metric of PLOT_METRICS and a scenario key (whatever that
+    sweep varied) that are PNG images. Nothing else, and nothing when ``folder`` is a link
+    (its files are not the sweep's)."""
+    if folder.is_symlink() or not folder.is_dir():
         return
     for metric in PLOT_METRICS:
         for path in folder.glob(f"{metric}_vs_*.png"):
-            if path.is_file() and not path.is_symlink():
-                path.unlink(missing_ok=True)
+            if path.is_symlink() or not path.is_file() or not _is_key(path.name[
+                    len(metric) + len("_vs_"):-len(".png")]):
+                continue
+            with open(path, "rb") as file:
+                if PNG_OUTPUT[1](file.read(HEAD_BYTES)):
+                    path.unlink(missing_ok=True)
+
+
+def _is_key(text: str) -> bool:
+    """Whether ``text`` names one scenario value (a sweep could have varied it)."""
+    try:
+        check_scenario_key(text, "", "")
+    except ScenarioError:
+        return False
+    return True
 
 
 def plot_sweep(spec: SweepSpec, rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:

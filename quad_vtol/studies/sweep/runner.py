@@ -25,7 +25,8 @@ from quad_vtol.studies.sweep.spec import SweepSpec, expand, validate_tasks
 
 def prepare_out_dir(out: Path, force: bool) -> None:
     """Create ``out``; refuse a non-empty one unless ``force`` (which overwrites only the
-    sweep's own files and never deletes anything)."""
+    sweep's own files; the one thing a sweep removes is an earlier sweep's plots, once its
+    runs end, ``outputs.drop_plots``)."""
     if out.exists() and not out.is_dir():
         raise QuadVtolError(f"{out}: exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not force:

@@ -32,6 +32,7 @@ import numpy as np
 import tomli_w
 
 from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.checks import USER_NAME, FreeTable
 from quad_vtol.scenario.params import (
     MAX_MAGNITUDE,
     Scenario,
@@ -141,7 +142,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     random: dict[str, Distribution] = {}
     for key in sorted(vary):
         where = f"vary.{key}"
-        _check_scenario_key(key, source, where)
+        check_scenario_key(key, source, where)
         if key in fixed:
             raise ScenarioError(source, where, "is also in [set]; keep it in one of them")
         value = vary[key]
@@ -152,7 +153,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         else:
             random[key] = _distribution(value, source, where)
     for key in fixed:
-        _check_scenario_key(key, source, f"set.{key}")
+        check_scenario_key(key, source, f"set.{key}")
     runs = _runs(data.get("runs"), grid, bool(random), source)
     return SweepSpec(path=path, base=base_path, runs=runs, seed=seed, fixed=fixed, grid=grid,
                      random=random)
@@ -179,10 +180,11 @@ def _is_distribution(value: Any) -> bool:
 
 def _flatten(table: dict[str, Any], leaf: Callable[[Any], bool] | None) -> dict[str, Any]:
     """Nested tables (TOML dotted keys) to ``{"a.b.c": value}``; ``leaf`` says which tables
-    are values (distributions) rather than nesting."""
+    are values (distributions) rather than nesting. An empty table is kept as a value, so
+    that the key check refuses it instead of it vanishing."""
     out: dict[str, Any] = {}
-    for key, value in table.items():
-        if isinstance(value, dict) and not (leaf is not None and leaf(value)):
+    for key, value in table.items():        # an empty table is a value: it nests no key
+        if isinstance(value, dict) and value and not (leaf is not None and leaf(value)):
             for sub, v in _flatten(value, leaf).items():
                 out[f"{key}.{sub}"] = v
         else:
@@ -190,7 +192,7 @@ def _flatten(table: dict[str, Any], leaf: Callable[[Any], bool] | None) -> dict[
     return out
 
 
-def _check_scenario_key(key: str, source: str, where: str) -> None:
+def check_scenario_key(key: str, source: str, where: str) -> None:
     """``key`` must name one scenario value (not a section); ``sim.seed`` is the sweep's."""
     if key == "sim.seed":
         raise ScenarioError(source, where, "sim.seed is set for every member from the sweep's "
@@ -205,8 +207,12 @@ def _check_scenario_key(key: str, source: str, where: str) -> None:
             raise ScenarioError(source, where, f"{key!r} is not a scenario key{hint} "
                                 "(docs/scenarios.md lists them)")
         cls = hints[part]
-        if typing.get_origin(cls) is dict and i == len(parts) - 2:
-            return                  # a name in a free-form table (controller.params.kp)
+        if cls is FreeTable:        # a name in a free-form table: controller.params.kp
+            if i == len(parts) - 2 and USER_NAME.fullmatch(parts[-1]):
+                return
+            raise ScenarioError(source, where, f"{key!r}: expected {'.'.join(parts[:i + 1])}"
+                                ".NAME, one name of letters, digits and _ (a table is set "
+                                "name by name)")
         is_section = isinstance(cls, type) and hasattr(cls, "__dataclass_fields__")
         if is_section != (i < len(parts) - 1):
             raise ScenarioError(source, where, f"{key!r} is a section, not a scenario key"
@@ -320,8 +326,14 @@ def validate_tasks(spec: SweepSpec, tasks: Sequence[Task]) -> None:
             from_member = exc.source == str(spec.base) or exc.source.startswith("--set ")
             if not from_member or not exc.key:  # the base file itself is bad
                 raise
-            kind = "vary" if exc.key in spec.varied else "set" if exc.key in spec.fixed else ""
-            key = f"{kind}.{exc.key}" if kind else f"{spec.base}: {exc.key}"
-            raise ScenarioError(str(spec.path), key,
-                                f"run {task.index}: {exc.problem}") from None
+            # the key, or the member's --set it names (a kind given without its path)
+            given = exc.source[len("--set "):].split("=", 1)[0].strip()
+            named = next((k for k in (exc.key, given) if k in spec.varied or k in spec.fixed),
+                         None)
+            if named is None:
+                key = f"{spec.base}: {exc.key}"
+            else:
+                key = f"{'vary' if named in spec.varied else 'set'}.{named}"
+            problem = exc.problem if named in (None, exc.key) else f"{exc.key}: {exc.problem}"
+            raise ScenarioError(str(spec.path), key, f"run {task.index}: {problem}") from None
 
