@@ -382,3 +382,29 @@ def test_drop_plots_removes_only_a_sweeps_own_figures(tmp_path):
     (linked / "plots").symlink_to(outside)
     drop_plots(linked / "plots")
     assert (outside / "max_ez_m_vs_vehicle.mass.png").read_bytes() == png
+
+
+def test_a_sweep_never_draws_over_a_users_file_or_through_a_linked_plots_folder(
+        write_sweep, tmp_path, capsys):
+    """With --force, a file of the user's named as one of the sweep's plots (not a PNG), or a
+    plots/ that links elsewhere, is refused before anything runs (exit 2), and kept."""
+    path = write_sweep(SHORT + '[vary]\n"sim.tilt_limit" = [1.0]\n')
+    out = tmp_path / "out"
+    (out / "plots").mkdir(parents=True)
+    mine = out / "plots" / "max_ez_m_vs_sim.tilt_limit.png"
+    mine.write_text("my notes")
+    assert main(["sweep", str(path), "--out", str(out), "--force", "--workers", "1"]) == 2
+    assert "is not a PNG image" in capsys.readouterr().err
+    assert mine.read_text() == "my notes" and not (out / "runs.csv").exists()
+    elsewhere = tmp_path / "elsewhere"
+    (out / "plots").rename(elsewhere)
+    (out / "plots").symlink_to(elsewhere)
+    mine = elsewhere / "max_ez_m_vs_sim.tilt_limit.png"
+    mine.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(8))
+    assert main(["sweep", str(path), "--out", str(out), "--force", "--workers", "1"]) == 2
+    assert "is a link" in capsys.readouterr().err
+    assert mine.read_bytes() == b"\x89PNG\r\n\x1a\n" + bytes(8)
+    assert main(["sweep", str(path), "--out", str(out), "--force", "--workers", "1",
+                 "--no-plots"]) == 0                       # no plots: nothing to draw there
+    assert mine.read_bytes() == b"\x89PNG\r\n\x1a\n" + bytes(8)
+    capsys.readouterr()

@@ -313,3 +313,31 @@ def test_a_python_kind_given_without_a_path_names_the_option_not_the_file(tmp_pa
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
     assert "sweep.toml: set.controller.kind: run 0: controller.path: " in \
         capsys.readouterr().err
+
+
+def test_an_empty_table_as_a_value_is_refused_in_a_sweep_and_a_suite(tmp_path, capsys):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{CASE2}"\n[set]\n"sim.tilt_limit" = {{}}\n'
+                     '[vary]\n"sim.duration" = [0.1]\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "sw")]) == 2
+    assert "set.sim.tilt_limit: expected a value, found an empty table" in \
+        capsys.readouterr().err
+    for extra, key in (('gains = { pos_kp = {} }\n', "controllers.p.gains.pos_kp"),
+                       ('[tasks.h]\nscenario = "X"\nset = { "sim.tilt_limit" = {} }\n',
+                        "tasks.h.set.sim.tilt_limit")):
+        tasks = "" if extra.startswith("[tasks") else '[tasks.h]\nscenario = "X"\n'
+        suite = tmp_path / "suite.toml"
+        suite.write_text(('seed = 1\nseeds = 1\n[controllers.p]\nkind = "pid"\n' + extra
+                          + tasks).replace('"X"', f'"{CASE2}"'))
+        assert main(["benchmark", str(suite), "--out", str(tmp_path / "bm"), "--no-report"]) == 2
+        err = capsys.readouterr().err
+        assert f"{key}: expected a value, found an empty table" in err, err
+    assert not (tmp_path / "sw").exists() and not (tmp_path / "bm").exists()
+
+
+def test_equal_params_hash_alike_whatever_their_order():
+    from quad_vtol.scenario.checks import FreeTable
+
+    a, b = FreeTable({"kp": 2.0, "kd": 1.0}), FreeTable({"kd": 1.0, "kp": 2.0})
+    assert a == b and hash(a) == hash(b) and len({a, b}) == 1
+    assert FreeTable({"kp": 2.0}) != FreeTable({"kp": 2.5})

@@ -40,6 +40,7 @@ from quad_vtol.studies.sweep.spec import (
     _is_number,
     _table,
     check_scenario_key,
+    check_setting,
     toml_value,
 )
 
@@ -207,7 +208,10 @@ def _task(name: str, value: Any, path: Path, seeds: int) -> BenchmarkTask:
             if key.startswith("controller.kind") or key == "controller.path":
                 raise ScenarioError(source, at, "the controller comes from [controllers]; "
                                     "remove it here")
-            check_scenario_key(key, source, at)
+            if kind == "set":
+                check_setting(key, keys[key], source, at)
+            else:
+                check_scenario_key(key, source, at)
     both = sorted(set(fixed) & set(vary))
     if both:
         raise ScenarioError(source, f"{where}.vary.{both[0]}", "is also in set; keep it in one")
@@ -266,7 +270,7 @@ def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
     for key in gains:
         if key in ("kind", "path"):
             raise ScenarioError(source, f"{where}.gains.{key}", f"set {key} beside gains")
-        check_scenario_key(f"controller.{key}", source, f"{where}.gains.{key}")
+        check_setting(f"controller.{key}", gains[key], source, f"{where}.gains.{key}")
     return BenchmarkController(name=name, kind=kind, path=user, gains=gains,
                                description=str(table.get("description", "")))
 

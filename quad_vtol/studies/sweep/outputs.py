@@ -12,10 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from quad_vtol.errors import ScenarioError
+from quad_vtol.errors import QuadVtolError, ScenarioError
 from quad_vtol.paths import (
     HEAD_BYTES,
     PNG_OUTPUT,
+    check_output_file,
     write_bytes_whole,
     write_text_whole,
     write_whole,
@@ -119,6 +120,19 @@ def write_outputs(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
 def write_summary(out: Path, summary: Mapping[str, Any]) -> Path:
     """summary.json in ``out``, written whole."""
     return write_text_whole(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+
+
+def check_plot_outputs(spec: SweepSpec, folder: Path) -> None:
+    """Before the runs: the plots :func:`plot_sweep` will write into ``folder`` replace only
+    an earlier sweep's (PNG images, ``paths.check_output_file``), and ``folder`` is not a
+    link (the figures would land outside ``--out``). Raises QuadVtolError / ScenarioError
+    (exit 2) naming ``--out``."""
+    if folder.is_symlink():
+        raise QuadVtolError(f"--out: {folder} is a link; the sweep draws its plots into a "
+                            "folder of its own (remove the link, or choose another --out)")
+    for key in spec.varied:
+        for metric in PLOT_METRICS:
+            check_output_file(folder / f"{metric}_vs_{key}.png", replaces=PNG_OUTPUT)
 
 
 def drop_plots(folder: Path) -> None:

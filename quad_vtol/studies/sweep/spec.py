@@ -152,8 +152,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
             grid[key] = tuple(value)
         else:
             random[key] = _distribution(value, source, where)
-    for key in fixed:
-        check_scenario_key(key, source, f"set.{key}")
+    for key, value in fixed.items():
+        check_setting(key, value, source, f"set.{key}")
     runs = _runs(data.get("runs"), grid, bool(random), source)
     return SweepSpec(path=path, base=base_path, runs=runs, seed=seed, fixed=fixed, grid=grid,
                      random=random)
@@ -217,6 +217,15 @@ def check_scenario_key(key: str, source: str, where: str) -> None:
         if is_section != (i < len(parts) - 1):
             raise ScenarioError(source, where, f"{key!r} is a section, not a scenario key"
                                 if is_section else f"{key!r} is not a scenario key")
+
+
+def check_setting(key: str, value: Any, source: str, where: str) -> None:
+    """:func:`check_scenario_key` for a key given one value (a sweep's or a task's ``set``, a
+    suite controller's ``gains``): an empty table there is no value (tables are flattened
+    into their keys, so only ``{}`` is left as one)."""
+    check_scenario_key(key, source, where)
+    if isinstance(value, dict):
+        raise ScenarioError(source, where, "expected a value, found an empty table {}")
 
 
 def _distribution(value: dict[str, Any], source: str, where: str) -> Distribution:
