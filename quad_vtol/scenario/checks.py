@@ -51,6 +51,8 @@ class FreeTable(Mapping[str, Any]):
 
     def __reduce__(self) -> tuple:
         return FreeTable, (self._items,)
+
+
 #: A key's check: None when the value is fine, else what was expected.
 Check = typing.Callable[[Any], str | None]
 
