@@ -212,9 +212,15 @@ def override_source(key: str, given: typing.Sequence[tuple[str, str]]) -> str | 
     below it; None when the key came from the file."""
     for set_key, text in reversed(given):
         if key == set_key or key.startswith(set_key + ".") or set_key.startswith(key + "."):
-            shown = text.strip()
-            return "--set " + (shown if len(shown) <= 60 else shown[:57] + "...")
+            return override_label(text)
     return None
+
+
+def override_label(text: str) -> str:
+    """How an error names the override ``KEY=VALUE`` as its source: ``--set KEY=VALUE``
+    (shortened past 60 characters)."""
+    shown = text.strip()
+    return "--set " + (shown if len(shown) <= 60 else shown[:57] + "...")
 
 
 def scenario_from_dict(data: dict[str, Any], source: str = "<scenario>") -> Scenario:

@@ -66,6 +66,7 @@ from quad_vtol.scenario.loading import (  # noqa: F401
     _table_class,
     apply_override,
     load_scenario,
+    override_label,
     override_source,
     parse_override,
     read_toml,

@@ -133,6 +133,7 @@ def run_with_log(runner: Flight, out: str | Path, *,
     with _TerminateAsInterrupt():
         names = internal_names(runner.controller)
         writer: RunLogWriter | None = None
+        guard: _LogFailureGuard | None = None
         result: RunResult | None = None
         try:
             with signals_deferred():   # one that lands while the file is begun: acted on
@@ -148,14 +149,15 @@ def run_with_log(runner: Flight, out: str | Path, *,
         finally:
             # also when a second Ctrl-C arrives outside the loop's own handler
             if writer is not None:         # None: the file could not be begun (LogError)
-                result = _finish(writer, guard if result is not None else None, result)
+                result = _finish(writer, guard, result)
     return result
 
 
 def _finish(writer: RunLogWriter, guard: _LogFailureGuard | None,
             result: RunResult | None) -> RunResult | None:
     """Finish the log with ``result``'s summary (None: interrupted before the run ended);
-    a failure to write (``guard``'s, or finishing's own) makes the result an ``error``."""
+    a failure to write (``guard``'s, None before it existed, or finishing's own) makes the
+    result an ``error``."""
     summary = (summary_record(result) if result is not None else
                {"status": "interrupted", "reason": "interrupted"})
     failure = guard.failure if guard is not None else None

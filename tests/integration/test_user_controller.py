@@ -18,6 +18,13 @@ FIXTURES = ROOT / "tests" / "fixtures"
 CASE2 = str(SCENARIOS / "case2_vtol.toml")
 
 
+def sweep_file(folder, set_lines: str, vary_lines: str, head: str = ""):
+    """``folder/sweep.toml`` on Case 2: ``head``, then [set] and [vary] with the given lines."""
+    path = folder / "sweep.toml"
+    path.write_text(f'base = "{CASE2}"\n{head}[set]\n{set_lines}[vary]\n{vary_lines}')
+    return path
+
+
 def user(path: str) -> list[str]:
     return ["--controller", "python", "--set", f"controller.path={path!r}"]
 
@@ -210,10 +217,9 @@ def test_a_user_controllers_params_reach_it_from_a_set_a_sweep_and_a_suite(tmp_p
     stiff, default = single("controller.params.kp=3.5"), single()
     assert stiff["rms_position_error_m"] != default["rms_position_error_m"]
 
-    sweep = tmp_path / "sweep.toml"
-    sweep.write_text(f'base = "{CASE2}"\nseed = 1\n[set]\n"controller.kind" = "python"\n'
-                     f'"controller.path" = "{path}"\n"sim.duration" = 1.0\n'
-                     '[vary]\n"controller.params.kp" = [2.0, 3.5]\n')
+    sweep = sweep_file(tmp_path, f'"controller.kind" = "python"\n"controller.path" = "{path}"\n'
+                       '"sim.duration" = 1.0\n', '"controller.params.kp" = [2.0, 3.5]\n',
+                       head="seed = 1\n")
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "sw"), "--workers", "1"]) == 0
     suite = tmp_path / "suite.toml"
     suite.write_text(f'seed = 1\nseeds = 1\n[controllers.mine]\nkind = "python"\npath = '
@@ -282,16 +288,14 @@ def test_params_are_a_read_only_hashable_table_of_plain_names(tmp_path, capsys):
     '"controller.params.a-b" = [1.0, 2.0]',                      # not a plain name
 ])
 def test_a_sweep_sets_params_name_by_name(tmp_path, capsys, body):
-    sweep = tmp_path / "sweep.toml"
-    sweep.write_text(f'base = "{CASE2}"\n[set]\n"controller.kind" = "python"\n'
-                     f'"controller.path" = "{FIXTURES / "my_controller.py"}:MyController"\n'
-                     f'[vary]\n{body}\n')
+    sweep = sweep_file(tmp_path, '"controller.kind" = "python"\n"controller.path" = '
+                       f'"{FIXTURES / "my_controller.py"}:MyController"\n', f"{body}\n")
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert "expected controller.params.NAME" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "out").exists()
-    sweep.write_text(f'base = "{CASE2}"\n[set]\n"controller.params" = {{}}\n'
-                     '[vary]\n"sim.tilt_limit" = [1.0]\n')              # an empty table too
+    sweep = sweep_file(tmp_path, '"controller.params" = {}\n',           # an empty table too
+                       '"sim.tilt_limit" = [1.0]\n')
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
     assert "set.controller.params" in capsys.readouterr().err
 
@@ -307,18 +311,14 @@ def test_a_python_kind_given_without_a_path_names_the_option_not_the_file(tmp_pa
                  "--set", "controller.path=''"]) == 2
     assert "error: --set controller.path='': controller.path:" in capsys.readouterr().err
     assert not out.exists()
-    sweep = tmp_path / "sweep.toml"
-    sweep.write_text(f'base = "{CASE2}"\n[set]\n"controller.kind" = "python"\n'
-                     '[vary]\n"sim.tilt_limit" = [1.0]\n')
+    sweep = sweep_file(tmp_path, '"controller.kind" = "python"\n', '"sim.tilt_limit" = [1.0]\n')
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
     assert "sweep.toml: set.controller.kind: run 0: controller.path: " in \
         capsys.readouterr().err
 
 
 def test_an_empty_table_as_a_value_is_refused_in_a_sweep_and_a_suite(tmp_path, capsys):
-    sweep = tmp_path / "sweep.toml"
-    sweep.write_text(f'base = "{CASE2}"\n[set]\n"sim.tilt_limit" = {{}}\n'
-                     '[vary]\n"sim.duration" = [0.1]\n')
+    sweep = sweep_file(tmp_path, '"sim.tilt_limit" = {}\n', '"sim.duration" = [0.1]\n')
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "sw")]) == 2
     assert "set.sim.tilt_limit: expected a value, found an empty table" in \
         capsys.readouterr().err

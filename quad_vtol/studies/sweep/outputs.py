@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from quad_vtol.errors import QuadVtolError, ScenarioError
+from quad_vtol.errors import ScenarioError
 from quad_vtol.paths import (
     HEAD_BYTES,
     PNG_OUTPUT,
@@ -125,11 +125,11 @@ def write_summary(out: Path, summary: Mapping[str, Any]) -> Path:
 def check_plot_outputs(spec: SweepSpec, folder: Path) -> None:
     """Before the runs: the plots :func:`plot_sweep` will write into ``folder`` replace only
     an earlier sweep's (PNG images, ``paths.check_output_file``), and ``folder`` is not a
-    link (the figures would land outside ``--out``). Raises QuadVtolError / ScenarioError
-    (exit 2) naming ``--out``."""
+    link (the figures would land outside ``--out``). Raises ScenarioError (exit 2) naming
+    ``--out``."""
     if folder.is_symlink():
-        raise QuadVtolError(f"--out: {folder} is a link; the sweep draws its plots into a "
-                            "folder of its own (remove the link, or choose another --out)")
+        raise ScenarioError("", "--out", f"{folder} is a link; the sweep draws its plots into "
+                            "a folder of its own (remove the link, or choose another --out)")
     for key in spec.varied:
         for metric in PLOT_METRICS:
             check_output_file(folder / f"{metric}_vs_{key}.png", replaces=PNG_OUTPUT)

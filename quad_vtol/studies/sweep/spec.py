@@ -37,6 +37,8 @@ from quad_vtol.scenario.params import (
     MAX_MAGNITUDE,
     Scenario,
     did_you_mean,
+    override_label,
+    parse_override,
     read_toml,
 )
 
@@ -335,9 +337,11 @@ def validate_tasks(spec: SweepSpec, tasks: Sequence[Task]) -> None:
             from_member = exc.source == str(spec.base) or exc.source.startswith("--set ")
             if not from_member or not exc.key:  # the base file itself is bad
                 raise
-            # the key, or the member's --set it names (a kind given without its path)
-            given = exc.source[len("--set "):].split("=", 1)[0].strip()
-            named = next((k for k in (exc.key, given) if k in spec.varied or k in spec.fixed),
+            # the key, or the key of the member's override named as the source (a kind
+            # given without its path)
+            given = [parse_override(text)[0] for text in task.overrides
+                     if override_label(text) == exc.source]
+            named = next((k for k in (exc.key, *given) if k in spec.varied or k in spec.fixed),
                          None)
             if named is None:
                 key = f"{spec.base}: {exc.key}"
