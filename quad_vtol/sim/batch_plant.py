@@ -123,8 +123,8 @@ class BatchPlant:
     def _write_inputs(self, t: float) -> tuple:
         qpos, qvel = self._rows(self._qpos, self._pos), self._rows(self._qvel, self._vel)
         m = qpos.shape[1]
-        dist, xfrc, gyro = self.forcing(t, qpos[3:7], qvel[3:6], qvel[0:3],
-                                        tuple(self._rows(self._ctrl, self._rotors)))
+        rotors = self._applied_forces() if self.forcing.aero is not None else None
+        dist, xfrc, gyro = self.forcing(t, qpos[3:7], qvel[3:6], qvel[0:3], rotors)
         body = self.handles.body
         if self._all:
             self._xfrc[:, body, :] = member_values(xfrc, m)
@@ -154,8 +154,7 @@ class BatchPlant:
         else:
             commands = member_values(forces, m)
         self._write_ctrl(commands)
-        act = None if self._act is None else tuple(self._rows(self._act, self._rotors))
-        applied = start_forces(self.rotors, tuple(commands.T), act)
+        applied = self._applied_forces()
         first = k * self.substeps
         dist = self._write_inputs(first * self.timestep)
         self._step()
@@ -167,6 +166,11 @@ class BatchPlant:
             self._step()
             self._spin()
         return applied, dist
+
+    def _applied_forces(self) -> tuple:
+        """:meth:`MujocoPlant.applied_forces` for every live member: four (m,) arrays, N."""
+        act = None if self._act is None else tuple(self._rows(self._act, self._rotors))
+        return start_forces(self.rotors, tuple(self._rows(self._ctrl, self._rotors)), act)
 
     def _write_ctrl(self, commands: np.ndarray) -> None:
         """Every live member's ctrl of the rotors, (m, 4)."""

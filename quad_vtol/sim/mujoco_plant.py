@@ -104,7 +104,7 @@ class MujocoPlant:
         forcing = self.forcing
         if forcing.moving:                   # drag or the paper-model switches: the motion
             qvel = self._body_qvel.tolist()
-            rotors = self._ctrl.tolist() if forcing.aero is not None else None
+            rotors = self.applied_forces() if forcing.aero is not None else None
             dist, xfrc, gyro = forcing(t, self._body_quat.tolist(), qvel[3:6], qvel[0:3],
                                        rotors)
         else:                                # the disturbance of t, rotated by the attitude
@@ -118,10 +118,17 @@ class MujocoPlant:
         """Rotor force commands (N) into ctrl; returns the forces the rotors apply now
         (:func:`~quad_vtol.sim.forcing.start_forces`; MuJoCo applies limits and lag)."""
         self._ctrl[:] = forces
+        return self.applied_forces()
+
+    def applied_forces(self) -> tuple:
+        """The force each rotor applies in the next physics step (N), from ctrl and the
+        lag's state (:func:`~quad_vtol.sim.forcing.start_forces`): what a lagged, limited or
+        weakened rotor really pushes, not its command."""
+        ctrl = self._ctrl.tolist()
         if self._unit_gain:                   # ideal rotors of gain 1: force = ctrl exactly
-            return tuple(forces)
+            return tuple(ctrl)
         act = None if self._act is None else self._act.tolist()
-        return start_forces(self.rotors, self._ctrl.tolist(), act)
+        return start_forces(self.rotors, ctrl, act)
 
     def hold_and_step(self, k: int, forces: Sequence[float]) -> tuple[tuple, tuple]:
         """Hold rotor commands ``forces`` (N) for control period k, the forcing rewritten

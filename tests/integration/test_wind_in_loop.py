@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from quad_vtol.scenario.params import load_scenario
-from quad_vtol.sim.flight import Flight
+from quad_vtol.sim.flight import Flight, compiled
 
 from ..conftest import SCENARIOS
 
@@ -33,6 +33,26 @@ def test_steady_wind_drags_the_resting_vehicle_by_the_closed_form():
     expected = 0.5 * aero.air_density * aero.drag_area[0] * 5.0 * 5.0 + gain * 5.0
     assert traj.column("disturbance", "fx")[0] == pytest.approx(expected, rel=1e-9)
     assert traj.column("disturbance", "fy")[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_rotor_drag_follows_the_lagged_rotors_thrust_not_their_command():
+    """Lagged rotors start spun down (act = 0): at period 0 each pushes a fraction
+    1 - exp(-h / tau_m) of its command, and the rotor drag (RotorPy's sum k_d omega_i over
+    the rotors' actual speeds) scales with sqrt of that applied force, not the command's."""
+    scenario = load_scenario(SCENARIOS / "case2_vtol_realistic.toml",
+                             [*STEADY, "vehicle.aero.enabled=true"])
+    traj = Flight.mujoco(scenario).run().trajectory
+    aero = scenario.vehicle.aero
+    commanded = traj.columns("control", "f1", "f2", "f3", "f4")[0]
+    applied = traj.columns("control", "f1_applied", "f2_applied", "f3_applied",
+                           "f4_applied")[0]
+    lag = 1.0 - math.exp(-0.001 / scenario.vehicle.motor_time_constant)
+    np.testing.assert_allclose(applied, lag * commanded, rtol=1e-12)
+    vehicle = compiled(scenario.vehicle, scenario.sim)[1]
+    weight = vehicle.mass * vehicle.gravity
+    gain = aero.rotor_drag * np.sum(np.sqrt(applied)) / (2.0 * math.sqrt(weight))
+    expected = 0.5 * aero.air_density * aero.drag_area[0] * 5.0 * 5.0 + gain * 5.0
+    assert traj.column("disturbance", "fx")[0] == pytest.approx(expected, rel=1e-9)
 
 
 def test_air_velocity_without_the_drag_model_pushes_nothing():
