@@ -109,6 +109,28 @@ def test_rate_loop_torque_by_hand():
                                        rel=1e-12)
 
 
+def test_the_derivative_terms_act_on_the_measured_change_over_one_period():
+    """Level on the reference, the last period at rest, now climbing at v_z and spinning at w:
+    the velocity loop's derivative on the measurement gives a_z = -K_pv v_z - K_dv v_z / h
+    (v_sp = 0, integrators at zero), so T = m (g + a_z) along the untilted b3; the rate loop's
+    gives tau = I (-K_pr w - K_dr w / h) + w x I w. The next state keeps v and w for the next
+    derivative."""
+    ctrl = make(vel_kd=(0.0, 0.0, 0.002), rate_kd=(0.001, 0.002, 0.003))
+    obs, ref = hover(psi=0.0)
+    state = ctrl.initial_state(obs, ref)
+    v_z, w = 0.3, (0.2, -0.1, 0.05)
+    moving = obs._replace(velocity=(0.0, 0.0, v_z), euler_rate=w)
+    out, nxt = ctrl.step(0.0, state, moving, ref)
+    g, h = ctrl.gains, ctrl.settings.period
+    a_z = -g.vel_kp[2] * v_z - 0.002 * v_z / h
+    assert out.thrust == pytest.approx(MASS * (G + a_z), rel=1e-12)
+    j_w = np.array(INERTIA) * w
+    want = (np.array(INERTIA) * (-np.array(g.rate_kp) * w - np.array(g.rate_kd) * w / h)
+            + np.cross(w, j_w))
+    assert out.torque == pytest.approx(tuple(want), rel=1e-12)
+    assert nxt.velocity == (0.0, 0.0, v_z) and nxt.rate == pytest.approx(w, abs=0.0)
+
+
 def test_rate_setpoint_is_limited():
     """A yaw error of 3 rad asks for att_kp * 3 rad/s: the rate loop sees rate_max."""
     ctrl = make(rate_max=(3.8, 3.8, 0.5), rate_kd=(0.0, 0.0, 0.0))

@@ -101,6 +101,82 @@ def test_thrust_is_the_projection_on_the_body_axis():
     assert out.internals["eR_x"] > 0.0
 
 
+def _rotation(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Rz(psi) Ry(theta) Rx(phi) from the elementary rotations, body -> world."""
+    def rx(a): return np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)],
+                                [0, math.sin(a), math.cos(a)]])
+    def ry(a): return np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0],
+                                [-math.sin(a), 0, math.cos(a)]])
+    def rz(a): return np.array([[math.cos(a), -math.sin(a), 0],
+                                [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    return rz(psi) @ ry(theta) @ rx(phi)
+
+
+def _lee_by_hand(ctrl, obs, ref, attitude_d=None):
+    """Lee, Leok & McClamroch (2010) eq. 11-16, z up with thrust along +b3 (module docstring),
+    in numpy matrices: F_d = -k_x e_x - k_v e_v + m g e3 + m x_d''; f = F_d . R e3 (attitude
+    reference: the vertical demand F_d,z / (R e3)_z at R_d from the reference angles); R_d =
+    [b2d x b3d, b2d, b3d] with b3d = F_d/|F_d|, b2d = b3d x b1c/|.|, b1c = (c psi_d, s psi_d, 0);
+    e_R = vee(R_d^T R - R^T R_d)/2; Omega from the Euler rates (ZYX); M = -k_R e_R -
+    k_Omega Omega + Omega x J Omega."""
+    g = ctrl.gains
+    kx, kv, kr, kw = (np.array(v, dtype=float) for v in (g.kx, g.kv, g.kr, g.komega))
+    phi, theta, psi = obs.euler
+    rot = _rotation(phi, theta, psi)
+    e_x = np.subtract(obs.position, ref.position)
+    e_v = np.subtract(obs.velocity, ref.velocity)
+    f_d = -kx * e_x - kv * e_v + MASS * G * np.array([0.0, 0.0, 1.0]) + MASS * np.array(
+        ref.acceleration)
+    if attitude_d is None:
+        b3d = f_d / np.linalg.norm(f_d)
+        b1c = np.array([math.cos(ref.psi), math.sin(ref.psi), 0.0])
+        b2d = np.cross(b3d, b1c) / np.linalg.norm(np.cross(b3d, b1c))
+        rot_d = np.column_stack([np.cross(b2d, b3d), b2d, b3d])
+        thrust = f_d @ rot[:, 2]
+    else:
+        rot_d = _rotation(*attitude_d)
+        thrust = f_d[2] / rot[2, 2]
+    skew = rot_d.T @ rot - rot.T @ rot_d
+    e_r = 0.5 * np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
+    euler_rates = np.array(obs.euler_rate)
+    to_body = np.array([[1.0, 0.0, -math.sin(theta)],
+                        [0.0, math.cos(phi), math.sin(phi) * math.cos(theta)],
+                        [0.0, -math.sin(phi), math.cos(phi) * math.cos(theta)]])
+    omega = to_body @ euler_rates
+    j = np.array(INERTIA)
+    return thrust, -kr * e_r - kw * omega + np.cross(omega, j * omega)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_whole_law_off_the_reference_equals_lee_by_hand(seed):
+    """Away from every equilibrium (position and velocity errors, a feed-forward
+    acceleration, yawed reference, tilted and spinning about no principal axis, so that
+    Omega x J Omega is not zero): thrust and moment are Lee's, computed independently."""
+    rng = np.random.default_rng(seed)
+    ctrl = make(kx=(4.0, 5.0, 6.0), kv=(2.0, 2.5, 3.0), kr=(0.8, 0.9, 0.5),
+                komega=(0.1, 0.12, 0.08))
+    obs = Observation(position=tuple(rng.uniform(-0.5, 0.5, 3)),
+                      velocity=tuple(rng.uniform(-1.0, 1.0, 3)),
+                      euler=tuple(rng.uniform(-0.6, 0.6, 3)),
+                      euler_rate=tuple(rng.uniform(-3.0, 3.0, 3)))
+    ref = ReferenceSample(position=tuple(rng.uniform(-0.5, 0.5, 3)),
+                          velocity=tuple(rng.uniform(-0.5, 0.5, 3)),
+                          acceleration=tuple(rng.uniform(-2.0, 2.0, 3)),
+                          psi=float(rng.uniform(-3.0, 3.0)))
+    out, _ = ctrl.step(0.0, Se3State(), obs, ref)
+    thrust, torque = _lee_by_hand(ctrl, obs, ref)
+    assert out.thrust == pytest.approx(thrust, rel=1e-12)
+    np.testing.assert_allclose(out.torque, torque, rtol=1e-10, atol=1e-13)
+    omega = np.array(frames.body_rates(*obs.euler[:2], *obs.euler_rate))
+    assert np.linalg.norm(np.cross(omega, np.array(INERTIA) * omega)) > 1e-3   # it matters
+
+    attitude = tuple(rng.uniform(-0.4, 0.4, 3))          # Case 1: an attitude reference
+    out, _ = ctrl.step(0.0, Se3State(), obs, ref._replace(attitude=attitude))
+    thrust, torque = _lee_by_hand(ctrl, obs, ref, attitude_d=attitude)
+    assert out.thrust == pytest.approx(thrust, rel=1e-12)
+    np.testing.assert_allclose(out.torque, torque, rtol=1e-10, atol=1e-13)
+
+
 def test_large_angle_recovery_without_flipping():
     """Lee's attitude error function Psi = 1/2 tr(I - R_d^T R) is non-increasing under the
     moment law from rest at 2.6 rad of roll (J Omega' = M - Omega x J Omega, R' = R hat

@@ -41,10 +41,22 @@ def test_ntsm_is_the_intsm_surface_without_its_e1_power():
     np.testing.assert_allclose(s, E1 + np.sign(E2) * np.abs(E2) ** pq / beta, rtol=1e-12)
 
 
-@pytest.mark.parametrize("law", ["ntsm", "smc"])
+@pytest.mark.parametrize("law", ["intsm", "ntsm", "smc"])
 def test_the_reaching_condition_holds_for_every_bounded_disturbance(law):
-    """s s' <= -(margin) |s| < 0 with K_s > |d|: s' from the closed-loop error dynamics."""
-    if law == "ntsm":
+    """s s' <= -(margin) |s| < 0 with K_s > |d|: s' from the closed-loop error dynamics.
+    For the paper's INTSM, s' is eq. 24 differentiated by hand,
+    s' = (1 + (r+1)/alpha |e_1|^r) e_2 + p/(q beta) |e_2|^(p/q-1) e_2', and its estimate D-hat
+    enters as the disturbance left over: K_s > |d - D-hat|."""
+    if law == "intsm":
+        alpha, r, beta, pq = 2.0, 4.0, 1.0, 5.0 / 3.0
+        d_hat = RNG.uniform(-0.04, 0.04, N)
+        s, g1, g2, _ = intsm.sliding_terms(E1, E2, alpha, r, beta, pq)
+        tau = intsm.torque(RATE, ACCEL, g1, g2, intsm.switching_term(s, KS, "sgn", 0.0),
+                           d_hat, INERTIA, D)
+        slope = pq / beta * np.abs(E2) ** (pq - 1.0)
+        s_dot = (1.0 + (r + 1.0) / alpha * np.abs(E1) ** r) * E2 + slope * e2_rate(tau)
+        margin = slope * (KS - np.abs(D_TRUE - d_hat)) / INERTIA
+    elif law == "ntsm":
         beta, pq = 1.0, 5.0 / 3.0
         s, g2 = ntsm.sliding_terms(E1, E2, beta, pq)
         tau = ntsm.torque(RATE, ACCEL, g2, intsm.switching_term(s, KS, "sgn", 0.0), INERTIA, D)
@@ -108,3 +120,22 @@ def test_the_registry_builds_every_sliding_kind_on_the_shared_outer_loop():
         out, _ = c.step(0.0, c.initial_state(obs, ref), obs, ref)
         thrusts.add(out.wrench[0])
     assert len(thrusts) == 1
+
+
+@pytest.mark.parametrize("kind", ["intsm", "ntsm", "smc", "pid", "se3"])
+@pytest.mark.parametrize("tilt", [(0.0, 0.0), (0.3, -0.2), (-0.5, 0.4)])
+def test_with_an_attitude_reference_the_thrust_holds_the_weight_at_the_measured_tilt(kind,
+                                                                                      tilt):
+    """Case 1 (an attitude reference): only the altitude loop runs. On its z reference, at
+    rest, its demand is g, so the thrust's vertical component T cos(phi) cos(theta) (R e3's
+    z, R = Rz Ry Rx) equals the weight m g at whatever attitude the vehicle has."""
+    phi, theta = tilt
+    obs = Observation((0.2, -0.1, 1.0), (0.0, 0.0, 0.0), (phi, theta, 0.3), (0.0, 0.0, 0.0))
+    ref = ReferenceSample((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0,
+                          attitude=(0.1, 0.05, 0.0))
+    c = build_controller(ControllerParams(kind=kind), mass=1.5,
+                         inertia=np.array([0.075, 0.075, 0.13]),
+                         translational_drag=np.full(3, 0.01),
+                         angular_damping=np.array([0.004, 0.004, 0.012]), gravity=9.81)
+    out, _ = c.step(0.0, c.initial_state(obs, ref), obs, ref)
+    assert out.wrench[0] * np.cos(phi) * np.cos(theta) == pytest.approx(1.5 * 9.81, rel=1e-12)
