@@ -82,9 +82,11 @@ class SteadyWind:
 # ----------------------------------------------------------------------------- 1 - cosine
 @dataclass(frozen=True)
 class OneMinusCosine:
-    """MIL-F-8785C's discrete gust, one per start time (overlapping gusts add):
-    ``w = direction * V_m / 2 (1 - cos(pi s))`` for ``0 <= s <= 2``, else 0, where
-    ``s = (t - start) / rise_time = x / d_m``.
+    """The "1 - cosine" discrete gust with MIL-F-8785C's parameters, one per start time
+    (overlapping gusts add): ``w = direction * V_m / 2 (1 - cos(pi s))`` for ``0 <= s <= 2``,
+    else 0, where ``s = (t - start) / rise_time = x / d_m`` (REFERENCES.md: the full wave,
+    rising over d_m and falling back over the next d_m). The standard's gust, as MATLAB's
+    Discrete Wind Gust Model implements it, instead holds V_m after x = d_m.
 
     Args:
         amplitude: V_m, the peak air speed, m/s.

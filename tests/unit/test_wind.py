@@ -98,6 +98,20 @@ def test_dryden_standard_deviations_and_correlation_lengths():
     assert scale_w == pytest.approx(length[2] / (2 * airspeed), rel=0.06)
 
 
+def test_dryden_is_stationary_from_its_first_sample():
+    """Over many seeds, the ensemble variance of u, v and w is sigma^2 at t = 0 and after
+    2 s alike (the forming filters start in their stationary distribution: a filter started
+    at rest would reach only 1 - e^(-2 V t / L_u) of sigma_u^2, 16 % here after 2 s)."""
+    sigma, length = (1.2, 0.9, 0.6), (23.0, 23.0, 3.0)
+    runs = np.stack([Dryden.generate(speed=0.0, direction=(1.0, 0.0, 0.0), sigma=sigma,
+                                     length_scale=length, airspeed=1.0, seed=seed,
+                                     duration=2.0, timestep=0.01).velocity[[0, -1]]
+                     for seed in range(3000)])                      # (seeds, 2, 3)
+    variance = np.mean(runs ** 2, axis=0)                           # mean 0 by construction
+    # sampling error of a variance over 3000 normal draws: sqrt(2 / 3000) = 2.6 %
+    np.testing.assert_allclose(variance, np.square([sigma, sigma]), rtol=0.1)
+
+
 def test_dryden_is_seeded_and_exactly_a_lookup_of_its_steps():
     kw = dict(speed=5.0, direction=(0.0, 2.0, 0.0), sigma=(1.5, 1.5, 0.75),
               length_scale=(23.0, 23.0, 3.0), airspeed=5.0, duration=3.0, timestep=0.001)
@@ -141,6 +155,10 @@ def test_one_minus_cosine_shape_exact_at_start_peak_and_end():
     assert g(0.999) == g(9.001) == g(-5.0) == (0.0, 0.0, 0.0)   # outside: 0
     t = 3.0                                                     # x = d_m / 2: V_m / 2
     assert g(t)[1] == pytest.approx(0.8 * 2.0 * (1 - math.cos(math.pi * 0.5)), abs=1e-15)
+    t = 7.0                                                     # x = 3 d_m / 2: falling
+    assert g(t)[1] == pytest.approx(0.8 * 2.0 * (1 - math.cos(math.pi * 1.5)), abs=1e-15)
+    for tau in (0.3, 1.7, 3.9):                                 # the full wave is symmetric
+        assert g(5.0 + tau) == pytest.approx(g(5.0 - tau), abs=1e-15)
     two = OneMinusCosine(4.0, 4.0, (1.0, 3.0), (1.0, 0.0, 0.0))                # overlap adds
     assert two(5.0)[0] == pytest.approx(4.0 + 2.0 * (1 - math.cos(math.pi * 0.5)))
 
