@@ -145,6 +145,19 @@ def test_mil_f_8785c_low_altitude_values_by_hand():
         low_altitude_turbulence(400.0, "light")
 
 
+def test_mil_f_8785c_low_altitude_anchors():
+    """Numbers worked by hand, not by the code's formula: at the 10 ft floor
+    L_u = 10 / 0.18523^1.2 = 75.64 ft = 23.05 m and sigma_u = sigma_w / 0.18523^0.4 =
+    1.963 sigma_w; at 1000 ft the model meets the isotropic medium-altitude one (base 1.0):
+    L_u = L_w = h and sigma_u = sigma_w."""
+    sigma, length = low_altitude_turbulence(0.0, "moderate")
+    assert length[0] == pytest.approx(23.05, abs=0.01)
+    assert sigma[0] / sigma[2] == pytest.approx(1.963, abs=0.001)
+    sigma, length = low_altitude_turbulence(304.79, "severe")       # just under 1000 ft
+    assert sigma[0] == pytest.approx(sigma[2], rel=1e-4)
+    assert length[0] == pytest.approx(length[2], rel=1e-4)
+
+
 # ----------------------------------------------------------------------------- 1 - cosine
 def test_one_minus_cosine_shape_exact_at_start_peak_and_end():
     g = OneMinusCosine.from_length(4.0, 8.0, 2.0, (1.0,), (0.6, 0.8, 0.0))   # rise 4 s
