@@ -150,7 +150,8 @@ def file_path(value: Any) -> str | None:
 
 
 def _doc(text: str, check: Check | None = None, kinds: tuple[str, ...] | None = None,
-         when: dict[str, tuple[Any, ...]] | None = None) -> dict[str, Any]:
+         when: dict[str, tuple[Any, ...]] | None = None, unset: str | None = None
+         ) -> dict[str, Any]:
     """A key's metadata: its meaning (with its unit), its check, and where it applies.
 
     Args:
@@ -161,8 +162,11 @@ def _doc(text: str, check: Check | None = None, kinds: tuple[str, ...] | None = 
         when: for a key that applies only at some values of other fields of its table, field
             name -> those values (``[vehicle] thrust_max``: ``{"rotor": LAGGED}``). A key
             given where it does not apply is an error (:func:`_check_kind_keys`).
+        unset: for a key whose default is None, what it means then (the key table's default
+            column: "the preset's", "none (off)", ...).
     """
-    return {"doc": text, "check": check, "kinds": kinds, "when": when}
+    meta = {"doc": text, "check": check, "kinds": kinds, "when": when}
+    return meta if unset is None else {**meta, "unset": unset}
 
 
 def _conditions(f: dataclasses.Field) -> dict[str, tuple[Any, ...]]:

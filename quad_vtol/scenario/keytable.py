@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 import typing
 from collections.abc import Mapping
 
@@ -19,6 +20,13 @@ from quad_vtol.scenario.schema import (
 
 
 # ----------------------------------------------------------------------------- docs
+def _first_paragraph(doc: str) -> str:
+    """A docstring's first paragraph (up to its first blank line) on one line, its reST
+    literals and roles (````x````, ``:mod:`x```) as Markdown code."""
+    text = " ".join(doc.strip().split("\n\n")[0].split())
+    return re.sub(r"(?::\w+:)?``?([^`]+)``?", r"`\1`", text)
+
+
 def _default_text(f: dataclasses.Field) -> str:
     if f.default is not dataclasses.MISSING:
         value = f.default
@@ -27,7 +35,9 @@ def _default_text(f: dataclasses.Field) -> str:
     else:
         return ""
     if value is None:
-        return f.metadata.get("unset", "from the MJCF")
+        if "unset" not in f.metadata:
+            raise ValueError(f"key {f.name!r}: a None default needs its meaning (_doc unset=)")
+        return f.metadata["unset"]
     if isinstance(value, str):
         return f'"{value}"'
     if isinstance(value, bool):
@@ -57,7 +67,7 @@ def scenario_key_table() -> str:
         if rows:
             title = prefix.rstrip(".") or "top level"
             lines.extend([f"### `[{title}]`" if prefix else "### top level", "",
-                          (cls.__doc__ or "").strip().splitlines()[0],
+                          _first_paragraph(cls.__doc__ or ""),
                           "", "| key | type | default | meaning |", "|---|---|---|---|",
                           *rows, ""])
         for sub, sub_prefix in nested:

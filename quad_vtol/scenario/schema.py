@@ -56,50 +56,65 @@ class VehicleParams:
         "the vehicle's numbers and geometry (docs/scenarios.md, Vehicles): paper (Table I, "
         "the MJCF as it is), crazyflie2 (Bitcraze Crazyflie 2.x, 27 g, 92 mm), x500 (PX4's "
         "Gazebo X500, 2 kg); the keys below override its numbers"))
-    mass: float | None = field(default=None, metadata=_doc("kg, Table I: 1.5", positive))
+    mass: float | None = field(default=None, metadata=_doc("kg, Table I: 1.5", positive,
+        unset="the preset's (paper: the MJCF's)"))
     inertia: Vec3 | None = field(default=None, metadata=_doc(
-        "principal inertia (I_x, I_y, I_z), kg m^2, Table I: (0.075, 0.075, 0.13)", positive))
+        "principal inertia (I_x, I_y, I_z), kg m^2, Table I: (0.075, 0.075, 0.13)", positive,
+        unset="the preset's (paper: the MJCF's)"))
     arm: float | None = field(default=None, metadata=_doc(
-        "l, moment arm of each rotor about the body x and y axes, m, Table I: 0.33", positive))
+        "l, moment arm of each rotor about the body x and y axes, m, Table I: 0.33", positive,
+        unset="the preset's (paper: the MJCF's)"))
     yaw_moment_coeff: float | None = field(default=None, metadata=_doc(
         "c of eq. 4, reaction torque per unit thrust, m (assumption: 0.016); speed rotors "
-        "take km / kf instead", positive, when={"rotor": ("ideal", *LAGGED)}))
+        "take km / kf instead", positive, when={"rotor": ("ideal", *LAGGED)},
+        unset="the preset's (paper: the MJCF's)"))
     translational_drag: Vec3 | None = field(default=None, metadata=_doc(
-        "(K_x, K_y, K_z) of eq. 1, N s/m, Table I: 0.01", non_negative))
+        "(K_x, K_y, K_z) of eq. 1, N s/m, Table I: 0.01", non_negative,
+        unset="the preset's (paper: the MJCF's)"))
     rotational_drag: Vec3 | None = field(default=None, metadata=_doc(
         "(K_phi, K_theta, K_psi) of eq. 2 (roll/pitch damping is l*K), Table I: 0.012",
-        non_negative))
+        non_negative,
+        unset="the preset's (paper: the MJCF's)"))
     rotor: Literal["ideal", "lagged", "speed", "real"] = field(default="ideal", metadata=_doc(
         "ideal: two-sided, unlimited, no lag (the paper); lagged: 0 <= f <= thrust_max with a "
         "first-order thrust lag (real: its former name, still read); speed: rotor speed omega "
         "with first-order spin-up/down, thrust kf omega^2, yaw moment km omega^2"))
     thrust_max: float | None = field(default=None, metadata=_doc(
         "maximum thrust per rotor, N; unset: the preset's (paper: 7.3575, assumption: "
-        "thrust-to-weight 2)", positive, when={"rotor": LAGGED}))
+        "thrust-to-weight 2)", positive, when={"rotor": LAGGED},
+        unset="the preset's"))
     motor_time_constant: float | None = field(default=None, metadata=_doc(
         "first-order thrust lag, s; unset: the preset's (paper: 0.03, assumption); 0: no lag",
-        non_negative, when={"rotor": LAGGED}))
+        non_negative, when={"rotor": LAGGED},
+        unset="the preset's"))
     kf: float | None = field(default=None, metadata=_doc(
         "thrust coefficient k_f, N/(rad/s)^2: f = kf omega^2; unset: the preset's", positive,
-        when={"rotor": ("speed",)}))
+        when={"rotor": ("speed",)},
+        unset="the preset's"))
     km: float | None = field(default=None, metadata=_doc(
         "yaw-moment coefficient k_m, N m/(rad/s)^2 (eq. 4's c is km / kf); unset: the "
-        "preset's", positive, when={"rotor": ("speed",)}))
+        "preset's", positive, when={"rotor": ("speed",)},
+        unset="the preset's"))
     spin_up: float | None = field(default=None, metadata=_doc(
         "rotor-speed time constant while speeding up, s; unset: the preset's; 0: no lag",
-        non_negative, when={"rotor": ("speed",)}))
+        non_negative, when={"rotor": ("speed",)},
+        unset="the preset's"))
     spin_down: float | None = field(default=None, metadata=_doc(
         "rotor-speed time constant while slowing down, s; unset: the preset's; 0: no lag",
-        non_negative, when={"rotor": ("speed",)}))
+        non_negative, when={"rotor": ("speed",)},
+        unset="the preset's"))
     omega_min: float | None = field(default=None, metadata=_doc(
         "lowest rotor speed, rad/s (idle); unset: the preset's (0)", non_negative,
-        when={"rotor": ("speed",)}))
+        when={"rotor": ("speed",)},
+        unset="the preset's"))
     omega_max: float | None = field(default=None, metadata=_doc(
         "highest rotor speed, rad/s (thrust limit kf omega_max^2); unset: the preset's",
-        positive, when={"rotor": ("speed",)}))
+        positive, when={"rotor": ("speed",)},
+        unset="the preset's"))
     esc_delay: int | None = field(default=None, metadata=_doc(
         "ESC delay, control periods: a speed command acts esc_delay periods after it is "
-        "issued; unset: the preset's (0)", non_negative, when={"rotor": ("speed",)}))
+        "issued; unset: the preset's (0)", non_negative, when={"rotor": ("speed",)},
+        unset="the preset's"))
     thrust_scale: tuple[float, float, float, float] = field(
         default=(1.0, 1.0, 1.0, 1.0), metadata=_doc(
             "per-rotor efficiency (f_applied = scale * f), e.g. a weak rotor at 0.7",
@@ -232,7 +247,8 @@ class ControllerParams:
     max_tilt: float | None = field(default=None, metadata=_doc(
         "protection (not in the paper): the outer loop's acceleration command is limited so "
         "the thrust tilts at most this much, rad, with U_z kept >= 0.2 g (none: the paper)",
-        tilt_angle, (*SLIDING, "se3")))
+        tilt_angle, (*SLIDING, "se3"),
+        unset="none (off: the paper)"))
     yaw_frame: Literal["reference", "measured"] = field(default="reference", metadata=_doc(
         "protection: rotate eq. 18-19's lateral command by the reference yaw psi_d (the paper) "
         "or by the measured yaw", kinds=SLIDING))
@@ -240,14 +256,17 @@ class ControllerParams:
         "protection: natural frequency of a critically damped filter on the reference "
         "position and yaw, rad/s, whose output (with its derivatives as feed-forward) the "
         "controller tracks, so reference steps are smooth (none: the paper)", positive,
-        SLIDING))
+        SLIDING,
+        unset="none (off: the paper)"))
     reference_filter_yaw: float | None = field(default=None, metadata=_doc(
         "protection: the reference prefilter's natural frequency for the yaw, rad/s (none: "
         "reference_filter's); the yaw has a fraction of the roll/pitch authority, so a yaw "
-        "step wants a slower filter", positive, SLIDING))
+        "step wants a slower filter", positive, SLIDING,
+        unset="reference_filter's"))
     estimator_bound: Vec3 | None = field(default=None, metadata=_doc(
         "protection: D-hat of eq. 32 is projected onto [-bound, bound] per axis, N m, so the "
-        "estimate cannot wind up (none: the paper)", positive, ("intsm",)))
+        "estimate cannot wind up (none: the paper)", positive, ("intsm",),
+        unset="none (off: the paper)"))
     position_loop: Literal["xyz", "z"] = field(default="xyz", metadata=_doc(
         "xyz: eq. 6-10 on all axes and eq. 17-19; z: altitude only, attitude from the "
         "reference (Case 1)"))
