@@ -49,11 +49,11 @@ def cmd_render(args: argparse.Namespace) -> int:
 
         scenario = load_flight_scenario(args.input, args.overrides)  # bad input: before the run
         total = args.duration if args.duration is not None else scenario.sim.duration
-    with ProgressBar(total, "sim s", decimals=1, enabled=bool(total)) as bar:
-        source = render.load_source(args.input, args.overrides, args.duration, bar.to,
-                                    options.camera)
-    frames = render.FramePlan.make(source.recording, options.fps, options.duration).n
     try:
+        with ProgressBar(total, "sim s", decimals=1, enabled=bool(total)) as bar:
+            source = render.load_source(args.input, args.overrides, args.duration, bar.to,
+                                        options.camera)
+        frames = render.FramePlan.make(source.recording, options.fps, options.duration).n
         with ProgressBar(frames, "frame") as bar:
             stats = render.render_video(source, args.out, options, bar.to)
     except render.RenderInterruptedError as exc:

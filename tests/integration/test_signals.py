@@ -93,6 +93,28 @@ def test_ctrl_c_in_compare_stops_it_and_keeps_what_was_compared(tmp_path):
     assert report["interrupted"] is True  # the signal may land in a run or between two
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_render_flies_its_scenario_draws_nothing_and_keeps_the_video(
+        tmp_path, signum):
+    """Interrupted in the flight before any frame: exit 130 at once, the earlier video at
+    --out byte for byte as it was, no partial video (it used to render the part flown and
+    replace the video with it)."""
+    video = tmp_path / "keep.mp4"
+    earlier = b"\x00\x00\x00\x18ftypisom" + bytes(range(256))   # an MP4's head
+    video.write_bytes(earlier)
+    proc = launch("render", str(SCENARIOS / "case2_vtol.toml"), "--duration", "300",
+                  "--out", str(video), "--width", "64", "--height", "48")
+    time.sleep(2.0)
+    proc.send_signal(signum)
+    t0 = time.monotonic()
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert time.monotonic() - t0 < 3.0
+    assert "no frame written" in err and "Traceback" not in err
+    assert video.read_bytes() == earlier
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.mp4"]
+
+
 # ----------------------------------------------------------------------------- sweeps
 #: Two short members (0, 1), then two long ones (2, 3) that are still flying when the sweep
 #: is interrupted; each batch holds one member (two per duration group, two workers).

@@ -37,7 +37,12 @@ class Source:
 def simulate(path: str | os.PathLike[str], overrides: Sequence[str] = (),
              duration: float | None = None, progress: Callable[[float], None] | None = None,
              camera: str | None = None) -> Source:
-    """Fly a scenario file (no log) and return its recording (``camera`` checked first)."""
+    """Fly a scenario file (no log) and return its recording (``camera`` checked first).
+
+    Raises:
+        RenderInterruptedError: the flight was interrupted (Ctrl-C, SIGTERM): no frame is
+            drawn, so an existing video at the output stays as it was.
+    """
     from quad_vtol.scenario.params import load_scenario
     from quad_vtol.sim.flight import Flight
 
@@ -46,6 +51,10 @@ def simulate(path: str | os.PathLike[str], overrides: Sequence[str] = (),
     if camera is not None:
         check_camera(runner.plant.model, camera)
     result = runner.run(progress=progress, duration=duration)
+    if result.status == "interrupted":        # Ctrl-C or SIGTERM while flying: no video
+        from .video import RenderInterruptedError
+
+        raise RenderInterruptedError(None, 0)
     return Source(runner.plant.model, runner.plant.handles,
                   Recording.from_trajectory(result.trajectory),
                   scenario.name, result.status)

@@ -54,7 +54,8 @@ INTERRUPTED_INFIX = ".interrupted"
 
 
 class RenderInterruptedError(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM during :func:`render_video`: the frames so far are kept.
+    """Ctrl-C or SIGTERM during :func:`render_video` (the frames so far are kept) or during
+    the flight it replays (:func:`~quad_vtol.viz.render.sources.simulate`: none).
 
     Attributes:
         path: the finished, playable video of the frames so far
