@@ -384,6 +384,31 @@ def test_drop_plots_removes_only_a_sweeps_own_figures(tmp_path):
     assert (outside / "max_ez_m_vs_vehicle.mass.png").read_bytes() == png
 
 
+def test_a_sweep_never_logs_over_a_users_file_or_through_a_linked_logs_folder(
+        write_sweep, tmp_path, capsys):
+    """--logs --force: a file of the user's named as a member's log (not an MCAP log), or a
+    logs/ that links elsewhere, is refused before anything runs (exit 2), and kept; without
+    --logs the folder is not the sweep's business."""
+    path = write_sweep(SHORT + '[vary]\n"sim.tilt_limit" = [1.0]\n')
+    out = tmp_path / "out"
+    (out / "logs").mkdir(parents=True)
+    mine = out / "logs" / "run_0000.mcap"
+    mine.write_text("precious")
+    args = ["sweep", str(path), "--out", str(out), "--force", "--workers", "1", "--no-plots"]
+    assert main([*args, "--logs"]) == 2
+    assert "is not an MCAP log" in capsys.readouterr().err
+    assert mine.read_text() == "precious" and not (out / "runs.csv").exists()
+    elsewhere = tmp_path / "elsewhere"
+    (out / "logs").rename(elsewhere)
+    (out / "logs").symlink_to(elsewhere)
+    assert main([*args, "--logs"]) == 2
+    assert "is a link" in capsys.readouterr().err
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["run_0000.mcap"]
+    assert (elsewhere / "run_0000.mcap").read_text() == "precious"
+    assert main(args) == 0 and (elsewhere / "run_0000.mcap").read_text() == "precious"
+    capsys.readouterr()
+
+
 def test_a_sweep_never_draws_over_a_users_file_or_through_a_linked_plots_folder(
         write_sweep, tmp_path, capsys):
     """With --force, a file of the user's named as one of the sweep's plots (not a PNG), or a

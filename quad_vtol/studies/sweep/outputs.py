@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.errors import ScenarioError
+from quad_vtol.log.files import MCAP_OUTPUT
 from quad_vtol.paths import (
     HEAD_BYTES,
     PNG_OUTPUT,
@@ -21,7 +22,14 @@ from quad_vtol.paths import (
     write_text_whole,
     write_whole,
 )
-from quad_vtol.studies.sweep.spec import SweepSpec, _is_number, check_scenario_key, toml_value
+from quad_vtol.studies.sweep.members import log_path
+from quad_vtol.studies.sweep.spec import (
+    SweepSpec,
+    Task,
+    _is_number,
+    check_scenario_key,
+    toml_value,
+)
 
 #: Metrics plotted against every varied key.
 PLOT_METRICS = ("max_ez_m", "max_lateral_m", "max_tilt_rad", "saturation_fraction")
@@ -133,6 +141,18 @@ def check_plot_outputs(spec: SweepSpec, folder: Path) -> None:
     for key in spec.varied:
         for metric in PLOT_METRICS:
             check_output_file(folder / f"{metric}_vs_{key}.png", replaces=PNG_OUTPUT)
+
+
+def check_log_outputs(tasks: Sequence[Task], folder: Path) -> None:
+    """Before the runs of a sweep with ``--logs``: ``folder`` is not a link (the logs would
+    land outside ``--out``) and each member's ``run_XXXX.mcap`` there replaces only an
+    earlier log (``paths.check_output_file``). Raises ScenarioError (exit 2) naming
+    ``--out``."""
+    if folder.is_symlink():
+        raise ScenarioError("", "--out", f"{folder} is a link; the sweep writes its logs into "
+                            "a folder of its own (remove the link, or choose another --out)")
+    for task in tasks:
+        check_output_file(log_path(folder, task.index), replaces=MCAP_OUTPUT)
 
 
 def drop_plots(folder: Path) -> None:

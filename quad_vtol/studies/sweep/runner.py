@@ -15,6 +15,7 @@ from quad_vtol.studies.sweep.outputs import (
     LOGS_DIR,
     PLOTS_DIR,
     SweepResult,
+    check_log_outputs,
     check_plot_outputs,
     drop_plots,
     plot_sweep,
@@ -56,6 +57,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     out = Path(out)
     if plots:
         check_plot_outputs(spec, out / PLOTS_DIR)     # before anything is written
+    if logs:
+        check_log_outputs(tasks, out / LOGS_DIR)
     prepare_out_dir(out, force)
     n = min(workers or os.cpu_count() or 1, len(tasks))
     log_dir = out / LOGS_DIR if logs else None
