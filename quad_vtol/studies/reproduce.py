@@ -14,8 +14,11 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.control import intsm
+from quad_vtol.errors import ScenarioError
+from quad_vtol.paths import HEAD_BYTES, Replaceable, check_output_file, write_text_whole
 from quad_vtol.scenario.params import load_scenario
 from quad_vtol.shipped import scenarios_dir
+from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.loop import RunResult
 from quad_vtol.sim.table import Trajectory
@@ -161,9 +164,12 @@ def real_rotor_study(duration: float = 30.0) -> dict[str, Any]:
 #: What "copes" means in the robustness tables: the Case 2 acceptance numbers.
 COPES = {"max_lateral_m": 0.10, "max_ez_m": 0.10, "max_tilt_rad": 0.5}
 ROBUSTNESS_FACTORS = ("mass", "inertia", "gust", "torque", "rotor")
+ROBUSTNESS_CONFIGS = ("ideal", "realistic")
+#: The robustness study's sweeps go to OUT/robustness/<config>_<factor>/.
+ROBUSTNESS_DIR = "robustness"
 
 
-def robustness_study(out_dir: Path, configs: Sequence[str] = ("ideal", "realistic"),
+def robustness_study(out_dir: Path, configs: Sequence[str] = ROBUSTNESS_CONFIGS,
                      factors: Sequence[str] = ROBUSTNESS_FACTORS, workers: int | None = None
                      ) -> dict[str, Any]:
     """One-factor-at-a-time sweeps of scenarios/sweeps/robustness/<config>_<factor>.toml:
@@ -204,7 +210,7 @@ def run_studies(names: Sequence[str], out_dir: Path, notify: Notify | None = Non
         if notify:
             notify(name)
         study = STUDIES[name]
-        results[name] = study(out_dir / "robustness") if name == "robustness" else study()
+        results[name] = study(out_dir / ROBUSTNESS_DIR) if name == "robustness" else study()
     return results
 
 
@@ -279,14 +285,59 @@ def markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+#: The first line of reproduction.md, by which a later reproduce knows its own file.
+HEADING = "# quad-vtol reproduce: the paper's claims, measured"
+
+#: What reproduce writes into its folder, and the kind of file each may replace there: its
+#: own earlier reports (also those written before HEADING, which began with a study's table
+#: or the interrupted note).
+OUTPUTS: dict[str, Replaceable] = {
+    "reproduction.json": ("a reproduce report", lambda head: head.startswith(b'{\n  "')),
+    "reproduction.md": ("a reproduce report", lambda head: head.startswith(tuple(
+        start.encode()[:HEAD_BYTES] for start in (
+            HEADING, "**Interrupted** during `", "### Case 1: attitude", "### Case 2: static",
+            "### Eq. 31 on the", "### Robustness (one", "### The paper's gains"))))}
+
+#: What a robustness sweep leaves in its folder (``run_sweep``), by name: a folder holding
+#: anything else, or these of another kind, is not an earlier reproduce's.
+SWEEP_OUTPUTS: dict[str, Replaceable] = {
+    "runs.csv": ("a sweep's runs.csv", lambda head: head.startswith(b"index,")),
+    "summary.json": ("a sweep summary", lambda head: head.startswith(b'{\n  "sweep": '))}
+
+
+def check_outputs(out_dir: Path, names: Sequence[str]) -> None:
+    """Before any study runs: every file reproduce would write into ``out_dir`` (its reports
+    and, for the robustness study, a sweep folder per table) is new or its own earlier
+    output. Raises ScenarioError naming --out."""
+    for name, kind in OUTPUTS.items():
+        check_output_file(out_dir / name, replaces=kind)
+    if "robustness" not in names:
+        return
+    root = out_dir / ROBUSTNESS_DIR
+    for folder in [root, *(root / f"{config}_{factor}" for config in ROBUSTNESS_CONFIGS
+                           for factor in ROBUSTNESS_FACTORS)]:
+        if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+            raise ScenarioError("", "--out", f"{str(folder)!r} is a link or a file; "
+                                "reproduce writes a folder of its own there")
+        if folder == root or not folder.is_dir():
+            continue
+        for entry in folder.iterdir():
+            if entry.name not in SWEEP_OUTPUTS:
+                raise ScenarioError("", "--out", f"{str(folder)!r} holds {entry.name!r}, "
+                                    "which is not an earlier reproduce's; choose another --out")
+            check_output_file(entry, replaces=SWEEP_OUTPUTS[entry.name])
+
+
 def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
               notify: Notify | None = None) -> dict[str, Any]:
-    """Run the studies; write reproduction.json and reproduction.md into ``out_dir``.
+    """Run the studies; write reproduction.json and reproduction.md into ``out_dir``, each
+    whole. Files of other kinds where they would go are refused first (:func:`check_outputs`).
 
     On Ctrl-C (or SIGTERM, as the CLI maps it) the study in progress stops, both files are
     written with the studies finished before (reproduction.json adds ``"interrupted"``: the
     study that was stopped) and KeyboardInterrupt propagates.
     """
+    check_outputs(out_dir, names)
     out_dir.mkdir(parents=True, exist_ok=True)
     results: dict[str, Any] = {}
     try:
@@ -301,8 +352,10 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
 
 def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any]) -> None:
     """reproduction.json (results and ``extra``) and reproduction.md."""
-    (out_dir / "reproduction.json").write_text(
-        json.dumps({**results, **extra}, indent=2, sort_keys=True, default=float) + "\n")
-    note = ([f"**Interrupted** during `{extra['interrupted']}`: the studies before it only.",
-             ""] if extra.get("interrupted") else [])
-    (out_dir / "reproduction.md").write_text("\n".join([*note, markdown(results)]))
+    with signals_deferred():                      # both reports whole, a signal or not
+        write_text_whole(out_dir / "reproduction.json", json.dumps(
+            {**results, **extra}, indent=2, sort_keys=True, default=float) + "\n")
+        note = ([f"**Interrupted** during `{extra['interrupted']}`: the studies before it "
+                 "only.", ""] if extra.get("interrupted") else [])
+        write_text_whole(out_dir / "reproduction.md",
+                         "\n".join([HEADING, "", *note, markdown(results)]))

@@ -25,6 +25,7 @@ from quad_vtol.cli.main import main
 from quad_vtol.log import RunLogWriter, read_log
 from quad_vtol.log.recover import recover_log
 from quad_vtol.log.writer import partial_files, partial_path
+from quad_vtol.studies.reproduce import STUDIES
 
 from ..conftest import ROOT, SCENARIOS
 
@@ -170,6 +171,34 @@ def test_compare_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path, c
     (out / name).unlink()
     assert main(args) == 0 and main(args) == 0            # a rerun replaces its own files
     assert len(list(out.iterdir())) == 6
+
+
+@pytest.mark.parametrize("name", ["reproduction.md", "reproduction.json",
+                                  "robustness/ideal_mass/runs.csv",
+                                  "robustness/realistic_rotor/notes.txt"])
+def test_reproduce_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path, capsys,
+                                                                      monkeypatch, name):
+    """reproduce's reports, and with the robustness study its sweep folders, replace only its
+    own earlier outputs: a user's file where one would go is refused before any study runs
+    (exit 2), the file as it was; a rerun replaces its own reports. (Until 2026-12-18 it
+    overwrote them.)"""
+    out = tmp_path / "rep"
+    (out / name).parent.mkdir(parents=True, exist_ok=True)
+    (out / name).write_bytes(b"my notes\n")
+    before = sorted(out.rglob("*"))
+    sweep_folder = "/" in name
+    only = ["--only", "robustness"] if sweep_folder else ["--only", "eq31"]
+    assert main(["reproduce", "--out", str(out), *only]) == 2
+    one_line_error(capsys, "--out", str((out / name).parent if sweep_folder else out / name))
+    assert (out / name).read_bytes() == b"my notes\n" and sorted(out.rglob("*")) == before
+    if name != "reproduction.md":
+        return
+    monkeypatch.setitem(STUDIES, "real_rotors", dict)         # a study that flies nothing
+    (out / name).unlink()
+    args = ["reproduce", "--out", str(out), "--only", "real_rotors"]
+    assert main(args) == 0 and main(args) == 0           # a rerun replaces its own files
+    assert sorted(p.name for p in out.iterdir()) == ["reproduction.json", "reproduction.md"]
+    capsys.readouterr()
 
 
 def test_plot_never_replaces_a_file_that_is_not_a_png(tmp_path, capsys):
