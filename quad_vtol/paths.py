@@ -78,8 +78,9 @@ def _input_named(p: Path, inputs: Iterable[str | os.PathLike[str]]) -> str | Non
 #: the file's first HEAD_BYTES bytes).
 Replaceable = tuple[str, Callable[[bytes], bool]]
 
-#: Bytes of an existing output read to tell what it is.
-HEAD_BYTES = 16
+#: Bytes of an existing output read to tell what it is (enough for a report's fixed first
+#: line, e.g. the benchmark page's doctype, html and title tags).
+HEAD_BYTES = 128
 
 #: A PNG image (its 8-byte signature): what ``plot`` and ``compare`` replace.
 PNG_OUTPUT: Replaceable = ("a PNG image", lambda head: head.startswith(b"\x89PNG\r\n\x1a\n"))

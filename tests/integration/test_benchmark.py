@@ -352,6 +352,23 @@ def test_a_folder_that_is_not_a_benchmark_output_is_refused(write_suite, tmp_pat
     assert (out / "notes.txt").read_text() == "mine" and len(list(out.iterdir())) == 1
 
 
+@pytest.mark.parametrize("name", ["benchmark.json", "scorecard.md", "report.html"])
+def test_a_benchmark_json_alone_does_not_make_a_folder_a_benchmarks(write_suite, tmp_path,
+                                                                   capsys, name):
+    """A folder with a file named benchmark.json that is not a benchmark's summary, or a
+    benchmark's folder where one output name holds a user's file, is refused (exit 2) and
+    left as it was; a benchmark's own folder is replaced (it used to overwrite them all)."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "benchmark.json").write_text('{\n  "suite": "mine"}\n')
+    (out / name).write_text("precious\n")
+    args = ["benchmark", str(write_suite()), "--out", str(out), "--quick", "--no-clips"]
+    assert main(args) == 2
+    assert "is never replaced" in capsys.readouterr().err
+    assert (out / name).read_text() == "precious\n"
+    assert len(list(out.iterdir())) == 2 - (name == "benchmark.json")
+
+
 def test_dask_executor_gives_the_rows_of_the_batch_one(write_suite, tmp_path):
     pytest.importorskip("dask.distributed")
     suite = load_suite(write_suite())

@@ -11,13 +11,25 @@ from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import QuadVtolError
-from quad_vtol.paths import write_text_whole, write_whole
+from quad_vtol.paths import Replaceable, check_output_file, write_text_whole, write_whole
 from quad_vtol.studies.benchmark.suite import MEMBER_KEYS, Suite
 from quad_vtol.studies.sweep.outputs import BOOKKEEPING, _cell
 
 #: Files a benchmark writes into its folder; ``benchmark.json`` marks the folder as one.
 MARKER = "benchmark.json"
 OUTPUT_FILES = ("runs.csv", "scorecard.csv", "scorecard.md", "report.html", MARKER)
+
+#: The kind of file each output may replace: a benchmark's own (by its fixed first bytes).
+OUTPUT_KINDS: dict[str, Replaceable] = {
+    "runs.csv": ("a benchmark's runs.csv", lambda head: head.startswith(b"index,task,")),
+    "scorecard.csv": ("a benchmark scorecard", lambda head: head.startswith(
+        (b"task,controller,", b"task\r\n"))),
+    "scorecard.md": ("a benchmark scorecard", lambda head: head.startswith(
+        b"# Benchmark scorecard: ")),
+    "report.html": ("a benchmark report", lambda head: head.startswith(
+        b'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>Benchmark: ')),
+    MARKER: ("a benchmark summary", lambda head: head.startswith(b'{\n  "suite": ')),
+}
 
 #: runs.csv's first columns (then the drawn keys, STATUS_COLUMNS, the sorted metrics).
 LEADING_COLUMNS = ("index", *MEMBER_KEYS, "seed")
@@ -26,13 +38,17 @@ STATUS_COLUMNS = ("status", "reason", "failure", "physics_steps")
 
 def prepare_out_dir(out: Path) -> None:
     """Create ``out``; refuse a folder that is neither empty nor a previous benchmark's
-    output (one with :data:`MARKER`), whose files would be overwritten. Nothing else in
-    it is touched."""
+    output (one with :data:`MARKER`), and in a previous one any file named as an output that
+    is not of its kind (:data:`OUTPUT_KINDS`: a file of the user's under the same name).
+    Nothing else in it is touched."""
     if out.exists() and not out.is_dir():
         raise QuadVtolError(f"--out {out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).is_file():
-        raise QuadVtolError(f"--out {out}: folder is not empty and holds no previous benchmark "
-                            f"output ({MARKER}); choose another folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not (out / MARKER).is_file():
+            raise QuadVtolError(f"--out {out}: folder is not empty and holds no previous "
+                                f"benchmark output ({MARKER}); choose another folder")
+        for name, kind in OUTPUT_KINDS.items():
+            check_output_file(out / name, replaces=kind)
     out.mkdir(parents=True, exist_ok=True)
 
 
