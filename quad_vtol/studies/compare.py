@@ -201,8 +201,11 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
             attribution(scenario, analytic.trajectory, notify, rows=report["attribution"])
     except KeyboardInterrupt:
         _write_report({**report, "interrupted": True}, out_dir)
+        drop_stale(out_dir, {"report.json", *(f"{label}.mcap" for label in runs),
+                             *(["report.md"] if "compared_s" in report else [])})
         raise
     _write_report(report, out_dir)
+    drop_stale(out_dir, {"report.json", "report.md", "mujoco.mcap", "analytic.mcap"})
     try:
         overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
                  "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
@@ -225,6 +228,18 @@ def check_outputs(out_dir: Path) -> None:
     is not its own kind of output, before anything runs."""
     for name, kind in OUTPUTS.items():
         check_output_file(out_dir / name, replaces=kind)
+
+
+def drop_stale(out_dir: Path, written: set[str]) -> None:
+    """Remove the outputs of an earlier comparison in ``out_dir`` that this one has not
+    written (``written``: names of :data:`OUTPUTS`), so that an interrupted comparison's
+    folder shows this run only: its report next to no other run's logs or plots. They were
+    found to be compare's own kind of file before it began (:func:`check_outputs`); a link is
+    left alone (it is not the comparison's to remove)."""
+    for name in OUTPUTS:
+        path = out_dir / name
+        if name not in written and not path.is_symlink():
+            path.unlink(missing_ok=True)
 
 
 def _write_report(report: dict[str, Any], out_dir: Path) -> None:

@@ -201,6 +201,31 @@ def test_reproduce_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path,
     capsys.readouterr()
 
 
+def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_own(
+        tmp_path, capsys, monkeypatch):
+    """Into the folder of a finished comparison, a comparison interrupted in its analytic
+    run leaves its own report.json ("interrupted") and mujoco.mcap only: the earlier
+    analytic.mcap, report.md and plots, which said "completed" of another run, are gone."""
+    from quad_vtol.studies import compare
+
+    out = tmp_path / "cmp"
+    args = ["compare", str(SCENARIOS / "case2_vtol.toml"), "--out", str(out), "--duration",
+            "0.2", "--no-attribution"]
+    assert main(args) == 0 and len(list(out.iterdir())) == 6
+    flown = compare.run_with_log
+
+    def interrupted_analytic(runner, path, *a, **k):
+        if path.name == "analytic.mcap":
+            raise KeyboardInterrupt
+        return flown(runner, path, *a, **k)
+
+    monkeypatch.setattr(compare, "run_with_log", interrupted_analytic)
+    assert main(args) == 130
+    assert sorted(p.name for p in out.iterdir()) == ["mujoco.mcap", "report.json"]
+    assert '"interrupted": true' in (out / "report.json").read_text()
+    capsys.readouterr()
+
+
 def test_plot_never_replaces_a_file_that_is_not_a_png(tmp_path, capsys):
     log = tmp_path / "in.mcap"
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--out", str(log), "--duration",
