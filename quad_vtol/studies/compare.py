@@ -176,7 +176,8 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     finished, report.json (and report.md once both models have flown) hold what was
     compared, with ``"interrupted": true``, no plots are drawn, and KeyboardInterrupt
     propagates; one while the plots are drawn leaves the whole report, ``"interrupted":
-    "plots"``.
+    "plots"``. An earlier comparison's outputs in ``out_dir`` that this one does not write
+    again are removed (:func:`drop_stale`).
     """
     from quad_vtol.log import read_log
     from quad_vtol.viz.plots import overlay
