@@ -68,7 +68,8 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
             module = importlib.import_module(module_name)
     except ScenarioError:
         raise
-    except Exception as exc:  # the user's code failed to import: say how, in one line
+    except (Exception, SystemExit) as exc:
+        # the user's code failed to import (or called sys.exit there): say how, in one line
         raise ScenarioError("", key, f"{path}: cannot import: {type(exc).__name__}: "
                                      f"{exc}") from None
     return _attribute(module, path, name, key, what)

@@ -300,7 +300,8 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     except KeyboardInterrupt:
         for i in live:
             status[i], reasons[i] = "interrupted", "interrupted by the user"
-    except Exception as exc:  # recorded in the log; the caller reports it
+    except (Exception, SystemExit) as exc:
+        # recorded in the log; the caller reports it (also a user's sys.exit in a controller)
         for i in live:
             if status[i] == "completed":
                 status[i], reasons[i], errors[i] = "error", f"{type(exc).__name__}: {exc}", exc

@@ -110,6 +110,31 @@ def test_a_nan_command_ends_the_run_as_diverged(tmp_path, capsys):
     assert summary["metrics"]["diverged_at_s"] == pytest.approx(0.2)
 
 
+def test_a_controller_that_calls_sys_exit_is_an_error_not_the_end_of_the_command(tmp_path,
+                                                                                 capsys):
+    """sys.exit(3) in a user's step is the controller failing: the run ends as "error" with
+    the reason (exit 1), its log finished; a sweep keeps it as an error row (it used to end
+    the process with status 3 and no message, the log saying "interrupted")."""
+    out = tmp_path / "exits.mcap"
+    path = f"{FIXTURES}/bad_controllers.py:ExitsAfterAWhile"
+    assert main(["run", CASE2, "--out", str(out), "--duration", "0.5", *user(path)]) == 1
+    summary = read_log(out).summary
+    assert summary["status"] == "error" and summary["reason"] == "SystemExit: 3"
+    sweep = sweep_file(tmp_path, f"sim.duration = 0.5\ncontroller.kind = \"python\"\n"
+                       f"controller.path = \"{path}\"\n",
+                       '"disturbance.wind.scale" = [0.5, 1.0]\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "sw"), "--workers", "1",
+                 "--no-plots"]) == 0
+    rows = (tmp_path / "sw" / "runs.csv").read_text()
+    assert rows.count("SystemExit: 3") == 2
+    capsys.readouterr()
+    module = tmp_path / "exits_on_import.py"
+    module.write_text("import sys\nsys.exit(4)\n")
+    assert main(["run", CASE2, "--out", str(tmp_path / "x.mcap"), *user(f"{module}:C")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "cannot import: SystemExit: 4" in err
+
+
 def test_a_nan_desired_attitude_ends_the_run_before_mujoco_sees_anything(tmp_path, capfd):
     """A non-finite desired attitude is a diverged run too (not a completed one with a NaN
     attitude error), and a non-finite command never reaches MuJoCo: no warning of its on
