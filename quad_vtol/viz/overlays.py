@@ -31,9 +31,9 @@ from quad_vtol.viz.plots import (
     AXES,
     AXIS_LABELS,
     _panels,
-    _save,
     envelope,
     plot_log,
+    save_figures,
     wind_intervals,
 )
 
@@ -245,8 +245,7 @@ def plot_runs(logs: Sequence[RunLog], out_dir: Path, *, files: Sequence[str] | N
     if len(logs) == 1:
         return plot_log(logs[0], out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = overlay_figures(logs, run_labels(logs, files))
-    return [_save(fig, out_dir / name) for name, fig in figures.items()]
+    return save_figures(overlay_figures(logs, run_labels(logs, files)), out_dir)
 
 
 __all__ = ["OVERLAYS", "attitude", "attitude_errors", "controller_kind", "mark_wind",

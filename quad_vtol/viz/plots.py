@@ -339,9 +339,19 @@ def plot_log(log: RunLog, out_dir: Path) -> list[Path]:
         The paths written, in :data:`FIGURES` order; a figure the log has nothing for (e.g.
         ``sliding_and_estimate.png`` of a PID run) is left out.
     """
+    figures = {name: fig for name, draw in FIGURES.items() if (fig := draw(log)) is not None}
+    return save_figures(figures, out_dir)
+
+
+def save_figures(figures: dict[str, Figure], out_dir: Path) -> list[Path]:
+    """Every figure as ``out_dir/NAME`` (the folder created if missing), in order, once
+    every path has been checked (:func:`_save`'s check): a refused path writes none."""
+    from quad_vtol.paths import PNG_OUTPUT, check_output_file
+
+    for name in figures:
+        check_output_file(out_dir / name, replaces=PNG_OUTPUT)
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = ((name, draw(log)) for name, draw in FIGURES.items())
-    return [_save(fig, out_dir / name) for name, fig in figures if fig is not None]
+    return [_save(fig, out_dir / name) for name, fig in figures.items()]
 
 
 def overlay(logs: dict[str, RunLog], out_dir: Path) -> list[Path]:

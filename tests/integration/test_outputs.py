@@ -233,9 +233,15 @@ def test_plot_never_replaces_a_file_that_is_not_a_png(tmp_path, capsys):
     figure = tmp_path / "fig3_attitude_errors.png"
     figure.write_bytes(b"my notes\n")
     capsys.readouterr()
+    before = sorted(tmp_path.iterdir())
     assert main(["plot", str(log), "--out", str(tmp_path)]) == 2
     one_line_error(capsys, "--out", str(figure), "is not a PNG image")
     assert figure.read_bytes() == b"my notes\n"
+    figure.rename(tmp_path / "rotor_forces.png")              # the last figure drawn
+    assert main(["plot", str(log), "--out", str(tmp_path)]) == 2
+    one_line_error(capsys, "--out", "rotor_forces.png", "is not a PNG image")
+    assert sorted(tmp_path.iterdir()) == sorted(              # none drawn before it
+        p.with_name("rotor_forces.png") if p == figure else p for p in before)
 
 
 @pytest.mark.parametrize("earlier", ["log", "empty"])
