@@ -52,7 +52,7 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
     futures: dict[cf.Future, Sequence[Task]] = {}
     reported: set[cf.Future] = set()
 
-    def report(future: cf.Future) -> None:
+    def report(future: cf.Future, stopping: bool = False) -> None:
         reported.add(future)
         try:
             rows = future.result()
@@ -60,7 +60,8 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
             rows = [error_row(task, f"worker failed: {type(exc).__name__}: {exc}")
                     for task in futures[future]]
         for row in rows:
-            done(row)
+            if not (stopping and row["status"] == "interrupted"):  # stopped, or never begun
+                done(row)
 
     try:
         futures.update({pool.submit(fn, *args, tasks): tasks for tasks in work})
@@ -69,11 +70,11 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
     except BaseException:  # Ctrl-C, SIGTERM (as KeyboardInterrupt) or a failure here
         try:
             stop_pool(pool)
-        finally:  # the rows that came back while stopping are kept too (not the stopped)
-            for future in futures:
+        finally:  # the rows that came back while stopping are kept too (not the stopped:
+            for future in futures:  # members in flight, or never begun, have no row)
                 if (future not in reported and future.done() and not future.cancelled()
                         and future.exception() is None):
-                    report(future)
+                    report(future, stopping=True)
         raise
     pool.shutdown(wait=True)
 
