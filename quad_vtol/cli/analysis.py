@@ -35,20 +35,25 @@ def _say(text: str) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from quad_vtol.cli.main import EXIT_OK, raise_bad
+    from quad_vtol.cli.main import EXIT_OK, as_duration_error, check_duration
+    from quad_vtol.errors import ScenarioError
     from quad_vtol.paths import check_output_dir
+    from quad_vtol.scenario.loading import override_label
     from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.studies.compare import compare
 
     overrides = list(args.overrides)
+    check_duration(args.duration)
     if args.duration is not None:
-        if not args.duration > 0:
-            raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
         overrides.append(f"sim.duration={args.duration!r}")
-    scenario = load_flight_scenario(args.scenario, overrides)
-    out = check_output_dir(args.out)
-    result = compare(scenario, out, with_attribution=not args.no_attribution,
-                     notify=_say if sys.stderr.isatty() else None)
+    label = override_label(overrides[-1]) if args.duration is not None else None
+    try:
+        scenario = load_flight_scenario(args.scenario, overrides)
+        out = check_output_dir(args.out)
+        result = compare(scenario, out, with_attribution=not args.no_attribution,
+                         notify=_say if sys.stderr.isatty() else None)
+    except ScenarioError as exc:
+        raise as_duration_error(exc, args.duration, label) from None
     report = result.report
     print(f"{scenario.name}: MuJoCo {report['status']['mujoco']}, analytic "
           f"{report['status']['analytic']}")

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from quad_vtol.errors import QuadVtolError
+from quad_vtol.errors import QuadVtolError, ScenarioError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -113,15 +113,13 @@ def format_metrics(metrics: dict[str, float]) -> str:
 def cmd_run(args: argparse.Namespace) -> int:
     from quad_vtol.cli.naming import default_log_path, overrides_of
     from quad_vtol.cli.progress import ProgressBar
-    from quad_vtol.errors import ScenarioError
     from quad_vtol.log.files import MCAP_OUTPUT
     from quad_vtol.paths import check_output_file
     from quad_vtol.scenario.loading import sourced
     from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.sim.logged_run import run_scenario
 
-    if args.duration is not None and not 0 < args.duration < math.inf:
-        raise_bad("--duration", f"expected a positive number of seconds, found {args.duration}")
+    check_duration(args.duration)
     args.overrides = controller_overrides(args)
     scenario = load_flight_scenario(args.scenario, args.overrides)
     if args.duration is not None:
@@ -141,8 +139,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         with ProgressBar(duration, "sim s", decimals=1) as bar:
             result = run_scenario(scenario, out, duration=args.duration, progress=bar.to,
                                   overrides=overrides_of(args.overrides, args.duration))
-    except ScenarioError as exc:  # found when the flight is built (a user's constructor)
-        raise sourced(exc, args.scenario, args.overrides) from None
+    except ScenarioError as exc:  # found when the flight is built (a user's constructor;
+        named = as_duration_error(exc, args.duration)        # the rows' memory: --duration)
+        raise (named if named is not exc else sourced(exc, args.scenario, args.overrides)
+               ) from None
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:
@@ -167,9 +167,27 @@ def run_inputs(path: str, scenario: Any) -> list[Path]:
 
 
 def raise_bad(key: str, problem: str) -> None:
+    raise ScenarioError("", key, problem)
+
+
+def check_duration(duration: float | None) -> None:
+    """``--duration``, where given: a positive, finite number of seconds (exit 2 naming it)."""
+    if duration is not None and not 0 < duration < math.inf:
+        raise_bad("--duration", f"expected a positive number of seconds, found {duration}")
+
+
+def as_duration_error(exc: ScenarioError, duration: float | None,
+                      label: str | None = None) -> ScenarioError:
+    """``exc`` named at ``--duration`` where that option caused it: a problem of
+    ``sim.duration`` with no source, or one the loader put on ``label`` (the ``--set``
+    override the command made of ``--duration``); else ``exc`` itself."""
     from quad_vtol.errors import ScenarioError
 
-    raise ScenarioError("", key, problem)
+    if duration is None or not (exc.source == label or (
+            not exc.source and exc.key == "sim.duration")):
+        return exc
+    problem = exc.problem if exc.key == "sim.duration" else f"{exc.key}: {exc.problem}"
+    return ScenarioError("", "--duration", problem)
 
 
 #: errno values that mean the machine failed, not the input: the disk or quota is full, the

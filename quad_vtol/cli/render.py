@@ -8,8 +8,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from quad_vtol.cli.main import EXIT_INTERRUPTED, EXIT_OK, add_debug_flag
+from quad_vtol.cli.main import EXIT_INTERRUPTED, EXIT_OK, add_debug_flag, as_duration_error
 from quad_vtol.cli.progress import ProgressBar
+from quad_vtol.errors import ScenarioError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -56,6 +57,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         frames = render.FramePlan.make(source.recording, options.fps, options.duration).n
         with ProgressBar(frames, "frame") as bar:
             stats = render.render_video(source, args.out, options, bar.to)
+    except ScenarioError as exc:           # the rows' memory of a --duration too long
+        raise as_duration_error(exc, args.duration) from None
     except render.RenderInterruptedError as exc:
         kept = (f"{exc.frames} frames kept in {exc.path}" if exc.path is not None
                 else "no frame written")

@@ -106,7 +106,15 @@ def _open_nonblocking(path: str, flags: int) -> int:
 
 
 def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Scenario:
-    """Load and validate a scenario file, applying ``--set KEY=VALUE`` overrides."""
+    """Load and validate a scenario file, applying ``--set KEY=VALUE`` overrides; a problem
+    an override caused names it as its source."""
+    return _load_scenario(path, overrides, blame=True)
+
+
+def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: bool
+                   ) -> Scenario:
+    """:func:`load_scenario`; ``blame``: look for the override behind a problem found by a
+    check across keys (:func:`first_failing_override`)."""
     source = str(path)
     data = read_toml(path)
     given: list[tuple[str, str]] = []
@@ -129,9 +137,24 @@ def load_scenario(path: str | Path, overrides: typing.Sequence[str] = ()) -> Sce
         table, _, name = exc.key.rpartition(".")
         if culprit is None and name == "path" and "path" not in (_subtable(data, table) or {}):
             culprit = override_source(f"{table}.kind", given)  # a kind given without its path
+        if culprit is None and blame and overrides:  # a check across keys (controller.rate
+            culprit = first_failing_override(path, overrides)  # against sim.timestep)
         if culprit is None:
             raise
         raise ScenarioError(culprit, exc.key, exc.problem) from None
+
+
+def first_failing_override(path: str | Path, overrides: typing.Sequence[str]) -> str | None:
+    """The label of the first override with which the scenario no longer loads, when the
+    file alone does (None: the file is bad by itself, or there are no overrides): the
+    culprit of a problem found at a key the overrides did not give, by a check across keys.
+    Only on the error path: it loads the scenario once per override at most."""
+    for count in range(len(overrides) + 1):
+        try:
+            _load_scenario(path, overrides[:count], blame=False)
+        except ScenarioError:
+            return override_label(overrides[count - 1]) if count else None
+    return None
 
 
 def sourced(exc: ScenarioError, path: str | Path,

@@ -313,8 +313,10 @@ def test_an_interrupt_leaves_no_earlier_report_and_one_in_the_report_says_so(
 
     out = tmp_path / "out"
     out.mkdir()
-    (out / "benchmark.json").write_text("{}")
-    (out / "report.html").write_text("an earlier run's page")
+    earlier_page = ('<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>'
+                    'Benchmark: suite.toml</title></head><body>an earlier run</body></html>\n')
+    (out / "benchmark.json").write_text('{\n  "suite": "suite.toml"\n}\n')
+    (out / "report.html").write_text(earlier_page)
 
     def interrupt_at_once(bar):
         def update(row):
@@ -328,7 +330,7 @@ def test_an_interrupt_leaves_no_earlier_report_and_one_in_the_report_says_so(
         assert main(args) == 130
     assert not (out / "report.html").exists()
 
-    (out / "report.html").write_text("an earlier run's page")
+    (out / "report.html").write_text(earlier_page)
 
     def interrupted_report(*_args, **_kwargs):
         raise KeyboardInterrupt

@@ -120,7 +120,11 @@ class Suite:
         ``quick_duration`` s (the first seeds' draws are the full suite's)."""
         tasks = []
         for task in self.tasks:
-            duration = load_scenario(task.scenario, fixed_overrides(task)).sim.duration
+            try:
+                duration = load_scenario(task.scenario, fixed_overrides(task)).sim.duration
+            except ScenarioError as exc:
+                raise ScenarioError(str(self.path), f"tasks.{task.name}",
+                                    member_problem(exc)) from None
             fixed = {**task.fixed, "sim.duration": min(duration, self.quick_duration)}
             tasks.append(replace(task, seeds=min(task.seeds, self.quick_seeds), fixed=fixed))
         return replace(self, tasks=tuple(tasks))
@@ -350,5 +354,13 @@ def validate_members(suite: Suite, expanded: Sequence[tuple[BenchmarkTask, list[
                 where = f"tasks.{task.name}"
                 raise ScenarioError(str(suite.path), where, f"controller "
                                     f"{member.values['controller']}, seed "
-                                    f"{member.values['replicate']}: {exc}") from None
+                                    f"{member.values['replicate']}: {member_problem(exc)}"
+                                    ) from None
+
+
+def member_problem(exc: ScenarioError) -> str:
+    """A member scenario's problem as the suite names it: ``KEY: problem`` where one of the
+    overrides the suite made of a task's ``set``, ``vary`` or ``gains`` caused it (the user
+    typed no ``--set``), else the whole message, which names the task's scenario file."""
+    return f"{exc.key}: {exc.problem}" if exc.source.startswith("--set ") else str(exc)
 
