@@ -180,7 +180,7 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
             raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
                                 f"found {_found(value)}") from None
         check = fields[name].metadata.get("check")
-        problem = within_magnitude(converted) if isinstance(converted, (float, tuple)) else None
+        problem = within_magnitude(converted)
         if not problem and check is not None and converted is not None:
             problem = check(converted)
         if problem:

@@ -86,6 +86,8 @@ def test_a_missing_mjcf_names_the_file_or_the_set_that_gave_it(tmp_path, capsys)
     ("disturbance.wind.force=[1e300, 0, 0]", "disturbance.wind.force", "1e+12"),
     ("sim.timestep=1e-300", "sim.timestep", "at least 1e-06 s"),
     ("sim.duration=1e9", "sim.duration", "at most 1e+08"),
+    ("sim.seed=99999999999999999999", "sim.seed", "1e+12"),       # integers too
+    ("controller.p=10000000000001", "controller.p", "1e+12"),
 ])
 @pytest.mark.parametrize("command", ["run", "compare"])
 def test_values_that_overflow_or_never_finish_are_bad_input(tmp_path, capsys, command,
@@ -116,6 +118,8 @@ def test_a_duration_beyond_the_physics_step_bound_is_refused(capsys):
      "vary.vehicle.mass.normal", "1e+12"),
     ("[set]\ncontroller.filter_frequency = 1e300\n[vary]\nvehicle.mass = [1.2, 1.5]\n",
      "set.controller.filter_frequency", "1e+12"),
+    ("seed = 99999999999999999999999\n[vary]\nvehicle.mass = [1.2, 1.5]\n", "seed",
+     "from 0 to 1e+12"),
 ])
 def test_sweeps_that_cannot_fit_or_overflow_are_refused_at_once(tmp_path, capsys, body, key,
                                                                   accepted):

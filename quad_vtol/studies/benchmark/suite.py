@@ -40,6 +40,7 @@ from quad_vtol.studies.sweep.spec import (
     _is_number,
     _table,
     check_scenario_key,
+    check_seed,
     check_setting,
     toml_value,
 )
@@ -138,9 +139,7 @@ def load_suite(path: str | Path) -> Suite:
     source = str(path)
     data = read_toml(path)
     _known(data, SUITE_KEYS, source, "")
-    seed = data.get("seed", 0)
-    if not _is_int(seed) or seed < 0:
-        raise ScenarioError(source, "seed", f"expected an integer >= 0, found {seed!r}")
+    seed = check_seed(data.get("seed", 0), source)
     seeds = _seed_count(data.get("seeds", 32), source, "seeds")
     quick = _table(data.get("quick", {}), source, "quick")
     _known(quick, QUICK_KEYS, source, "quick.")

@@ -115,6 +115,15 @@ class Task:
     track: bool = False
 
 
+def check_seed(seed: Any, source: str) -> int:
+    """A sweep's or suite's ``seed``: an integer from 0 to MAX_MAGNITUDE (as every number
+    of a scenario); ScenarioError naming ``source`` otherwise."""
+    if not _is_int(seed) or not 0 <= seed <= MAX_MAGNITUDE:
+        raise ScenarioError(source, "seed", f"expected an integer from 0 to "
+                            f"{MAX_MAGNITUDE:g}, found {seed!r}")
+    return seed
+
+
 def load_sweep(path: str | Path) -> SweepSpec:
     """Parse and validate a sweep file; every problem is a ScenarioError naming the key."""
     path = Path(path)
@@ -132,9 +141,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if not base_path.is_file():
         raise ScenarioError(source, "base", f"{base_path}: no such file (the path is relative "
                             "to the sweep file's folder)")
-    seed = data.get("seed", 0)
-    if not _is_int(seed) or seed < 0:
-        raise ScenarioError(source, "seed", f"expected an integer >= 0, found {seed!r}")
+    seed = check_seed(data.get("seed", 0), source)
     fixed = _flatten(_table(data.get("set", {}), source, "set"), leaf=None)
     vary = _flatten(_table(data.get("vary", {}), source, "vary"), leaf=_is_distribution)
     if not vary:
