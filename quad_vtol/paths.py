@@ -162,6 +162,18 @@ def _check_replaceable(p: Path, option: str, replaces: Replaceable) -> None:
                             "replaced; remove it or choose another path")
 
 
+def non_regular(path: str | os.PathLike[str]) -> str | None:
+    """What ``path`` is when it exists but is not a regular file (links followed): "a
+    folder", "a FIFO", "a character device" ...; None for a regular or missing file."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    return "a folder" if stat.S_ISDIR(mode) else _kind(mode)
+
+
 def _kind(mode: int) -> str:
     """What a non-regular file is, in words."""
     for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),

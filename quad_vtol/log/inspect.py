@@ -19,6 +19,8 @@ from typing import Any
 
 from mcap.records import Channel, McapRecord, Message, Metadata, Schema
 
+from quad_vtol.paths import non_regular
+
 from .errors import LogError
 from .identity import run_identity
 from .reader import _open_mcap
@@ -38,8 +40,9 @@ def require_log_file(path: str | os.PathLike[str]) -> Path:
     p = Path(path)
     if p.is_file():
         return p
-    if p.is_dir():
-        raise LogError(f"{str(p)!r} is a folder, expected an MCAP run log")
+    kind = non_regular(p)
+    if kind is not None:
+        raise LogError(f"{str(p)!r} is {kind}, expected an MCAP run log")
     partial = partial_path(p)
     if not partial.is_file():
         partial = next(iter(partial_files(p)[::-1]), partial)  # the newest

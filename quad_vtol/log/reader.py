@@ -28,6 +28,8 @@ import numpy as np
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap_protobuf.decoder import DecoderFactory
 
+from quad_vtol.paths import non_regular
+
 from .encoding import FlatEncoder
 from .errors import LogError
 from .fields import MEASURED_TOPIC
@@ -194,6 +196,9 @@ def _decode_tf(data: _TopicData, decoders: _Decoders) -> dict:
 
 
 def _open_mcap(path: Path) -> IO[bytes]:
+    kind = non_regular(path)             # a FIFO would block the open; a device never ends
+    if kind is not None:
+        raise LogError(f"{str(path)!r} is {kind}, expected an MCAP run log")
     try:
         file = open(path, "rb")  # noqa: SIM115 - closed by read_log
     except OSError as exc:

@@ -226,6 +226,23 @@ def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_o
     capsys.readouterr()
 
 
+@pytest.mark.parametrize("command", ["inspect", "recover", "plot", "render"])
+@pytest.mark.parametrize("kind", ["device", "fifo"])
+def test_a_device_or_fifo_given_as_a_log_is_refused_at_once(tmp_path, capsys, command, kind):
+    """A FIFO would block the open until a writer came, a device would be read forever or be
+    called "no such file": each is one line naming what it is, exit 2, before anything."""
+    path = fake_device(tmp_path) if kind == "device" else tmp_path / "pipe.mcap"
+    if kind == "fifo":
+        os.mkfifo(path)
+    what = "a FIFO" if stat.S_ISFIFO(os.stat(path).st_mode) else "a character device"
+    out = {"recover": ["--out", str(tmp_path / "r.mcap")], "plot": ["--out", str(tmp_path)],
+           "render": ["--out", str(tmp_path / "v.mp4")]}.get(command, [])
+    t0 = time.monotonic()
+    assert main([command, str(path), *out]) == 2
+    assert time.monotonic() - t0 < 10
+    one_line_error(capsys, str(path), f"is {what}, expected an MCAP run log")
+
+
 def test_plot_never_replaces_a_file_that_is_not_a_png(tmp_path, capsys):
     log = tmp_path / "in.mcap"
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--out", str(log), "--duration",
