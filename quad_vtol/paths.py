@@ -13,6 +13,7 @@ the bytes go to a fresh file created exclusively in the output's folder
 
 from __future__ import annotations
 
+import errno
 import os
 import secrets
 import stat
@@ -26,13 +27,22 @@ from quad_vtol.errors import ScenarioError
 
 def _probe_writable(folder: Path, option: str, path: Path) -> None:
     """Create and delete a file in ``folder``: the only check that also holds for root
-    and read-only mounts (``os.access`` is not enough)."""
+    and read-only mounts (``os.access`` is not enough). A folder that refuses the file
+    (permissions, a read-only file system) is bad input: ScenarioError with no cause (exit
+    2); one on a full disk or failing device keeps its OSError as the cause (the machine
+    failed: exit 1)."""
     try:
         with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError as exc:
-        raise ScenarioError("", option, f"cannot write {str(path)!r}: folder {str(folder)!r} "
-                            f"is not writable ({exc.strerror})") from None
+        failure = exc
+    else:
+        return
+    error = ScenarioError("", option, f"cannot write {str(path)!r}: folder {str(folder)!r} "
+                          f"is not writable ({failure.strerror})")
+    if failure.errno in (errno.ENOSPC, errno.EDQUOT, errno.EIO):
+        raise error from failure
+    raise error
 
 
 def _nearest_existing(path: Path) -> Path:

@@ -141,6 +141,27 @@ def test_unwritable_output_folder_exits_2(tmp_path, capsys):
     assert "not writable" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(("code", "exit_code"), [("EROFS", 2), ("EACCES", 2), ("ENOSPC", 1)])
+def test_an_output_folder_that_refuses_files_is_bad_input_a_full_disk_is_not(
+        tmp_path, capsys, monkeypatch, code, exit_code):
+    """Checked before anything runs: a read-only file system or no permission is the
+    user's choice of --out (exit 2, as docs/logs.md says); a full disk is the machine's
+    failure (exit 1). Root passes every permission check, so the file system's answer is
+    simulated where the check makes its probe file."""
+    import errno
+
+    from quad_vtol import paths
+
+    def refuse(*_args, **_kwargs):
+        raise OSError(getattr(errno, code), os.strerror(getattr(errno, code)))
+
+    monkeypatch.setattr(paths.tempfile, "TemporaryFile", refuse)
+    assert main(["run", CASE2, "--out", str(tmp_path / "run.mcap")]) == exit_code
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "not writable" in err
+    assert not list(tmp_path.iterdir())
+
+
 def test_set_overrides_are_validated_like_the_file(capsys):
     path = str(SCENARIOS / "case2_vtol.toml")
     assert main(["run", path, "--no-log", "--set", "controller.p=4"]) == 2
