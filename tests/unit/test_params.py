@@ -40,7 +40,7 @@ BAD = [
     ("[controller]\nfilter_frequency = 0.0\n", "controller.filter_frequency", "positive"),
     ("[controller]\nrate = -1000.0\n", "controller.rate", "positive"),
     ("[controller]\nk1 = [1.0, nan, 1.0]\n", "controller.k1", "expected a list of 3"),
-    ("[controller]\np = 1" + "0" * 399 + "1\n", "controller.p", "1 < p/q < 2"),
+    ("[controller]\np = 1" + "0" * 399 + "1\n", "controller.p", "within +-1e+12"),
     ("[controller]\nrate = 1e-300\n[sim]\ntimestep = 1e-300\n", "sim.timestep",
      "at least 1e-06 s"),
     ("[controller]\nrate = 333.0\n", "controller.rate", "whole multiple"),
