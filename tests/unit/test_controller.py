@@ -232,6 +232,13 @@ def test_kinematics_round_trip():
         omega = rng.normal(size=3)
         rates = euler_rates(euler[0], euler[1], *omega.tolist())
         np.testing.assert_allclose(body_rates(euler[0], euler[1], *rates), omega, atol=1e-12)
+        # independently of both: the body rates are the skew part of R^T dR/dt (body frame),
+        # dR/dt by a central difference along the Euler rates
+        h = 1e-6
+        r_dot = (rotation_matrix(euler + h * np.array(rates))
+                 - rotation_matrix(euler - h * np.array(rates))) / (2 * h)
+        skew = rotation_matrix(euler).T @ r_dot
+        np.testing.assert_allclose([skew[2, 1], skew[0, 2], skew[1, 0]], omega, atol=1e-7)
 
 
 def test_the_laws_take_floats_and_arrays_alike():

@@ -23,6 +23,12 @@ def test_table1_torque_and_the_gusts_by_hand():
     expected = 0.05 * math.sin(20 * t) + 0.05 * math.cos(10 * t) + 0.02
     assert force == (1.0, 1.0, 0.0) and torque == pytest.approx((expected,) * 3, abs=0)
     assert d(6.0)[0] == (0.0, 0.0, 0.0)             # [t_i, t_i + 1 s)
+    # anchors worked by hand: d(0) = 0.05 + 0.02; over its common period pi/5 s the mean is
+    # the 0.02 N m offset; |d| never exceeds Table I's bound D = 0.12 N m (0.05 + 0.05 + 0.02)
+    assert d(0.0) == ((0.0, 0.0, 0.0), (0.07, 0.07, 0.07))
+    samples = np.array([d(t)[1][0] for t in np.linspace(0.0, math.pi / 5, 20001)[:-1]])
+    assert samples.mean() == pytest.approx(0.02, abs=1e-12)
+    assert np.abs(samples).max() <= 0.12
 
 
 def test_a_stack_gives_every_member_exactly_its_own_disturbance():
