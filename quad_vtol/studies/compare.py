@@ -184,6 +184,7 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
 
     check_outputs(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    earlier = file_identities(out_dir)
     report: dict[str, Any] = {"scenario": scenario.name, "status": {}}
     runs: dict[str, RunResult] = {}
     try:
@@ -202,11 +203,10 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
             attribution(scenario, analytic.trajectory, notify, rows=report["attribution"])
     except KeyboardInterrupt:
         _write_report({**report, "interrupted": True}, out_dir)
-        drop_stale(out_dir, {"report.json", *(f"{label}.mcap" for label in runs),
-                             *(["report.md"] if "compared_s" in report else [])})
+        drop_stale(out_dir, earlier)
         raise
     _write_report(report, out_dir)
-    drop_stale(out_dir, {"report.json", "report.md", "mujoco.mcap", "analytic.mcap"})
+    drop_stale(out_dir, earlier)                  # the earlier plots, before the new ones
     try:
         overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
                  "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
@@ -231,15 +231,32 @@ def check_outputs(out_dir: Path) -> None:
         check_output_file(out_dir / name, replaces=kind)
 
 
-def drop_stale(out_dir: Path, written: set[str]) -> None:
-    """Remove the outputs of an earlier comparison in ``out_dir`` that this one has not
-    written (``written``: names of :data:`OUTPUTS`), so that an interrupted comparison's
-    folder shows this run only: its report next to no other run's logs or plots. They were
-    found to be compare's own kind of file before it began (:func:`check_outputs`); a link is
-    left alone (it is not the comparison's to remove)."""
+def file_identities(out_dir: Path) -> dict[str, tuple[int, int]]:
+    """(device, inode) of each output of :data:`OUTPUTS` that exists in ``out_dir`` now, not
+    through a link: an earlier comparison's files, as they are before this one writes."""
+    found = {}
     for name in OUTPUTS:
         path = out_dir / name
-        if name not in written and not path.is_symlink():
+        if path.is_file() and not path.is_symlink():
+            info = path.stat()
+            found[name] = (info.st_dev, info.st_ino)
+    return found
+
+
+def drop_stale(out_dir: Path, earlier: dict[str, tuple[int, int]]) -> None:
+    """Remove the earlier comparison's outputs (``earlier``: :func:`file_identities` taken
+    before this one began) that this one has not written again, so that an interrupted
+    comparison's folder shows this run only: its report next to no other run's logs or plots.
+    A file this run wrote is a new file renamed over the name (a new inode), so it stays,
+    whenever it was finished; the earlier ones were found to be compare's own kind of file
+    (:func:`check_outputs`); links are left alone."""
+    for name, identity in earlier.items():
+        path = out_dir / name
+        try:
+            info = path.lstat()
+        except FileNotFoundError:
+            continue
+        if (info.st_dev, info.st_ino) == identity and path.is_file() and not path.is_symlink():
             path.unlink(missing_ok=True)
 
 

@@ -219,10 +219,24 @@ def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_o
             raise KeyboardInterrupt
         return flown(runner, path, *a, **k)
 
-    monkeypatch.setattr(compare, "run_with_log", interrupted_analytic)
-    assert main(args) == 130
+    with monkeypatch.context() as m:
+        m.setattr(compare, "run_with_log", interrupted_analytic)
+        assert main(args) == 130
     assert sorted(p.name for p in out.iterdir()) == ["mujoco.mcap", "report.json"]
     assert '"interrupted": true' in (out / "report.json").read_text()
+    # a Ctrl-C that lands after the flight, as its log is finished: that log is this run's
+    from quad_vtol.sim import loop
+
+    assert main(args) == 0
+    earlier = (out / "mujoco.mcap").stat().st_ino
+
+    def interrupted_after_the_flight(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(loop, "compute_metrics", interrupted_after_the_flight)
+    assert main(args) == 130
+    assert sorted(p.name for p in out.iterdir()) == ["mujoco.mcap", "report.json"]
+    assert (out / "mujoco.mcap").stat().st_ino != earlier and read_log(out / "mujoco.mcap").complete
     capsys.readouterr()
 
 
