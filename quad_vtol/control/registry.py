@@ -109,7 +109,7 @@ def build_controller(params: ControllerParams, **physical: Any) -> Controller:
     try:
         controller = (cls.from_params(params, **physical) if hasattr(cls, "from_params")
                       else cls(params, DesignModel.of(**physical)))
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:     # a user's sys.exit is its constructor failing
         raise _fail(f"{params.path}: {cls.__name__}{built} failed: "
                     f"{type(exc).__name__}: {exc}") from None
     if not hasattr(controller, "kind"):

@@ -321,7 +321,7 @@ class UserReference:
             position, velocity, acceleration, psi = self.function(t)
             p, v, a = axes(position), axes(velocity), axes(acceleration)
             psi = float(psi)
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:   # a user's sys.exit too
             raise ScenarioError("", "reference.path", f"{self.path}: f({t:g}) must return "
                                 "(position (3), velocity (3), acceleration (3), psi): "
                                 f"{type(exc).__name__}: {exc}") from None

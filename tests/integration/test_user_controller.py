@@ -128,6 +128,19 @@ def test_a_controller_that_calls_sys_exit_is_an_error_not_the_end_of_the_command
     rows = (tmp_path / "sw" / "runs.csv").read_text()
     assert rows.count("SystemExit: 3") == 2
     capsys.readouterr()
+    early = f"{FIXTURES}/bad_controllers.py:ExitsInItsConstructor"   # while it is built
+    assert main(["run", CASE2, "--out", str(tmp_path / "e.mcap"), *user(early)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "failed: SystemExit: 3" in err
+    sweep = sweep_file(tmp_path, f"sim.duration = 0.5\ncontroller.kind = \"python\"\n"
+                       f"controller.path = \"{early}\"\n",
+                       '"disturbance.wind.scale" = [0.5, 1.0]\n')
+    for workers, executor in (("1", "local"), ("2", "local"), ("1", "batch")):
+        out = tmp_path / f"early{workers}{executor}"
+        assert main(["sweep", str(sweep), "--out", str(out), "--workers", workers,
+                     "--no-plots", "--executor", executor]) == 0
+        assert (out / "runs.csv").read_text().count("SystemExit: 3") == 2
+    capsys.readouterr()
     module = tmp_path / "exits_on_import.py"
     module.write_text("import sys\nsys.exit(4)\n")
     assert main(["run", CASE2, "--out", str(tmp_path / "x.mcap"), *user(f"{module}:C")]) == 2

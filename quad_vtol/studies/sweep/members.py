@@ -46,7 +46,7 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
         else:
             Path(log_dir).mkdir(parents=True, exist_ok=True)
             result = run_with_log(runner, log_path(log_dir, task.index))
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:   # a user's code calling sys.exit: its failure
         return {**row, "status": "error", "reason": f"{type(exc).__name__}: {exc}",
                 "physics_steps": 0}
     return result_row(task, result, runner.plant.substeps)
@@ -120,5 +120,5 @@ def run_batch_members(members: Sequence[tuple[str | Path, Task]]) -> list[dict[s
     try:
         scenarios = [load_scenario(base, task.overrides) for base, task in members]
         return fly_batch(scenarios, memory=_row_memory(), finish=row)
-    except Exception:
+    except (Exception, SystemExit):           # a user's sys.exit while the batch is built
         return [run_task(base, task) for base, task in members]
