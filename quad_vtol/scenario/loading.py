@@ -138,22 +138,26 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
         if culprit is None and name == "path" and "path" not in (_subtable(data, table) or {}):
             culprit = override_source(f"{table}.kind", given)  # a kind given without its path
         if culprit is None and blame and overrides:  # a check across keys (controller.rate
-            culprit = first_failing_override(path, overrides)  # against sim.timestep)
+            culprit = first_failing_override(path, overrides, exc)  # against sim.timestep)
         if culprit is None:
             raise
         raise ScenarioError(culprit, exc.key, exc.problem) from None
 
 
-def first_failing_override(path: str | Path, overrides: typing.Sequence[str]) -> str | None:
-    """The label of the first override with which the scenario no longer loads, when the
-    file alone does (None: the file is bad by itself, or there are no overrides): the
-    culprit of a problem found at a key the overrides did not give, by a check across keys.
-    Only on the error path: it loads the scenario once per override at most."""
+def first_failing_override(path: str | Path, overrides: typing.Sequence[str],
+                           problem: ScenarioError) -> str | None:
+    """The label of the override that brings in ``problem`` (a problem at a key the overrides
+    did not give, found by a check across keys): the first one with which the scenario shows
+    that same problem (key and text), when the file alone does not; None when the file has
+    it by itself or no prefix of the overrides shows it. Earlier overrides that fail for
+    another reason, mended by later ones, are not blamed. Only on the error path: it loads
+    the scenario once per override at most."""
     for count in range(len(overrides) + 1):
         try:
             _load_scenario(path, overrides[:count], blame=False)
-        except ScenarioError:
-            return override_label(overrides[count - 1]) if count else None
+        except ScenarioError as exc:
+            if (exc.key, exc.problem) == (problem.key, problem.problem):
+                return override_label(overrides[count - 1]) if count else None
     return None
 
 

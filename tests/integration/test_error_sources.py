@@ -30,6 +30,9 @@ def one_line(capsys) -> str:
      "--set sim.timestep=0.0003: controller.rate: the control period"),
     (["run", REALISTIC, "--set", "sim.duration=2", "--set", "sim.timestep=0.0003", "--no-log"],
      "--set sim.timestep=0.0003: controller.rate:"),
+    (["run", REALISTIC, "--set", "controller.q=5", "--set", "controller.p=7",  # q=5 alone
+      "--set", "sim.timestep=0.0003", "--no-log"],   # fails (p/q), mended by p=7: not blamed
+     "--set sim.timestep=0.0003: controller.rate:"),
 ])
 def test_the_option_that_caused_the_problem_is_named(tmp_path, capsys, argv, says):
     out = {"compare": ["--out", str(tmp_path / "cmp")],
