@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -305,6 +306,11 @@ SWEEP_OUTPUTS: dict[str, Replaceable] = {
     "summary.json": ("a sweep summary", lambda head: head.startswith(b'{\n  "sweep": '))}
 
 
+#: The fresh file ``paths.write_whole`` leaves beside a sweep output when its process is
+#: killed outright (``.runs.csv.0123abcd.tmp``): an earlier reproduce's, not a user's.
+LEFT_BY_A_KILLED_WRITE = re.compile(r"\.(runs\.csv|summary\.json)\.[0-9a-f]{8}\.tmp")
+
+
 def check_outputs(out_dir: Path, names: Sequence[str]) -> None:
     """Before any study runs: every file reproduce would write into ``out_dir`` (its reports
     and, for the robustness study, a sweep folder per table) is new or its own earlier
@@ -322,6 +328,8 @@ def check_outputs(out_dir: Path, names: Sequence[str]) -> None:
         if folder == root or not folder.is_dir():
             continue
         for entry in folder.iterdir():
+            if LEFT_BY_A_KILLED_WRITE.fullmatch(entry.name):   # an earlier reproduce's too
+                continue
             if entry.name not in SWEEP_OUTPUTS:
                 raise ScenarioError("", "--out", f"{str(folder)!r} holds {entry.name!r}, "
                                     "which is not an earlier reproduce's; choose another --out")

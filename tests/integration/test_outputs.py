@@ -201,6 +201,22 @@ def test_reproduce_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path,
     capsys.readouterr()
 
 
+def test_reproduce_takes_back_a_sweep_folder_a_killed_write_left_a_fresh_file_in(tmp_path):
+    """write_whole's fresh file, left beside runs.csv when a reproduce was killed outright,
+    is the earlier reproduce's: its folder is still replaced; another hidden file is not."""
+    from quad_vtol.errors import ScenarioError
+    from quad_vtol.studies.reproduce import check_outputs
+
+    folder = tmp_path / "robustness" / "ideal_mass"
+    folder.mkdir(parents=True)
+    (folder / "runs.csv").write_text("index,seed\n")
+    (folder / ".runs.csv.0123abcd.tmp").write_text("index,se")
+    check_outputs(tmp_path, ("robustness",))
+    (folder / ".notes.0123abcd.tmp").write_text("mine")
+    with pytest.raises(ScenarioError, match="not an earlier reproduce's"):
+        check_outputs(tmp_path, ("robustness",))
+
+
 def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_own(
         tmp_path, capsys, monkeypatch):
     """Into the folder of a finished comparison, a comparison interrupted in its analytic
