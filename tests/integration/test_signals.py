@@ -188,38 +188,44 @@ def test_ctrl_c_in_a_sweep_keeps_the_finished_rows_and_stops_every_worker(tmp_pa
     assert summary["interrupted"] is True and summary["finished"] == 2
 
 
-def test_a_stopped_local_sweep_keeps_no_row_for_a_member_it_did_not_finish(tmp_path):
-    """Ctrl-C in a terminal (SIGINT to the process group) while a local sweep's workers fly
-    and have members queued: a worker stopped returns the member in flight and the queued
-    ones as "interrupted"; those are not finished runs and get no row (a review saw them kept
-    as interrupted rows with 0 physics steps, counted as finished; the timing that shows it
-    is not reproducible here, so this checks the contract under a real Ctrl-C)."""
-    path = tmp_path / "sweep.toml"
-    path.write_text(f"""base = "{SCENARIOS / 'case2_vtol.toml'}"
-runs = 12
-[set]
-sim.duration = 20.0
-[vary]
-disturbance.wind.scale = {{ uniform = [0.5, 1.0] }}
-""")
-    out = tmp_path / "out"
-    proc = launch("sweep", str(path), "--out", str(out), "--workers", "2", "--no-plots",
-                  "--executor", "local", session=True)
-    try:
-        deadline = time.monotonic() + 60
-        while len(children(proc.pid)) < 2 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(1.5)                                   # some flown, two flying
-        os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert proc.returncode == 130, err
-    rows = read_rows(out)
-    assert all(row["status"] == "completed" for row in rows), rows
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["finished"] == len(rows) == summary["completed"]
+def test_a_stopped_pool_keeps_no_row_for_a_member_it_did_not_finish(monkeypatch):
+    """Ctrl-C while a pool's workers fly: the rows that come back while it is being stopped
+    are kept if their members finished, but a member stopped in flight, or queued and
+    returned unflown by a worker told to stop, comes back "interrupted" and gets no row (it
+    used to be kept, with 0 physics steps, and counted as finished). The pool is a stand-in
+    whose every unit of work has come back by the time the first row is reported."""
+    import concurrent.futures as cf
+
+    from quad_vtol.studies.sweep.executors import execute_pool
+
+    class ComeBackAtOnce:
+        def __init__(self, **_kwargs):
+            self._processes: dict = {}
+
+        def submit(self, fn, *args):
+            future = cf.Future()
+            future.set_result(fn(*args))
+            return future
+
+        def shutdown(self, wait=True, cancel_futures=False):
+            pass
+
+    def unit(tasks):
+        return [{"index": i, "status": "completed" if i % 2 else "interrupted"} for i in tasks]
+
+    seen = []
+
+    def done(row):
+        seen.append(row)
+        if len(seen) == 1:
+            raise KeyboardInterrupt                    # Ctrl-C as the first row arrives
+
+    monkeypatch.setattr(cf, "ProcessPoolExecutor", ComeBackAtOnce)
+    with pytest.raises(KeyboardInterrupt):
+        execute_pool([[1], [2], [3], [4], [5]], unit, (), 2, done)
+    after = seen[1:]                                   # reported while stopping
+    assert all(row["status"] == "completed" for row in after), after
+    assert {1, 3, 5} <= {row["index"] for row in seen}
 
 
 @pytest.mark.parametrize(("signum", "group"), [(signal.SIGTERM, False), (signal.SIGINT, True)])
