@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -151,8 +152,9 @@ def check_log_outputs(tasks: Sequence[Task], folder: Path) -> None:
     if folder.is_symlink():
         raise ScenarioError("", "--out", f"{folder} is a link; the sweep writes its logs into "
                             "a folder of its own (remove the link, or choose another --out)")
-    for task in tasks:
-        check_output_file(log_path(folder, task.index), replaces=MCAP_OUTPUT)
+    paths = [log_path(folder, task.index) for task in tasks]
+    for path in paths[:1] + [p for p in paths[1:] if os.path.lexists(p)]:  # the folder once
+        check_output_file(path, replaces=MCAP_OUTPUT)
 
 
 def drop_plots(folder: Path) -> None:
