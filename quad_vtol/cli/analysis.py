@@ -51,7 +51,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         scenario = load_flight_scenario(args.scenario, overrides)
         out = check_output_dir(args.out)
         result = compare(scenario, out, with_attribution=not args.no_attribution,
-                         notify=_say if sys.stderr.isatty() else None)
+                         notify=_say if sys.stderr.isatty() else None, overrides=overrides)
     except ScenarioError as exc:
         raise as_duration_error(exc, args.duration, label) from None
     report = result.report

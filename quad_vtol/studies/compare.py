@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -169,8 +169,9 @@ class Comparison:
 
 
 def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
-            notify: Notify | None = None) -> Comparison:
-    """Run both models on ``scenario``, write logs, report.json, report.md and plots.
+            notify: Notify | None = None, overrides: Sequence[str] = ()) -> Comparison:
+    """Run both models on ``scenario``, write logs, report.json, report.md and plots;
+    ``overrides``: the ``--set`` ones the scenario was loaded with, recorded in both logs.
 
     On Ctrl-C (or SIGTERM, as the CLI maps it) the comparison stops at once: the logs are
     finished, report.json (and report.md once both models have flown) hold what was
@@ -191,7 +192,8 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
         for label, runner in (("mujoco", Flight.mujoco), ("analytic", Flight.analytic)):
             if notify:
                 notify(f"{'MuJoCo' if label == 'mujoco' else 'analytic'} run")
-            runs[label] = run_with_log(runner(scenario), out_dir / f"{label}.mcap")
+            runs[label] = run_with_log(runner(scenario), out_dir / f"{label}.mcap",
+                                       overrides=overrides)     # recorded in both logs
             report["status"][label] = runs[label].status
             if runs[label].status == "interrupted":
                 raise KeyboardInterrupt

@@ -228,6 +228,8 @@ def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_o
     args = ["compare", str(SCENARIOS / "case2_vtol.toml"), "--out", str(out), "--duration",
             "0.2", "--no-attribution"]
     assert main(args) == 0 and len(list(out.iterdir())) == 6
+    for log in ("mujoco.mcap", "analytic.mcap"):                 # --duration, recorded
+        assert read_log(out / log).metadata["scenario"]["overrides"] == '["sim.duration=0.2"]'
     flown = compare.run_with_log
 
     def interrupted_analytic(runner, path, *a, **k):

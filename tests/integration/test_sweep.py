@@ -115,6 +115,10 @@ def test_a_sweep_member_equals_the_single_run_with_its_set_values(write_sweep, t
             {k: single[k] for k in compared}
         fx = member.topics["/quad/disturbance"]["fx"]
         assert fx.max() == pytest.approx(float(row["disturbance.wind.scale"]) * 1.0)
+        # and says how it was made, as `run BASE --set ...` would: its overrides
+        recorded = json.loads(member.metadata["scenario"]["overrides"])
+        assert f"sim.seed={row['seed']}" in recorded and any(
+            text.startswith("vehicle.mass=") for text in recorded)
     assert rows[0]["max_lateral_m"] != rows[1]["max_lateral_m"]   # the gust amplitude matters
 
 

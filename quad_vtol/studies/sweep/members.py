@@ -45,7 +45,8 @@ def run_task(base_path: str | Path, task: Task, log_dir: str | Path | None = Non
             result = runner.run()
         else:
             Path(log_dir).mkdir(parents=True, exist_ok=True)
-            result = run_with_log(runner, log_path(log_dir, task.index))
+            result = run_with_log(runner, log_path(log_dir, task.index),
+                                  overrides=task.overrides)     # as `run BASE --set ...`
     except (Exception, SystemExit) as exc:   # a user's code calling sys.exit: its failure
         return {**row, "status": "error", "reason": f"{type(exc).__name__}: {exc}",
                 "physics_steps": 0}
