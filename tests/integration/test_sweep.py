@@ -122,6 +122,32 @@ def test_a_sweep_member_equals_the_single_run_with_its_set_values(write_sweep, t
     assert rows[0]["max_lateral_m"] != rows[1]["max_lateral_m"]   # the gust amplitude matters
 
 
+def test_a_member_cut_short_by_an_interrupt_is_not_counted_as_finished(write_sweep, tmp_path):
+    """With --workers 1 the member flying when Ctrl-C lands keeps its row, status
+    "interrupted" (docs/sweeps.md), but it did not run to its end: summary.json's finished
+    leaves it out (it counted it)."""
+    stops = tmp_path / "stops.py"
+    stops.write_text(
+        "from quad_vtol.control.signals import ControlOutput\n"
+        "class Stops:\n"
+        "    kind = 'stops'\n"
+        "    def __init__(self, params, model):\n"
+        "        self.weight = model.mass * model.gravity_up[2]\n"
+        "    def initial_state(self, obs, ref):\n"
+        "        return ()\n"
+        "    def step(self, t, state, obs, ref):\n"
+        "        if t > 0.1:\n"
+        "            raise KeyboardInterrupt  # as Ctrl-C landing in the flight\n"
+        "        return ControlOutput((self.weight, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), {}), state\n")
+    path = write_sweep(SHORT + f'controller.kind = "python"\ncontroller.path = "{stops}:Stops"\n'
+                       '[vary]\n"sim.tilt_limit" = [1.0, 1.2]\n')
+    assert sweep(path, tmp_path / "out", "--workers", "1", "--executor", "local") == 130
+    rows = read_csv(tmp_path / "out" / "runs.csv")
+    assert [r["status"] for r in rows] == ["interrupted"]
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["finished"] == 0 and summary["statuses"] == {"interrupted": 1}
+
+
 def test_diverging_and_failing_members_are_recorded_and_the_rest_complete(write_sweep,
                                                                           tmp_path):
     broken = tmp_path / "broken_model.xml"         # there, but no MJCF: found when built

@@ -144,7 +144,8 @@ def _write(suite: Suite, rows: list[dict[str, Any]], base: Mapping[str, Any], wa
     rows = sorted(rows, key=lambda r: r["index"])
     wall = time.perf_counter() - wall0
     steps = sum(int(r.get("physics_steps", 0) or 0) for r in rows)
-    summary = {**base, "runs_finished": len(rows), "wall_s": wall, "physics_steps": steps,
+    finished = sum(row["status"] != "interrupted" for row in rows)  # not one cut short
+    summary = {**base, "runs_finished": finished, "wall_s": wall, "physics_steps": steps,
                "quad_steps_per_s": steps / wall if wall > 0 else 0.0}
     scorecard = aggregate(rows, tasks, controllers)
     files = write_outputs(suite, rows, scorecard, summary, out)

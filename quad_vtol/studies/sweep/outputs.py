@@ -89,7 +89,8 @@ def summarize(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
         if len(values):
             quantiles[key] = {name: float(np.quantile(values, q)) for name, q in QUANTILES}
     return {"sweep": str(spec.path), "base": str(spec.base), "runs": spec.runs,
-            "finished": len(rows), "completed": len(completed),
+            "finished": sum(row["status"] != "interrupted" for row in rows),
+            "completed": len(completed),
             "success_rate": len(completed) / spec.runs, "statuses": statuses,
             "wall_s": wall_s, "physics_steps": steps,
             "quad_steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
