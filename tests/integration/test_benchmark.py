@@ -342,6 +342,10 @@ def test_an_interrupt_leaves_no_earlier_report_and_one_in_the_report_says_so(
     assert len(read_csv(out / "runs.csv")) == summary["runs"]
     assert not (out / "report.html").exists()
     assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]
+
+    (out / "report.html").write_text(earlier_page)     # --no-report: no page of other rows
+    assert main([*args, "--no-report"]) == 0
+    assert not (out / "report.html").exists()
     capsys.readouterr()
 
 

@@ -115,6 +115,8 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             result = _write(suite, finished, {**base, "interrupted": False}, wall0, out,
                             tasks, controllers)
         result.tracks = tracks
+        if not report:
+            _drop_stale_report(out)      # --no-report: no page of other rows beside these
         if report:
             if on_phase is not None:
                 on_phase("report")
@@ -134,8 +136,9 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
 
 
 def _drop_stale_report(out: Path) -> None:
-    """An interrupted benchmark has no report: a previous run's report.html in ``out`` (its
-    own output, the folder being a previous benchmark's) would describe other rows."""
+    """A benchmark interrupted, or run without a report, has none: a previous run's
+    report.html in ``out`` (its own output, the folder being a previous benchmark's) would
+    describe other rows."""
     (out / "report.html").unlink(missing_ok=True)
 
 
