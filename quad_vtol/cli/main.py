@@ -97,6 +97,17 @@ def controller_overrides(args: argparse.Namespace) -> list[str]:
     return ([f"controller.kind={kind!r}"] if kind else []) + list(args.overrides)
 
 
+def as_controller_error(exc: ScenarioError, args: argparse.Namespace) -> ScenarioError:
+    """``exc`` named at ``--controller KIND`` where the loader put it on the override that
+    option became (:func:`controller_overrides`); else ``exc`` itself."""
+    from quad_vtol.scenario.loading import override_label
+
+    kind = getattr(args, "controller", None)
+    if not kind or exc.source != override_label(f"controller.kind={kind!r}"):
+        return exc
+    return ScenarioError(f"--controller {kind}", exc.key, exc.problem)
+
+
 def add_debug_flag(parser: argparse.ArgumentParser) -> None:
     """Let ``--debug`` also follow the subcommand (``quad-vtol run X --debug``)."""
     parser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -121,7 +132,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     check_duration(args.duration)
     args.overrides = controller_overrides(args)
-    scenario = load_flight_scenario(args.scenario, args.overrides)
+    try:
+        scenario = load_flight_scenario(args.scenario, args.overrides)
+    except ScenarioError as exc:
+        raise as_controller_error(exc, args) from None
     if args.duration is not None:
         from quad_vtol.scenario.params import check_physics_steps
 

@@ -344,7 +344,9 @@ def test_a_python_kind_given_without_a_path_names_the_option_not_the_file(tmp_pa
     out = tmp_path / "x.mcap"
     assert main(["run", CASE2, "--out", str(out), "--controller", "python"]) == 2
     err = capsys.readouterr().err
-    assert "error: --set controller.kind='python': controller.path:" in err
+    assert "error: --controller python: controller.path:" in err     # the option typed
+    assert main(["run", CASE2, "--out", str(out), "--set", "controller.kind='python'"]) == 2
+    assert "error: --set controller.kind='python': controller.path:" in capsys.readouterr().err
     assert main(["run", CASE2, "--out", str(out), "--controller", "python",
                  "--set", "controller.path=''"]) == 2
     assert "error: --set controller.path='': controller.path:" in capsys.readouterr().err
