@@ -30,8 +30,9 @@ class VehicleAeroParams:
     """Aerodynamic drag from the air-relative velocity w - v (sim/aero.py, RotorPy's model)."""
 
     enabled: bool = field(default=False, metadata=_doc(
-        "apply body and rotor drag from the air velocity of [disturbance.wind] (false: eq. 1's "
-        "linear drag only, as in the paper)"))
+        "apply body and rotor drag from the air velocity of [disturbance.wind], in place of "
+        "eq. 1's linear drag on the ground velocity (false: eq. 1's linear drag only, as in the "
+        "paper)"))
     drag_area: Vec3 = field(default=(0.018, 0.018, 0.035), metadata=_doc(
         "C_d A per body axis (x, y, z), m^2: body drag 1/2 rho C_d A |v_rel| v_rel (RotorPy's "
         "Hummingbird, 0.34 m motor span, scaled by span^2 to 0.5 m: docs/scenarios.md)",

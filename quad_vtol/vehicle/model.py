@@ -250,6 +250,11 @@ def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
     vehicle_values = read_vehicle(model, handles)
     if sim.rotational_drag_frame == "euler":  # the runner applies eq. 2's Euler-rate drag
         model.dof_damping[handles.qvel_adr + 3:handles.qvel_adr + 6] = 0.0
+    if vehicle.aero.enabled:   # [vehicle.aero]'s body and rotor drag on the air-relative
+        # velocity replace eq. 1's linear drag on the ground velocity (a preset's is its rotor
+        # drag at hover: both would count the rotor H-force twice); the vehicle's values, and
+        # so a controller's design model, keep K
+        model.dof_damping[handles.qvel_adr:handles.qvel_adr + 3] = 0.0
     return model, vehicle_values, handles
 
 

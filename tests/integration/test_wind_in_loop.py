@@ -55,6 +55,32 @@ def test_the_rotor_drag_follows_the_lagged_rotors_thrust_not_their_command():
     assert traj.column("disturbance", "fx")[0] == pytest.approx(expected, rel=1e-9)
 
 
+@pytest.mark.parametrize("preset", ["paper", "crazyflie2", "x500"])
+def test_with_aero_on_the_rotor_drag_is_counted_once(preset):
+    """A preset's eq. 1 drag is its rotor H-force at hover (4 k_d omega_hover), RotorPy's
+    rotor drag, which [vehicle.aero] models on the air-relative velocity: with aero on the
+    free joint's linear damping is off, so the drag of a vehicle moving at 1 m/s in still air
+    is aero's alone (it was both, 2x for the Crazyflie); with aero off, eq. 1's K is there.
+    The vehicle's values (a controller's design model) keep K either way."""
+    import mujoco
+
+    base = ["disturbance.torque.kind='none'", "disturbance.wind.kind='none'",
+            f"vehicle.preset='{preset}'"]
+    off = load_scenario(CASE2, base)
+    on = load_scenario(CASE2, [*base, "vehicle.aero.enabled=true"])
+    model_off, vehicle_off, handles = compiled(off.vehicle, off.sim)
+    model_on, vehicle_on, _ = compiled(on.vehicle, on.sim)
+    linear = slice(handles.qvel_adr, handles.qvel_adr + 3)
+    np.testing.assert_array_equal(model_off.dof_damping[linear], vehicle_off.translational_drag)
+    assert vehicle_off.translational_drag[0] > 0.0
+    np.testing.assert_array_equal(model_on.dof_damping[linear], 0.0)
+    np.testing.assert_array_equal(vehicle_on.translational_drag, vehicle_off.translational_drag)
+    data = mujoco.MjData(model_on)                 # moving at 1 m/s along x: no joint drag
+    data.qvel[handles.qvel_adr] = 1.0
+    mujoco.mj_forward(model_on, data)
+    assert data.qfrc_passive[handles.qvel_adr] == 0.0
+
+
 def test_air_velocity_without_the_drag_model_pushes_nothing():
     traj = Flight.mujoco(load_scenario(CASE2, STEADY)).run().trajectory
     np.testing.assert_array_equal(traj.column("disturbance", "wind_x"), 5.0)
