@@ -68,3 +68,31 @@ def test_members_with_other_gust_times_stack():
     for t in (1.0, 2.0, 5.5, 7.2, 12.5):
         force, _ = stacked(t)
         assert [tuple(v[i] for v in force) for i in (0, 1)] == [a(t)[0], b(t)[0]]
+
+
+def test_forcing_writes_the_body_torque_in_world_axes_and_the_paper_switches_by_hand():
+    """xfrc_applied takes a world torque: the body torque rotated by R(quat) (checked against
+    MuJoCo's own quaternion-to-matrix); eq. 2's drag on the Euler rates subtracts l K times
+    each Euler rate in the body; the gyroscopic cancellation is omega x (I omega)."""
+    import mujoco
+
+    from quad_vtol.sim.forcing import Forcing
+    from quad_vtol.vehicle.kinematics import euler_rates, euler_to_quat
+
+    torque_body = (0.03, -0.02, 0.05)
+    quat = euler_to_quat(0.4, -0.3, 1.1)
+    r = np.zeros(9)
+    mujoco.mju_quat2Mat(r, np.array(quat))
+    forcing = Forcing(disturbance=lambda t: ((1.0, 2.0, 3.0), torque_body))
+    _, xfrc, gyro = forcing(0.0, quat, (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(xfrc[3:], r.reshape(3, 3) @ torque_body, rtol=0, atol=1e-16)
+    assert xfrc[:3] == (1.0, 2.0, 3.0) and gyro is None
+
+    omega, damping, inertia = (0.7, -0.4, 0.9), (0.004, 0.005, 0.012), (0.075, 0.08, 0.13)
+    paper = Forcing(disturbance=lambda t: ((0.0, 0.0, 0.0), torque_body),
+                    euler_damping=damping, inertia=inertia)
+    _, xfrc, gyro = paper(0.0, quat, omega)
+    rates = euler_rates(0.4, -0.3, *omega)
+    damped = np.array(torque_body) - np.array(damping) * np.array(rates)
+    np.testing.assert_allclose(xfrc[3:], r.reshape(3, 3) @ damped, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(gyro, np.cross(omega, np.array(inertia) * omega), atol=1e-16)

@@ -144,12 +144,12 @@ def test_chattering_of_a_square_wave_and_a_ramp_adds_in_quadrature():
 def test_estimator_gap_over_the_last_second():
     """Over the last 1 s (1000 periods of 1 ms) D-hat_phi = 0.03 N m against a true
     d_x = 0.02 + 0.05 sin(2 pi t) (mean 0.02 over whole periods): gap 0.01 N m. Earlier
-    rows (D-hat = 100) lie outside the window and must not enter."""
+    rows (D-hat = 100, d_x = 5 N m) lie outside the window and must not enter, for either."""
     n, window = 3000, 1000
     k = np.arange(n)
     dhat_phi = np.where(k >= n - window, 0.03, 100.0)
     dhat_psi = np.where(k >= n - window, -0.004, 100.0)
-    tx = 0.02 + 0.05 * np.sin(2.0 * np.pi * k * H)
+    tx = np.where(k >= n - window, 0.02 + 0.05 * np.sin(2.0 * np.pi * k * H), 5.0)
     traj = table(n, internals__dhat_phi=dhat_phi, internals__dhat_psi=dhat_psi,
                  disturbance__tx=tx)
     m = compute_metrics(traj, H)
