@@ -223,3 +223,27 @@ def test_every_preset_hovers(name, rotor, kind):
     assert np.abs(error).max() < 0.02  # m: within 2 cm over the last 0.2 s
     tilt = np.abs(np.array([traj.column("state", a) for a in ("phi", "theta")]))
     assert tilt.max() < 0.05  # rad
+
+
+# The sources' own numbers, typed from them (not from presets.py): a preset that drifts
+# from its source fails here, not only a compile that drifts from its preset.
+SOURCE_NUMBERS = {
+    # MuJoCo Menagerie cf2.xml; RotorPy crazyflie_params.py (Förster 2015)
+    "crazyflie2": dict(mass=0.027, inertia=(2.3951e-5, 2.3951e-5, 3.2347e-5), kf=2.3e-8,
+                       km=7.8e-10, spin_up=0.072, spin_down=0.072, omega_max=2500.0),
+    # PX4 Tools/simulation/gz/models/x500/model.sdf
+    "x500": dict(mass=2.0, inertia=(0.02166666666666667, 0.02166666666666667, 0.04),
+                 kf=8.54858e-06, km=0.016 * 8.54858e-06, spin_up=0.0125, spin_down=0.025,
+                 omega_max=1000.0),
+}
+
+
+@pytest.mark.parametrize("preset", sorted(SOURCE_NUMBERS))
+def test_a_compiled_preset_has_its_sources_numbers(preset):
+    want = SOURCE_NUMBERS[preset]
+    _, vehicle, _ = build(VehicleParams(preset=preset, rotor="speed"))
+    motors = vehicle.rotor_speed
+    assert vehicle.mass == pytest.approx(want["mass"], rel=1e-12)
+    np.testing.assert_allclose(vehicle.inertia, want["inertia"], rtol=1e-9)
+    for key in ("kf", "km", "spin_up", "spin_down", "omega_max"):
+        assert getattr(motors, key) == pytest.approx(want[key], rel=1e-12), key
