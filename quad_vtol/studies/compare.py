@@ -24,6 +24,7 @@ from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.log.files import MCAP_OUTPUT
 from quad_vtol.paths import PNG_OUTPUT, Replaceable, check_output_file, write_text_whole
 from quad_vtol.scenario.params import Scenario
+from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.logged_run import run_with_log
 from quad_vtol.sim.loop import RunResult
@@ -204,11 +205,13 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
             report["attribution"] = []
             attribution(scenario, analytic.trajectory, notify, rows=report["attribution"])
     except KeyboardInterrupt:
-        _write_report({**report, "interrupted": True}, out_dir)
-        drop_stale(out_dir, earlier)
+        with signals_deferred():                  # this run's report, and no other's files
+            _write_report({**report, "interrupted": True}, out_dir)
+            drop_stale(out_dir, earlier)
         raise
-    _write_report(report, out_dir)
-    drop_stale(out_dir, earlier)                  # the earlier plots, before the new ones
+    with signals_deferred():                      # the report, and the earlier plots gone
+        _write_report(report, out_dir)
+        drop_stale(out_dir, earlier)
     try:
         overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
                  "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
@@ -221,7 +224,9 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
 #: What compare writes into its folder, and the kind of file each may replace there.
 OUTPUTS: dict[str, Replaceable] = {
     "mujoco.mcap": MCAP_OUTPUT, "analytic.mcap": MCAP_OUTPUT,
-    "report.json": ("a comparison report", lambda head: head.startswith(b'{\n  "')),
+    "report.json": ("a comparison report", lambda head: head.startswith(tuple(
+        b'{\n  "' + key for key in (b'_kind": "quad-vtol compare', b'attribution": [',
+                                     b'compared_s": ', b'interrupted": ')))),
     "report.md": ("a comparison report", lambda head: head.startswith(b"# MuJoCo vs the ")),
     "overlay.png": PNG_OUTPUT, "difference.png": PNG_OUTPUT}
 
@@ -263,11 +268,14 @@ def drop_stale(out_dir: Path, earlier: dict[str, tuple[int, int]]) -> None:
 
 
 def _write_report(report: dict[str, Any], out_dir: Path) -> None:
-    """report.json and, when both models have been compared, report.md (each whole)."""
-    write_text_whole(out_dir / "report.json", json.dumps(report, indent=2, sort_keys=True)
-                     + "\n")
-    if "compared_s" in report:
-        write_text_whole(out_dir / "report.md", report_markdown(report))
+    """report.json (first key ``_kind``, by which a later compare knows its own file; reports
+    written before it began with one of their own first keys) and, when both models have been
+    compared, report.md (each whole, a signal held until both are)."""
+    with signals_deferred():
+        write_text_whole(out_dir / "report.json", json.dumps(
+            {"_kind": "quad-vtol compare report", **report}, indent=2, sort_keys=True) + "\n")
+        if "compared_s" in report:
+            write_text_whole(out_dir / "report.md", report_markdown(report))
 
 
 def report_markdown(report: dict[str, Any]) -> str:

@@ -293,7 +293,10 @@ HEADING = "# quad-vtol reproduce: the paper's claims, measured"
 #: own earlier reports (also those written before HEADING, which began with a study's table
 #: or the interrupted note).
 OUTPUTS: dict[str, Replaceable] = {
-    "reproduction.json": ("a reproduce report", lambda head: head.startswith(b'{\n  "')),
+    "reproduction.json": ("a reproduce report", lambda head: head.startswith(tuple(
+        b'{\n  "' + key for key in (b'_kind": "quad-vtol reproduce', b'case1": {',
+                                     b'case2": {', b'eq31": [', b'interrupted": "',
+                                     b'real_rotors": {', b'robustness": {')))),
     "reproduction.md": ("a reproduce report", lambda head: head.startswith(tuple(
         start.encode()[:HEAD_BYTES] for start in (
             HEADING, "**Interrupted** during `", "### Case 1: attitude", "### Case 2: static",
@@ -362,7 +365,8 @@ def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any]) -> Non
     """reproduction.json (results and ``extra``) and reproduction.md."""
     with signals_deferred():                      # both reports whole, a signal or not
         write_text_whole(out_dir / "reproduction.json", json.dumps(
-            {**results, **extra}, indent=2, sort_keys=True, default=float) + "\n")
+            {"_kind": "quad-vtol reproduce report", **results, **extra}, indent=2,
+            sort_keys=True, default=float) + "\n")
         note = ([f"**Interrupted** during `{extra['interrupted']}`: the studies before it "
                  "only.", ""] if extra.get("interrupted") else [])
         write_text_whole(out_dir / "reproduction.md",

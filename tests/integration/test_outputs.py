@@ -155,19 +155,22 @@ def test_an_output_that_is_not_the_commands_kind_of_file_is_never_replaced(
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, log.name])
 
 
-@pytest.mark.parametrize("name", ["mujoco.mcap", "report.md", "report.json", "overlay.png"])
+@pytest.mark.parametrize("name", ["mujoco.mcap", "report.md", "report.json", "overlay.png",
+                                  "report.json indented"])
 def test_compare_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path, capsys, name):
     """compare writes six named files into --out: one of those names holding a user's file
     is refused before anything runs, the file as it was; its own earlier outputs are
     replaced. (Until 2026-12-18 compare overwrote them all.)"""
     out = tmp_path / "cmp"
     out.mkdir()
-    (out / name).write_bytes(b"my notes\n")
+    mine = b'{\n  "my_experiment": "notes"\n}\n' if " " in name else b"my notes\n"
+    name = name.split()[0]                    # a user's JSON written with indent=2, too
+    (out / name).write_bytes(mine)
     args = ["compare", str(SCENARIOS / "case2_vtol.toml"), "--out", str(out), "--duration",
             "0.2", "--no-attribution"]
     assert main(args) == 2
     one_line_error(capsys, "--out", str(out / name), "is never replaced")
-    assert (out / name).read_bytes() == b"my notes\n" and len(list(out.iterdir())) == 1
+    assert (out / name).read_bytes() == mine and len(list(out.iterdir())) == 1
     (out / name).unlink()
     assert main(args) == 0 and main(args) == 0            # a rerun replaces its own files
     assert len(list(out.iterdir())) == 6
@@ -184,13 +187,14 @@ def test_reproduce_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path,
     overwrote them.)"""
     out = tmp_path / "rep"
     (out / name).parent.mkdir(parents=True, exist_ok=True)
-    (out / name).write_bytes(b"my notes\n")
+    mine = b'{\n  "my_notes": "keep"\n}\n' if name.endswith(".json") else b"my notes\n"
+    (out / name).write_bytes(mine)
     before = sorted(out.rglob("*"))
     sweep_folder = "/" in name
     only = ["--only", "robustness"] if sweep_folder else ["--only", "eq31"]
     assert main(["reproduce", "--out", str(out), *only]) == 2
     one_line_error(capsys, "--out", str((out / name).parent if sweep_folder else out / name))
-    assert (out / name).read_bytes() == b"my notes\n" and sorted(out.rglob("*")) == before
+    assert (out / name).read_bytes() == mine and sorted(out.rglob("*")) == before
     if name != "reproduction.md":
         return
     monkeypatch.setitem(STUDIES, "real_rotors", dict)         # a study that flies nothing
