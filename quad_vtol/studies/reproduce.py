@@ -23,6 +23,7 @@ from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.loop import RunResult
 from quad_vtol.sim.table import Trajectory
+from quad_vtol.studies.sweep.outputs import TABLE_OUTPUTS
 
 SCENARIOS = scenarios_dir()
 Notify = Callable[[str], None]
@@ -304,9 +305,7 @@ OUTPUTS: dict[str, Replaceable] = {
 
 #: What a robustness sweep leaves in its folder (``run_sweep``), by name: a folder holding
 #: anything else, or these of another kind, is not an earlier reproduce's.
-SWEEP_OUTPUTS: dict[str, Replaceable] = {
-    "runs.csv": ("a sweep's runs.csv", lambda head: head.startswith(b"index,")),
-    "summary.json": ("a sweep summary", lambda head: head.startswith(b'{\n  "sweep": '))}
+SWEEP_OUTPUTS: dict[str, Replaceable] = TABLE_OUTPUTS
 
 
 #: The fresh file ``paths.write_whole`` leaves beside a sweep output when its process is

@@ -213,7 +213,7 @@ def test_reproduce_takes_back_a_sweep_folder_a_killed_write_left_a_fresh_file_in
 
     folder = tmp_path / "robustness" / "ideal_mass"
     folder.mkdir(parents=True)
-    (folder / "runs.csv").write_text("index,seed\n")
+    (folder / "runs.csv").write_text("index,seed,status\n")
     (folder / ".runs.csv.0123abcd.tmp").write_text("index,se")
     check_outputs(tmp_path, ("robustness",))
     (folder / ".notes.0123abcd.tmp").write_text("mine")

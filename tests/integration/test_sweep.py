@@ -439,6 +439,32 @@ def test_a_sweep_never_logs_over_a_users_file_or_through_a_linked_logs_folder(
     capsys.readouterr()
 
 
+@pytest.mark.parametrize(("name", "mine"), [("runs.csv", "name,score\nalice,3\n"),
+                                           ("summary.json", '{"mine": 1}\n'),
+                                           ("runs.csv", None)])          # None: a folder
+def test_force_never_writes_its_tables_over_a_users_file(write_sweep, tmp_path, capsys, name,
+                                                          mine):
+    """--force replaces only an earlier sweep's runs.csv and summary.json: a user's file
+    under either name, or a folder there, is refused before any member flies (exit 2), and
+    kept (it was overwritten, or the folder found only after every run)."""
+    path = write_sweep(SHORT + '[vary]\n"sim.tilt_limit" = [1.0]\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    if mine is None:
+        (out / name).mkdir()
+    else:
+        (out / name).write_text(mine)
+    assert sweep(path, out, "--force", "--workers", "1") == 2
+    assert "--out" in capsys.readouterr().err
+    assert len(list(out.iterdir())) == 1
+    if mine is not None:
+        assert (out / name).read_text() == mine
+        (out / name).unlink()
+        assert sweep(path, out, "--workers", "1") == 0 and sweep(path, out, "--force",
+                                                                 "--workers", "1") == 0
+    capsys.readouterr()
+
+
 def test_a_sweep_never_draws_over_a_users_file_or_through_a_linked_plots_folder(
         write_sweep, tmp_path, capsys):
     """With --force, a file of the user's named as one of the sweep's plots (not a PNG), or a

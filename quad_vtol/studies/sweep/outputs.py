@@ -18,6 +18,7 @@ from quad_vtol.log.files import MCAP_OUTPUT
 from quad_vtol.paths import (
     HEAD_BYTES,
     PNG_OUTPUT,
+    Replaceable,
     check_output_file,
     write_bytes_whole,
     write_text_whole,
@@ -143,6 +144,21 @@ def check_plot_outputs(spec: SweepSpec, folder: Path) -> None:
     for key in spec.varied:
         for metric in PLOT_METRICS:
             check_output_file(folder / f"{metric}_vs_{key}.png", replaces=PNG_OUTPUT)
+
+
+#: The tables a sweep writes into ``--out``, and the kind of file each may replace there.
+TABLE_OUTPUTS: dict[str, Replaceable] = {
+    "runs.csv": ("a sweep's runs.csv", lambda head: head.startswith(b"index,seed,")),
+    "summary.json": ("a sweep summary", lambda head: head.startswith(b'{\n  "sweep": ')),
+}
+
+
+def check_table_outputs(out: Path) -> None:
+    """Before the runs (``--force`` into a folder): runs.csv and summary.json there replace
+    only an earlier sweep's (``paths.check_output_file``: not a user's file, not a folder).
+    Raises ScenarioError (exit 2) naming ``--out``."""
+    for name, kind in TABLE_OUTPUTS.items():
+        check_output_file(out / name, replaces=kind)
 
 
 def check_log_outputs(tasks: Sequence[Task], folder: Path) -> None:

@@ -17,6 +17,7 @@ from quad_vtol.studies.sweep.outputs import (
     SweepResult,
     check_log_outputs,
     check_plot_outputs,
+    check_table_outputs,
     drop_plots,
     plot_sweep,
     write_outputs,
@@ -59,6 +60,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         check_plot_outputs(spec, out / PLOTS_DIR)     # before anything is written
     if logs:
         check_log_outputs(tasks, out / LOGS_DIR)
+    check_table_outputs(out)
     prepare_out_dir(out, force)
     n = min(workers or os.cpu_count() or 1, len(tasks))
     log_dir = out / LOGS_DIR if logs else None
