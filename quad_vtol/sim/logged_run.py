@@ -162,7 +162,8 @@ def _finish(writer: RunLogWriter, guard: _LogFailureGuard | None,
                {"status": "interrupted", "reason": "interrupted"})
     failure = guard.failure if guard is not None else None
     try:
-        writer.finish(summary)
+        with signals_deferred():   # the summary, footer, fsync and rename, whole: a signal
+            writer.finish(summary)  # is acted on once the log has its name
     except LogError as exc:
         if result is None:  # nothing to report the metrics of: the error is it
             raise

@@ -63,6 +63,28 @@ def test_sigterm_during_a_run_finishes_the_log_and_exits_130(tmp_path):
     assert 0 < len(log.topics["/quad/state"]["t"]) < 300_000
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_the_log_is_being_finished_still_gives_the_log_its_name(
+        tmp_path, monkeypatch, signum):
+    """A signal that lands as the finished log is flushed and renamed (a few ms at the end
+    of every run) is acted on after the rename: RUN.mcap exists and is whole, no partial is
+    left, exit 130 (it used to leave only the .partial)."""
+    from quad_vtol.log import files, read_log
+
+    commit = files._commit_output
+
+    def signalled(*args, **kwargs):
+        os.kill(os.getpid(), signum)
+        return commit(*args, **kwargs)
+
+    monkeypatch.setattr(files, "_commit_output", signalled)
+    out = tmp_path / "a.mcap"
+    assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
+                 "--out", str(out)]) == 130
+    assert read_log(out).complete and read_log(out).summary["status"] == "completed"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mcap"]
+
+
 def test_inspect_into_a_closed_pipe_exits_0_without_a_traceback(tmp_path):
     log = tmp_path / "good.mcap"
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
