@@ -126,20 +126,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quad_vtol.cli.progress import ProgressBar
     from quad_vtol.log.files import MCAP_OUTPUT
     from quad_vtol.paths import check_output_file
-    from quad_vtol.scenario.loading import sourced
+    from quad_vtol.scenario.loading import override_label, sourced
     from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.sim.logged_run import run_scenario
 
     check_duration(args.duration)
     args.overrides = controller_overrides(args)
+    given = overrides_of(args.overrides, args.duration)   # --duration as the last sim.duration
     try:
-        scenario = load_flight_scenario(args.scenario, args.overrides)
+        scenario = load_flight_scenario(args.scenario, given)
     except ScenarioError as exc:
-        raise as_controller_error(exc, args) from None
-    if args.duration is not None:
-        from quad_vtol.scenario.params import check_physics_steps
-
-        check_physics_steps(scenario, args.duration, "", "--duration")
+        label = override_label(given[-1]) if args.duration is not None else None
+        raise as_duration_error(as_controller_error(exc, args), args.duration,
+                                label) from None
     out = None
     if not args.no_log and scenario.log.enabled:
         out = Path(args.out if args.out is not None else scenario.log.path
@@ -151,12 +150,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else scenario.sim.duration
     try:
         with ProgressBar(duration, "sim s", decimals=1) as bar:
-            result = run_scenario(scenario, out, duration=args.duration, progress=bar.to,
-                                  overrides=overrides_of(args.overrides, args.duration))
+            result = run_scenario(scenario, out, progress=bar.to, overrides=given)
     except ScenarioError as exc:  # found when the flight is built (a user's constructor;
         named = as_duration_error(exc, args.duration)        # the rows' memory: --duration)
-        raise (named if named is not exc else sourced(exc, args.scenario, args.overrides)
-               ) from None
+        raise (named if named is not exc else sourced(exc, args.scenario, given)) from None
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:

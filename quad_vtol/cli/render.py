@@ -45,20 +45,28 @@ def cmd_render(args: argparse.Namespace) -> int:
                                   camera=args.camera, duration=args.duration,
                                   quality=args.quality)
     total = 0.0  # a log is read, not simulated: no bar
+    overrides, label = list(args.overrides), None
     if args.input.lower().endswith(".toml"):
+        from quad_vtol.cli.naming import overrides_of
+        from quad_vtol.scenario.loading import override_label
         from quad_vtol.sim.flight import load_flight_scenario
 
-        scenario = load_flight_scenario(args.input, args.overrides)  # bad input: before the run
-        total = args.duration if args.duration is not None else scenario.sim.duration
+        overrides = overrides_of(args.overrides, args.duration)  # --duration: the last word
+        label = override_label(overrides[-1]) if args.duration is not None else None
+        try:
+            scenario = load_flight_scenario(args.input, overrides)  # bad input: before the run
+        except ScenarioError as exc:
+            raise as_duration_error(exc, args.duration, label) from None
+        total = scenario.sim.duration
     try:
         with ProgressBar(total, "sim s", decimals=1, enabled=bool(total)) as bar:
-            source = render.load_source(args.input, args.overrides, args.duration, bar.to,
+            source = render.load_source(args.input, overrides, args.duration, bar.to,
                                         options.camera)
         frames = render.FramePlan.make(source.recording, options.fps, options.duration).n
         with ProgressBar(frames, "frame") as bar:
             stats = render.render_video(source, args.out, options, bar.to)
     except ScenarioError as exc:           # the rows' memory of a --duration too long
-        raise as_duration_error(exc, args.duration) from None
+        raise as_duration_error(exc, args.duration, label) from None
     except render.RenderInterruptedError as exc:
         kept = (f"{exc.frames} frames kept in {exc.path}" if exc.path is not None
                 else "no frame written")

@@ -24,8 +24,7 @@ def one_line(capsys) -> str:
 @pytest.mark.parametrize(("argv", "says"), [
     (["compare", REALISTIC, "--duration", "inf"], "--duration: expected a positive number"),
     (["compare", REALISTIC, "--duration", "1e9"], "--duration: 1e+09 s at sim.timestep"),
-    (["render", REALISTIC, "--duration", "1e9"], "--duration: 1e+09 s is 1000000000000 "
-                                                 "control periods"),
+    (["render", REALISTIC, "--duration", "1e9"], "--duration: 1e+09 s at sim.timestep"),
     (["run", REALISTIC, "--set", "sim.timestep=0.0003", "--no-log"],
      "--set sim.timestep=0.0003: controller.rate: the control period"),
     (["run", REALISTIC, "--set", "sim.duration=2", "--set", "sim.timestep=0.0003", "--no-log"],
@@ -67,3 +66,14 @@ def test_a_bad_task_set_names_the_suite_and_the_task(tmp_path, capsys, key, valu
     err = one_line(capsys)
     assert err.startswith(f"quad-vtol: error: {suite}: tasks.t1: ") and says in err
     assert "--set" not in err and not out.exists()
+
+
+@pytest.mark.parametrize("command", ["run", "render"])
+def test_duration_is_the_last_word_on_sim_duration(tmp_path, capsys, command):
+    """--duration D is the last sim.duration=D: a --set sim.duration too long for a run is
+    mended by it, as compare already had it (run and render refused the run)."""
+    out = (["--no-log"] if command == "run" else
+           ["--out", str(tmp_path / "v.mp4"), "--width", "64", "--height", "48"])
+    assert main([command, REALISTIC, "--set", "sim.duration=1e9", "--duration", "0.2",
+                 *out]) == 0
+    capsys.readouterr()
