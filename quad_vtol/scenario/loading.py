@@ -147,18 +147,27 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
 def first_failing_override(path: str | Path, overrides: typing.Sequence[str],
                            problem: ScenarioError) -> str | None:
     """The label of the override that brings in ``problem`` (a problem at a key the overrides
-    did not give, found by a check across keys): the first one with which the scenario shows
-    that same problem (key and text), when the file alone does not; None when the file has
-    it by itself or no prefix of the overrides shows it. Earlier overrides that fail for
-    another reason, mended by later ones, are not blamed. Only on the error path: it loads
-    the scenario once per override at most."""
-    for count in range(len(overrides) + 1):
+    did not give, found by a check across keys): the last of the shortest run of overrides
+    with which the scenario shows that same problem (key and text), when the file alone does
+    not; None when the file has it by itself. Earlier overrides that fail for another reason,
+    mended by later ones, are not blamed. Only on the error path; a bisection over the
+    overrides (which shows the problem with all of them), so it loads the scenario about
+    log2(n) times, not n (a chain of 500 --set took 9.5 s to report)."""
+
+    def shows(count: int) -> bool:
         try:
             _load_scenario(path, overrides[:count], blame=False)
         except ScenarioError as exc:
-            if (exc.key, exc.problem) == (problem.key, problem.problem):
-                return override_label(overrides[count - 1]) if count else None
-    return None
+            return (exc.key, exc.problem) == (problem.key, problem.problem)
+        return False
+
+    if shows(0):
+        return None
+    low, high = 0, len(overrides)          # shows(low) is false, shows(high) is true
+    while high - low > 1:
+        middle = (low + high) // 2
+        low, high = (low, middle) if shows(middle) else (middle, high)
+    return override_label(overrides[high - 1])
 
 
 def sourced(exc: ScenarioError, path: str | Path,
