@@ -245,7 +245,8 @@ def plot_runs(logs: Sequence[RunLog], out_dir: Path, *, files: Sequence[str] | N
     if len(logs) == 1:
         return plot_log(logs[0], out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return save_figures(overlay_figures(logs, run_labels(logs, files)), out_dir)
+    return save_figures(overlay_figures(logs, run_labels(logs, files)), out_dir,
+                        family=OVERLAYS)
 
 
 __all__ = ["OVERLAYS", "attitude", "attitude_errors", "controller_kind", "mark_wind",

@@ -20,7 +20,7 @@ from __future__ import annotations
 import io
 import itertools
 import tomllib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
@@ -340,16 +340,27 @@ def plot_log(log: RunLog, out_dir: Path) -> list[Path]:
         ``sliding_and_estimate.png`` of a PID run) is left out.
     """
     figures = {name: fig for name, draw in FIGURES.items() if (fig := draw(log)) is not None}
-    return save_figures(figures, out_dir)
+    return save_figures(figures, out_dir, family=FIGURES)
 
 
-def save_figures(figures: dict[str, Figure], out_dir: Path) -> list[Path]:
+def save_figures(figures: dict[str, Figure], out_dir: Path,
+                 family: Iterable[str] = ()) -> list[Path]:
     """Every figure as ``out_dir/NAME`` (the folder created if missing), in order, once
-    every path has been checked (:func:`_save`'s check): a refused path writes none."""
-    from quad_vtol.paths import PNG_OUTPUT, check_output_file
+    every path has been checked (:func:`_save`'s check): a refused path writes none.
+    ``family``: every name this kind of plot writes; an earlier run's PNG under one of them
+    is removed first (not a link), so that the folder never shows another run's figure
+    beside these (one this log has nothing for, or one not yet redrawn when interrupted)."""
+    from quad_vtol.paths import HEAD_BYTES, PNG_OUTPUT, check_output_file
 
     for name in figures:
         check_output_file(out_dir / name, replaces=PNG_OUTPUT)
+    for name in family:
+        path = out_dir / name
+        if path.is_file() and not path.is_symlink():
+            with open(path, "rb") as file:
+                earlier = PNG_OUTPUT[1](file.read(HEAD_BYTES))
+            if earlier:
+                path.unlink(missing_ok=True)
     out_dir.mkdir(parents=True, exist_ok=True)
     return [_save(fig, out_dir / name) for name, fig in figures.items()]
 

@@ -279,6 +279,25 @@ def test_a_device_or_fifo_given_as_a_log_is_refused_at_once(tmp_path, capsys, co
     one_line_error(capsys, str(path), f"is {what}, expected an MCAP run log")
 
 
+def test_plot_leaves_no_earlier_runs_figure_beside_its_own(tmp_path, capsys):
+    """An INTSM run's figures, then a PID run's into the same folder: the PID log has no
+    sliding variables, so its plot has no sliding_and_estimate.png, and the INTSM one is
+    gone rather than shown beside the PID figures; a user's file stays."""
+    logs = {}
+    for kind in ("intsm", "pid"):
+        logs[kind] = tmp_path / f"{kind}.mcap"
+        assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--controller", kind,
+                     "--duration", "0.2", "--out", str(logs[kind])]) == 0
+    figures = tmp_path / "figs"
+    assert main(["plot", str(logs["intsm"]), "--out", str(figures)]) == 0
+    assert (figures / "sliding_and_estimate.png").exists()
+    (figures / "notes.txt").write_text("mine")
+    assert main(["plot", str(logs["pid"]), "--out", str(figures)]) == 0
+    assert not (figures / "sliding_and_estimate.png").exists()
+    assert (figures / "notes.txt").read_text() == "mine"
+    capsys.readouterr()
+
+
 def test_plot_never_replaces_a_file_that_is_not_a_png(tmp_path, capsys):
     log = tmp_path / "in.mcap"
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--out", str(log), "--duration",
