@@ -69,15 +69,15 @@ def test_a_signal_while_the_log_is_being_finished_still_gives_the_log_its_name(
     """A signal that lands as the finished log is flushed and renamed (a few ms at the end
     of every run) is acted on after the rename: RUN.mcap exists and is whole, no partial is
     left, exit 130 (it used to leave only the .partial)."""
-    from quad_vtol.log import files, read_log
+    from quad_vtol.log import read_log, writer
 
-    commit = files._commit_output
+    commit = writer._commit_output                 # the name the writer calls
 
     def signalled(*args, **kwargs):
         os.kill(os.getpid(), signum)
         return commit(*args, **kwargs)
 
-    monkeypatch.setattr(files, "_commit_output", signalled)
+    monkeypatch.setattr(writer, "_commit_output", signalled)
     out = tmp_path / "a.mcap"
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
                  "--out", str(out)]) == 130
