@@ -70,7 +70,9 @@ def test_a_signal_while_the_log_is_being_finished_still_gives_the_log_its_name(
     of every run) is acted on after the rename: RUN.mcap exists and is whole, no partial is
     left, exit 130 (it used to leave only the .partial)."""
     from quad_vtol.log import read_log, writer
+    from quad_vtol.sim import logged_run
 
+    monkeypatch.setattr(logged_run, "_terminated", False)   # SIGTERM marks the process
     commit = writer._commit_output                 # the name the writer calls
 
     def signalled(*args, **kwargs):
