@@ -172,6 +172,20 @@ def _check_replaceable(p: Path, option: str, replaces: Replaceable) -> None:
                             "replaced; remove it or choose another path")
 
 
+def remove_earlier_output(path: str | os.PathLike[str], kind: Replaceable) -> bool:
+    """Remove ``path`` if it is an earlier output of ``kind`` (a regular file, not a link,
+    whose first :data:`HEAD_BYTES` are that kind's); anything else stays. Returns whether it
+    was removed."""
+    p = Path(path)
+    if p.is_symlink() or not p.is_file():
+        return False
+    with open(p, "rb") as file:
+        if not kind[1](file.read(HEAD_BYTES)):
+            return False
+    p.unlink(missing_ok=True)
+    return True
+
+
 def non_regular(path: str | os.PathLike[str]) -> str | None:
     """What ``path`` is when it exists but is not a regular file (links followed): "a
     folder", "a FIFO", "a character device" ...; None for a regular or missing file."""

@@ -350,17 +350,12 @@ def save_figures(figures: dict[str, Figure], out_dir: Path,
     ``family``: every name this kind of plot writes; an earlier run's PNG under one of them
     is removed first (not a link), so that the folder never shows another run's figure
     beside these (one this log has nothing for, or one not yet redrawn when interrupted)."""
-    from quad_vtol.paths import HEAD_BYTES, PNG_OUTPUT, check_output_file
+    from quad_vtol.paths import PNG_OUTPUT, check_output_file, remove_earlier_output
 
     for name in figures:
         check_output_file(out_dir / name, replaces=PNG_OUTPUT)
     for name in family:
-        path = out_dir / name
-        if path.is_file() and not path.is_symlink():
-            with open(path, "rb") as file:
-                earlier = PNG_OUTPUT[1](file.read(HEAD_BYTES))
-            if earlier:
-                path.unlink(missing_ok=True)
+        remove_earlier_output(out_dir / name, PNG_OUTPUT)
     out_dir.mkdir(parents=True, exist_ok=True)
     return [_save(fig, out_dir / name) for name, fig in figures.items()]
 

@@ -9,11 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from quad_vtol.paths import write_text_whole
+from quad_vtol.paths import remove_earlier_output, write_text_whole
 from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.benchmark.aggregates import aggregate
 from quad_vtol.studies.benchmark.outputs import (
     MARKER,
+    OUTPUT_KINDS,
     prepare_out_dir,
     summary_json,
     write_outputs,
@@ -139,7 +140,7 @@ def _drop_stale_report(out: Path) -> None:
     """A benchmark interrupted, or run without a report, has none: a previous run's
     report.html in ``out`` (its own output, the folder being a previous benchmark's) would
     describe other rows."""
-    (out / "report.html").unlink(missing_ok=True)
+    remove_earlier_output(out / "report.html", OUTPUT_KINDS["report.html"])
 
 
 def _write(suite: Suite, rows: list[dict[str, Any]], base: Mapping[str, Any], wall0: float,

@@ -16,10 +16,10 @@ import numpy as np
 from quad_vtol.errors import ScenarioError
 from quad_vtol.log.files import MCAP_OUTPUT
 from quad_vtol.paths import (
-    HEAD_BYTES,
     PNG_OUTPUT,
     Replaceable,
     check_output_file,
+    remove_earlier_output,
     write_bytes_whole,
     write_text_whole,
     write_whole,
@@ -184,12 +184,8 @@ def drop_plots(folder: Path) -> None:
         return
     for metric in PLOT_METRICS:
         for path in folder.glob(f"{metric}_vs_*.png"):
-            if path.is_symlink() or not path.is_file() or not _is_key(path.name[
-                    len(metric) + len("_vs_"):-len(".png")]):
-                continue
-            with open(path, "rb") as file:
-                if PNG_OUTPUT[1](file.read(HEAD_BYTES)):
-                    path.unlink(missing_ok=True)
+            if _is_key(path.name[len(metric) + len("_vs_"):-len(".png")]):
+                remove_earlier_output(path, PNG_OUTPUT)
 
 
 def _is_key(text: str) -> bool:
