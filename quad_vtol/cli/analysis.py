@@ -35,18 +35,14 @@ def _say(text: str) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from quad_vtol.cli.main import EXIT_OK, as_duration_error, check_duration
+    from quad_vtol.cli.main import EXIT_OK, as_duration_error, check_duration, with_duration
     from quad_vtol.errors import ScenarioError
     from quad_vtol.paths import check_output_dir
-    from quad_vtol.scenario.loading import override_label
     from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.studies.compare import compare
 
-    overrides = list(args.overrides)
     check_duration(args.duration)
-    if args.duration is not None:
-        overrides.append(f"sim.duration={args.duration!r}")
-    label = override_label(overrides[-1]) if args.duration is not None else None
+    overrides, label = with_duration(args.overrides, args.duration)
     try:
         scenario = load_flight_scenario(args.scenario, overrides)
         out = check_output_dir(args.out)

@@ -122,27 +122,26 @@ def format_metrics(metrics: dict[str, float]) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from quad_vtol.cli.naming import default_log_path, overrides_of
+    from quad_vtol.cli.naming import default_log_path
     from quad_vtol.cli.progress import ProgressBar
     from quad_vtol.log.files import MCAP_OUTPUT
     from quad_vtol.paths import check_output_file
-    from quad_vtol.scenario.loading import override_label, sourced
+    from quad_vtol.scenario.loading import sourced
     from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.sim.logged_run import run_scenario
 
     check_duration(args.duration)
     args.overrides = controller_overrides(args)
-    given = overrides_of(args.overrides, args.duration)   # --duration as the last sim.duration
+    given, label = with_duration(args.overrides, args.duration)
     try:
         scenario = load_flight_scenario(args.scenario, given)
     except ScenarioError as exc:
-        label = override_label(given[-1]) if args.duration is not None else None
         raise as_duration_error(as_controller_error(exc, args), args.duration,
                                 label) from None
     out = None
     if not args.no_log and scenario.log.enabled:
         out = Path(args.out if args.out is not None else scenario.log.path
-                   or default_log_path(scenario.name, overrides_of(args.overrides, args.duration)))
+                   or default_log_path(scenario.name, given))
         option = ("--out" if args.out is not None else f"{args.scenario}: log.path"
                   if scenario.log.path else f"{args.scenario}: name")
         check_output_file(out, option=option, inputs=run_inputs(args.scenario, scenario),
@@ -185,6 +184,16 @@ def check_duration(duration: float | None) -> None:
     """``--duration``, where given: a positive, finite number of seconds (exit 2 naming it)."""
     if duration is not None and not 0 < duration < math.inf:
         raise_bad("--duration", f"expected a positive number of seconds, found {duration}")
+
+
+def with_duration(overrides: list[str], duration: float | None) -> tuple[list[str], str | None]:
+    """The ``--set`` overrides with ``--duration D`` as the last ``sim.duration=D`` (its last
+    word), and the label an error from that override carries (None without --duration)."""
+    from quad_vtol.cli.naming import overrides_of
+    from quad_vtol.scenario.loading import override_label
+
+    given = overrides_of(overrides, duration)
+    return given, override_label(given[-1]) if duration is not None else None
 
 
 def as_duration_error(exc: ScenarioError, duration: float | None,

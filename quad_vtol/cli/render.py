@@ -8,7 +8,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from quad_vtol.cli.main import EXIT_INTERRUPTED, EXIT_OK, add_debug_flag, as_duration_error
+from quad_vtol.cli.main import (
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    add_debug_flag,
+    as_duration_error,
+    with_duration,
+)
 from quad_vtol.cli.progress import ProgressBar
 from quad_vtol.errors import ScenarioError
 
@@ -47,12 +53,9 @@ def cmd_render(args: argparse.Namespace) -> int:
     total = 0.0  # a log is read, not simulated: no bar
     overrides, label = list(args.overrides), None
     if args.input.lower().endswith(".toml"):
-        from quad_vtol.cli.naming import overrides_of
-        from quad_vtol.scenario.loading import override_label
         from quad_vtol.sim.flight import load_flight_scenario
 
-        overrides = overrides_of(args.overrides, args.duration)  # --duration: the last word
-        label = override_label(overrides[-1]) if args.duration is not None else None
+        overrides, label = with_duration(args.overrides, args.duration)
         try:
             scenario = load_flight_scenario(args.input, overrides)  # bad input: before the run
         except ScenarioError as exc:
