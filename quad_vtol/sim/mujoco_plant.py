@@ -118,6 +118,8 @@ class MujocoPlant:
         """Rotor force commands (N) into ctrl; returns the forces the rotors apply now
         (:func:`~quad_vtol.sim.forcing.start_forces`; MuJoCo applies limits and lag)."""
         self._ctrl[:] = forces
+        if self._unit_gain:                   # ideal rotors of gain 1: force = ctrl exactly
+            return tuple(forces)              # (no read-back: the loop's every period)
         return self.applied_forces()
 
     def applied_forces(self) -> tuple:
