@@ -116,8 +116,6 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             result = _write(suite, finished, {**base, "interrupted": False}, wall0, out,
                             tasks, controllers)
         result.tracks = tracks
-        if not report:
-            _drop_stale_report(out)      # --no-report: no page of other rows beside these
         if report:
             if on_phase is not None:
                 on_phase("report")
@@ -126,6 +124,8 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                                           - result.summary["wall_s"])
             with signals_deferred():
                 write_text_whole(out / MARKER, summary_json(result.summary))
+        else:
+            _drop_stale_report(out)      # --no-report: no page of other rows beside these
     except KeyboardInterrupt:  # after the runs: every row is there, the report is not
         if result is not None:
             with signals_deferred():
