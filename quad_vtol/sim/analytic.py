@@ -31,6 +31,7 @@ import numpy as np
 from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.control.signals import Observation, axes
 from quad_vtol.errors import SimulationDivergedError
+from quad_vtol.sim.disturbances import force_at
 from quad_vtol.sim.plant import Failure, cos_tilt
 from quad_vtol.vehicle.kinematics import body_rates, euler_to_quat
 from quad_vtol.vehicle.mixer import combine
@@ -165,3 +166,7 @@ class AnalyticPlant:
 
     def keep(self, live: np.ndarray) -> None:
         """A single run has no members to drop."""
+
+    def scheduled_force(self, member: int, t: np.ndarray) -> np.ndarray:
+        """The disturbances' world force at the row times ``t``: (n, 3), N."""
+        return force_at(self.disturbance, t)

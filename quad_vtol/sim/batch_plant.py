@@ -212,6 +212,11 @@ class BatchPlant:
         self._errors = {}
         return sorted(failures, key=lambda f: f[0])
 
+    def scheduled_force(self, member: int, t: np.ndarray) -> np.ndarray:
+        """Member ``member``'s (index among all members) scheduled world force at the row
+        times ``t``: (n, 3), N (:meth:`MujocoPlant.scheduled_force`)."""
+        return self.plants[member].scheduled_force(member=0, t=t)
+
     def keep(self, live: np.ndarray) -> None:
         """Fly on with the live members at positions ``live`` only."""
         self.live = self.live[live]

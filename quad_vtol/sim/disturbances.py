@@ -10,10 +10,11 @@ member axis last for a batch (:func:`stack_disturbances`, through ``dataclasses.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from quad_vtol.control.elementwise import ops
 from quad_vtol.control.signals import Axes, axes
@@ -32,7 +33,8 @@ class PaperTorque:
     scale: Axes
 
     def __call__(self, t: float) -> tuple[Axes, Axes]:
-        d = 0.05 * math.sin(20.0 * t) + 0.05 * math.cos(10.0 * t) + 0.02
+        xp = ops(t)                          # math for a float t (the loop's), numpy for rows
+        d = 0.05 * xp.sin(20.0 * t) + 0.05 * xp.cos(10.0 * t) + 0.02
         sx, sy, sz = self.scale
         return _ZERO, (d * sx, d * sy, d * sz)
 
@@ -100,6 +102,16 @@ def make_disturbances(params: DisturbanceParams, vehicle: Any = None) -> Combine
     elif wind.kind == "constant":
         parts.append(ConstantWind(wind_force))
     return Combined(tuple(parts))
+
+
+def force_at(disturbance: Any, t: np.ndarray) -> np.ndarray:
+    """The world force (N) of one run's ``disturbance`` at the times ``t`` (s, shape (n,)),
+    as (n, 3): the scheduled force alone (gusts, a constant force), without the drag the
+    MuJoCo plant adds to what it logs. Evaluated elementwise on the array, so each row holds
+    the bits the loop applied at that time."""
+    force, _ = disturbance(t)
+    return np.stack([np.broadcast_to(np.asarray(f, dtype=float), t.shape) for f in force],
+                    axis=1)
 
 
 def batch_key(disturbance: Combined) -> tuple:

@@ -26,9 +26,17 @@ def _max_abs(x: np.ndarray) -> float:
     return float(np.max(np.abs(x))) if len(x) else 0.0
 
 
-def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]:
+def compute_metrics(traj: Trajectory, control_period: float,
+                    scheduled_force: np.ndarray | None = None) -> dict[str, float]:
     """Per-axis max and RMS tracking error, final error, attitude error, tilt, saturation,
-    control effort and a chattering index."""
+    control effort, a chattering index and the time to recover after each gust.
+
+    Args:
+        traj: the run's rows. control_period: s.
+        scheduled_force: (n, 3) world force of the scenario's disturbances at the rows'
+            times without any drag (:meth:`~quad_vtol.sim.plant.Plant.scheduled_force`), N;
+            None: the recorded disturbance force (the same where no drag is modelled).
+    """
     n = traj.n
     out: dict[str, float] = {"samples": float(n)}
     if n == 0:
@@ -43,7 +51,10 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
     distance = np.linalg.norm(err, axis=1)
     out["rms_position_error_m"] = _rms(distance)            # 3D: sqrt(mean |p - p_d|^2)
     out["max_position_error_m"] = float(np.max(distance))
-    out.update(gust_recovery(traj.time, distance, traj.columns("disturbance", "fx", "fy", "fz")))
+    force = (traj.columns("disturbance", "fx", "fy", "fz") if scheduled_force is None
+             else scheduled_force[:n])
+    gusts = np.hstack([force, traj.columns("disturbance", "wind_x", "wind_y", "wind_z")])
+    out.update(gust_recovery(traj.time, distance, gusts))
     out["final_error_m"] = float(np.linalg.norm(err[-1]))
     euler = traj.columns("state", "phi", "theta", "psi")
     att_d = traj.columns("control", "phi_d", "theta_d", "psi_d")
@@ -69,43 +80,46 @@ def compute_metrics(traj: Trajectory, control_period: float) -> dict[str, float]
 
 #: Position error within which a vehicle has recovered from a gust, m.
 RECOVERY_RADIUS_M = 0.05
-#: A disturbance force of at most this norm is no gust, N.
-GUST_FORCE_TOL_N = 1e-9
+#: A gust signal (force N, air velocity m/s) of at most this norm is no gust.
+GUST_TOL = 1e-9
 
 
-def gust_windows(force: np.ndarray, tol: float = GUST_FORCE_TOL_N) -> list[tuple[int, int]]:
-    """The gusts in a recorded disturbance force: maximal runs of rows with ``|f| > tol``.
+def gust_windows(gust: np.ndarray, tol: float = GUST_TOL) -> list[tuple[int, int]]:
+    """The gusts in a recorded run: maximal runs of rows in which the gust signal's norm
+    exceeds ``tol``.
 
     Args:
-        force: (n, 3) world disturbance force per row, N.
-        tol: largest norm that is no gust, N.
+        gust: (n, k) per row: the scheduled disturbance force (N, world; a force gust) and
+            the air velocity (m/s, world; a wind gust, which acts through the drag), side by
+            side (:func:`compute_metrics`); any (n, k) whose rows are zero outside gusts.
+        tol: largest norm that is no gust.
 
     Returns:
         (first row, first row after) of each gust, in time order; a gust still on at the
         last row is left out (it has not ended).
     """
-    active = np.linalg.norm(force, axis=1) > tol
+    active = np.linalg.norm(gust, axis=1) > tol
     edges = np.flatnonzero(np.diff(np.concatenate([[0], active.astype(np.int8), [0]])))
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)
             if b < len(active)]
 
 
-def gust_recovery(t: np.ndarray, distance: np.ndarray, force: np.ndarray,
+def gust_recovery(t: np.ndarray, distance: np.ndarray, gust: np.ndarray,
                   radius: float = RECOVERY_RADIUS_M) -> dict[str, float]:
-    """Time to recover after each gust: from the gust's end t_e (its first row without force)
+    """Time to recover after each gust: from the gust's end t_e (its first row without it)
     to the first time after which the position error stays below ``radius`` until the next
     gust starts (or the run ends); NaN for a gust never recovered from in that span.
 
     Args:
         t: (n,) row times, s. distance: (n,) position error |p - p_d|, m.
-        force: (n, 3) world disturbance force, N (:func:`gust_windows`).
+        gust: (n, k) gust signal, zero outside gusts (:func:`gust_windows`).
         radius: the recovery radius, m.
 
     Returns:
         ``gusts`` (ended gusts), ``recovery_max_s`` and ``recovery_mean_s`` over them (NaN
         when any was never recovered from); empty when no gust ended.
     """
-    windows = gust_windows(force)
+    windows = gust_windows(gust)
     times = []
     for j, (_, end) in enumerate(windows):
         stop = windows[j + 1][0] if j + 1 < len(windows) else len(t)

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from quad_vtol.control.signals import Observation
+from quad_vtol.sim.disturbances import force_at
 from quad_vtol.sim.forcing import Forcing, RotorModel, start_forces
 from quad_vtol.sim.motors import MotorState
 from quad_vtol.sim.plant import WARNING_CHECK_EVERY, Failure, diagnose, observation, suspect
@@ -174,6 +175,11 @@ class MujocoPlant:
 
     def keep(self, live: np.ndarray) -> None:
         """A single run has no members to drop (the loop ends it when it fails)."""
+
+    def scheduled_force(self, member: int, t: np.ndarray) -> np.ndarray:
+        """The disturbances' scheduled world force at the row times ``t`` (s, (n,)): (n, 3),
+        N, without the drag (:func:`~quad_vtol.sim.disturbances.force_at`)."""
+        return force_at(self.forcing.disturbance, t)
 
 
 def initial_com_position(model: mujoco.MjModel, handles: Handles,

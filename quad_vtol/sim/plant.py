@@ -1,7 +1,7 @@
 """The plant protocol, and the divergence checks every plant shares.
 
 A plant is the thing stepped (dm_control's Physics, not its loop): the closed loop of
-:mod:`quad_vtol.sim.loop` drives any plant through five calls. Values are Python floats for
+:mod:`quad_vtol.sim.loop` drives any plant through six calls. Values are Python floats for
 a plant of one run (``members == 1``, ``batched`` False) and arrays with one entry per live
 member for a batch plant (``batched`` True; observation blocks then (3, m), see
 :mod:`quad_vtol.control.signals`).
@@ -61,6 +61,10 @@ class Plant(Protocol):
 
     def keep(self, live: np.ndarray) -> None:
         """Fly on with the members ``live`` only (positions among the current ones)."""
+
+    def scheduled_force(self, member: int, t: np.ndarray) -> np.ndarray:
+        """Member ``member``'s (index among all members) scheduled disturbance force at the
+        times ``t`` (s, (n,)): (n, 3), N, world; the gusts' schedule, without any drag."""
 
 
 def observation(qpos: Sequence[Value], qvel: Sequence[Value]

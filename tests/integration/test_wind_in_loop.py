@@ -96,3 +96,57 @@ def test_gusts_scaled_to_weight_are_in_units_of_m_g():
     fx = traj.column("disturbance", "fx")
     assert fx.max() == pytest.approx(0.1 * 2.0 * 9.81, rel=1e-12)
     assert fx[0] == 0.0
+
+
+GUSTS = ["disturbance.torque.kind='none'", "disturbance.wind.kind='gusts'",
+         "disturbance.wind.gust_times=[0.3, 1.0]", "disturbance.wind.gust_duration=0.2",
+         "reference.kind='hover'", "initial.position=[0.0, 0.0, 1.0]",
+         "initial.attitude=[0.0, 0.0, 0.0]", "sim.duration=2.0"]
+
+
+def test_a_force_gust_is_found_from_its_schedule_when_the_drag_is_on():
+    """With [vehicle.aero] on, the logged force is the gust plus the drag, which is not zero
+    once the vehicle moves: the gust windows come from the scheduled force, so both gusts,
+    on [0.3, 0.5) and [1.0, 1.2) s, are found, and the recovery is gust_recovery's on those
+    windows built by hand from the schedule."""
+    from quad_vtol.sim.metrics import compute_metrics, gust_recovery
+
+    result = Flight.mujoco(load_scenario(CASE2, [*GUSTS, "vehicle.aero.enabled=true",
+                                                "disturbance.wind.scale=4.0"])).run()
+    traj = result.trajectory
+    t = traj.time
+    from_log = compute_metrics(traj, 0.001)    # the logged force, drag and all
+    assert from_log.get("gusts") != 2.0
+    blowing = ((t >= 0.3) & (t < 0.5)) | ((t >= 1.0) & (t < 1.2))
+    distance = np.linalg.norm(traj.columns("state", "x", "y", "z")
+                              - traj.columns("reference", "x", "y", "z"), axis=1)
+    expected = gust_recovery(t, distance, blowing[:, None].astype(float))
+    assert expected["gusts"] == 2.0 and expected["recovery_max_s"] > 0.1   # 4 N gusts
+    got = {k: result.metrics[k] for k in expected}
+    assert got == pytest.approx(expected, abs=0.0, nan_ok=True)
+
+
+def test_gust_windows_from_the_schedule_are_those_of_the_logged_force_without_drag():
+    """Without drag the logged force is the schedule's, row for row: the metrics computed
+    from the log's own force are those the loop reported from the schedule."""
+    from quad_vtol.sim.metrics import compute_metrics
+
+    result = Flight.mujoco(load_scenario(CASE2, GUSTS)).run()
+    again = compute_metrics(result.trajectory, 0.001)
+    assert again["gusts"] == result.metrics["gusts"] == 2.0
+    assert {k: again[k] for k in again} == {k: result.metrics[k] for k in again}
+
+
+def test_a_wind_gust_is_found_from_the_air_velocity():
+    """A 1 - cos gust (air velocity, through the drag): its window is the rows where the air
+    moves, [start, start + 2 d_m / V]; one gust ended inside the run."""
+    scenario = load_scenario(CASE2, [
+        *GUSTS[:1], "disturbance.wind.kind='one_minus_cosine'", "disturbance.wind.amplitude=3.0",
+        "disturbance.wind.gust_length=2.0", "disturbance.wind.airspeed=10.0",
+        "disturbance.wind.gust_times=[0.5]", "disturbance.wind.direction=[1.0, 0.0, 0.0]",
+        *GUSTS[4:], "vehicle.aero.enabled=true"])
+    result = Flight.mujoco(scenario).run()
+    wind = result.trajectory.column("disturbance", "wind_x")
+    t = result.trajectory.time
+    assert np.all(wind[(t < 0.5) | (t > 0.9 + 1e-9)] == 0.0) and wind.max() > 2.9
+    assert result.metrics["gusts"] == 1.0

@@ -1,5 +1,6 @@
 """The benchmark's per-run metrics in quad_vtol.sim.metrics against closed forms: 3D position
-RMSE and max, gust windows from the disturbance force, time to recover within 5 cm."""
+RMSE and max, gust windows from the gust signal (scheduled force, air velocity), time to
+recover within 5 cm."""
 
 from __future__ import annotations
 

@@ -96,3 +96,22 @@ def test_forcing_writes_the_body_torque_in_world_axes_and_the_paper_switches_by_
     damped = np.array(torque_body) - np.array(damping) * np.array(rates)
     np.testing.assert_allclose(xfrc[3:], r.reshape(3, 3) @ damped, rtol=0, atol=1e-15)
     np.testing.assert_allclose(gyro, np.cross(omega, np.array(inertia) * omega), atol=1e-16)
+
+
+def test_the_scheduled_force_on_row_times_is_what_the_loop_applied_bit_for_bit():
+    """force_at evaluates the disturbances on an array of row times: each row must hold the
+    force the loop's float evaluation gave at that time (gusts, a constant force and Table
+    I's torque beside them), and the torque is left out."""
+    from quad_vtol.sim.disturbances import force_at
+
+    scenario = load_scenario(CASE2, ["disturbance.wind.gust_times=[0.0101, 0.5, 0.503]",
+                                     "disturbance.wind.gust_duration=0.0303"])
+    d = make_disturbances(scenario.disturbance)
+    t = np.arange(1000) * 0.001
+    got = force_at(d, t)
+    assert got.shape == (1000, 3)
+    expected = np.array([d(float(x))[0] for x in t])
+    np.testing.assert_array_equal(got, expected)
+    assert 0 < np.count_nonzero(got[:, 0]) < 1000
+    calm = make_disturbances(load_scenario(CASE2, ["disturbance.wind.kind='none'"]).disturbance)
+    np.testing.assert_array_equal(force_at(calm, t), np.zeros((1000, 3)))
