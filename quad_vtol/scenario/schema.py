@@ -33,14 +33,17 @@ class VehicleAeroParams:
         "apply body and rotor drag from the air velocity of [disturbance.wind], in place of "
         "eq. 1's linear drag on the ground velocity (false: eq. 1's linear drag only, as in the "
         "paper)"))
-    drag_area: Vec3 = field(default=(0.018, 0.018, 0.035), metadata=_doc(
-        "C_d A per body axis (x, y, z), m^2: body drag 1/2 rho C_d A |v_rel| v_rel (RotorPy's "
-        "Hummingbird, 0.34 m motor span, scaled by span^2 to 0.5 m: docs/scenarios.md)",
-        non_negative, when={"enabled": (True,)}))
-    rotor_drag: float = field(default=0.67, metadata=_doc(
+    drag_area: Vec3 | None = field(default=None, metadata=_doc(
+        "C_d A per body axis (x, y, z), m^2: body drag 1/2 rho C_d A |v_rel| v_rel",
+        non_negative, when={"enabled": (True,)},
+        unset="the preset's (docs/scenarios.md): paper [0.018, 0.018, 0.035] and x500 "
+              "[0.0171, 0.0171, 0.0342] (RotorPy's Hummingbird scaled by motor span^2), "
+              "crazyflie2 0 (RotorPy's)"))
+    rotor_drag: float | None = field(default=None, metadata=_doc(
         "k_r, rotor (H-force) drag per unit air speed in the rotor plane at hover thrust, "
-        "N s/m (RotorPy's Hummingbird 4 k_d omega_hover / m = 0.45 1/s times 1.5 kg)",
-        non_negative, when={"enabled": (True,)}))
+        "N s/m", non_negative, when={"enabled": (True,)},
+        unset="the preset's (docs/scenarios.md): paper 0.67 (RotorPy's Hummingbird 0.45 1/s "
+              "times 1.5 kg), crazyflie2 and x500 4 k_d omega_hover (0.00696, 0.244)"))
     air_density: float = field(default=1.225, metadata=_doc(
         "rho, kg/m^3 (ISA sea level)", positive, when={"enabled": (True,)}))
 

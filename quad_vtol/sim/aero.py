@@ -125,9 +125,13 @@ def make_aero(params: VehicleAeroParams, hover_thrust: float) -> AeroParams | No
     """The coefficients of ``[vehicle.aero]``; None when it is not enabled.
 
     Args:
+        params: the table with the preset's values filled in
+            (:func:`quad_vtol.vehicle.presets.resolve`); ValueError where one is unset.
         hover_thrust: the simulated vehicle's m g, N (where rotor_drag holds).
     """
     if not params.enabled:
         return None
+    if params.drag_area is None or params.rotor_drag is None:
+        raise ValueError("[vehicle.aero] has unset values: resolve the vehicle's preset first")
     return AeroParams(drag_area=tuple(params.drag_area), rotor_drag=params.rotor_drag,
                       hover_thrust=hover_thrust, air_density=params.air_density)

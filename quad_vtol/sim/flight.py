@@ -131,7 +131,8 @@ def make_forcing(scenario: Scenario, vehicle: Vehicle, disturbance: Combined) ->
     MuJoCo plant."""
     sim = scenario.sim
     wind = make_wind(scenario.disturbance.wind, sim.timestep, sim.duration, sim.seed)
-    aero = make_aero(scenario.vehicle.aero, float(vehicle.mass * vehicle.gravity))
+    aero = make_aero(presets.resolve(scenario.vehicle).aero,
+                     float(vehicle.mass * vehicle.gravity))
     return Forcing(disturbance, wind=wind, aero=aero,
                    euler_damping=(tuple(vehicle.angular_damping.tolist())
                                   if sim.rotational_drag_frame == "euler" else None),

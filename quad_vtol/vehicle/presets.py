@@ -80,6 +80,8 @@ class VehiclePreset:
         motor_time_constant: the lagged rotor's first-order lag, s.
         kf, km, spin_up, spin_down, omega_min, omega_max, esc_delay: the rotor-speed model
             (:class:`quad_vtol.vehicle.rotors.RotorSpeedModel`).
+        aero_drag_area: ``vehicle.aero.drag_area`` when unset, C_d A per body axis, m^2.
+        aero_rotor_drag: ``vehicle.aero.rotor_drag`` when unset, k_r at hover, N s/m.
         geometry: the MJCF's shapes, or None to keep the MJCF's own.
         body_from_mjcf: the body values (mass to rotational_drag) are the MJCF's own, not
             written into it (the paper preset: a scenario's own MJCF keeps its values).
@@ -102,6 +104,8 @@ class VehiclePreset:
     omega_min: float
     omega_max: float
     esc_delay: int
+    aero_drag_area: Vec3
+    aero_rotor_drag: float
     geometry: Geometry | None
     body_from_mjcf: bool
     sources: tuple[str, ...]
@@ -119,6 +123,18 @@ def _rotor_drag(per_rotor: Vec3, kf: float, mass: float) -> Vec3:
     return tuple(4.0 * k * omega for k in per_rotor)  # type: ignore[return-value]
 
 
+#: RotorPy's AscTec Hummingbird (rotorpy/vehicles/hummingbird_params.py): parasitic drag
+#: c_D = (0.5e-2, 0.5e-2, 1e-2) kg/m per body axis, motor-to-motor span 2 x 0.17 m.
+_HB_CD, _HB_SPAN = (0.5e-2, 0.5e-2, 1e-2), 0.34
+
+
+def _scaled_drag_area(span: float) -> Vec3:
+    """C_d A (m^2) per body axis of a frame of motor-to-motor span ``span`` (m): the
+    Hummingbird's 2 c_D / rho (1/2 rho C_d A = c_D, rho = 1.225 kg/m^3) times
+    (span / 0.34)^2, the frontal area growing with the frame's square."""
+    return tuple(2.0 * c / 1.225 * (span / _HB_SPAN) ** 2 for c in _HB_CD)  # type: ignore
+
+
 # --------------------------------------------------------------------------- paper (Table I)
 # Body: Table I (m, I, l, K, K_phi..psi); c = 0.016 m is an assumption (docs/assumptions.md),
 # as are the rotor numbers the paper does not give: thrust-to-weight 2 (f_max = 2 m g / 4 =
@@ -131,7 +147,9 @@ PAPER = VehiclePreset(
     translational_drag=(0.01, 0.01, 0.01), rotational_drag=(0.012, 0.012, 0.012),
     thrust_max=7.3575, motor_time_constant=0.03,
     kf=_PAPER_KF, km=0.016 * _PAPER_KF, spin_up=0.03, spin_down=0.03, omega_min=0.0,
-    omega_max=_PAPER_OMEGA_MAX, esc_delay=0, geometry=None, body_from_mjcf=True,
+    omega_max=_PAPER_OMEGA_MAX, esc_delay=0,
+    aero_drag_area=(0.018, 0.018, 0.035), aero_rotor_drag=0.67,   # docs/scenarios.md
+    geometry=None, body_from_mjcf=True,
     sources=("Table I of the paper (m, I, l, K, K_phi, K_theta, K_psi; models/quadrotor.xml)",
              "assumptions (docs/assumptions.md): c = 0.016 m, thrust-to-weight 2, 30 ms lag, "
              "omega_max = 1000 rad/s"))
@@ -155,14 +173,15 @@ PAPER = VehiclePreset(
 #   0.02 m): it stands on its four motor mounts, under the rotors.
 _CF_KF, _CF_KM, _CF_MASS, _CF_OMEGA_MAX = 2.3e-8, 7.8e-10, 0.027, 2500.0
 _CF_ARM = 0.046 / math.sqrt(2.0)
+_CF_ROTOR_DRAG = _rotor_drag((1.02506e-6, 1.02506e-6, 7.553e-7), _CF_KF, _CF_MASS)
 CRAZYFLIE2 = VehiclePreset(
     name="crazyflie2", mass=_CF_MASS, inertia=(2.3951e-5, 2.3951e-5, 3.2347e-5), arm=_CF_ARM,
     yaw_moment_coeff=_CF_KM / _CF_KF,
-    translational_drag=_rotor_drag((1.02506e-6, 1.02506e-6, 7.553e-7), _CF_KF, _CF_MASS),
-    rotational_drag=(0.0, 0.0, 0.0),
+    translational_drag=_CF_ROTOR_DRAG, rotational_drag=(0.0, 0.0, 0.0),
     thrust_max=_CF_KF * _CF_OMEGA_MAX**2, motor_time_constant=0.072,
     kf=_CF_KF, km=_CF_KM, spin_up=0.072, spin_down=0.072, omega_min=0.0,
     omega_max=_CF_OMEGA_MAX, esc_delay=0,
+    aero_drag_area=(0.0, 0.0, 0.0), aero_rotor_drag=_CF_ROTOR_DRAG[0],
     geometry=Geometry(hull=(0.015, 0.015, 0.006), hull_collision=(0.015, 0.015, 0.006),
                       arm_radius=0.002, rotor_radius=0.0231, rotor_half_height=0.0005,
                       rotor_height=0.008, leg_radius=0.0035,
@@ -194,14 +213,16 @@ CRAZYFLIE2 = VehiclePreset(
 #   y = +-0.062 m, z = -0.024 m.
 # The lagged rotor takes the spin-up constant (the thrust rise the controller waits for).
 _X5_KF, _X5_MASS = 8.54858e-06, 2.0
+_X5_ROTOR_DRAG = _rotor_drag((8.06428e-05, 8.06428e-05, 0.0), _X5_KF, _X5_MASS)
 X500 = VehiclePreset(
     name="x500", mass=_X5_MASS, inertia=(0.02166666666666667, 0.02166666666666667, 0.04),
     arm=0.174, yaw_moment_coeff=0.016,
-    translational_drag=_rotor_drag((8.06428e-05, 8.06428e-05, 0.0), _X5_KF, _X5_MASS),
-    rotational_drag=(0.0, 0.0, 0.0),
+    translational_drag=_X5_ROTOR_DRAG, rotational_drag=(0.0, 0.0, 0.0),
     thrust_max=_X5_KF * 1000.0**2, motor_time_constant=0.0125,
     kf=_X5_KF, km=0.016 * _X5_KF, spin_up=0.0125, spin_down=0.025, omega_min=0.0,
     omega_max=1000.0, esc_delay=0,
+    aero_drag_area=_scaled_drag_area(2.0 * math.sqrt(2.0) * 0.174),
+    aero_rotor_drag=_X5_ROTOR_DRAG[0],
     geometry=Geometry(hull=(0.06, 0.06, 0.025), hull_collision=(0.1768, 0.1768, 0.025),
                       arm_radius=0.008, rotor_radius=0.1396, rotor_half_height=0.002,
                       rotor_height=0.06, leg_radius=0.0075, leg_top=(0.05, 0.062, -0.024),
@@ -220,6 +241,8 @@ BODY_FIELDS = ("mass", "inertia", "arm", "yaw_moment_coeff", "translational_drag
 #: ... and rotor values.
 ROTOR_FIELDS = ("thrust_max", "motor_time_constant", "kf", "km", "spin_up", "spin_down",
                 "omega_min", "omega_max", "esc_delay")
+#: ... and the drag of [vehicle.aero] (the preset's ``aero_<name>``).
+AERO_FIELDS = ("drag_area", "rotor_drag")
 
 
 def preset(name: str) -> VehiclePreset:
@@ -231,7 +254,8 @@ def resolve(params: VehicleParams) -> VehicleParams:
     """``params`` with every unset (None) number taken from its preset: explicit keys win.
 
     The paper preset leaves the body values unset (the MJCF's own, Table I for the shipped
-    file); every preset fills the rotor values. Resolving twice changes nothing.
+    file); every preset fills the rotor values and the drag of [vehicle.aero]. Resolving
+    twice changes nothing.
 
     Args:
         params: a scenario's ``[vehicle]`` table.
@@ -241,7 +265,10 @@ def resolve(params: VehicleParams) -> VehicleParams:
     """
     p = preset(params.preset)
     names = ROTOR_FIELDS if p.body_from_mjcf else BODY_FIELDS + ROTOR_FIELDS
-    filled = {n: getattr(p, n) for n in names if getattr(params, n) is None}
+    filled: dict = {n: getattr(p, n) for n in names if getattr(params, n) is None}
+    aero = {n: getattr(p, f"aero_{n}") for n in AERO_FIELDS if getattr(params.aero, n) is None}
+    if aero:
+        filled["aero"] = dataclasses.replace(params.aero, **aero)
     return dataclasses.replace(params, **filled) if filled else params
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from quad_vtol.scenario.params import load_scenario
 from quad_vtol.sim.flight import Flight, compiled
+from quad_vtol.vehicle.presets import resolve
 
 from ..conftest import SCENARIOS
 
@@ -26,7 +27,7 @@ def test_steady_wind_drags_the_resting_vehicle_by_the_closed_form():
     scenario = load_scenario(CASE2, [*STEADY, "vehicle.aero.enabled=true"])
     traj = Flight.mujoco(scenario).run().trajectory
     np.testing.assert_array_equal(traj.column("disturbance", "wind_x"), 5.0)
-    aero = scenario.vehicle.aero
+    aero = resolve(scenario.vehicle).aero
     forces = traj.columns("control", "f1", "f2", "f3", "f4")[0]
     gain = aero.rotor_drag * np.sum(np.sqrt(np.maximum(forces, 0.0))) / (
         2.0 * math.sqrt(1.5 * 9.81))
@@ -42,7 +43,7 @@ def test_the_rotor_drag_follows_the_lagged_rotors_thrust_not_their_command():
     scenario = load_scenario(SCENARIOS / "case2_vtol_realistic.toml",
                              [*STEADY, "vehicle.aero.enabled=true"])
     traj = Flight.mujoco(scenario).run().trajectory
-    aero = scenario.vehicle.aero
+    aero = resolve(scenario.vehicle).aero
     commanded = traj.columns("control", "f1", "f2", "f3", "f4")[0]
     applied = traj.columns("control", "f1_applied", "f2_applied", "f3_applied",
                            "f4_applied")[0]

@@ -21,6 +21,7 @@ from quad_vtol.sim.aero import (
     to_body,
 )
 from quad_vtol.vehicle.kinematics import euler_to_quat, rotation_matrix
+from quad_vtol.vehicle.presets import resolve
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 TILT = (0.4, -0.3, 1.1)                       # (phi, theta, psi), rad
@@ -105,7 +106,9 @@ def test_a_stack_gives_every_member_exactly_its_own_force():
 def test_the_vehicle_aero_table():
     assert make_aero(VehicleAeroParams(), 14.7) is None            # off in the paper
     sc = scenario_from_dict({"vehicle": {"aero": {"enabled": True, "rotor_drag": 0.5}}})
-    params = make_aero(sc.vehicle.aero, 9.81)
+    with pytest.raises(ValueError, match="unset"):
+        make_aero(sc.vehicle.aero, 9.81)                          # drag_area: the preset's
+    params = make_aero(resolve(sc.vehicle).aero, 9.81)
     assert params == AeroParams(drag_area=AeroParams().drag_area, rotor_drag=0.5,
                                 hover_thrust=9.81, air_density=RHO_AIR)
     with pytest.raises(ScenarioError, match="enabled = true") as info:
@@ -116,3 +119,29 @@ def test_the_vehicle_aero_table():
     np.testing.assert_allclose(AeroParams().drag_area, hummingbird, rtol=0.03)
     omega = math.sqrt(0.5 * 9.81 / 4 / 5.57e-6)
     assert AeroParams().rotor_drag == pytest.approx(4 * 1.19e-4 * omega / 0.5 * 1.5, rel=0.01)
+
+
+@pytest.mark.parametrize(("preset", "drag_area", "rotor_drag"), [
+    # paper: the Hummingbird's 2 c_D / rho scaled by (0.5 m / 0.34 m)^2, rounded; its
+    # 4 k_d omega_hover per kg (0.45 1/s) times 1.5 kg
+    ("paper", (0.018, 0.018, 0.035), 0.67),
+    # RotorPy's Crazyflie: c_D = 0; k_d = 1.02506e-6 kg/rad at omega_hover =
+    # sqrt(0.027 kg 9.81 / (4 2.3e-8)) = 1696.8 rad/s, four rotors: 6.957e-3 N s/m
+    ("crazyflie2", (0.0, 0.0, 0.0), 4 * 1.02506e-6 * 1696.8),
+    # X500: the Hummingbird's areas (8.163e-3, 8.163e-3, 1.633e-2 m^2) times its span
+    # 2 sqrt(2) 0.174 = 0.4921 m over 0.34 m, squared (2.095); Gazebo's
+    # rotorDragCoefficient 8.06428e-5 at omega_hover = sqrt(2 kg 9.81 / (4 8.54858e-6)) =
+    # 757.5 rad/s, four rotors: 0.2443 N s/m
+    ("x500", (0.01710, 0.01710, 0.03421), 4 * 8.06428e-5 * 757.5),
+])
+def test_unset_drag_is_the_presets_own(preset, drag_area, rotor_drag):
+    """Each preset's [vehicle.aero] values against its sources' numbers worked by hand; a
+    scenario's own value wins."""
+    sc = scenario_from_dict({"vehicle": {"preset": preset, "aero": {"enabled": True}}})
+    aero = resolve(sc.vehicle).aero
+    np.testing.assert_allclose(aero.drag_area, drag_area, rtol=1e-3, atol=1e-12)
+    assert aero.rotor_drag == pytest.approx(rotor_drag, rel=1e-4)
+    own = scenario_from_dict({"vehicle": {"preset": preset,
+                                          "aero": {"enabled": True, "rotor_drag": 0.1}}})
+    assert resolve(own.vehicle).aero.rotor_drag == 0.1
+    assert resolve(own.vehicle).aero.drag_area == aero.drag_area
