@@ -445,3 +445,32 @@ def test_a_signal_while_the_log_is_begun_still_finishes_it(tmp_path, monkeypatch
     with pytest.raises(KeyboardInterrupt):
         logged_run.run_with_log(runner, out)
     assert read_log(out).summary["status"] == "interrupted"
+
+
+@pytest.mark.parametrize("finish", ["commit", "keep_interrupted"])
+def test_a_signal_while_a_video_is_being_finished_keeps_every_frame(tmp_path, finish):
+    """Ctrl-C as the encoder flushes its last frames (commit after a whole render, or
+    keep_interrupted after a first Ctrl-C) used to discard the video; the finish now holds
+    the signal, which acts once the file has its name: all five frames are there."""
+    import av
+    import numpy as np
+
+    from quad_vtol.viz.render.video import VideoWriter
+
+    out = tmp_path / "v.mp4"
+    writer = VideoWriter(out, 64, 48, 10)
+    for i in range(5):
+        writer.write(np.full((48, 64, 3), 40 * i, dtype=np.uint8))
+    join = writer._thread.join
+
+    def join_with_a_signal(*args):
+        signal.raise_signal(signal.SIGINT)           # lands while the encoder finishes
+        join(*args)
+
+    writer._thread.join = join_with_a_signal
+    with pytest.raises(KeyboardInterrupt):
+        getattr(writer, finish)()
+    kept = out if finish == "commit" else tmp_path / "v.interrupted.mp4"
+    with av.open(str(kept)) as video:
+        assert sum(1 for _ in video.decode(video=0)) == 5
+    assert not list(tmp_path.glob("*.partial"))

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from quad_vtol.paths import Replaceable, create_exclusive, rename_no_clobber
+from quad_vtol.signals import signals_deferred
 
 from .gl import RenderError
 from .options import VideoOptions
@@ -154,27 +155,34 @@ class VideoWriter:
         self._raise_error()
 
     def commit(self) -> Path:
-        """Finish the file and rename it over :attr:`path` (atomic); returns the path."""
-        try:
-            self.close()
-        except BaseException:
-            self.discard()
-            raise
-        os.replace(self.partial, self.path)
+        """Finish the file and rename it over :attr:`path` (atomic); returns the path.
+
+        Done with SIGINT and SIGTERM held (:func:`~quad_vtol.signals.signals_deferred`): the
+        encoder's last frames take a moment, and a signal then used to throw the whole
+        finished video away; one that arrives acts once the video has its name."""
+        with signals_deferred():
+            try:
+                self.close()
+            except BaseException:
+                self.discard()
+                raise
+            os.replace(self.partial, self.path)
         return self.path
 
     def keep_interrupted(self) -> Path | None:
         """Finish the frames so far as a playable file at :func:`interrupted_path` (never over
-        an existing file); None, and nothing kept, when no frame was written."""
-        try:
-            self.close()
-        except Exception:
-            self.discard()
-            return None
-        if self.frames == 0:
-            self.discard()
-            return None
-        return rename_no_clobber(self.partial, interrupted_path(self.path))
+        an existing file); None, and nothing kept, when no frame was written. A second
+        signal while it finishes waits until it is done (as in :meth:`commit`)."""
+        with signals_deferred():
+            try:
+                self.close()
+            except Exception:
+                self.discard()
+                return None
+            if self.frames == 0:
+                self.discard()
+                return None
+            return rename_no_clobber(self.partial, interrupted_path(self.path))
 
     def discard(self) -> None:
         """Close (errors ignored) and delete the partial file; :attr:`path` is untouched."""
