@@ -56,9 +56,11 @@ def load(scenario: str | Path | Scenario, *, seed: int | None = None,
                             f"expected a TOML path or a Scenario, found {type(scenario).__name__}")
     randomization = Randomization(scenario.vehicle, dict(randomize)) if randomize else None
     rng = np.random.default_rng(scenario.sim.seed if seed is None else seed)
-    task = VtolTask(scenario, action=action, rng=rng, randomization=randomization)
     flight = Flight.mujoco(scenario)
-    n_periods = control_periods(scenario.sim.duration, flight.period)
+    task = VtolTask(scenario, action=action, rng=rng, randomization=randomization,
+                    periods=control_periods(scenario.sim.duration, flight.period))
+    # the task ends the episode (VtolTask.get_termination); dm_control's time limit would
+    # end it without the divergence checks of the last step
     return control.Environment(QuadrotorPhysics.from_flight(flight), task,
-                               time_limit=(n_periods - 0.5) * flight.period,
+                               time_limit=float("inf"),
                                control_timestep=1.0 / scenario.controller.rate)

@@ -6,7 +6,9 @@ controller's design model follows ``controller.plant_model`` exactly as in a run
 observation through the plants' own conversion (:func:`quad_vtol.sim.plant.observation`).
 Each call is one control period: the controller reads the state at the start of the period
 and its state advances once, so stepping the environment with the returned action (held for
-the period) is the loop's zero-order hold.
+the period) is the loop's zero-order hold. With ``[sensors]`` on, the controller reads the
+scenario's measured state, made from the observation by the run's own sensor model (the
+environment's observation stays the true state), so the policy still flies the run.
 """
 
 from __future__ import annotations
@@ -55,6 +57,8 @@ class ScenarioController:
         designed = self._loaded or flight
         self.controller, self.mixer = designed.controller, designed.mixer
         self.reference = flight.reference
+        self.sensors = flight.sensors(self.env.task.periods)    # None: perfect feedback
+        self._period = 0
 
     def __call__(self, timestep: dm_env.TimeStep) -> np.ndarray:
         """The action to hold for the control period that starts at ``timestep``."""
@@ -65,8 +69,18 @@ class ScenarioController:
                                 "the first call must get the FIRST time step (env.reset())")
         t, obs = controller_observation(timestep.observation)
         ref = self.reference(t)
-        if timestep.first():
+        sensors, k = self.sensors, self._period
+        if sensors is not None:                   # as sim.loop.fly measures
+            omega = tuple(timestep.observation["body_rates"].tolist())
+            if timestep.first():
+                self._sensed = sensors.initial_state(obs, omega)
+                first = sensors.measure(0, obs, omega, self._sensed)[0].observation
+                self._state = self.controller.initial_state(first, ref)
+            seen, self._sensed = sensors.measure(k, obs, omega, self._sensed)
+            obs = seen.observation
+        elif timestep.first():
             self._state = self.controller.initial_state(obs, ref)
+        self._period = k + 1
         self.output, self._state = self.controller.step(t, self._state, obs, ref)
         if self.env.task.action_kind == "wrench":
             return np.array(self.output.wrench)

@@ -66,10 +66,12 @@ class VtolTask(control.Task):
             mixed by the plant's eq. 4 Mixer with its saturation priorities).
         rng: source of the per-episode vehicle draws.
         randomization: vehicle fields drawn at each episode start (None: the scenario's).
+        periods: the episode's length in control periods (``quad-vtol run``'s rows); the
+            task ends it (discount 1.0) after that many steps, having checked the last one.
     """
 
     def __init__(self, scenario: Scenario, *, action: ActionKind, rng: np.random.Generator,
-                 randomization: Randomization | None = None) -> None:
+                 randomization: Randomization | None = None, periods: int) -> None:
         if action not in ACTION_KINDS:
             raise ScenarioError("quad_vtol.envs.load", "action",
                                 f"expected one of {', '.join(ACTION_KINDS)}, found {action!r}")
@@ -77,6 +79,7 @@ class VtolTask(control.Task):
         self.action_kind = action
         self.random = rng
         self.randomization = randomization
+        self.periods = periods
         self.steps = 0
         self.divergence: SimulationDivergedError | None = None
 
@@ -158,11 +161,13 @@ class VtolTask(control.Task):
         return float(np.exp(-0.5 * float(error @ error) / REWARD_LENGTH_SCALE**2))
 
     def get_termination(self, physics: QuadrotorPhysics) -> float | None:
-        """0.0 (a terminal discount) when the runner's divergence checks fail, else None;
-        the reason is kept in ``self.divergence``."""
+        """0.0 (a terminal discount) when the runner's divergence checks fail, the reason
+        kept in ``self.divergence``; 1.0 after the episode's last period (the time limit:
+        checked here, after the divergence checks, so a failure on the last step is still
+        reported, where dm_control's own time limit skips them); else None."""
         failures = physics.plant.check(self.steps - 1)
         if failures:
             self.divergence = failures[0][1]
             return 0.0
         self.divergence = None
-        return None
+        return 1.0 if self.steps >= self.periods else None

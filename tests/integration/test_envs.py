@@ -94,6 +94,39 @@ def test_divergence_terminates_with_discount_zero_and_the_runners_reason():
     assert env.step(flip).first()
 
 
+def test_a_divergence_on_the_last_step_ends_with_discount_zero_and_its_reason():
+    """The flip diverges at step 302; an episode of exactly 302 periods must still report it
+    (dm_control's own time limit ended the last step with discount 1 and no checks)."""
+    scenario = _scenario(REALISTIC, "sim.duration=2")
+    env = load(scenario)
+    timestep, steps = env.reset(), 0
+    flip = np.array([7.0, 0.0, 0.0, 7.0])
+    while not timestep.last():
+        timestep = env.step(flip)
+        steps += 1
+    env = load(_scenario(REALISTIC, f"sim.duration={steps * 0.001!r}"))
+    assert env.task.periods == steps
+    timestep, taken = env.reset(), 0
+    while not timestep.last():
+        timestep = env.step(flip)
+        taken += 1
+    assert taken == steps and timestep.discount == 0.0
+    assert "sim.tilt_limit" in str(env.task.divergence)
+
+
+def test_the_policy_flies_the_runs_trajectory_on_measured_states():
+    """With [sensors] on (noise, bias, 100 Hz, 5 ms delay) the scenario's controller must
+    read what the run's controller reads: positions per period equal the run's bit for bit
+    (the controller used to read the true state)."""
+    scenario = _scenario(SCENARIOS / "sensor_noise_delay.toml", "sim.duration=0.5")
+    assert scenario.sensors.enabled
+    result = Flight.mujoco(scenario).run()
+    env = load(scenario)
+    positions, last = _fly(env, ScenarioController(env))
+    np.testing.assert_array_equal(positions, result.trajectory.columns("state", "x", "y", "z"))
+    assert last.discount == 1.0
+
+
 # ----------------------------------------------------------------------------- determinism, specs
 def test_same_seed_and_actions_give_the_same_observations_and_vehicles():
     randomize = {"mass": (1.2, 1.8), "arm": (0.25, 0.4), "inertia": (0.05, 0.1)}
