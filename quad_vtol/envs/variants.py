@@ -48,13 +48,27 @@ def variant(base: VehicleParams, **changes: Any) -> VehicleParams:
     return from_mapping(VehicleParams, data, "variant", "vehicle.")
 
 
+def _check_inertia_box(lo: np.ndarray, hi: np.ndarray) -> None:
+    """ScenarioError unless every per-axis draw in [lo, hi] (kg m^2, (3,) each) is a rigid
+    body's principal inertia: for each axis, its largest value at most the others'
+    smallest sum (the corners where the triangle inequality is tightest)."""
+    for axis in range(3):
+        a, b = (lo[j] for j in range(3) if j != axis)
+        if a + b < hi[axis]:
+            raise ScenarioError("randomize", "inertia", f"a draw can break a rigid body's "
+                                f"I_a + I_b >= I_c: I_{'xyz'[axis]} up to {hi[axis]:g} against "
+                                f"the other two from {a + b:g}; narrow the ranges")
+
+
 @dataclasses.dataclass(frozen=True)
 class Randomization:
     """Uniform draws of vehicle fields per episode: ``ranges[field] = (lo, hi)``.
 
     lo and hi are numbers in the field's unit; for ``inertia`` numbers (one draw used on all
     three axes) or 3-sequences (one independent draw per axis). Both ends are validated at
-    construction, so every draw is a valid vehicle.
+    construction, and for per-axis inertia the box's worst corners too (each moment at most
+    the sum of the other two: its largest against their smallest), so every draw is a valid
+    vehicle.
     """
 
     base: VehicleParams
@@ -80,6 +94,8 @@ class Randomization:
                     variant(self.base, **{key: end})
                 except ScenarioError as exc:
                     raise ScenarioError("randomize", key, exc.problem) from None
+            if key == "inertia" and (lo.ndim or hi.ndim):
+                _check_inertia_box(*np.broadcast_arrays(lo, hi))
 
     def draw(self, rng: np.random.Generator) -> VehicleParams:
         """One variant, each field uniform in its [lo, hi] (in the order of ``ranges``)."""

@@ -88,6 +88,22 @@ def non_negative(value: Any) -> str | None:
     return None if all(v >= 0 for v in values) else "expected a value >= 0"
 
 
+def principal_inertia(value: Any) -> str | None:
+    """Positive principal moments of inertia of a rigid body, which satisfy the triangle
+    inequality I_a + I_b >= I_c for every axis c (I_a + I_b - I_c = 2 int c^2 dm >= 0 over
+    the body's mass, c the coordinate along axis c; MuJoCo's compiler refuses the others)."""
+    problem = positive(value)
+    if problem is not None or not isinstance(value, tuple):
+        return problem
+    for axis in range(3):
+        a, b = (value[j] for j in range(3) if j != axis)
+        if a + b < value[axis]:
+            pair = " + ".join("I_" + "xyz"[j] for j in range(3) if j != axis)
+            return (f"expected a rigid body's principal moments, each at most the sum of the "
+                    f"other two (here I_{'xyz'[axis]} > {pair})")
+    return None
+
+
 def positive_odd(value: Any) -> str | None:
     """A positive odd integer (eq. 25: p and q positive odd, so e^(p/q) is real)."""
     return None if value > 0 and value % 2 == 1 else "expected a positive odd integer (eq. 25)"

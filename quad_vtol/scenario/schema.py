@@ -20,6 +20,7 @@ from quad_vtol.scenario.checks import (
     physics_step,
     positive,
     positive_odd,
+    principal_inertia,
     tilt_angle,
 )
 
@@ -63,7 +64,9 @@ class VehicleParams:
     mass: float | None = field(default=None, metadata=_doc("kg, Table I: 1.5", positive,
         unset="the preset's (paper: the MJCF's)"))
     inertia: Vec3 | None = field(default=None, metadata=_doc(
-        "principal inertia (I_x, I_y, I_z), kg m^2, Table I: (0.075, 0.075, 0.13)", positive,
+        "principal inertia (I_x, I_y, I_z), kg m^2, Table I: (0.075, 0.075, 0.13); "
+        "I_x + I_y >= I_z and the same for each axis, as for any rigid body",
+        principal_inertia,
         unset="the preset's (paper: the MJCF's)"))
     arm: float | None = field(default=None, metadata=_doc(
         "l, moment arm of each rotor about the body x and y axes, m, Table I: 0.33", positive,

@@ -127,6 +127,18 @@ def test_the_policy_flies_the_runs_trajectory_on_measured_states():
     assert last.discount == 1.0
 
 
+def test_per_axis_inertia_ranges_must_hold_a_rigid_body_at_every_corner():
+    """Both ends (0.05, 0.05, 0.09) and (0.1, 0.1, 0.19) are rigid bodies, but a draw of
+    (0.05, 0.05, 0.19) is not (MuJoCo refuses it at the episode's reset): refused at load.
+    A box whose worst corner holds (I_z up to 0.14 = 0.07 + 0.07) draws 50 valid episodes."""
+    with pytest.raises(ScenarioError, match=r"I_z up to 0.19 against the other two from 0.1"):
+        load(CASE2, randomize={"inertia": ((0.05, 0.05, 0.09), (0.1, 0.1, 0.19))})
+    env = load(_scenario(CASE2, "sim.duration=0.01"), seed=1,
+               randomize={"inertia": ((0.07, 0.07, 0.1), (0.08, 0.08, 0.14))})
+    for _ in range(50):
+        env.reset()
+
+
 # ----------------------------------------------------------------------------- determinism, specs
 def test_same_seed_and_actions_give_the_same_observations_and_vehicles():
     randomize = {"mass": (1.2, 1.8), "arm": (0.25, 0.4), "inertia": (0.05, 0.1)}
@@ -217,6 +229,8 @@ def test_bad_arguments_raise_scenario_errors():
         load(CASE2, randomize={"mass": (-1.0, 1.0)})
     with pytest.raises(ScenarioError, match="unknown key"):
         variant(VehicleParams(), wingspan=1.0)
+    with pytest.raises(ScenarioError, match=r"I_z > I_x \+ I_y"):     # no rigid body
+        variant(VehicleParams(), inertia=(0.05, 0.05, 0.19))
     with pytest.raises(TypeError):
         load(CASE2, seeds=1)  # keyword-only options: a misspelt one is an error
 
