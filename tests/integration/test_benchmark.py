@@ -112,6 +112,8 @@ def test_a_suite_parses_in_file_order_with_paths_relative_to_it(write_suite, tmp
     (('"vehicle.mass" = {', '"sim.seed" = {'), "sim.seed is drawn for every seed"),
     (("[1.4, 1.6]", "[-1.6, -1.4]"), "tasks.gust: controller intsm, seed 0:"),
     (("seed = 7", "seed = 7\nrepeats = 3"), "repeats: unknown key"),
+    (('"vehicle.mass" = {', 'vehicle.mass = { uniform = [1.5, 1.6] }\n"vehicle.mass" = {'),
+     "tasks.gust.vary.vehicle.mass: is given twice"),
 ])
 def test_bad_suites_exit_2_with_one_line(write_suite, tmp_path, capsys, edit, named):
     path = write_suite(TINY.replace(*edit, 1))

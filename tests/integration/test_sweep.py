@@ -202,6 +202,11 @@ def test_dask_executor_gives_the_same_csv_as_the_local_one(write_sweep, tmp_path
     ("runs = 2\n[vary]\ncontroller.p = { uniform = [3, 7] }\n", "vary.controller.p: run 0"),
     ("[vary]\nvehicle.mass = [1.5, -1.0]\n", "vary.vehicle.mass: run 1"),
     ("[vary]\nsim.seed = [1, 2]\n", "vary.sim.seed"),
+    ("[vary]\nvehicle.mass = 1.5\n", "vary.vehicle.mass: expected a list of values"),
+    ("[vary]\nvehicle.mass = true\n", "vary.vehicle.mass: expected a list of values"),
+    ('[vary]\n"vehicle.mass" = [1.2]\nvehicle.mass = [1.7]\n', "vary.vehicle.mass: is given twice"),
+    ('[set]\n"vehicle.mass" = 1.2\nvehicle.mass = 1.7\n[vary]\nvehicle.arm = [0.3]\n',
+     "set.vehicle.mass: is given twice"),
 ])
 def test_bad_sweep_files_exit_2_naming_the_key(write_sweep, tmp_path, capsys, body, named):
     path = write_sweep(body)

@@ -199,9 +199,10 @@ def _task(name: str, value: Any, path: Path, seeds: int) -> BenchmarkTask:
         raise ScenarioError(source, f"{where}.scenario", f"{scenario_path}: no such file (the "
                             "path is relative to the suite file's folder)")
     count = _seed_count(table.get("seeds", seeds), source, f"{where}.seeds")
-    fixed = _flatten(_table(table.get("set", {}), source, f"{where}.set"), leaf=None)
-    vary = _flatten(_table(table.get("vary", {}), source, f"{where}.vary"),
-                    leaf=_is_distribution)
+    fixed = _flatten(_table(table.get("set", {}), source, f"{where}.set"), None, source,
+                     f"{where}.set")
+    vary = _flatten(_table(table.get("vary", {}), source, f"{where}.vary"), _is_distribution,
+                    source, f"{where}.vary")
     for kind, keys in (("set", fixed), ("vary", vary)):
         for key in keys:
             at = f"{where}.{kind}.{key}"
@@ -269,7 +270,8 @@ def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
         if not Path(user.rpartition(":")[0]).is_file():
             raise ScenarioError(source, f"{where}.path", f"{user.rpartition(':')[0]}: no such "
                                 "file (the path is relative to the suite file's folder)")
-    gains = _flatten(_table(table.get("gains", {}), source, f"{where}.gains"), leaf=None)
+    gains = _flatten(_table(table.get("gains", {}), source, f"{where}.gains"), None, source,
+                     f"{where}.gains")
     for key in gains:
         if key in ("kind", "path"):
             raise ScenarioError(source, f"{where}.gains.{key}", f"set {key} beside gains")

@@ -142,8 +142,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
         raise ScenarioError(source, "base", f"{base_path}: no such file (the path is relative "
                             "to the sweep file's folder)")
     seed = check_seed(data.get("seed", 0), source)
-    fixed = _flatten(_table(data.get("set", {}), source, "set"), leaf=None)
-    vary = _flatten(_table(data.get("vary", {}), source, "vary"), leaf=_is_distribution)
+    fixed = _flatten(_table(data.get("set", {}), source, "set"), None, source, "set")
+    vary = _flatten(_table(data.get("vary", {}), source, "vary"), _is_distribution, source,
+                    "vary")
     if not vary:
         raise ScenarioError(source, "vary", "expected at least one key to vary, e.g. "
                             "vehicle.mass = { uniform = [1.2, 1.8] }")
@@ -187,17 +188,27 @@ def _is_distribution(value: Any) -> bool:
     return isinstance(value, dict) and any(name in value for name in DISTRIBUTIONS)
 
 
-def _flatten(table: dict[str, Any], leaf: Callable[[Any], bool] | None) -> dict[str, Any]:
+def _flatten(table: dict[str, Any], leaf: Callable[[Any], bool] | None, source: str,
+             where: str) -> dict[str, Any]:
     """Nested tables (TOML dotted keys) to ``{"a.b.c": value}``; ``leaf`` says which tables
     are values (distributions) rather than nesting. An empty table is kept as a value, so
-    that the key check refuses it instead of it vanishing."""
+    that the key check refuses it instead of it vanishing. A key given twice, quoted
+    (``"a.b" = 1``) and dotted (``a.b = 2``), is a ScenarioError naming ``where.a.b``: TOML
+    holds both, and one would silently win."""
     out: dict[str, Any] = {}
+
+    def put(key: str, value: Any) -> None:
+        if key in out:
+            raise ScenarioError(source, f"{where}.{key}", "is given twice (quoted and dotted: "
+                                "the same key); keep one")
+        out[key] = value
+
     for key, value in table.items():        # an empty table is a value: it nests no key
         if isinstance(value, dict) and value and not (leaf is not None and leaf(value)):
-            for sub, v in _flatten(value, leaf).items():
-                out[f"{key}.{sub}"] = v
+            for sub, v in _flatten(value, leaf, source, f"{where}.{key}").items():
+                put(f"{key}.{sub}", v)
         else:
-            out[key] = value
+            put(key, value)
     return out
 
 
@@ -237,7 +248,12 @@ def check_setting(key: str, value: Any, source: str, where: str) -> None:
         raise ScenarioError(source, where, "expected a value, found an empty table {}")
 
 
-def _distribution(value: dict[str, Any], source: str, where: str) -> Distribution:
+def _distribution(value: Any, source: str, where: str) -> Distribution:
+    """A ``[vary]`` value that is not a grid list: a distribution table."""
+    if not isinstance(value, dict):
+        raise ScenarioError(source, where, "expected a list of values (a grid) or "
+                            "{uniform = [lo, hi]} or {normal = [mu, sigma]}, found "
+                            f"{value!r} (a fixed value belongs in [set])")
     if len(value) != 1:
         raise ScenarioError(source, where, "expected one of {uniform = [lo, hi]} or "
                             f"{{normal = [mu, sigma]}}, found keys {sorted(value)}")
