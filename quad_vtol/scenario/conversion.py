@@ -276,6 +276,10 @@ def validate(scenario: Scenario, source: str) -> Scenario:
                             f"the control period 1/{c.rate:g} s must be a whole multiple of "
                             f"sim.timestep = {scenario.sim.timestep:g} s")
     check_physics_steps(scenario, scenario.sim.duration, source, "sim.duration")
+    if scenario.sim.duration / period + 1e-9 < 1.0:   # sim.loop.control_periods would be 0
+        raise ScenarioError(source, "sim.duration", "expected at least one control period "
+                            f"(1/controller.rate = {period:g} s), found "
+                            f"{scenario.sim.duration:g} s")
     outer = scenario.sensors.position_rate  # Hz
     ratio = c.rate / outer if outer > 0 else 1.0  # control periods per position measurement
     if not math.isfinite(ratio) or ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
@@ -329,9 +333,8 @@ def _validate_reference(ref: ReferenceParams, source: str) -> None:
 
 def check_physics_steps(scenario: Scenario, duration: float, source: str, key: str) -> None:
     """ScenarioError (naming ``key``) if ``duration`` s of ``scenario`` take more than
-    :data:`MAX_PHYSICS_STEPS` physics steps (at least one control period is flown)."""
-    period = 1.0 / scenario.controller.rate  # s
-    steps = max(duration, period) / scenario.sim.timestep
+    :data:`MAX_PHYSICS_STEPS` physics steps."""
+    steps = duration / scenario.sim.timestep
     if steps > MAX_PHYSICS_STEPS:
         raise ScenarioError(source, key, f"{duration:g} s at sim.timestep = "
                             f"{scenario.sim.timestep:g} s is {steps:.3g} physics steps; a run "

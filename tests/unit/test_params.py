@@ -52,6 +52,8 @@ BAD = [
     ("[sim]\ntimestep = 0.002\n", "sim.timestep", "longer than the control period"),
     ("[sim]\nduration = -1.0\n", "sim.duration", "positive"),
     ("[sim]\nduration = nan\n", "sim.duration", "finite"),
+    ("[sim]\nduration = 0.0005\n", "sim.duration", "at least one control period"),
+    ("[vehicle]\ninertia = [0.05, 0.05, 0.19]\n", "vehicle.inertia", "I_z > I_x + I_y"),
     ("[sim]\ntilt_limit = 0.0\n", "sim.tilt_limit", "(0, pi]"),
     ("[sim]\ntilt_limit = 3.5\n", "sim.tilt_limit", "(0, pi]"),
     ("[sim]\nseed = -1\n", "sim.seed", ">= 0"),
