@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 from collections.abc import Callable, Sequence
@@ -16,7 +17,13 @@ import numpy as np
 
 from quad_vtol.control import intsm
 from quad_vtol.errors import ScenarioError
-from quad_vtol.paths import HEAD_BYTES, Replaceable, check_output_file, write_text_whole
+from quad_vtol.paths import (
+    HEAD_BYTES,
+    Replaceable,
+    check_output_file,
+    remove_earlier_output,
+    write_text_whole,
+)
 from quad_vtol.scenario.params import load_scenario
 from quad_vtol.shipped import scenarios_dir
 from quad_vtol.signals import signals_deferred
@@ -338,6 +345,31 @@ def check_outputs(out_dir: Path, names: Sequence[str]) -> None:
             check_output_file(entry, replaces=SWEEP_OUTPUTS[entry.name])
 
 
+def drop_earlier_robustness(out_dir: Path) -> None:
+    """Remove an earlier reproduce's robustness sweeps from ``out_dir`` (a run whose
+    ``--only`` leaves the study out writes a report without them): in each
+    ``robustness/<config>_<factor>/`` folder the sweep tables that are a sweep's own and the
+    fresh files a killed write leaves, then the folders left empty. Anything else, and links,
+    stay where they are."""
+    root = out_dir / ROBUSTNESS_DIR
+    if root.is_symlink() or not root.is_dir():
+        return
+    for config in ROBUSTNESS_CONFIGS:
+        for factor in ROBUSTNESS_FACTORS:
+            folder = root / f"{config}_{factor}"
+            if folder.is_symlink() or not folder.is_dir():
+                continue
+            for entry in folder.iterdir():
+                if entry.name in SWEEP_OUTPUTS:
+                    remove_earlier_output(entry, SWEEP_OUTPUTS[entry.name])
+                elif LEFT_BY_A_KILLED_WRITE.fullmatch(entry.name) and not entry.is_symlink():
+                    entry.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):          # not empty: something of yours
+                folder.rmdir()
+    with contextlib.suppress(OSError):
+        root.rmdir()
+
+
 def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
               notify: Notify | None = None) -> dict[str, Any]:
     """Run the studies; write reproduction.json and reproduction.md into ``out_dir``, each
@@ -345,7 +377,9 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
 
     On Ctrl-C (or SIGTERM, as the CLI maps it) the study in progress stops, both files are
     written with the studies finished before (reproduction.json adds ``"interrupted"``: the
-    study that was stopped) and KeyboardInterrupt propagates.
+    study that was stopped) and KeyboardInterrupt propagates. Without the robustness study
+    an earlier one's sweeps are removed with the reports written
+    (:func:`drop_earlier_robustness`): the folder then holds one reproduce's output.
     """
     check_outputs(out_dir, names)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -354,15 +388,19 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
         run_studies(names, out_dir, notify, results)
     except KeyboardInterrupt:
         stopped = next((name for name in names if name not in results), "")
-        _write(out_dir, results, {"interrupted": stopped})
+        _write(out_dir, results, {"interrupted": stopped}, names)
         raise
-    _write(out_dir, results, {})
+    _write(out_dir, results, {}, names)
     return results
 
 
-def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any]) -> None:
-    """reproduction.json (results and ``extra``) and reproduction.md."""
+def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any],
+           names: Sequence[str]) -> None:
+    """reproduction.json (results and ``extra``) and reproduction.md; an earlier
+    robustness study's sweeps removed when ``names`` has none."""
     with signals_deferred():                      # both reports whole, a signal or not
+        if "robustness" not in names:
+            drop_earlier_robustness(out_dir)
         write_text_whole(out_dir / "reproduction.json", json.dumps(
             {"_kind": "quad-vtol reproduce report", **results, **extra}, indent=2,
             sort_keys=True, default=float) + "\n")

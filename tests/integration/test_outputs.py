@@ -205,6 +205,31 @@ def test_reproduce_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path,
     capsys.readouterr()
 
 
+def test_reproduce_without_robustness_removes_an_earlier_ones_sweeps_not_a_users_file(
+        tmp_path, monkeypatch, capsys):
+    """--only eq31 into a folder holding an earlier robustness study writes a report without
+    it: the earlier sweeps' own tables (and a killed write's fresh file) go with their empty
+    folders, so the folder holds one reproduce's output; a user's file, and its folder, stay.
+    (They used to stay beside a report that no longer described them.)"""
+    from quad_vtol.studies.reproduce import STUDIES
+
+    out = tmp_path / "rep"
+    sweep = out / "robustness" / "ideal_mass"
+    kept = out / "robustness" / "realistic_rotor"
+    for folder in (sweep, kept):
+        folder.mkdir(parents=True)
+        (folder / "runs.csv").write_text("index,seed,status\n")
+        (folder / "summary.json").write_text('{\n  "sweep": "x"\n}\n')
+    (sweep / ".runs.csv.0123abcd.tmp").write_text("index,se")
+    (kept / "notes.txt").write_text("mine")
+    monkeypatch.setitem(STUDIES, "eq31", dict)                 # a study that flies nothing
+    assert main(["reproduce", "--out", str(out), "--only", "eq31"]) == 0
+    assert not sweep.exists()
+    assert sorted(p.name for p in kept.iterdir()) == ["notes.txt"]
+    assert (kept / "notes.txt").read_text() == "mine"
+    capsys.readouterr()
+
+
 def test_reproduce_takes_back_a_sweep_folder_a_killed_write_left_a_fresh_file_in(tmp_path):
     """write_whole's fresh file, left beside runs.csv when a reproduce was killed outright,
     is the earlier reproduce's: its folder is still replaced; another hidden file is not."""
