@@ -23,6 +23,7 @@ from quad_vtol.scenario.params import Scenario, to_dict
 from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.loop import Progress, RunResult, internal_names
+from quad_vtol.vehicle import presets
 from quad_vtol.vehicle.model import Vehicle
 
 
@@ -34,6 +35,10 @@ def resolved_scenario(scenario: Scenario, vehicle: Vehicle) -> dict[str, Any]:
         yaw_moment_coeff=vehicle.yaw_moment_coeff,
         translational_drag=vehicle.translational_drag.tolist(),
         rotational_drag=vehicle.rotational_drag.tolist())
+    aero = presets.resolve(scenario.vehicle).aero      # the preset's drag where unset
+    if aero.enabled:
+        data["vehicle"].setdefault("aero", {}).update(
+            drag_area=list(aero.drag_area), rotor_drag=aero.rotor_drag)
     return data
 
 

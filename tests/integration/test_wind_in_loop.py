@@ -151,3 +151,22 @@ def test_a_wind_gust_is_found_from_the_air_velocity():
     t = result.trajectory.time
     assert np.all(wind[(t < 0.5) | (t > 0.9 + 1e-9)] == 0.0) and wind.max() > 2.9
     assert result.metrics["gusts"] == 1.0
+
+
+def test_the_log_records_the_drag_that_flew(tmp_path):
+    """The log's resolved scenario holds the preset's drag that [vehicle.aero] left unset
+    (the X500's span-scaled area and its Gazebo rotor drag), and loads back to it."""
+    import tomllib
+
+    from quad_vtol.cli.main import main
+    from quad_vtol.log import read_log
+    from quad_vtol.scenario.params import scenario_from_dict
+    from quad_vtol.vehicle.presets import X500
+
+    out = tmp_path / "x500.mcap"
+    assert main(["run", str(CASE2), "--set", "vehicle.preset='x500'", "--set",
+                 "vehicle.aero.enabled=true", "--duration", "0.05", "--out", str(out)]) == 0
+    toml = tomllib.loads(read_log(out).metadata["scenario"]["toml"])
+    assert toml["vehicle"]["aero"]["rotor_drag"] == X500.aero_rotor_drag
+    assert tuple(toml["vehicle"]["aero"]["drag_area"]) == X500.aero_drag_area
+    assert scenario_from_dict(toml).vehicle.aero.rotor_drag == X500.aero_rotor_drag
