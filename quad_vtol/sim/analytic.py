@@ -111,6 +111,7 @@ class AnalyticPlant:
 
     members = 1
     batched = False
+    air_acts = False               # the paper's model has no air
 
     def __init__(self, vehicle: Vehicle, start: Sequence[float], attitude: Sequence[float],
                  disturbance: Any, substeps: int, timestep: float, tilt_limit: float) -> None:

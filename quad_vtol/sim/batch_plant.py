@@ -63,6 +63,7 @@ class BatchPlant:
         self.period, self.tilt_limit = first.period, first.tilt_limit
         self._cos_tilt_limit = math.cos(self.tilt_limit)
         self.rotors, self.forcing, self._forcing_all = first.rotors, forcing, forcing
+        self.air_acts = forcing.aero is not None
         self.handles = first.handles
         self.batch = mjbatch.Batch(first.model, nsim=self.members, nthread=nthread,
                                    persistent=True)

@@ -313,7 +313,8 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     results = []
     for i in range(n):
         traj = rec.trajectory(i)
-        metrics = compute_metrics(traj, period, plant.scheduled_force(i, traj.time))
+        metrics = compute_metrics(traj, period, plant.scheduled_force(i, traj.time),
+                                  air_acts=plant.air_acts)
         sim_time = traj.n * period
         metrics.update(wall_s=wall, sim_time_s=sim_time,
                        real_time_factor=sim_time / wall if wall > 0 else 0.0)

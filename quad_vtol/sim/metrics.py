@@ -27,7 +27,8 @@ def _max_abs(x: np.ndarray) -> float:
 
 
 def compute_metrics(traj: Trajectory, control_period: float,
-                    scheduled_force: np.ndarray | None = None) -> dict[str, float]:
+                    scheduled_force: np.ndarray | None = None, *,
+                    air_acts: bool = False) -> dict[str, float]:
     """Per-axis max and RMS tracking error, final error, attitude error, tilt, saturation,
     control effort, a chattering index and the time to recover after each gust.
 
@@ -36,6 +37,9 @@ def compute_metrics(traj: Trajectory, control_period: float,
         scheduled_force: (n, 3) world force of the scenario's disturbances at the rows'
             times without any drag (:meth:`~quad_vtol.sim.plant.Plant.scheduled_force`), N;
             None: the recorded disturbance force (the same where no drag is modelled).
+        air_acts: the air velocity pushes the vehicle (``[vehicle.aero]`` on): a wind gust
+            (the recorded air velocity) is then a gust too; without the drag the air moves
+            nothing and is no gust.
     """
     n = traj.n
     out: dict[str, float] = {"samples": float(n)}
@@ -53,8 +57,9 @@ def compute_metrics(traj: Trajectory, control_period: float,
     out["max_position_error_m"] = float(np.max(distance))
     force = (traj.columns("disturbance", "fx", "fy", "fz") if scheduled_force is None
              else scheduled_force[:n])
-    gusts = np.hstack([force, traj.columns("disturbance", "wind_x", "wind_y", "wind_z")])
-    out.update(gust_recovery(traj.time, distance, gusts))
+    if air_acts:
+        force = np.hstack([force, traj.columns("disturbance", "wind_x", "wind_y", "wind_z")])
+    out.update(gust_recovery(traj.time, distance, force))
     out["final_error_m"] = float(np.linalg.norm(err[-1]))
     euler = traj.columns("state", "phi", "theta", "psi")
     att_d = traj.columns("control", "phi_d", "theta_d", "psi_d")

@@ -51,6 +51,7 @@ class MujocoPlant:
         self.start = tuple(float(v) for v in start)
         self.attitude = tuple(float(v) for v in attitude)
         self.forcing = forcing
+        self.air_acts = forcing.aero is not None
         self.substeps = substeps
         self.timestep = float(model.opt.timestep)
         self.period = substeps * self.timestep

@@ -34,13 +34,15 @@ class Plant(Protocol):
     """What the closed loop needs of a plant.
 
     Attributes: members (runs flown, 1 for a single run), batched (values are arrays),
-    period (control period, s), substeps (physics steps per period).
+    period (control period, s), substeps (physics steps per period), air_acts (the air
+    velocity pushes the vehicle: ``[vehicle.aero]`` on).
     """
 
     members: int
     batched: bool
     period: float
     substeps: int
+    air_acts: bool
 
     def reset(self) -> None:
         """Put every member in its initial state, t = 0."""

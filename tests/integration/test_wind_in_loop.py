@@ -129,28 +129,59 @@ def test_a_force_gust_is_found_from_its_schedule_when_the_drag_is_on():
 
 def test_gust_windows_from_the_schedule_are_those_of_the_logged_force_without_drag():
     """Without drag the logged force is the schedule's, row for row: the metrics computed
-    from the log's own force are those the loop reported from the schedule."""
+    from the log's own force are those the loop reported from the schedule (4 N gusts, so
+    that the recovery, 0.4 s, moves with a window one period off)."""
     from quad_vtol.sim.metrics import compute_metrics
 
-    result = Flight.mujoco(load_scenario(CASE2, GUSTS)).run()
+    result = Flight.mujoco(load_scenario(CASE2, [*GUSTS, "disturbance.wind.scale=4.0"])).run()
     again = compute_metrics(result.trajectory, 0.001)
     assert again["gusts"] == result.metrics["gusts"] == 2.0
+    assert result.metrics["recovery_max_s"] > 0.1
     assert {k: again[k] for k in again} == {k: result.metrics[k] for k in again}
 
 
-def test_a_wind_gust_is_found_from_the_air_velocity():
+ONE_MINUS_COSINE = [
+    *GUSTS[:1], "disturbance.wind.kind='one_minus_cosine'", "disturbance.wind.amplitude=10.0",
+    "disturbance.wind.gust_length=2.0", "disturbance.wind.airspeed=10.0",
+    "disturbance.wind.gust_times=[0.5]", "disturbance.wind.direction=[1.0, 0.0, 0.0]",
+    *GUSTS[4:]]
+
+
+def test_a_wind_gust_is_found_from_the_air_velocity_where_the_air_acts():
     """A 1 - cos gust (air velocity, through the drag): its window is the rows where the air
-    moves, [start, start + 2 d_m / V]; one gust ended inside the run."""
-    scenario = load_scenario(CASE2, [
-        *GUSTS[:1], "disturbance.wind.kind='one_minus_cosine'", "disturbance.wind.amplitude=3.0",
-        "disturbance.wind.gust_length=2.0", "disturbance.wind.airspeed=10.0",
-        "disturbance.wind.gust_times=[0.5]", "disturbance.wind.direction=[1.0, 0.0, 0.0]",
-        *GUSTS[4:], "vehicle.aero.enabled=true"])
-    result = Flight.mujoco(scenario).run()
-    wind = result.trajectory.column("disturbance", "wind_x")
-    t = result.trajectory.time
-    assert np.all(wind[(t < 0.5) | (t > 0.9 + 1e-9)] == 0.0) and wind.max() > 2.9
-    assert result.metrics["gusts"] == 1.0
+    moves, [start, start + 2 d_m / V] = [0.5, 0.9] s; its recovery is gust_recovery's on that
+    window by hand. With [vehicle.aero] off the air pushes nothing: no gust."""
+    from quad_vtol.sim.metrics import gust_recovery
+
+    result = Flight.mujoco(load_scenario(CASE2, [*ONE_MINUS_COSINE,
+                                                 "vehicle.aero.enabled=true"])).run()
+    traj = result.trajectory
+    wind, t = traj.column("disturbance", "wind_x"), traj.time
+    assert np.all(wind[(t < 0.5) | (t > 0.9 + 1e-9)] == 0.0) and wind.max() > 9.9
+    distance = np.linalg.norm(traj.columns("state", "x", "y", "z")
+                              - traj.columns("reference", "x", "y", "z"), axis=1)
+    expected = gust_recovery(t, distance, (wind != 0.0)[:, None].astype(float))
+    assert expected["gusts"] == 1.0 and expected["recovery_max_s"] > 0.1
+    assert {k: result.metrics[k] for k in expected} == expected
+    calm = Flight.mujoco(load_scenario(CASE2, ONE_MINUS_COSINE)).run()
+    assert "gusts" not in calm.metrics and calm.metrics["max_position_error_m"] < 1e-3
+
+
+def test_each_batch_member_recovers_from_its_own_gusts():
+    """Members of one batch with their own gust lengths (drag on): each member's gust
+    windows, hence its recovery, are its own schedule's, as in its single run."""
+    from quad_vtol.sim.batch import fly_batch
+
+    members = [load_scenario(CASE2, [*GUSTS, "vehicle.aero.enabled=true",
+                                     "disturbance.wind.scale=4.0",
+                                     f"disturbance.wind.gust_duration={d}"])
+               for d in (0.05, 0.2)]
+    batch = fly_batch(members)
+    singles = [Flight.mujoco(m).run() for m in members]
+    assert singles[0].metrics["recovery_max_s"] != singles[1].metrics["recovery_max_s"]
+    for got, single in zip(batch, singles, strict=True):
+        for key in ("gusts", "recovery_max_s", "recovery_mean_s"):
+            assert got.metrics[key] == single.metrics[key], key
 
 
 def test_the_log_records_the_drag_that_flew(tmp_path):
