@@ -377,9 +377,11 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
 
     On Ctrl-C (or SIGTERM, as the CLI maps it) the study in progress stops, both files are
     written with the studies finished before (reproduction.json adds ``"interrupted"``: the
-    study that was stopped) and KeyboardInterrupt propagates. Without the robustness study
-    an earlier one's sweeps are removed with the reports written
-    (:func:`drop_earlier_robustness`): the folder then holds one reproduce's output.
+    study that was stopped) and KeyboardInterrupt propagates. A run without the robustness
+    study that finishes removes an earlier one's sweeps as it writes the reports
+    (:func:`drop_earlier_robustness`): the folder then holds one reproduce's output. An
+    interrupted run removes nothing: its report says which studies it holds, and an earlier
+    study's sweeps (hours of work, perhaps) stay.
     """
     check_outputs(out_dir, names)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -388,18 +390,18 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
         run_studies(names, out_dir, notify, results)
     except KeyboardInterrupt:
         stopped = next((name for name in names if name not in results), "")
-        _write(out_dir, results, {"interrupted": stopped}, names)
+        _write(out_dir, results, {"interrupted": stopped}, drop_robustness=False)
         raise
-    _write(out_dir, results, {}, names)
+    _write(out_dir, results, {}, drop_robustness="robustness" not in names)
     return results
 
 
-def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any],
-           names: Sequence[str]) -> None:
-    """reproduction.json (results and ``extra``) and reproduction.md; an earlier
-    robustness study's sweeps removed when ``names`` has none."""
+def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any], *,
+           drop_robustness: bool) -> None:
+    """reproduction.json (results and ``extra``) and reproduction.md; with
+    ``drop_robustness`` an earlier robustness study's sweeps removed."""
     with signals_deferred():                      # both reports whole, a signal or not
-        if "robustness" not in names:
+        if drop_robustness:
             drop_earlier_robustness(out_dir)
         write_text_whole(out_dir / "reproduction.json", json.dumps(
             {"_kind": "quad-vtol reproduce report", **results, **extra}, indent=2,

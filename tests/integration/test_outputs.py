@@ -210,7 +210,8 @@ def test_reproduce_without_robustness_removes_an_earlier_ones_sweeps_not_a_users
     """--only eq31 into a folder holding an earlier robustness study writes a report without
     it: the earlier sweeps' own tables (and a killed write's fresh file) go with their empty
     folders, so the folder holds one reproduce's output; a user's file, and its folder, stay.
-    (They used to stay beside a report that no longer described them.)"""
+    (They used to stay beside a report that no longer described them.) An interrupted run
+    removes nothing."""
     from quad_vtol.studies.reproduce import STUDIES
 
     out = tmp_path / "rep"
@@ -222,6 +223,13 @@ def test_reproduce_without_robustness_removes_an_earlier_ones_sweeps_not_a_users
         (folder / "summary.json").write_text('{\n  "sweep": "x"\n}\n')
     (sweep / ".runs.csv.0123abcd.tmp").write_text("index,se")
     (kept / "notes.txt").write_text("mine")
+    def interrupted() -> dict:
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(STUDIES, "eq31", interrupted)          # stopped: nothing removed
+    assert main(["reproduce", "--out", str(out), "--only", "eq31"]) == 130
+    assert sorted(p.name for p in sweep.iterdir()) == [".runs.csv.0123abcd.tmp", "runs.csv",
+                                                        "summary.json"]
     monkeypatch.setitem(STUDIES, "eq31", dict)                 # a study that flies nothing
     assert main(["reproduce", "--out", str(out), "--only", "eq31"]) == 0
     assert not sweep.exists()
