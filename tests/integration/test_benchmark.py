@@ -123,6 +123,16 @@ def test_bad_suites_exit_2_with_one_line(write_suite, tmp_path, capsys, edit, na
     assert not (tmp_path / "out").exists()               # nothing ran, nothing written
 
 
+def test_a_quick_duration_shorter_than_a_control_period_names_quick_duration(
+        write_suite, tmp_path, capsys):
+    path = write_suite(TINY.replace("duration = 1.2", "duration = 0.0005", 1))
+    args = ["benchmark", str(path), "--out", str(tmp_path / "out"), "--quick"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "quick.duration: expected at least one control period" in err, err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
+
+
 # ----------------------------------------------------------------------------- seeds
 def test_every_controller_meets_the_same_seeds_and_draws(write_suite):
     """Common random numbers: for seed i of a task, every controller has the same sim.seed

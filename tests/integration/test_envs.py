@@ -133,6 +133,10 @@ def test_per_axis_inertia_ranges_must_hold_a_rigid_body_at_every_corner():
     A box whose worst corner holds (I_z up to 0.14 = 0.07 + 0.07) draws 50 valid episodes."""
     with pytest.raises(ScenarioError, match=r"I_z up to 0.19 against the other two from 0.1"):
         load(CASE2, randomize={"inertia": ((0.05, 0.05, 0.09), (0.1, 0.1, 0.19))})
+    with pytest.raises(ScenarioError, match=r"I_x up to 0.19 against the other two from 0.1"):
+        load(CASE2, randomize={"inertia": ((0.09, 0.05, 0.05), (0.19, 0.1, 0.1))})
+    with pytest.raises(ScenarioError, match=r"I_y up to 0.19 against the other two from 0.1"):
+        load(CASE2, randomize={"inertia": ((0.05, 0.09, 0.05), (0.1, 0.19, 0.1))})
     env = load(_scenario(CASE2, "sim.duration=0.01"), seed=1,
                randomize={"inertia": ((0.07, 0.07, 0.1), (0.08, 0.08, 0.14))})
     for _ in range(50):

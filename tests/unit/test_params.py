@@ -54,6 +54,8 @@ BAD = [
     ("[sim]\nduration = nan\n", "sim.duration", "finite"),
     ("[sim]\nduration = 0.0005\n", "sim.duration", "at least one control period"),
     ("[vehicle]\ninertia = [0.05, 0.05, 0.19]\n", "vehicle.inertia", "I_z > I_x + I_y"),
+    ("[vehicle]\ninertia = [0.21, 0.1, 0.1]\n", "vehicle.inertia", "I_x > I_y + I_z"),
+    ("[vehicle]\ninertia = [0.1, 0.21, 0.1]\n", "vehicle.inertia", "I_y > I_x + I_z"),
     ("[sim]\ntilt_limit = 0.0\n", "sim.tilt_limit", "(0, pi]"),
     ("[sim]\ntilt_limit = 3.5\n", "sim.tilt_limit", "(0, pi]"),
     ("[sim]\nseed = -1\n", "sim.seed", ">= 0"),

@@ -127,7 +127,15 @@ class Suite:
                 raise ScenarioError(str(self.path), f"tasks.{task.name}",
                                     member_problem(exc)) from None
             fixed = {**task.fixed, "sim.duration": min(duration, self.quick_duration)}
-            tasks.append(replace(task, seeds=min(task.seeds, self.quick_seeds), fixed=fixed))
+            cut = replace(task, seeds=min(task.seeds, self.quick_seeds), fixed=fixed)
+            if self.quick_duration < duration:     # the cap is --quick's: name its key
+                try:
+                    load_scenario(task.scenario, fixed_overrides(cut))
+                except ScenarioError as exc:
+                    if exc.key == "sim.duration":
+                        raise ScenarioError(str(self.path), "quick.duration",
+                                            f"{exc.problem} (task {task.name})") from None
+            tasks.append(cut)
         return replace(self, tasks=tuple(tasks))
 
 
