@@ -79,6 +79,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     for path, log in zip(args.log, logs, strict=True):
         if not log.complete:
             print(f"note: {path} is unfinished; plotted what it holds", file=sys.stderr)
+        for damaged in log.damaged:
+            print(f"note: {path}: {damaged}: skipped, its rows are missing", file=sys.stderr)
     return EXIT_OK
 
 

@@ -51,7 +51,7 @@ def cmd_recover(args: argparse.Namespace) -> int:
         state = f"was unfinished ({result.stop_reason})"
     added = "; added /run/summary (status interrupted)" if result.summary_added else ""
     lost = result.messages_lost
-    skipped = (f"; skipped {len(result.damaged)} damaged chunk(s) holding "
+    skipped = (f"; skipped {len(result.damaged)} damaged chunk(s) or record(s) holding "
                f"{'an unknown number of' if lost is None else lost} messages"
                if result.damaged else "")
     print(f"{result.source} {state}: {result.messages} messages up to "

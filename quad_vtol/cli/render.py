@@ -80,4 +80,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     print(f"{source.name}{note}: {stats.frames} frames, {stats.duration_s:.2f} s at "
           f"{options.fps} frames/s, {stats.width}x{stats.height} {options.camera}, "
           f"{stats.codec} -> {stats.path}")
+    for damaged in source.damaged:
+        print(f"note: {args.input}: {damaged}: skipped, its rows are missing", file=sys.stderr)
     return EXIT_OK

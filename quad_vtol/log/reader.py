@@ -2,8 +2,9 @@
 
 The file is read sequentially with :class:`~quad_vtol.log.scan.RecordScan`,
 so finished and unfinished (killed, truncated) logs go through the same code:
-reading stops at the first broken record, and everything before it is
-returned with ``complete=False``.
+reading stops at the first broken record (one that cannot be framed), and
+everything before it is returned with ``complete=False``; a damaged chunk or
+record whose framing is intact is skipped and named in ``RunLog.damaged``.
 
 Flat messages written by :class:`~quad_vtol.log.writer.RunLogWriter` have a
 fixed layout and are decoded in bulk with :func:`numpy.frombuffer`; any other
@@ -64,6 +65,8 @@ class RunLog:
         metadata: metadata record name -> key -> value (``scenario`` ...).
         complete: True when the file ends with a valid MCAP footer.
         stop_reason: why reading stopped early (None when complete).
+        damaged: one line per damaged chunk or record skipped (its messages are missing;
+            the records after it were read), in file order.
     """
 
     topics: dict[str, dict[str, np.ndarray]]
@@ -71,6 +74,7 @@ class RunLog:
     metadata: dict[str, dict[str, str]]
     complete: bool
     stop_reason: str | None = None
+    damaged: tuple[str, ...] = ()
 
     @property
     def controller_topic(self) -> str | None:
@@ -234,8 +238,9 @@ def read_log(path: str | os.PathLike[str]) -> RunLog:
     stop_reason: str | None = None
     with _open_mcap(path) as file:
         size = os.fstat(file.fileno()).st_size
+        scan = RecordScan(file, size, path, skip_damaged_chunks=True)
         try:
-            for record in RecordScan(file, size, path):
+            for record in scan:
                 if isinstance(record, Message):
                     d = by_channel.get(record.channel_id)
                     if d is None:
@@ -302,4 +307,5 @@ def read_log(path: str | os.PathLike[str]) -> RunLog:
     return RunLog(
         topics=topics, summary=summary, metadata=metadata,
         complete=footer, stop_reason=stop_reason,
+        damaged=tuple(chunk.describe() for chunk in scan.damaged),
     )

@@ -12,7 +12,8 @@ Unlike :class:`mcap.stream_reader.StreamReader`, it
 - can skip a *damaged chunk* (bad CRC, undecodable compression, broken records inside) whose
   framing is intact and go on with the next record: the chunk's time range, its message count
   (from the MessageIndex records that follow it) and the reason are kept in
-  :attr:`RecordScan.damaged`;
+  :attr:`RecordScan.damaged`; so too a damaged record outside the chunks (a Metadata, Schema
+  or Channel record whose bytes do not parse), whose loss it notes the same way;
 - does not parse MessageIndex records (the readers here never use them; they rebuild indexes).
 
 Other exceptions end the pass (:class:`BrokenRecordError`, a truncated record, an unparsable one);
@@ -85,9 +86,14 @@ class DamagedChunk:
     end_ns: int
     messages: int | None
     reason: str
+    #: What was lost: "chunk", or the record outside the chunks ("Channel record", ...),
+    #: which holds no message (``messages`` 0, no time range).
+    kind: str = "chunk"
 
     def describe(self) -> str:
         """One line: where the chunk is, what it held and why it was lost."""
+        if self.kind != "chunk":
+            return f"damaged {self.kind} at byte {self.offset} ({self.reason})"
         count = "an unknown number of" if self.messages is None else str(self.messages)
         return (f"damaged chunk at byte {self.offset}: {count} messages, log time "
                 f"{self.start_ns / 1e9:.3f} .. {self.end_ns / 1e9:.3f} s ({self.reason})")
@@ -116,6 +122,14 @@ def _parse(opcode: int, body: bytes) -> McapRecord | None:
     return None if parser is None else parser(stream)
 
 
+def _record_name(opcode: int) -> str:
+    """The MCAP name of a record's opcode ("Channel", "MetadataIndex"), or its hex value."""
+    for known in Opcode:
+        if known == opcode:
+            return known.name.title().replace("_", "")
+    return f"0x{opcode:02x}"
+
+
 class RecordScan:
     """Iterate over the records of an open MCAP file (positioned at its start).
 
@@ -123,8 +137,8 @@ class RecordScan:
         file: the file, binary, positioned at byte 0.
         size: its size, bytes.
         path: its name, for messages.
-        skip_damaged_chunks: skip a chunk that cannot be read and go on (else the pass ends
-            there, as for any broken record).
+        skip_damaged_chunks: skip a chunk, or a record outside the chunks, that cannot be
+            read and go on (else the pass ends there, as for any broken record).
         require_header: a file whose first record is not a Header is not an MCAP log
             (LogError); else the pass just ends there, with nothing read.
 
@@ -200,7 +214,16 @@ class RecordScan:
                 position = self.bytes_read = end
                 yield from records
                 continue
-            record = _parse(opcode, body)
+            try:
+                record = _parse(opcode, body)
+            except Exception as exc:
+                if not self._skip or opcode == Opcode.FOOTER:
+                    raise
+                self.damaged.append(DamagedChunk(position, 0, 0, 0,
+                                                 f"{type(exc).__name__}: {exc}",
+                                                 kind=f"{_record_name(opcode)} record"))
+                position = self.bytes_read = end
+                continue
             position = self.bytes_read = end
             if record is None:
                 continue

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import av
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -495,6 +496,34 @@ def test_recover_skips_a_damaged_chunk_and_keeps_every_intact_one(tmp_path, caps
     assert main(["inspect", str(log)]) == 0  # the damaged file itself: read past the chunk
     report = capsys.readouterr().out
     assert "damaged chunk" in report and f"{lost} messages" in report
+    damaged = read_log(log)              # plot and render read past it too (they stopped)
+    assert damaged.complete and len(damaged.damaged) == 1
+    assert "damaged chunk" in damaged.damaged[0]
+    np.testing.assert_array_equal(damaged.topics["/quad/state"]["log_time_ns"], times)
+
+
+def test_a_damaged_record_outside_the_chunks_loses_only_itself(tmp_path, capsys):
+    """One bad byte in the scenario Metadata record (its framing intact) used to end every
+    reader there: inspect found no topics, recover kept no message, plot refused the log.
+    Now the record alone is skipped and named; every message is read."""
+    log = tmp_path / "run.mcap"
+    assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.5", "--out",
+                 str(log)]) == 0
+    data = bytearray(log.read_bytes())
+    at = data.index(b"scenario_name") if b"scenario_name" in data else data.index(b"[vehicle]")
+    data[at] = 0xFF                                        # not UTF-8: the record won't parse
+    log.write_bytes(bytes(data))
+    got = read_log(log)
+    assert got.complete and len(got.topics["/quad/state"]["t"]) == 500
+    assert len(got.damaged) == 1 and "Metadata record" in got.damaged[0]
+    assert "scenario" not in got.metadata
+    capsys.readouterr()
+    assert main(["inspect", str(log)]) == 0
+    report = capsys.readouterr().out
+    assert "/quad/state" in report and "damaged Metadata record" in report
+    fixed = tmp_path / "fixed.mcap"
+    assert main(["recover", str(log), "--out", str(fixed)]) == 0
+    assert len(read_log(fixed).topics["/quad/state"]["t"]) == 500
 
 
 # ----------------------------------------------------------------- impossible records

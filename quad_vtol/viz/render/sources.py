@@ -24,7 +24,9 @@ class Source:
     """What to replay: the model it flew in, its handles and the recorded rows.
 
     ``name`` is the scenario's name; ``status`` the run's status (completed, diverged, ...)
-    for a fresh simulation, or the log's summary status ('unfinished' if it has none).
+    for a fresh simulation, or the log's summary status ('unfinished' if it has none);
+    ``damaged``: the log's damaged chunks and records that were skipped (their rows are
+    missing from the recording), one line each.
     """
 
     model: mujoco.MjModel
@@ -32,6 +34,7 @@ class Source:
     recording: Recording
     name: str
     status: str
+    damaged: tuple[str, ...] = ()
 
 
 def simulate(path: str | os.PathLike[str], overrides: Sequence[str] = (),
@@ -82,7 +85,7 @@ def replay_log(path: str | os.PathLike[str], camera: str | None = None) -> Sourc
         check_camera(model, camera)
     status = (log.summary or {}).get("status", "unfinished")
     return Source(model, handles, Recording.from_log(log.topics, str(path)), scenario.name,
-                  status)
+                  status, log.damaged)
 
 
 def load_source(path: str | os.PathLike[str], overrides: Sequence[str] = (),
