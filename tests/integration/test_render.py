@@ -105,6 +105,22 @@ def test_frames_sample_recorded_rows_at_frame_times():
     assert FramePlan.make(rec, fps=25, duration=60.0).n == 50  # clamped to what was recorded
 
 
+def test_frames_faster_than_the_rows_show_the_held_rows_force():
+    """20 Hz rows at 30 frames/s: some frames get no new row since the previous frame. They
+    show the held row's force (the mean over an empty window was 0/0, NaN arrows)."""
+    n = 21                                 # 1 s at 20 Hz
+    t = np.arange(n) * 0.05
+    forces = np.column_stack([np.arange(n, dtype=float)] * 4)   # row k pushes k N
+    rec = Recording(time_s=t, position_m=np.zeros((n, 3)), quat_wxyz=np.tile([1, 0, 0, 0], (n, 1)),
+                    reference_m=np.zeros((n, 3)), rotor_force_n=forces,
+                    wind_force_n=np.zeros((n, 3)))
+    plan = FramePlan.make(rec, fps=30)
+    assert np.all(np.isfinite(plan.rotor_force_n))
+    repeated = np.flatnonzero(np.diff(plan.rows) == 0) + 1
+    assert len(repeated) > 0
+    np.testing.assert_array_equal(plan.rotor_force_n[repeated, 0], plan.rows[repeated])
+
+
 @pytest.mark.parametrize(("args", "says"), [
     (["--camera", "top"], "valid cameras: side, chase, split"),
     (["--fps", "0"], "--fps"),

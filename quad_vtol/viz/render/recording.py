@@ -116,7 +116,9 @@ class FramePlan:
         rows: (n_frames,) the row held at each frame time.
         rotor_force_n: (n_frames, 4) mean applied rotor force over the rows since the
             previous frame, N (the rotors of the paper's Case 2 chatter at the control rate;
-            the mean is the force that moves the vehicle over a frame).
+            the mean is the force that moves the vehicle over a frame); a frame with no new
+            row since the previous one (frames faster than the control rate) shows its held
+            row's force.
     """
 
     time_s: np.ndarray
@@ -131,7 +133,7 @@ class FramePlan:
         t = rec.time_s[0] + np.arange(n_frames) / fps
         rows = _held_rows(rec.time_s, t + TIME_TOL_S)
         sums = np.vstack([np.zeros(4), np.cumsum(rec.rotor_force_n, axis=0)])
-        start = np.concatenate([[-1], rows[:-1]]) + 1
+        start = np.minimum(np.concatenate([[-1], rows[:-1]]) + 1, rows)   # >= 1 row each
         mean = (sums[rows + 1] - sums[start]) / (rows + 1 - start)[:, None]
         return cls(time_s=t, rows=rows, rotor_force_n=mean)
 
