@@ -295,18 +295,25 @@ def test_truncated_file_reads_prefix(
         assert log.metadata == {"scenario": METADATA}
 
 
-def test_corrupted_chunk_stops_reading_there(tmp_path: Path) -> None:
+def test_a_corrupted_chunk_is_skipped_and_reading_goes_on(tmp_path: Path) -> None:
+    """One flipped byte inside a chunk loses that chunk's rows alone (named in
+    ``damaged``); the rows before and after it are read, the footer too. (It used to end
+    the reading there.)"""
     path = write_log(tmp_path / "flip.mcap", n_steps=400, chunk_size=4096)
     data = bytearray(path.read_bytes())
     data[len(data) // 2] ^= 0xFF
     path.write_bytes(bytes(data))
     log = read_log(path)
-    assert log.complete is False
-    n = len(log.topics["/quad/state"]["log_time_ns"])
-    assert 0 < n < 400
-    np.testing.assert_array_equal(
-        log.topics["/quad/state"]["x"], expected_columns(400)["/quad/state"]["x"][:n]
-    )
+    assert log.complete is True
+    assert len(log.damaged) == 1 and "damaged chunk" in log.damaged[0]
+    x = log.topics["/quad/state"]["x"]
+    full = expected_columns(400)["/quad/state"]["x"]
+    assert 0 < len(x) < 400
+    kept = np.isin(full, x)
+    first_lost = int(np.argmin(kept))
+    lost = 400 - len(x)
+    assert not kept[first_lost:first_lost + lost].any() and kept.sum() == len(x)
+    np.testing.assert_array_equal(x, full[kept])      # in order, one block missing
 
 
 def test_unfinished_file_after_periodic_flush(tmp_path: Path) -> None:
