@@ -171,12 +171,15 @@ class RunLogWriter:
         self.internal_fields: tuple[str, ...] = (
             () if internals_spec is None else internals_spec.double_fields)
         self.path = Path(path)
+        #: ``path`` made absolute now: the files are named, renamed and unlinked by it, so a
+        #: user controller that changes the working directory mid-run cannot lose the log.
+        self._target = Path(os.path.abspath(path))
         self._flush_interval_s = float(flush_interval_s)
         self._finished = False
         self._last_t_ns = 0
         self._count = 0
         self._next_check = FLUSH_CHECK_EVERY
-        self._file, self.partial = _open_output(self.path)
+        self._file, self.partial = _open_output(self._target)
         self._pending: list[bytes] = []
         self._pending_size = 0
         self._pending_index: dict[int, tuple[list, list]] = {}
@@ -251,7 +254,7 @@ class RunLogWriter:
             self._file.close()
         with contextlib.suppress(OSError):
             self.partial.unlink()
-        _unpoint_partial(self.path, self.partial)
+        _unpoint_partial(self._target, self.partial)
 
     def _error(self, action: str, exc: BaseException) -> LogError:
         return LogError(f"cannot {action} run log {str(self.path)!r}: {exc}")
@@ -462,7 +465,7 @@ class RunLogWriter:
             self._pending_size += len(self._pending[-1])
             self._close_chunk()
             self._mcap.finish()
-            _commit_output(self._file, self.partial, self.path)
+            _commit_output(self._file, self.partial, self._target)
         except OSError as exc:
             raise self._error("finish", exc) from exc
         finally:

@@ -110,6 +110,19 @@ def test_a_nan_command_ends_the_run_as_diverged(tmp_path, capsys):
     assert summary["metrics"]["diverged_at_s"] == pytest.approx(0.2)
 
 
+def test_a_controller_that_changes_the_folder_still_gets_its_log_finished(tmp_path, capsys,
+                                                                         monkeypatch):
+    """A relative --out is the folder the command started in: the log used to be left at
+    its .partial name when the controller changed the working directory mid-run."""
+    monkeypatch.chdir(tmp_path)
+    path = f"{FIXTURES}/bad_controllers.py:ChangesTheFolder"
+    assert main(["run", CASE2, "--out", "rel/chdir.mcap", "--duration", "0.1",
+                 *user(path)]) == 0
+    log = read_log(tmp_path / "rel" / "chdir.mcap")
+    assert log.complete and log.summary["status"] == "completed"
+    assert sorted(p.name for p in (tmp_path / "rel").iterdir()) == ["chdir.mcap"]
+
+
 def test_a_controller_that_calls_sys_exit_is_an_error_not_the_end_of_the_command(tmp_path,
                                                                                  capsys):
     """sys.exit(3) in a user's step is the controller failing: the run ends as "error" with
