@@ -135,6 +135,10 @@ def _json_name(field: str) -> str:
     return parts[0] + "".join(p[:1].upper() + p[1:] for p in parts[1:])
 
 
+#: Column names :func:`~quad_vtol.log.reader.read_log` gives every topic besides its fields.
+RESERVED_FIELDS = ("log_time_ns",)
+
+
 def controller_spec(kind: str, fields: Sequence[str]) -> FlatMessageSpec:
     """The flat message of a controller's internals topic.
 
@@ -150,8 +154,9 @@ def controller_spec(kind: str, fields: Sequence[str]) -> FlatMessageSpec:
 
     Raises:
         ValueError: an empty kind, no fields, too many, a name that is not a protobuf
-            identifier (``[A-Za-z_][A-Za-z0-9_]*``), or two names that are the same or that
-            protobuf would give the same JSON name (``e_r`` and ``eR``).
+            identifier (``[A-Za-z_][A-Za-z0-9_]*``), a name the reader gives every topic
+            (``log_time_ns``), or two names that are the same or that protobuf would give
+            the same JSON name (``e_r`` and ``eR``).
     """
     names = tuple(fields)
     topic = controller_topic(kind)
@@ -166,6 +171,9 @@ def controller_spec(kind: str, fields: Sequence[str]) -> FlatMessageSpec:
             raise ValueError(f"controller {kind!r}: internal field name {name!r} is not a "
                              "protobuf identifier (letters, digits, _; not starting with a "
                              "digit)")
+        if name in RESERVED_FIELDS:
+            raise ValueError(f"controller {kind!r}: internal field name {name!r} is reserved "
+                             "(every topic read back has it: the messages' log times)")
         other = seen.setdefault(_json_name(name), name)
         if other != name or names.count(name) > 1:
             raise ValueError(f"controller {kind!r}: internal field names {other!r} and "

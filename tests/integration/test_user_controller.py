@@ -86,6 +86,7 @@ def test_the_env_flies_a_user_controller():
     (f"{FIXTURES}/bad_controllers.py:KeywordOnlyStep", "(self, t, state, *, obs, ref)"),
     (f"{FIXTURES}/bad_controllers.py:SpacedKind", "SpacedKind.kind must be a name"),
     (f"{FIXTURES}/bad_controllers.py:ClashingInternals", "'e' and 'e' clash"),
+    (f"{FIXTURES}/bad_controllers.py:ReservedInternal", "'log_time_ns' is reserved"),
     (f"{FIXTURES}/bad_controllers.py:SlotsWithoutKind", "has no kind and takes none"),
     (f"{FIXTURES}/bad_controllers.py:FromParamsFails", "from_params(params, ...) failed: "
                                                         "KeyError"),
