@@ -47,6 +47,36 @@ def test_a_signal_during_start_up_exits_130_without_a_traceback(tmp_path, signum
     assert "interrupted" in out + err  # start-up: "quad-vtol: interrupted"; flying: the run's
 
 
+#: The console script's start-up with a signal sent to itself while the command line is
+#: being imported (an import hook sends it as ``quad_vtol.cli.main`` is looked up).
+SIGNAL_IN_THE_IMPORT = (
+    "import os, signal, sys\n"
+    "class Hook:\n"
+    "    def find_spec(self, name, path, target=None):\n"
+    "        if name == 'quad_vtol.cli.main':\n"
+    "            os.kill(os.getpid(), signal.{signal})\n"
+    "        return None\n"
+    "sys.meta_path.insert(0, Hook())\n"
+    "from {entry} import main\n"
+    "sys.exit(main(['inspect', 'nothing.mcap']))\n")
+
+
+@pytest.mark.parametrize("signum", ["SIGINT", "SIGTERM"])
+def test_a_signal_while_the_console_script_imports_the_cli_exits_130_in_one_line(signum):
+    """The window before main() installs its handlers: the console script's entry point
+    (pyproject's quad-vtol = quad_vtol.console:main) installs its own first. Through
+    quad_vtol.cli, as the script was, SIGINT there was a KeyboardInterrupt traceback and
+    SIGTERM exit 143."""
+    code = SIGNAL_IN_THE_IMPORT.format(signal=signum, entry="quad_vtol.console")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)
+    assert proc.returncode == 130, (proc.returncode, proc.stderr)
+    assert proc.stderr == "quad-vtol: interrupted\n"
+    import tomllib
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["quad-vtol"] == "quad_vtol.console:main"
+
+
 def test_sigterm_during_a_run_finishes_the_log_and_exits_130(tmp_path):
     from quad_vtol.log import read_log
 

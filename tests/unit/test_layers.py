@@ -30,6 +30,7 @@ LAYERS = (
     ("viz",),
     ("envs",),
     ("cli",),
+    ("console",),               # the console script: signal handlers, then the cli
 )
 LEVEL = {name: level for level, names in enumerate(LAYERS) for name in names}
 

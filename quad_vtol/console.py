@@ -1,0 +1,38 @@
+"""The ``quad-vtol`` console script: SIGINT and SIGTERM handled before anything is imported.
+
+The command's own handlers (:func:`quad_vtol.cli.main.interrupt_on_signals`) are installed
+when :func:`main` starts; importing the command line takes a few tens of milliseconds
+before that. A signal in that window would stop the import with a KeyboardInterrupt
+traceback (SIGINT) or end the process with 143 (SIGTERM). This module, the console script's
+entry point, first installs handlers that end such a start-up as the command ends any
+interrupt: one line, exit 130 (nothing has been done that could need finishing). Only the
+interpreter's own start-up is left outside. Importing :mod:`quad_vtol.cli` (tests, library
+use) does not install them.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+#: Exit status of an interrupted command (128 + SIGINT), as quad_vtol.cli.main's.
+EXIT_INTERRUPTED = 130
+
+
+def _interrupted_in_start_up(signum: int, frame: object) -> None:
+    """End the process at once: the command has not started, so nothing is lost."""
+    try:
+        sys.stderr.write("quad-vtol: interrupted\n")
+        sys.stderr.flush()
+    finally:
+        os._exit(EXIT_INTERRUPTED)
+
+
+if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:   # nohup, cmd &: stays ignored
+    signal.signal(signal.SIGINT, _interrupted_in_start_up)
+signal.signal(signal.SIGTERM, _interrupted_in_start_up)
+
+from quad_vtol.cli.main import main  # noqa: E402  (after the handlers, by design)
+
+__all__ = ["main"]
