@@ -20,6 +20,7 @@ import numpy as np
 
 from quad_vtol.control.signals import ReferenceSample, axes
 from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.params import MAX_MAGNITUDE
 from quad_vtol.scenario.user_code import load_object
 
 Vec3 = tuple[float, float, float]
@@ -325,8 +326,9 @@ class UserReference:
             raise ScenarioError("", "reference.path", f"{self.path}: f({t:g}) must return "
                                 "(position (3), velocity (3), acceleration (3), psi): "
                                 f"{type(exc).__name__}: {exc}") from None
-        if not all(map(math.isfinite, (*p, *v, *a, psi))):
+        if not all(abs(x) <= MAX_MAGNITUDE for x in (*p, *v, *a, psi)):   # NaN fails too
             raise ScenarioError("", "reference.path", f"{self.path}: f({t:g}) returned a "
-                                "non-finite value")
+                                f"value that is not finite within +-{MAX_MAGNITUDE:g} (as "
+                                "every scenario number)")
         position = tuple(o + d for o, d in zip(self.origin, p, strict=True))
         return ReferenceSample(position, v, a, psi)

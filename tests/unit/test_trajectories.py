@@ -347,7 +347,8 @@ def test_a_user_reference_relative_to_the_scenario_folder_flies(tmp_path, capsys
     (f"{FIXTURES}/my_reference.py:two_values", "f(0) must return (position (3), velocity"),
     (f"{FIXTURES}/my_reference.py:short_position", "f(0) must return"),
     (f"{FIXTURES}/my_reference.py:raises", "RuntimeError: no trajectory today"),
-    (f"{FIXTURES}/my_reference.py:nan_psi", "non-finite"),
+    (f"{FIXTURES}/my_reference.py:nan_psi", "not finite within +-1e+12"),
+    (f"{FIXTURES}/my_reference.py:huge", "not finite within +-1e+12"),
     ("no_colon_here", 'expected "file.py:function"'),
     ("quad_vtol.no_such_module:f", "cannot import: ModuleNotFoundError"),
 ])
@@ -357,6 +358,21 @@ def test_bad_user_references_exit_2_with_one_line(tmp_path, capsys, path, messag
     err = capsys.readouterr().err.strip()
     assert code == 2 and message in err and "reference.path" in err, err
     assert len(err.splitlines()) == 1 and not (tmp_path / "x.mcap").exists()
+
+
+def test_a_reference_gone_out_of_bounds_mid_run_ends_it_as_an_error(tmp_path, capsys):
+    """1e300 m after 0.05 s: the run ends "error" naming the function (exit 1, the log
+    finished); it used to fly on with overflowing arithmetic and end "completed"."""
+    from quad_vtol.log import read_log
+
+    out = tmp_path / "huge.mcap"
+    code = main(["run", CASE2, "--out", str(out), "--duration", "0.2", "--set",
+                 "reference.kind='python'", "--set",
+                 f"reference.path='{FIXTURES}/my_reference.py:huge_later'"])
+    assert code == 1
+    summary = read_log(out).summary
+    assert summary["status"] == "error" and "not finite within" in summary["reason"]
+    capsys.readouterr()
 
 
 def test_a_python_reference_needs_a_path():
