@@ -286,7 +286,8 @@ def write_whole(path: str | os.PathLike[str], write: Callable[[Any], None],
     flushed to disk and renamed over ``path`` (:func:`os.replace`, atomic) once ``write``
     returns. If ``write`` raises, ``path`` keeps what it held before (an earlier result stays
     whole) and the fresh file is removed; a process killed outright leaves that file, named
-    ``.<name>.*.tmp``, and ``path`` as it was.
+    ``.<name>.*.tmp``, and ``path`` as it was. An OSError that names no file (a full disk)
+    is raised again naming ``path``.
 
     Returns:
         ``path``.
@@ -300,6 +301,11 @@ def write_whole(path: str | os.PathLike[str], write: Callable[[Any], None],
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
+    except OSError as exc:             # a full disk: say which file (write() names none)
+        tmp.unlink(missing_ok=True)
+        if exc.filename is None:
+            raise OSError(exc.errno, exc.strerror, str(target)) from exc
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

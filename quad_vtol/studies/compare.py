@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.control.intsm import wrap_angle
+from quad_vtol.log.errors import LogError
 from quad_vtol.log.files import MCAP_OUTPUT
 from quad_vtol.paths import PNG_OUTPUT, Replaceable, check_output_file, write_text_whole
 from quad_vtol.scenario.params import Scenario
@@ -179,7 +180,8 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     compared, with ``"interrupted": true``, no plots are drawn, and KeyboardInterrupt
     propagates; one while the plots are drawn leaves the whole report, ``"interrupted":
     "plots"``. An earlier comparison's outputs in ``out_dir`` that this one does not write
-    again are removed (:func:`drop_stale`).
+    again are removed (:func:`drop_stale`). A run whose log cannot be written (a full disk)
+    stops the comparison with that LogError, which names the log.
     """
     from quad_vtol.log import read_log
     from quad_vtol.viz.plots import overlay
@@ -198,6 +200,8 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
             report["status"][label] = runs[label].status
             if runs[label].status == "interrupted":
                 raise KeyboardInterrupt
+            if runs[label].status == "error" and isinstance(runs[label].error, LogError):
+                raise runs[label].error       # its log failed (a full disk): stop, name it
         mujoco, analytic = runs["mujoco"], runs["analytic"]
         report.update(deviations(analytic.trajectory, mujoco.trajectory))
         report["metrics"] = {"mujoco": mujoco.metrics, "analytic": analytic.metrics}

@@ -255,6 +255,35 @@ def test_reproduce_takes_back_a_sweep_folder_a_killed_write_left_a_fresh_file_in
         check_outputs(tmp_path, ("robustness",))
 
 
+def test_a_compare_whose_first_log_fails_stops_there_naming_that_log(tmp_path, capsys,
+                                                                      monkeypatch):
+    """The MuJoCo log cannot be written (a full disk): the comparison stops with that
+    failure (exit 1, naming mujoco.mcap); it used to fly the analytic model on and name
+    only analytic.mcap's failure."""
+    import errno
+
+    from quad_vtol.log import LogError
+    from quad_vtol.studies import compare
+    from quad_vtol.studies.compare import RunResult
+
+    flown: list[str] = []
+
+    def disk_full(runner, path, *a, **k):
+        flown.append(path.name)
+        failure = LogError(f"cannot write run log {str(path)!r}: [Errno 28] No space left")
+        failure.__cause__ = OSError(errno.ENOSPC, "No space left on device")
+        return RunResult(status="error", metrics={}, trajectory=None, reason=str(failure),
+                         error=failure)
+
+    monkeypatch.setattr(compare, "run_with_log", disk_full)
+    args = ["compare", str(SCENARIOS / "case2_vtol.toml"), "--out", str(tmp_path / "c"),
+            "--duration", "0.2", "--no-attribution"]
+    assert main(args) == 1
+    assert flown == ["mujoco.mcap"]
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "mujoco.mcap" in err and "No space left" in err
+
+
 def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_own(
         tmp_path, capsys, monkeypatch):
     """Into the folder of a finished comparison, a comparison interrupted in its analytic

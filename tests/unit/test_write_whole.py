@@ -35,3 +35,22 @@ def test_a_finished_write_replaces_the_file_with_the_usual_mode(tmp_path):
     write_bytes_whole(tmp_path / "plot.png", b"\x89PNG")
     assert (tmp_path / "plot.png").read_bytes() == b"\x89PNG"
     assert sorted(os.listdir(tmp_path)) == ["plot.png", "summary.json"]
+
+
+def test_a_full_disk_is_named_with_the_file_it_was_writing(tmp_path):
+    """write() on a full disk raises OSError(ENOSPC) naming no file: the error must name the
+    output (the CLI printed a bare "No space left on device"), keep its errno (exit 1, a
+    machine failure) and leave the earlier file whole."""
+    import errno
+
+    target = tmp_path / "figure.png"
+    target.write_bytes(b"earlier")
+
+    def disk_full(fh):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    with pytest.raises(OSError) as info:
+        write_whole(target, disk_full, binary=True)
+    assert info.value.errno == errno.ENOSPC and info.value.filename == str(target)
+    assert str(target) in str(info.value)
+    assert target.read_bytes() == b"earlier" and os.listdir(tmp_path) == ["figure.png"]
