@@ -29,9 +29,19 @@ def _interrupted_in_start_up(signum: int, frame: object) -> None:
         os._exit(EXIT_INTERRUPTED)
 
 
-if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:   # nohup, cmd &: stays ignored
-    signal.signal(signal.SIGINT, _interrupted_in_start_up)
-signal.signal(signal.SIGTERM, _interrupted_in_start_up)
+def _spawned_child() -> bool:
+    """Whether this process is a multiprocessing child (a pool's or a Dask worker), which
+    runs the console script again as ``__mp_main__`` when it starts: its parent stops it
+    (SIGTERM), and it must not answer as the command does. In the command itself
+    multiprocessing is not yet imported here."""
+    mp = sys.modules.get("multiprocessing")
+    return mp is not None and mp.current_process().name != "MainProcess"
+
+
+if not _spawned_child():
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:   # nohup, cmd &: stays ignored
+        signal.signal(signal.SIGINT, _interrupted_in_start_up)
+    signal.signal(signal.SIGTERM, _interrupted_in_start_up)
 
 from quad_vtol.cli.main import main  # noqa: E402  (after the handlers, by design)
 

@@ -19,9 +19,10 @@ from quad_vtol.scenario.params import load_scenario
 
 from ..conftest import ROOT, SCENARIOS
 
-#: The console script's body, with a line on stdout once ``main`` is about to be called (the
-#: interpreter's own start-up, before ``main``, is outside the command's reach).
-LAUNCH = ("import sys; from quad_vtol.cli import main; print('ready', flush=True); "
+#: The console script's body (its entry point, quad_vtol.console), with a line on stdout
+#: once ``main`` is about to be called (the interpreter's own start-up, before the entry
+#: point is imported, is outside the command's reach).
+LAUNCH = ("import sys; from quad_vtol.console import main; print('ready', flush=True); "
           "sys.exit(main())")
 
 
@@ -298,6 +299,35 @@ def test_a_signal_stops_a_batch_sweep_at_once_with_no_orphan_workers(tmp_path, s
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
+
+
+@pytest.mark.parametrize("executor", ["local", "batch"])
+def test_through_the_console_script_a_stopped_sweeps_workers_print_nothing(tmp_path, executor):
+    """The installed script (a file: spawn runs it again in every pool worker): Ctrl-C to
+    the group ends the sweep with one line. The workers used to take the script's start-up
+    handlers and each print "quad-vtol: interrupted" when the pool stopped them."""
+    script = Path(sys.executable).with_name("quad-vtol")
+    if not script.is_file():
+        pytest.skip("no installed quad-vtol script beside this interpreter")
+    path = tmp_path / "sweep.toml"
+    path.write_text(SWEEP)
+    proc = subprocess.Popen([str(script), "sweep", str(path), "--out", str(tmp_path / "out"),
+                             "--workers", "2", "--no-plots", "--executor", executor],
+                            cwd=tmp_path, text=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and len(children(proc.pid)) < 2:
+            time.sleep(0.1)
+        time.sleep(3.0)                               # the workers fly their members
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert proc.returncode == 130, err
+    assert err.count("interrupted") == 1 and "Traceback" not in err, err
 
 
 def _signal_a_sweep(proc: subprocess.Popen, out: Path, signum: int, group: bool) -> None:
