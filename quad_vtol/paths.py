@@ -303,7 +303,7 @@ def write_whole(path: str | os.PathLike[str], write: Callable[[Any], None],
         os.replace(tmp, target)
     except OSError as exc:             # a full disk: say which file (write() names none)
         tmp.unlink(missing_ok=True)
-        if exc.filename is None:
+        if exc.filename is None and exc.errno is not None:
             raise OSError(exc.errno, exc.strerror, str(target)) from exc
         raise
     except BaseException:

@@ -51,9 +51,10 @@ def glob_escape(name: str) -> str:
     return "".join(f"[{c}]" if c in "*?[" else c for c in name)
 
 
-def _open_output(path: Path) -> tuple[IO[bytes], Path]:
+def _open_output(path: Path, shown: Path | None = None) -> tuple[IO[bytes], Path]:
     """Create this writer's own partial file and point ``<path>.partial`` at it. The one
-    place that decides where bytes go.
+    place that decides where bytes go; ``shown``: the name its errors give (default
+    ``path``).
 
     The file, ``<path>.<random>.partial`` in the folder of ``path``, is created exclusively
     (:func:`quad_vtol.paths.create_exclusive`: never an existing file, never through a link
@@ -64,7 +65,7 @@ def _open_output(path: Path) -> tuple[IO[bytes], Path]:
     try:
         fd, own = create_exclusive(path.parent, path.name + ".", PARTIAL_SUFFIX)
     except OSError as exc:
-        raise LogError(f"cannot create run log {str(path)!r}: {exc}") from exc
+        raise LogError(f"cannot create run log {str(shown or path)!r}: {exc}") from exc
     _point_partial(path, own)
     return os.fdopen(fd, "wb"), own  # closed by RunLogWriter.finish
 

@@ -179,7 +179,7 @@ class RunLogWriter:
         self._last_t_ns = 0
         self._count = 0
         self._next_check = FLUSH_CHECK_EVERY
-        self._file, self.partial = _open_output(self._target)
+        self._file, self.partial = _open_output(self._target, shown=self.path)
         self._pending: list[bytes] = []
         self._pending_size = 0
         self._pending_index: dict[int, tuple[list, list]] = {}

@@ -54,3 +54,10 @@ def test_a_full_disk_is_named_with_the_file_it_was_writing(tmp_path):
     assert info.value.errno == errno.ENOSPC and info.value.filename == str(target)
     assert str(target) in str(info.value)
     assert target.read_bytes() == b"earlier" and os.listdir(tmp_path) == ["figure.png"]
+
+
+def test_an_oserror_without_an_errno_keeps_its_message(tmp_path):
+    with pytest.raises(OSError, match="cannot write mode RGBA as JPEG"):
+        write_whole(tmp_path / "x.jpg", lambda fh: (_ for _ in ()).throw(
+            OSError("cannot write mode RGBA as JPEG")), binary=True)
+    assert os.listdir(tmp_path) == []
