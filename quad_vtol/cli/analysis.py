@@ -80,7 +80,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         if not log.complete:
             print(f"note: {path} is unfinished; plotted what it holds", file=sys.stderr)
         for damaged in log.damaged:
-            print(f"note: {path}: {damaged}: skipped, its rows are missing", file=sys.stderr)
+            print(f"note: {path}: {damaged}: skipped", file=sys.stderr)
     return EXIT_OK
 
 

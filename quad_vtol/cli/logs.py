@@ -51,11 +51,14 @@ def cmd_recover(args: argparse.Namespace) -> int:
         state = f"was unfinished ({result.stop_reason})"
     added = "; added /run/summary (status interrupted)" if result.summary_added else ""
     lost = result.messages_lost
-    skipped = (f"; skipped {len(result.damaged)} damaged chunk(s) or record(s) holding "
-               f"{'an unknown number of' if lost is None else lost} messages"
-               if result.damaged else "")
+    skipped = (f"; skipped {len(result.damaged)} damaged chunk(s) or record(s); "
+               f"{'an unknown number of' if lost is None else lost} messages lost"
+               if result.damaged or result.orphaned else "")
     print(f"{result.source} {state}: {result.messages} messages up to "
           f"{result.last_time_ns / 1e9:.3f} s{added}{skipped} -> {result.out}")
     for chunk in result.damaged:
         print(f"  lost: {chunk.describe()}")
+    if result.orphaned:
+        print(f"  lost: {result.orphaned} messages of a channel whose Channel record was "
+              "damaged (declared nowhere else in the file)")
     return EXIT_OK

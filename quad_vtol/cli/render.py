@@ -81,5 +81,5 @@ def cmd_render(args: argparse.Namespace) -> int:
           f"{options.fps} frames/s, {stats.width}x{stats.height} {options.camera}, "
           f"{stats.codec} -> {stats.path}")
     for damaged in source.damaged:
-        print(f"note: {args.input}: {damaged}: skipped, its rows are missing", file=sys.stderr)
+        print(f"note: {args.input}: {damaged}: skipped", file=sys.stderr)
     return EXIT_OK

@@ -14,6 +14,7 @@ import contextlib
 import json
 import os
 import stat
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +46,9 @@ class RecoverResult:
         stop_reason: why reading the source stopped early (None when complete).
         summary_added: the source had no ``/run/summary`` and one was added.
         last_time_ns: the latest log time copied, ns (0 without messages).
-        damaged: the chunks skipped (bad CRC, undecodable), with what they held.
+        damaged: the chunks and records skipped (bad CRC, undecodable), with what they held.
+        orphaned: messages left out because their channel was never declared (its Channel
+            record damaged, and no copy of it in the file's summary).
     """
 
     source: Path
@@ -56,12 +59,18 @@ class RecoverResult:
     summary_added: bool
     last_time_ns: int
     damaged: tuple[DamagedChunk, ...] = ()
+    orphaned: int = 0
 
     @property
     def messages_lost(self) -> int | None:
-        """Messages in the skipped chunks (None when a chunk's count is unknown)."""
-        counts = [c.messages for c in self.damaged]
-        return None if None in counts else sum(counts)  # type: ignore[arg-type]
+        """Messages in the skipped chunks and without a channel (None when a chunk's count
+        is unknown)."""
+        return _lost(self.damaged, self.orphaned)
+
+
+def _lost(damaged: Sequence[DamagedChunk], orphaned: int) -> int | None:
+    counts = [c.messages for c in damaged]
+    return None if None in counts else sum(counts) + orphaned  # type: ignore[arg-type]
 
 
 class _Copier:
@@ -77,7 +86,10 @@ class _Copier:
         self.state_messages = 0
         self.has_summary = False
         self.last_time_ns = 0
-        self.skipped = 0
+        #: Messages whose channel is not declared yet (source channel id -> messages, in
+        #: order): copied when a Channel record of that id comes (the summary repeats every
+        #: channel, so a damaged one in the data section is declared again there).
+        self.orphans: dict[int, list[Message]] = {}
 
     def start(self, header: Header | None = None) -> None:
         if not self.started:
@@ -96,17 +108,10 @@ class _Copier:
         self.start()
         w = self.writer
         if isinstance(record, Message):
-            channel = self.channels.get(record.channel_id)
-            if channel is None:
-                self.skipped += 1
-                return
-            w.add_message(channel, record.log_time, record.data, record.publish_time,
-                          record.sequence)
-            self.messages += 1
-            self.last_time_ns = max(self.last_time_ns, record.log_time)
-            topic = self.topics[record.channel_id]
-            self.has_summary |= topic == SUMMARY_TOPIC
-            self.state_messages += topic == STATE_TOPIC
+            if record.channel_id in self.channels:
+                self._message(record)
+            else:
+                self.orphans.setdefault(record.channel_id, []).append(record)
         elif isinstance(record, Schema) and record.id not in self.schemas:
             self.schemas[record.id] = w.register_schema(record.name, record.encoding,
                                                         record.data)
@@ -115,11 +120,28 @@ class _Copier:
                 record.topic, record.message_encoding, self.schemas.get(record.schema_id, 0),
                 dict(record.metadata))
             self.topics[record.id] = record.topic
+            for message in self.orphans.pop(record.id, []):
+                self._message(message)
         elif isinstance(record, Metadata):
             w.add_metadata(record.name, dict(record.metadata))
         elif isinstance(record, Attachment):
             w.add_attachment(record.create_time, record.log_time, record.name,
                              record.media_type, record.data)
+
+    def _message(self, record: Message) -> None:
+        """Copy one message of a declared channel."""
+        self.writer.add_message(self.channels[record.channel_id], record.log_time,
+                                record.data, record.publish_time, record.sequence)
+        self.messages += 1
+        self.last_time_ns = max(self.last_time_ns, record.log_time)
+        topic = self.topics[record.channel_id]
+        self.has_summary |= topic == SUMMARY_TOPIC
+        self.state_messages += topic == STATE_TOPIC
+
+    @property
+    def orphaned(self) -> int:
+        """Messages whose channel was never declared (left out of the copy)."""
+        return sum(len(messages) for messages in self.orphans.values())
 
     def add_summary(self) -> None:
         """Add ``/run/summary`` (status interrupted) on the first channel of that topic, or
@@ -197,8 +219,9 @@ def recover_log(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
             for record in records:
                 copier.copy(record)
             copier.start()
-            if stream.damaged:
-                copier.writer.add_metadata(RECOVERY_METADATA_NAME, _recovery_record(stream))
+            if stream.damaged or copier.orphaned:
+                copier.writer.add_metadata(RECOVERY_METADATA_NAME,
+                                           _recovery_record(stream, copier.orphaned))
             if not copier.has_summary:
                 copier.add_summary()
             copier.writer.finish()
@@ -213,17 +236,20 @@ def recover_log(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
     return RecoverResult(source=stream.path, out=out, messages=copier.messages,
                          source_complete=stream.complete, stop_reason=stream.stop_reason,
                          summary_added=not copier.has_summary, last_time_ns=copier.last_time_ns,
-                         damaged=tuple(stream.damaged))
+                         damaged=tuple(stream.damaged), orphaned=copier.orphaned)
 
 
-def _recovery_record(stream: RecordStream) -> dict[str, str]:
+def _recovery_record(stream: RecordStream, orphaned: int) -> dict[str, str]:
     """The ``recovery`` metadata record: what was lost, as strings (MCAP metadata)."""
-    lost = [c.messages for c in stream.damaged]
+    lost = _lost(stream.damaged, orphaned)
+    chunks = [c for c in stream.damaged if c.kind == "chunk"]
     return {
         "source": str(stream.path),
-        "damaged_chunks": str(len(stream.damaged)),
-        "messages_lost": "unknown" if None in lost else str(sum(lost)),  # type: ignore[arg-type]
-        "lost": json.dumps([{"byte": c.offset, "messages": c.messages,
+        "damaged_chunks": str(len(chunks)),
+        "damaged_records": str(len(stream.damaged) - len(chunks)),
+        "messages_without_channel": str(orphaned),
+        "messages_lost": "unknown" if lost is None else str(lost),
+        "lost": json.dumps([{"kind": c.kind, "byte": c.offset, "messages": c.messages,
                              "start_s": c.start_ns / 1e9, "end_s": c.end_ns / 1e9,
                              "reason": c.reason} for c in stream.damaged]),
     }

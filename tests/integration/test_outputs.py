@@ -6,6 +6,7 @@ Each test is the reproduction of a case found on main 5132017; each fails on tha
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import stat
@@ -508,7 +509,7 @@ def test_recover_skips_a_damaged_chunk_and_keeps_every_intact_one(tmp_path, caps
     fixed = tmp_path / "fixed.mcap"
     assert main(["recover", str(log), "--out", str(fixed)]) == 0
     out = capsys.readouterr().out
-    assert f"{10_001 - lost} messages" in out and f"holding {lost} messages" in out
+    assert f"{10_001 - lost} messages" in out and f"{lost} messages lost" in out
     assert f"{start_ns / 1e9:.3f} .. {end_ns / 1e9:.3f} s" in out
     recovered = read_log(fixed)
     assert recovered.complete and recovered.summary["status"] == "completed"
@@ -553,6 +554,34 @@ def test_a_damaged_record_outside_the_chunks_loses_only_itself(tmp_path, capsys)
     fixed = tmp_path / "fixed.mcap"
     assert main(["recover", str(log), "--out", str(fixed)]) == 0
     assert len(read_log(fixed).topics["/quad/state"]["t"]) == 500
+    record = json.loads(read_log(fixed).metadata["recovery"]["lost"])
+    assert [r["kind"] for r in record] == ["Metadata record"]
+
+
+def test_recover_keeps_the_messages_of_a_damaged_channel_record_the_summary_repeats(
+        tmp_path, capsys):
+    """The first /quad/state Channel record damaged: the copy used to drop all 500 state
+    messages and report 0 lost. The summary declares the channel again, so its messages are
+    copied then; of an unfinished file (no summary) they are counted as lost."""
+    log = tmp_path / "run.mcap"
+    assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.5", "--out",
+                 str(log)]) == 0
+    data = bytearray(log.read_bytes())
+    topic = data.index(b"/quad/state")                  # in its first Channel record
+    data[topic + 2] = 0xFF                              # no longer UTF-8
+    log.write_bytes(bytes(data))
+    fixed = tmp_path / "fixed.mcap"
+    assert main(["recover", str(log), "--out", str(fixed)]) == 0
+    assert len(read_log(fixed).topics["/quad/state"]["t"]) == 500
+    unfinished = tmp_path / "cut.mcap"
+    unfinished.write_bytes(bytes(data[:len(data) // 2]))  # killed: no summary section
+    capsys.readouterr()
+    assert main(["recover", str(unfinished), "--out", str(tmp_path / "cut_fixed.mcap")]) == 0
+    out = capsys.readouterr().out
+    copied = read_log(tmp_path / "cut_fixed.mcap")
+    assert len(copied.topics["/quad/state"]["t"]) == 0
+    lost = int(copied.metadata["recovery"]["messages_without_channel"])
+    assert lost > 0 and f"lost: {lost} messages of a channel" in out
 
 
 # ----------------------------------------------------------------- impossible records
