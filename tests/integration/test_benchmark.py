@@ -131,6 +131,15 @@ def test_a_quick_duration_shorter_than_a_control_period_names_quick_duration(
     err = capsys.readouterr().err
     assert "quick.duration: expected at least one control period" in err, err
     assert err.count("\n") == 1 and not (tmp_path / "out").exists()
+    # a cap one 1 kHz period long, too short only for a controller that runs at 100 Hz
+    slow = TINY.replace("duration = 1.2", "duration = 0.005", 1).replace(
+        "gains = { pos_kp = [2.0, 2.0, 2.5] }",
+        "gains = { pos_kp = [2.0, 2.0, 2.5], rate = 100.0 }", 1)
+    assert "rate = 100.0" in slow
+    path = write_suite(slow)
+    assert main(["benchmark", str(path), "--out", str(tmp_path / "out"), "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert "quick.duration: expected at least one control period" in err, err
 
 
 # ----------------------------------------------------------------------------- seeds

@@ -129,12 +129,15 @@ class Suite:
             fixed = {**task.fixed, "sim.duration": min(duration, self.quick_duration)}
             cut = replace(task, seeds=min(task.seeds, self.quick_seeds), fixed=fixed)
             if self.quick_duration < duration:     # the cap is --quick's: name its key
-                try:
-                    load_scenario(task.scenario, fixed_overrides(cut))
-                except ScenarioError as exc:
-                    if exc.key == "sim.duration":
-                        raise ScenarioError(str(self.path), "quick.duration",
-                                            f"{exc.problem} (task {task.name})") from None
+                for controller in self.controllers:  # (a controller may set its rate)
+                    try:
+                        load_scenario(task.scenario,
+                                      (*controller.overrides(), *fixed_overrides(cut)))
+                    except ScenarioError as exc:
+                        if exc.key == "sim.duration":
+                            raise ScenarioError(
+                                str(self.path), "quick.duration", f"{exc.problem} (task "
+                                f"{task.name}, controller {controller.name})") from None
             tasks.append(cut)
         return replace(self, tasks=tuple(tasks))
 
