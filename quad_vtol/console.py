@@ -31,14 +31,22 @@ def _interrupted_in_start_up(signum: int, frame: object) -> None:
 
 def _spawned_child() -> bool:
     """Whether this process is a multiprocessing child (a pool's or a Dask worker), which
-    runs the console script again as ``__mp_main__`` when it starts: its parent stops it
-    (SIGTERM), and it must not answer as the command does. In the command itself
+    runs the console script again as ``__mp_main__`` when it starts. In the command itself
     multiprocessing is not yet imported here."""
     mp = sys.modules.get("multiprocessing")
     return mp is not None and mp.current_process().name != "MainProcess"
 
 
-if not _spawned_child():
+if _spawned_child():
+    # Ctrl-C in a terminal reaches the whole process group, a worker still starting too
+    # (its imports would end in a KeyboardInterrupt traceback): the command alone answers
+    # it and stops its workers (SIGTERM, left at its default: the worker just ends).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A worker flies and never renders: without this, importing mujoco imports glfw, whose
+    # library search runs a version-check subprocess that prints a BrokenPipeError
+    # traceback when the pool stops the worker under it.
+    os.environ.setdefault("MUJOCO_GL", "disable")
+else:
     if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:   # nohup, cmd &: stays ignored
         signal.signal(signal.SIGINT, _interrupted_in_start_up)
     signal.signal(signal.SIGTERM, _interrupted_in_start_up)

@@ -330,6 +330,24 @@ def test_through_the_console_script_a_stopped_sweeps_workers_print_nothing(tmp_p
     assert err.count("interrupted") == 1 and "Traceback" not in err, err
 
 
+def test_a_spawned_worker_of_the_console_script_ignores_ctrl_c_from_its_first_import():
+    """A pool or Dask worker runs the script again as __mp_main__ while it starts; a Ctrl-C
+    to the group then must not end its imports with a traceback (the parent stops it), nor
+    take the command's start-up handler: SIGINT ignored, SIGTERM at its default; and
+    mujoco's import starts no glfw version-check process (its traceback when the pool
+    stopped the worker)."""
+    code = ("import multiprocessing, signal\n"
+            "multiprocessing.current_process().name = 'SpawnProcess-1'\n"
+            "import quad_vtol.console, mujoco, sys\n"
+            "print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN,\n"
+            "      signal.getsignal(signal.SIGTERM) is signal.SIG_DFL,\n"
+            "      'glfw' not in sys.modules)\n")          # no version-check subprocess
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60, env=env)
+    assert proc.stdout.split() == ["True", "True", "True"], proc.stderr
+
+
 def _signal_a_sweep(proc: subprocess.Popen, out: Path, signum: int, group: bool) -> None:
     deadline = time.monotonic() + 20
     workers: set[int] = set()
