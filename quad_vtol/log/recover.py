@@ -90,6 +90,10 @@ class _Copier:
         #: order): copied when a Channel record of that id comes (the summary repeats every
         #: channel, so a damaged one in the data section is declared again there).
         self.orphans: dict[int, list[Message]] = {}
+        #: Channels whose schema is not declared yet (source schema id -> their records):
+        #: registered when that Schema record comes (the summary repeats it), or without a
+        #: schema at the end (:meth:`declare_the_rest`).
+        self.waiting: dict[int, list[Channel]] = {}
 
     def start(self, header: Header | None = None) -> None:
         if not self.started:
@@ -115,18 +119,37 @@ class _Copier:
         elif isinstance(record, Schema) and record.id not in self.schemas:
             self.schemas[record.id] = w.register_schema(record.name, record.encoding,
                                                         record.data)
+            for channel in self.waiting.pop(record.id, []):
+                self._declare(channel)
         elif isinstance(record, Channel) and record.id not in self.channels:
-            self.channels[record.id] = w.register_channel(
-                record.topic, record.message_encoding, self.schemas.get(record.schema_id, 0),
-                dict(record.metadata))
-            self.topics[record.id] = record.topic
-            for message in self.orphans.pop(record.id, []):
-                self._message(message)
+            if record.schema_id in self.schemas:
+                self._declare(record)
+            elif all(c.id != record.id for c in self.waiting.get(record.schema_id, [])):
+                self.waiting.setdefault(record.schema_id, []).append(record)
         elif isinstance(record, Metadata):
             w.add_metadata(record.name, dict(record.metadata))
         elif isinstance(record, Attachment):
             w.add_attachment(record.create_time, record.log_time, record.name,
                              record.media_type, record.data)
+
+    def _declare(self, record: Channel) -> None:
+        """Register a channel (its schema declared) and copy the messages that waited."""
+        self.channels[record.id] = self.writer.register_channel(
+            record.topic, record.message_encoding, self.schemas.get(record.schema_id, 0),
+            dict(record.metadata))
+        self.topics[record.id] = record.topic
+        for message in self.orphans.pop(record.id, []):
+            self._message(message)
+
+    def declare_the_rest(self) -> None:
+        """At the end: the channels whose Schema record was lost everywhere, registered
+        without a schema (their messages are kept; a reader that needs the schema cannot
+        decode them)."""
+        for channels in self.waiting.values():
+            for channel in channels:
+                self.schemas.setdefault(channel.schema_id, 0)
+                self._declare(channel)
+        self.waiting = {}
 
     def _message(self, record: Message) -> None:
         """Copy one message of a declared channel."""
@@ -219,6 +242,7 @@ def recover_log(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
             for record in records:
                 copier.copy(record)
             copier.start()
+            copier.declare_the_rest()
             if stream.damaged or copier.orphaned:
                 copier.writer.add_metadata(RECOVERY_METADATA_NAME,
                                            _recovery_record(stream, copier.orphaned))

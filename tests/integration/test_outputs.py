@@ -558,6 +558,27 @@ def test_a_damaged_record_outside_the_chunks_loses_only_itself(tmp_path, capsys)
     assert [r["kind"] for r in record] == ["Metadata record"]
 
 
+def test_recover_gives_a_channel_its_schema_when_the_summary_repeats_a_damaged_one(
+        tmp_path, capsys):
+    """The first Schema record (quad_vtol.State) damaged: the copy used to register
+    /quad/state without a schema, which protobuf readers cannot decode. The summary repeats
+    the Schema, so the channel now waits for it."""
+    log = tmp_path / "run.mcap"
+    assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.5", "--out",
+                 str(log)]) == 0
+    data = bytearray(log.read_bytes())
+    data[data.index(b"quad_vtol.State") + 3] = 0xFF
+    log.write_bytes(bytes(data))
+    fixed = tmp_path / "fixed.mcap"
+    assert main(["recover", str(log), "--out", str(fixed)]) == 0
+    with open(fixed, "rb") as f:
+        summary = make_reader(f).get_summary()
+    state = next(c for c in summary.channels.values() if c.topic == "/quad/state")
+    assert summary.schemas[state.schema_id].name == "quad_vtol.State"
+    assert len(read_log(fixed).topics["/quad/state"]["t"]) == 500
+    capsys.readouterr()
+
+
 def test_recover_keeps_the_messages_of_a_damaged_channel_record_the_summary_repeats(
         tmp_path, capsys):
     """The first /quad/state Channel record damaged: the copy used to drop all 500 state
