@@ -142,6 +142,22 @@ def test_a_quick_duration_shorter_than_a_control_period_names_quick_duration(
     assert "quick.duration: expected at least one control period" in err, err
 
 
+def test_quick_cuts_a_drawn_duration_too(write_suite):
+    """A task that draws sim.duration within 5-6 s: --quick (1.2 s) flies 1.2 s, and the
+    row says so (the draw came after the cap and won: 5-6 s runs)."""
+    from quad_vtol.scenario.params import load_scenario
+
+    body = TINY.replace('"sim.duration" = 1.5\n', "", 1).replace(
+        '[tasks.gust.vary]\n', '[tasks.gust.vary]\n"sim.duration" = { uniform = [5.0, 6.0] }\n',
+        1)
+    suite = load_suite(write_suite(body))
+    full = expand(suite)[0][1][0]
+    assert 5.0 <= full.values["sim.duration"] <= 6.0
+    for member in expand(suite.quick())[0][1]:
+        assert member.values["sim.duration"] == 1.2
+        assert load_scenario(suite.tasks[0].scenario, member.overrides).sim.duration == 1.2
+
+
 # ----------------------------------------------------------------------------- seeds
 def test_every_controller_meets_the_same_seeds_and_draws(write_suite):
     """Common random numbers: for seed i of a task, every controller has the same sim.seed

@@ -67,7 +67,9 @@ Draw = Distribution | float | tuple[Any, ...]
 class BenchmarkTask:
     """One task: ``name``; ``scenario`` (resolved against the suite file's folder);
     ``seeds``; ``fixed`` (dotted key -> TOML value, applied to every run); ``random``
-    (dotted key -> :data:`Draw`, sorted by key); ``description``."""
+    (dotted key -> :data:`Draw`, sorted by key); ``description``; ``duration_cap``:
+    ``--quick``'s cap on ``sim.duration`` (s), which a drawn ``sim.duration`` is cut to too
+    (None: the full suite)."""
 
     name: str
     scenario: Path
@@ -75,6 +77,7 @@ class BenchmarkTask:
     fixed: Mapping[str, Any] = field(default_factory=dict)
     random: Mapping[str, Draw] = field(default_factory=dict)
     description: str = ""
+    duration_cap: float | None = None
 
 
 @dataclass(frozen=True)
@@ -127,7 +130,8 @@ class Suite:
                 raise ScenarioError(str(self.path), f"tasks.{task.name}",
                                     member_problem(exc)) from None
             fixed = {**task.fixed, "sim.duration": min(duration, self.quick_duration)}
-            cut = replace(task, seeds=min(task.seeds, self.quick_seeds), fixed=fixed)
+            cut = replace(task, seeds=min(task.seeds, self.quick_seeds), fixed=fixed,
+                          duration_cap=self.quick_duration)
             if self.quick_duration < duration:     # the cap is --quick's: name its key
                 for controller in self.controllers:  # (a controller may set its rate)
                     try:
@@ -334,6 +338,9 @@ def expand(suite: Suite) -> list[tuple[BenchmarkTask, list[Task]]]:
     index = 0
     for task in suite.tasks:
         draws = [draw_values(suite.seed, task, i) for i in range(task.seeds)]
+        if task.duration_cap is not None:      # --quick: a drawn duration is cut as well
+            draws = [(seed, {**v, "sim.duration": min(v["sim.duration"], task.duration_cap)}
+                      if "sim.duration" in v else v) for seed, v in draws]
         fixed = fixed_overrides(task)
         members = []
         for controller in suite.controllers:
