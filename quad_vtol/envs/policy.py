@@ -73,8 +73,7 @@ class ScenarioController:
         if sensors is not None:                   # as sim.loop.fly measures
             omega = tuple(timestep.observation["body_rates"].tolist())
             if timestep.first():
-                self._sensed = sensors.initial_state(obs, omega)
-                first = sensors.measure(0, obs, omega, self._sensed)[0].observation
+                self._sensed, first = sensors.start(obs, omega)
                 self._state = self.controller.initial_state(first, ref)
             seen, self._sensed = sensors.measure(k, obs, omega, self._sensed)
             obs = seen.observation

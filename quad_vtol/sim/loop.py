@@ -251,8 +251,7 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
     try:
         obs, _, omega = plant.observe()
         if sensors is not None:
-            sstate = sensors.initial_state(obs, omega)
-            obs = sensors.measure(0, obs, omega, sstate)[0].observation
+            sstate, obs = sensors.start(obs, omega)
         cstate = controller.initial_state(obs, reference(plant.period_time(0)))
         for k in range(n_periods):
             t = plant.period_time(k)

@@ -243,6 +243,17 @@ class SensorModel:
                     _add(obs.velocity, row, 3) if self.channels[1] else obs.velocity)
         return SensorState(((obs, body_rate),) * self.latency, held)
 
+    def start(self, obs: Observation, body_rate: Axes) -> tuple[SensorState, Observation]:
+        """The state before period 0 (:meth:`initial_state`) and what a controller's own
+        initial state is made from: period 0's measurement (its state left unadvanced, so
+        period 0 is then measured once more from the same state, as the loop does).
+
+        Args:
+            obs, body_rate: the truth at period 0 (:meth:`initial_state`).
+        """
+        state = self.initial_state(obs, body_rate)
+        return state, self.measure(0, obs, body_rate, state)[0].observation
+
     def measure(self, k: int, obs: Observation, body_rate: Axes, state: SensorState
                 ) -> tuple[Measurement, SensorState]:
         """What the controller sees at period k (the module docstring's steps 1-4), pure.
