@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.checks import triangle_breach
 from quad_vtol.scenario.params import VehicleParams, from_mapping, to_dict
 
 #: VehicleParams fields an episode may draw (the physics eq. 1-4 and the rotors depend on).
@@ -52,12 +53,12 @@ def _check_inertia_box(lo: np.ndarray, hi: np.ndarray) -> None:
     """ScenarioError unless every per-axis draw in [lo, hi] (kg m^2, (3,) each) is a rigid
     body's principal inertia: for each axis, its largest value at most the others'
     smallest sum (the corners where the triangle inequality is tightest)."""
-    for axis in range(3):
-        a, b = (lo[j] for j in range(3) if j != axis)
-        if a + b < hi[axis]:
-            raise ScenarioError("randomize", "inertia", f"a draw can break a rigid body's "
-                                f"I_a + I_b >= I_c: I_{'xyz'[axis]} up to {hi[axis]:g} against "
-                                f"the other two from {a + b:g}; narrow the ranges")
+    breach = triangle_breach(hi, lo)
+    if breach is not None:
+        axis, others = breach
+        raise ScenarioError("randomize", "inertia", f"a draw can break a rigid body's "
+                            f"I_a + I_b >= I_c: I_{'xyz'[axis]} up to {hi[axis]:g} against "
+                            f"the other two from {others:g}; narrow the ranges")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -8,7 +8,7 @@ import dataclasses
 import math
 import re
 import typing
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 #: Three per-axis numbers (x, y, z) or (roll, pitch, yaw).
@@ -88,20 +88,37 @@ def non_negative(value: Any) -> str | None:
     return None if all(v >= 0 for v in values) else "expected a value >= 0"
 
 
+def triangle_breach(largest: Sequence[float], others_least: Sequence[float]
+                    ) -> tuple[int, float] | None:
+    """The first axis c whose moment breaks a rigid body's I_a + I_b >= I_c
+    (I_a + I_b - I_c = 2 int c^2 dm >= 0 over the body's mass, c the coordinate along axis
+    c; MuJoCo's compiler refuses the others), with I_a + I_b there; None when none does.
+
+    Args:
+        largest: (I_x, I_y, I_z) to test as the I_c of each axis, kg m^2.
+        others_least: (I_x, I_y, I_z) to sum as the other two (the same moments for one
+            body; for a box of draws, its smallest, against ``largest`` its largest).
+    """
+    for axis in range(3):
+        a, b = (others_least[j] for j in range(3) if j != axis)
+        if a + b < largest[axis]:
+            return axis, a + b
+    return None
+
+
 def principal_inertia(value: Any) -> str | None:
     """Positive principal moments of inertia of a rigid body, which satisfy the triangle
-    inequality I_a + I_b >= I_c for every axis c (I_a + I_b - I_c = 2 int c^2 dm >= 0 over
-    the body's mass, c the coordinate along axis c; MuJoCo's compiler refuses the others)."""
+    inequality I_a + I_b >= I_c for every axis c (:func:`triangle_breach`)."""
     problem = positive(value)
     if problem is not None or not isinstance(value, tuple):
         return problem
-    for axis in range(3):
-        a, b = (value[j] for j in range(3) if j != axis)
-        if a + b < value[axis]:
-            pair = " + ".join("I_" + "xyz"[j] for j in range(3) if j != axis)
-            return (f"expected a rigid body's principal moments, each at most the sum of the "
-                    f"other two (here I_{'xyz'[axis]} > {pair})")
-    return None
+    breach = triangle_breach(value, value)
+    if breach is None:
+        return None
+    axis = breach[0]
+    pair = " + ".join("I_" + "xyz"[j] for j in range(3) if j != axis)
+    return (f"expected a rigid body's principal moments, each at most the sum of the "
+            f"other two (here I_{'xyz'[axis]} > {pair})")
 
 
 def positive_odd(value: Any) -> str | None:
