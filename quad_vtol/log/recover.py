@@ -147,8 +147,7 @@ class _Copier:
         decode them)."""
         for channels in self.waiting.values():
             for channel in channels:
-                self.schemas.setdefault(channel.schema_id, 0)
-                self._declare(channel)
+                self._declare(channel)      # an unknown schema id is registered as 0
         self.waiting = {}
 
     def _message(self, record: Message) -> None:

@@ -124,10 +124,10 @@ def _parse(opcode: int, body: bytes) -> McapRecord | None:
 
 def _record_name(opcode: int) -> str:
     """The MCAP name of a record's opcode ("Channel", "MetadataIndex"), or its hex value."""
-    for known in Opcode:
-        if known == opcode:
-            return known.name.title().replace("_", "")
-    return f"0x{opcode:02x}"
+    try:
+        return Opcode(opcode).name.title().replace("_", "")
+    except ValueError:                     # an opcode this mcap does not know
+        return f"0x{opcode:02x}"
 
 
 class RecordScan:
