@@ -56,7 +56,7 @@ def compute_metrics(traj: Trajectory, control_period: float,
     out["rms_position_error_m"] = _rms(distance)            # 3D: sqrt(mean |p - p_d|^2)
     out["max_position_error_m"] = float(np.max(distance))
     force = (traj.columns("disturbance", "fx", "fy", "fz") if scheduled_force is None
-             else scheduled_force[:n])
+             else scheduled_force)
     if air_acts:
         force = np.hstack([force, traj.columns("disturbance", "wind_x", "wind_y", "wind_z")])
     out.update(gust_recovery(traj.time, distance, force))
