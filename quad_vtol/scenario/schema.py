@@ -549,7 +549,9 @@ class SimParams:
         "tilt (angle of body z from world z) beyond which the run has diverged, rad",
         tilt_angle))
     contacts: bool = field(default=True, metadata=_doc(
-        "MuJoCo: ground contact (false: the paper's model, which has no ground)"))
+        "MuJoCo: ground contact (false: the paper's model, which has no ground). Either way "
+        "a rotor disc, an arm or the hull below z = 0 ends the run as diverged (a ground "
+        "strike: only the landing gear may touch the ground)"))
     rotational_drag_frame: Literal["body", "euler"] = field(default="body", metadata=_doc(
         "MuJoCo: damp body rates (rigid body) or Euler-angle rates (eq. 2, applied as a body "
         "torque)"))

@@ -47,7 +47,8 @@ def group_key(scenario: Scenario) -> tuple:
 def plant_key(flight: Flight) -> tuple:
     """What the members of one batch plant must share, from their built flights: the
     disturbances' kinds, the mixer, the start (hence the reference), the plant's clock,
-    rotor model and forcing switches, the sensors' structure and the control period."""
+    rotor model, airframe and forcing switches, the sensors' structure and the control
+    period."""
     plant = flight.plant
     forcing = plant.forcing
     m = flight.mixer
@@ -55,8 +56,8 @@ def plant_key(flight: Flight) -> tuple:
             (m.arm, m.yaw_moment_coeff, m.thrust_min, m.thrust_max),
             tuple(flight.start_position.tolist()), plant.substeps, plant.timestep,
             flight.scenario.sensors.enabled and sensors_key(flight),
-            plant.tilt_limit, plant.rotors, forcing.euler_damping is None, wind_key(forcing.wind),
-            forcing.aero is None,
+            plant.tilt_limit, plant.rotors, plant.airframe, forcing.euler_damping is None,
+            wind_key(forcing.wind), forcing.aero is None,
             forcing.inertia is None, flight.scenario.reference, flight.scenario.sim.duration)
 
 

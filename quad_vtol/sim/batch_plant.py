@@ -52,15 +52,16 @@ class BatchPlant:
     def __init__(self, plants: Sequence[MujocoPlant], forcing: Forcing, nthread: int = 1
                  ) -> None:
         first = plants[0]
-        if any((p.substeps, p.timestep, p.tilt_limit, p.rotors) !=
-               (first.substeps, first.timestep, first.tilt_limit, first.rotors)
+        if any((p.substeps, p.timestep, p.tilt_limit, p.rotors, p.airframe) !=
+               (first.substeps, first.timestep, first.tilt_limit, first.rotors, first.airframe)
                for p in plants):
-            raise ValueError("the plants of one batch must share period, step, tilt limit "
-                             "and rotor model")
+            raise ValueError("the plants of one batch must share period, step, tilt limit, "
+                             "rotor model and airframe")
         self.members = len(plants)
         self.plants = list(plants)
         self.substeps, self.timestep = first.substeps, first.timestep
         self.period, self.tilt_limit = first.period, first.tilt_limit
+        self.airframe = first.airframe
         self._cos_tilt_limit = math.cos(self.tilt_limit)
         self.rotors, self.forcing, self._forcing_all = first.rotors, forcing, forcing
         self.air_acts = forcing.aero is not None
@@ -190,7 +191,8 @@ class BatchPlant:
         flagged members one by one."""
         qpos, qvel = self._rows(self._qpos, self._pos), self._rows(self._qvel, self._vel)
         clock = self._clock if self._all else self._clock[self.live]
-        flagged = suspect(qpos, qvel, clock, k, self.period, self._cos_tilt_limit)
+        flagged = suspect(qpos, qvel, clock, k, self.period, self._cos_tilt_limit,
+                          self.airframe)
         warnings = self.batch.warning[:, :, WARNING_NUMBER]
         counts = warnings.sum(axis=1)[self.live]
         if k % WARNING_CHECK_EVERY == 0:
@@ -203,7 +205,7 @@ class BatchPlant:
                      if count > 0]
             error = diagnose(qpos[:, j].tolist(), qvel[:, j].tolist(), float(clock[j]),
                              int(counts[j]), int(self._warnings0[i]), names, k, self.period,
-                             self.tilt_limit)
+                             self.tilt_limit, self.airframe)
             if error is not None:
                 failures.append((int(j), error))
         for j, i in enumerate(self.live.tolist()):

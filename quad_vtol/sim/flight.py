@@ -39,7 +39,7 @@ from quad_vtol.sim.loop import (
     control_periods,
     fly,
 )
-from quad_vtol.sim.mujoco_plant import MujocoPlant, initial_com_position
+from quad_vtol.sim.mujoco_plant import MujocoPlant, check_start_clear, initial_com_position
 from quad_vtol.sim.plant import Plant
 from quad_vtol.sim.references import make_reference
 from quad_vtol.sim.wind import make_wind
@@ -170,6 +170,7 @@ class Flight:
         plant = MujocoPlant(model, vehicle, handles, start, attitude,
                             make_forcing(scenario, vehicle, disturbance),
                             steps_per_period(scenario), scenario.sim.tilt_limit)
+        check_start_clear(plant.airframe, start, attitude)
         return cls._assemble(scenario, vehicle, disturbance, plant, start)
 
     @classmethod

@@ -16,14 +16,16 @@ import mujoco
 import numpy as np
 
 from quad_vtol.control.signals import Observation
+from quad_vtol.errors import ScenarioError
 from quad_vtol.sim.disturbances import force_at
 from quad_vtol.sim.forcing import Forcing, RotorModel, start_forces
 from quad_vtol.sim.motors import MotorState
 from quad_vtol.sim.plant import WARNING_CHECK_EVERY, Failure, diagnose, observation, suspect
+from quad_vtol.vehicle.airframe import Airframe, body_z_row
 from quad_vtol.vehicle.kinematics import euler_to_quat
 from quad_vtol.vehicle.model import FEET, Handles, Vehicle
 
-__all__ = ["MujocoPlant", "initial_com_position", "observation"]
+__all__ = ["MujocoPlant", "check_start_clear", "initial_com_position", "observation"]
 
 _REST = (0.0, 0.0, 0.0)
 
@@ -38,6 +40,9 @@ class MujocoPlant:
         forcing: what is written before each physics step.
         substeps: physics steps per control period.
         tilt_limit: rad, beyond which the run has diverged.
+
+    Attributes (besides the protocol's): airframe, the parts whose reaching below the
+    ground is a ground strike (:class:`~quad_vtol.vehicle.airframe.Airframe`).
     """
 
     members = 1
@@ -57,6 +62,7 @@ class MujocoPlant:
         self.period = substeps * self.timestep
         self.tilt_limit = tilt_limit
         self._cos_tilt_limit = math.cos(tilt_limit)
+        self.airframe = Airframe.of(model)
         self.rotors = RotorModel.of(model, handles)
         # views into MjData, made once (each attribute access builds a new view)
         adr, vadr = handles.qpos_adr, handles.qvel_adr
@@ -161,17 +167,18 @@ class MujocoPlant:
     def check(self, k: int) -> list[Failure]:
         """A non-finite state, a MuJoCo warning (counters read every WARNING_CHECK_EVERY
         periods; a warning that made MuJoCo reset the data shows at once as its clock
-        running backwards), excessive tilt or falling through the ground."""
+        running backwards), excessive tilt or a ground strike."""
         qpos, qvel, clock = self._body_qpos.tolist(), self._body_qvel.tolist(), self.data.time
         self._checked = qpos, qvel          # the next observe() reads the same state
-        flagged = suspect(qpos, qvel, clock, k, self.period, self._cos_tilt_limit)
+        flagged = suspect(qpos, qvel, clock, k, self.period, self._cos_tilt_limit,
+                          self.airframe)
         if not flagged and k % WARNING_CHECK_EVERY:
             return []
         warnings = int(np.sum(self.data.warning.number))
         names = [] if warnings <= self._warnings0 else [
             mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number > 0]
         error = diagnose(qpos, qvel, clock, warnings, self._warnings0, names, k, self.period,
-                         self.tilt_limit)
+                         self.tilt_limit, self.airframe)
         return [] if error is None else [(0, error)]
 
     def keep(self, live: np.ndarray) -> None:
@@ -181,6 +188,27 @@ class MujocoPlant:
         """The disturbances' scheduled world force at the row times ``t`` (s, (n,)): (n, 3),
         N, without the drag (:func:`~quad_vtol.sim.disturbances.force_at`)."""
         return force_at(self.forcing.disturbance, t)
+
+
+def check_start_clear(airframe: Airframe, start: Sequence[float],
+                      attitude: Sequence[float]) -> None:
+    """Refuse a start whose airframe is already in the ground (a ground strike at t = 0).
+
+    Args:
+        airframe: the vehicle's parts (:class:`~quad_vtol.vehicle.airframe.Airframe`).
+        start: the body origin's world position at t = 0, m (:func:`initial_com_position`).
+        attitude: (phi, theta, psi) at t = 0, rad.
+
+    Raises:
+        ScenarioError: naming ``initial.attitude``, the part and how deep it is.
+    """
+    quat = euler_to_quat(*attitude)
+    part, height = min(airframe.lowest(float(start[2]), body_z_row(*quat)), key=lambda p: p[1])
+    if height < 0.0:
+        raise ScenarioError("", "initial.attitude", (
+            f"at the start attitude {[float(a) for a in attitude]} rad, standing on its "
+            f"landing gear, {part} is {-height:.4f} m below the ground (only the landing "
+            "gear may touch it); start more level or higher (initial.position's z)"))
 
 
 def initial_com_position(model: mujoco.MjModel, handles: Handles,

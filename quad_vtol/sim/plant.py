@@ -18,10 +18,8 @@ import numpy as np
 from quad_vtol.control.elementwise import Value
 from quad_vtol.control.signals import Observation
 from quad_vtol.errors import SimulationDivergedError
+from quad_vtol.vehicle.airframe import Airframe, body_z_row
 from quad_vtol.vehicle.kinematics import euler_rates, quat_to_euler
-
-#: Below this height (m) of the CoM under the ground the vehicle has fallen through it.
-GROUND_PENETRATION_LIMIT = 0.05
 
 #: MuJoCo's warning counters are read every this many control periods.
 WARNING_CHECK_EVERY = 50
@@ -95,26 +93,28 @@ def cos_tilt(qx: Value, qy: Value) -> Value:
 
 
 def suspect(qpos: Sequence[Value], qvel: Sequence[Value], clock: Value, k: int, period: float,
-            cos_tilt_limit: float) -> Value:
+            cos_tilt_limit: float, airframe: Airframe) -> Value:
     """Elementwise screen of the state after period k: non-finite, tilted beyond the limit,
-    under the ground, or a clock that ran backwards (MuJoCo reset the data after a warning).
-    :func:`diagnose` says which, for a member it flags."""
+    a part of the ``airframe`` below the ground (a ground strike), or a clock that ran
+    backwards (MuJoCo reset the data after a warning). :func:`diagnose` says which, for a
+    member it flags."""
     total = sum(qpos) + sum(qvel)
     broken = (total != total) | (abs(total) == math.inf)
     return (broken | (cos_tilt(qpos[4], qpos[5]) < cos_tilt_limit)
-            | (qpos[2] < -GROUND_PENETRATION_LIMIT) | (clock < (k + 0.5) * period))
+            | airframe.struck(qpos[2], body_z_row(*qpos[3:7])) | (clock < (k + 0.5) * period))
 
 
 def diagnose(qpos: Sequence[float], qvel: Sequence[float], clock: float, warnings: int,
              warnings0: int, warning_names: Sequence[str], k: int, period: float,
-             tilt_limit: float) -> SimulationDivergedError | None:
+             tilt_limit: float, airframe: Airframe) -> SimulationDivergedError | None:
     """Why one member's state after period k is not physical (floats), or None.
 
     Args:
         qpos, qvel: the body's 7 + 6 values. clock: MuJoCo's time, s. warnings, warnings0:
         MuJoCo's warning count now and at the start (read every WARNING_CHECK_EVERY periods
         and when the clock ran backwards; pass equal counts otherwise). warning_names: the
-        kinds of warning raised. tilt_limit: rad.
+        kinds of warning raised. tilt_limit: rad. airframe: the parts that must not reach
+        below the ground (:mod:`quad_vtol.vehicle.airframe`).
     """
     t = (k + 1) * period
     if not math.isfinite(sum(qpos) + sum(qvel)):
@@ -126,10 +126,12 @@ def diagnose(qpos: Sequence[float], qvel: Sequence[float], clock: float, warning
         angle = math.acos(max(-1.0, min(1.0, r33)))
         return SimulationDivergedError(
             f"tilt {angle:.3f} rad beyond sim.tilt_limit = {tilt_limit} rad", t)
-    if qpos[2] < -GROUND_PENETRATION_LIMIT:
-        return SimulationDivergedError(f"fell through the ground (z = {qpos[2]:.3f} m)", t)
+    part, height = min(airframe.lowest(qpos[2], body_z_row(*qpos[3:7])), key=lambda p: p[1])
+    if height < 0.0:
+        return SimulationDivergedError(f"ground strike: {part} reached z = {height:.4f} m "
+                                       "(only the landing gear may touch the ground)", t)
     return None
 
 
-__all__ = ["GROUND_PENETRATION_LIMIT", "WARNING_CHECK_EVERY", "Failure", "Plant", "cos_tilt",
+__all__ = ["WARNING_CHECK_EVERY", "Failure", "Plant", "cos_tilt",
            "diagnose", "observation", "suspect"]

@@ -57,8 +57,10 @@ def test_members_equal_single_runs(name):
     alone = [f.run() for f in flights]
     if "diverge" in name:
         reasons = [r.reason for r in alone]
-        assert "MuJoCo warning" in reasons[0] and "tilt" in reasons[1] and not reasons[2]
-        assert alone[0].trajectory.n < alone[1].trajectory.n < alone[2].trajectory.n
+        # the flip starts on the ground: a rotor disc strikes it before the tilt limit
+        assert ("MuJoCo warning" in reasons[0] and "ground strike: rotor" in reasons[1]
+                and not reasons[2])
+        assert alone[1].trajectory.n < alone[0].trajectory.n < alone[2].trajectory.n
     for member, single in zip(fly_batch(scenarios), alone, strict=True):
         assert_same_run(member, single)
 
@@ -102,7 +104,8 @@ def assert_same_member(member, alone):
 def test_every_controller_kind_shares_one_batch_plant(base):
     """The five built-in controllers, interleaved, flown as one batch plant (each kind's
     members stacked, ControllerGroups side by side): every member equals its single run, a
-    member that flips drops out alone, and the order is kept."""
+    member that flips (and strikes the ground with a rotor) drops out alone, and the order
+    is kept."""
     kinds = ["pid", "intsm", "se3", "ntsm", "smc", "intsm", "pid", "smc", "se3", "ntsm"]
     scenarios = [load_scenario(SCENARIOS / base, [
         "sim.duration=0.5", f"controller.kind='{kind}'", f"vehicle.mass={1.3 + 0.04 * i}",
@@ -112,7 +115,7 @@ def test_every_controller_kind_shares_one_batch_plant(base):
     assert len({group_key(s) for s in scenarios}) == 1
     assert len({plant_key(f) for f in flights}) == 1 < len({member_key(f) for f in flights})
     results = fly_batch(scenarios)
-    assert "tilt" in results[6].reason
+    assert "ground strike: rotor" in results[6].reason   # the flip, on the ground
     for member, flight, scenario in zip(results, flights, scenarios, strict=True):
         assert member.trajectory.internals == flight.controller.internal_names
         assert_same_member(member, Flight.mujoco(scenario).run())

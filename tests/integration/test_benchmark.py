@@ -23,7 +23,8 @@ from ..conftest import ROOT, SCENARIOS
 BASE = SCENARIOS / "case2_vtol_realistic.toml"
 
 #: A tiny suite: a short gust task with draws, and a task every controller fails at once
-#: (started tilted beyond the tilt limit); intsm, pid with a gain and a user controller.
+#: (started 1 m up, tilted beyond the tilt limit); intsm, pid with a gain and a user
+#: controller.
 TINY = f"""
 seed = 7
 seeds = 2
@@ -55,7 +56,11 @@ description = "a short gust"
 [tasks.tilt]
 scenario = "{BASE}"
 seeds = 1
-set = {{ "sim.duration" = 0.5, "initial.attitude" = [0.8, 0.0, 0.0], "sim.tilt_limit" = 0.5 }}
+[tasks.tilt.set]
+"sim.duration" = 0.5
+"initial.attitude" = [0.8, 0.0, 0.0]
+"initial.position" = [0.0, 0.0, 1.0]
+"sim.tilt_limit" = 0.5
 """
 
 

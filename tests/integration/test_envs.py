@@ -26,6 +26,8 @@ from ..conftest import ROOT, SCENARIOS, free_joint_wrench
 CASE2 = SCENARIOS / "case2_vtol.toml"
 REALISTIC = SCENARIOS / "case2_vtol_realistic.toml"
 HOVER_FORCE = 1.5 * 9.81 / 4.0  # N per rotor, Table I mass
+#: 1 m up: a flip there ends at the tilt limit (on the ground a rotor strikes it first)
+AIRBORNE = "initial.position=[0.0, 0.0, 1.0]"
 
 
 def _scenario(path=CASE2, *overrides: str):
@@ -62,7 +64,7 @@ class WrenchConformanceTest(test_utils.EnvironmentTestMixin, unittest.TestCase):
     divergence (discount 0) before its 1 s time limit."""
 
     def make_object_under_test(self):
-        return load(_scenario(REALISTIC, "sim.duration=1"), action="wrench", seed=3,
+        return load(_scenario(REALISTIC, "sim.duration=1", AIRBORNE), action="wrench", seed=3,
                     randomize={"mass": (1.3, 1.7), "thrust_max": (6.0, 8.0)})
 
     def make_action_sequence(self):
@@ -81,7 +83,7 @@ class WrenchConformanceTest(test_utils.EnvironmentTestMixin, unittest.TestCase):
 
 
 def test_divergence_terminates_with_discount_zero_and_the_runners_reason():
-    env = load(_scenario(REALISTIC, "sim.duration=2"))
+    env = load(_scenario(REALISTIC, "sim.duration=2", AIRBORNE))
     timestep = env.reset()
     flip = np.array([7.0, 0.0, 0.0, 7.0])  # rotors 1 and 4 only: full roll/pitch torque
     steps = 0
@@ -97,14 +99,14 @@ def test_divergence_terminates_with_discount_zero_and_the_runners_reason():
 def test_a_divergence_on_the_last_step_ends_with_discount_zero_and_its_reason():
     """The flip diverges at step 302; an episode of exactly 302 periods must still report it
     (dm_control's own time limit ended the last step with discount 1 and no checks)."""
-    scenario = _scenario(REALISTIC, "sim.duration=2")
+    scenario = _scenario(REALISTIC, "sim.duration=2", AIRBORNE)
     env = load(scenario)
     timestep, steps = env.reset(), 0
     flip = np.array([7.0, 0.0, 0.0, 7.0])
     while not timestep.last():
         timestep = env.step(flip)
         steps += 1
-    env = load(_scenario(REALISTIC, f"sim.duration={steps * 0.001!r}"))
+    env = load(_scenario(REALISTIC, f"sim.duration={steps * 0.001!r}", AIRBORNE))
     assert env.task.periods == steps
     timestep, taken = env.reset(), 0
     while not timestep.last():
@@ -198,7 +200,8 @@ def test_euler_observations_are_the_plants_conversion_of_the_quaternion_and_rate
     and ``body_rates`` bit for bit (what the controllers read), and they are the attitude:
     R(phi, theta, psi) is the quaternion's rotation matrix and the ZYX kinematics map the
     Euler rates back to the body rates. Tumbling from a yawed start, so no angle is 0."""
-    env = load(_scenario(CASE2, "sim.duration=0.3", "initial.attitude=[0.3, -0.2, 1.1]"))
+    env = load(_scenario(CASE2, "sim.duration=0.3", "initial.attitude=[0.3, -0.2, 1.1]",
+                         AIRBORNE))
     rng = np.random.default_rng(0)
     timestep = env.reset()
     seen = []

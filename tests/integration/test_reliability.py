@@ -169,7 +169,7 @@ DIVERGENCES = [
     ("tilt", ["sim.tilt_limit=0.05", "disturbance.wind.kind='constant'"], None,
      "tilt", 0.05, 1.0),
     ("ground", ["sim.contacts=false", "vehicle.thrust_scale=[0.0,0.0,0.0,0.0]"], None,
-     "fell through the ground", 0.1, 0.5),
+     "ground strike", 0.1, 0.5),
     ("non-finite", [], _inject_nan_state, "non-finite state", 0.2, 0.2),
     ("bad ctrl", [], _nan_commands, "MuJoCo warning mjWARN_BADCTRL", 0.2, 0.26),
     ("bad qacc", [], _huge_push, "MuJoCo warning", 0.2, 0.21),

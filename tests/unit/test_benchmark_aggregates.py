@@ -54,8 +54,9 @@ def test_failure_kinds_come_from_the_status_and_reason():
     assert failure_kind("interrupted", "interrupted by the user") == ""
     assert failure_kind("diverged", "diverged at t = 1.0 s: tilt 1.5 rad beyond "
                         "sim.tilt_limit = 1.4 rad") == "tilt_limit"
-    assert failure_kind("diverged", "diverged at t = 2 s: fell through the ground "
-                        "(z = -0.2 m)") == "ground_strike"
+    assert failure_kind("diverged", "diverged at t = 2 s: ground strike: rotor1 reached "
+                        "z = -0.0010 m (only the landing gear may touch the ground)"
+                        ) == "ground_strike"
     assert failure_kind("diverged", "diverged at t = 2 s: non-finite state") == "diverged"
     assert failure_kind("error", "ValueError: x") == "error"
 

@@ -43,6 +43,8 @@ ALLOWED = {
         "as vehicle.kinematics: the mixer is elementwise over one run or a batch",
     ("quad_vtol.vehicle.rotors", "quad_vtol.control.elementwise"):
         "as vehicle.mixer: the rotor-speed model is elementwise over one run or a batch",
+    ("quad_vtol.vehicle.airframe", "quad_vtol.control.elementwise"):
+        "as vehicle.mixer: the ground-strike geometry is elementwise over one run or a batch",
     ("quad_vtol.studies.compare", "quad_vtol.viz.plots"):
         "compare draws its comparison plot on request, imported inside the function so "
         "matplotlib is loaded only then",
