@@ -89,7 +89,8 @@ RECOVERY_RADIUS_M = 0.05
 GUST_TOL = 1e-9
 
 
-def gust_windows(gust: np.ndarray, tol: float = GUST_TOL) -> list[tuple[int, int]]:
+def gust_windows(gust: np.ndarray, tol: float = GUST_TOL, *, ended: bool = True
+                 ) -> list[tuple[int, int]]:
     """The gusts in a recorded run: maximal runs of rows in which the gust signal's norm
     exceeds ``tol``.
 
@@ -98,22 +99,24 @@ def gust_windows(gust: np.ndarray, tol: float = GUST_TOL) -> list[tuple[int, int
             the air velocity (m/s, world; a wind gust, which acts through the drag), side by
             side (:func:`compute_metrics`); any (n, k) whose rows are zero outside gusts.
         tol: largest norm that is no gust.
+        ended: leave out a gust still on at the last row (it has not ended; its window
+            then ends at n).
 
     Returns:
-        (first row, first row after) of each gust, in time order; a gust still on at the
-        last row is left out (it has not ended).
+        (first row, first row after) of each gust, in time order.
     """
     active = np.linalg.norm(gust, axis=1) > tol
     edges = np.flatnonzero(np.diff(np.concatenate([[0], active.astype(np.int8), [0]])))
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)
-            if b < len(active)]
+            if b < len(active) or not ended]
 
 
 def gust_recovery(t: np.ndarray, distance: np.ndarray, gust: np.ndarray,
                   radius: float = RECOVERY_RADIUS_M) -> dict[str, float]:
     """Time to recover after each gust: from the gust's end t_e (its first row without it)
     to the first time after which the position error stays below ``radius`` until the next
-    gust starts (or the run ends); NaN for a gust never recovered from in that span.
+    gust starts (or the run ends); NaN for a gust never recovered from in that span. A gust
+    still on at the last row is not reported, but its start ends the span of the one before.
 
     Args:
         t: (n,) row times, s. distance: (n,) position error |p - p_d|, m.
@@ -124,9 +127,11 @@ def gust_recovery(t: np.ndarray, distance: np.ndarray, gust: np.ndarray,
         ``gusts`` (ended gusts), ``recovery_max_s`` and ``recovery_mean_s`` over them (NaN
         when any was never recovered from); empty when no gust ended.
     """
-    windows = gust_windows(gust)
+    windows = gust_windows(gust, ended=False)
     times = []
     for j, (_, end) in enumerate(windows):
+        if end == len(t):            # still on at the last row: it has not ended
+            break
         stop = windows[j + 1][0] if j + 1 < len(windows) else len(t)
         outside = np.flatnonzero(distance[end:stop] >= radius)
         first = end if len(outside) == 0 else end + int(outside[-1]) + 1

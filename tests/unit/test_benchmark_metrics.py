@@ -30,6 +30,7 @@ def test_gust_windows_are_the_runs_of_nonzero_force_that_ended():
     f[8:9, 1] = -0.5           # row 8
     f[15:, 2] = 2.0            # still on at the end: not ended, left out
     assert gust_windows(f) == [(2, 5), (8, 9)]
+    assert gust_windows(f, ended=False) == [(2, 5), (8, 9), (15, 20)]
     assert gust_windows(np.zeros((5, 3))) == []
     f = np.zeros((4, 3))
     f[0] = 1.0                 # from the first row
@@ -53,6 +54,23 @@ def test_recovery_is_the_last_exit_from_the_radius_before_the_next_gust():
     assert out["gusts"] == 2
     assert out["recovery_max_s"] == pytest.approx(1.1, abs=1e-12)
     assert out["recovery_mean_s"] == pytest.approx(0.55, abs=1e-12)
+
+
+def test_a_gust_still_on_at_the_end_bounds_the_span_of_the_one_before():
+    """Gust A on rows [100, 200) (0.01 s rows) ends; gust B from row 600 is still on at the
+    end. The error is 0.08 m over rows [200, 250) and again from row 650 (B's doing): A
+    recovered at row 250, 0.5 s after its end, and only A is reported (B has not ended).
+    Before, A's span ran to the end of the run, through B, and A was never recovered from."""
+    n = 1000
+    t = np.arange(n) * 0.01
+    f = np.zeros((n, 3))
+    f[100:200, 0] = 1.0
+    f[600:, 0] = 1.0
+    d = np.full(n, 0.01)
+    d[200:250] = 0.08
+    d[650:] = 0.08
+    assert gust_recovery(t, d, f) == pytest.approx(
+        {"gusts": 1, "recovery_max_s": 0.5, "recovery_mean_s": 0.5}, abs=1e-12)
 
 
 def test_recovery_never_reached_is_nan_and_no_gust_gives_nothing():
