@@ -89,12 +89,15 @@ class Forcing:
 @dataclass(frozen=True)
 class RotorModel:
     """MuJoCo's model of the rotor actuators: force = gain * (act' if lagged else ctrl),
-    ctrl and force clamped where limited; act' is the exactly integrated first-order lag one
-    step on (``dyntype = filterexact``, ``actearly``), as mj_fwdActuation computes it.
+    ctrl and force clamped where limited; act' is the first-order lag's activation one step
+    on (``actearly``), as mj_fwdActuation computes it: act + act_dot tau (1 - e^(-h/tau))
+    for ``dyntype = filterexact`` (Euler, implicit), act + act_dot h for ``filter`` (RK4;
+    :func:`quad_vtol.vehicle.model.lag_dynamics`).
 
     Args:
         gain: gainprm[0] per rotor (thrust_scale). ctrl_range, force_range: (lo, hi), N, or
         None when not limited. tau: motor time constant, s (None: no lag). timestep: h, s.
+        exact_lag: the lag is ``filterexact`` (else ``filter``).
     """
 
     gain: tuple[float, ...]
@@ -102,6 +105,7 @@ class RotorModel:
     force_range: tuple[float, float] | None
     tau: float | None
     timestep: float
+    exact_lag: bool = True
 
     @property
     def ideal(self) -> bool:
@@ -112,16 +116,18 @@ class RotorModel:
     def of(cls, model: mujoco.MjModel, handles: Handles) -> RotorModel:
         acts = [int(a) for a in handles.actuators]
         lagged = {int(model.actuator_dyntype[a]) for a in acts}
-        supported = {int(mujoco.mjtDyn.mjDYN_NONE), int(mujoco.mjtDyn.mjDYN_FILTEREXACT)}
+        lags = {int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT)}
+        supported = {int(mujoco.mjtDyn.mjDYN_NONE), *lags}
         if not lagged <= supported or len(lagged) != 1 or any(
                 int(model.actuator_gaintype[a]) != int(mujoco.mjtGain.mjGAIN_FIXED)
                 or int(model.actuator_biastype[a]) != int(mujoco.mjtBias.mjBIAS_NONE)
                 for a in acts):
             raise ValueError("rotor actuators must be fixed-gain, unbiased, with no dynamics "
-                             "or the exact first-order filter")
+                             "or a first-order filter")
         a0 = acts[0]
         tau = None
-        if int(model.actuator_dyntype[a0]) == int(mujoco.mjtDyn.mjDYN_FILTEREXACT):
+        dyntype = int(model.actuator_dyntype[a0])
+        if dyntype in lags:
             tau = float(max(mujoco.mjMINVAL, model.actuator_dynprm[a0, 0]))
         ctrl = tuple(model.actuator_ctrlrange[a0]) if model.actuator_ctrllimited[a0] else None
         force = (tuple(model.actuator_forcerange[a0]) if model.actuator_forcelimited[a0]
@@ -129,7 +135,8 @@ class RotorModel:
         return cls(gain=tuple(float(model.actuator_gainprm[a, 0]) for a in acts),
                    ctrl_range=None if ctrl is None else (float(ctrl[0]), float(ctrl[1])),
                    force_range=None if force is None else (float(force[0]), float(force[1])),
-                   tau=tau, timestep=float(model.opt.timestep))
+                   tau=tau, timestep=float(model.opt.timestep),
+                   exact_lag=dyntype != int(mujoco.mjtDyn.mjDYN_FILTER))
 
 
 def start_forces(rotors: RotorModel, ctrl: Sequence[Value], act: Sequence[Value] | None
@@ -143,10 +150,13 @@ def start_forces(rotors: RotorModel, ctrl: Sequence[Value], act: Sequence[Value]
     for j, (gain, u) in enumerate(zip(rotors.gain, ctrl, strict=True)):
         if rotors.ctrl_range is not None:
             u = xp.clip(u, *rotors.ctrl_range)
-        if rotors.tau is not None:                 # mj_nextActivation, filterexact
+        if rotors.tau is not None:                 # mj_nextActivation
             a = act[j]
             act_dot = (u - a) / rotors.tau
-            u = a + act_dot * rotors.tau * (1.0 - math.exp(-rotors.timestep / rotors.tau))
+            if rotors.exact_lag:                   # filterexact
+                u = a + act_dot * rotors.tau * (1.0 - math.exp(-rotors.timestep / rotors.tau))
+            else:                                  # filter
+                u = a + act_dot * rotors.timestep
         force = gain * u
         if rotors.force_range is not None:
             force = xp.clip(force, *rotors.force_range)

@@ -138,10 +138,25 @@ def _apply_geometry(spec: mujoco.MjSpec, g: Geometry, arm: float) -> None:
             camera.pos = [c * g.camera_scale for c in camera.pos]
 
 
-def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams, actuator_limits: bool = True
-                   ) -> None:
+def lag_dynamics(integrator: str) -> mujoco.mjtDyn:
+    """MuJoCo's actuator dynamics that integrate a first-order lag act' = (u - act) / tau
+    exactly (to rounding) under ``integrator`` (``sim.integrator``).
+
+    Euler and the implicit integrators advance act by one explicit step, h act'; ``filterexact``
+    replaces h by tau (1 - e^(-h/tau)), which makes the step exact. RK4 already integrates act
+    with its four stages (for this linear equation its decay per step is e^(-x) to O(x^5),
+    x = h/tau), and MuJoCo 4.2 still applies filterexact's factor to RK4's averaged act'
+    (measured: decay 1 - (1 - e^(-x)) (1 - x/2 + x^2/6 - x^3/24) per step, an effective
+    tau + h/2, 30.5 ms for 30 ms at 1 ms steps). So RK4 takes plain ``filter``.
+    """
+    return mujoco.mjtDyn.mjDYN_FILTER if integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
+
+
+def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams, actuator_limits: bool = True,
+                   integrator: str = "RK4") -> None:
     """Write a resolved scenario vehicle (:func:`quad_vtol.vehicle.presets.resolve`) into the
-    spec: the preset's geometry, the body values, the rotors' actuators, the hover key."""
+    spec: the preset's geometry, the body values, the rotors' actuators (a lag as
+    :func:`lag_dynamics` integrates it under ``integrator``), the hover key."""
     body = _find(spec.bodies, BODY, "body")
     geometry = preset(vehicle.preset).geometry
     if geometry is not None:
@@ -188,7 +203,7 @@ def _apply_vehicle(spec: mujoco.MjSpec, vehicle: VehicleParams, actuator_limits:
             act.forcelimited = 1 if actuator_limits else 0
             act.forcerange = [0.0, vehicle.thrust_max]
             if vehicle.motor_time_constant > 0:
-                act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+                act.dyntype = lag_dynamics(integrator)
                 dynprm = np.zeros(len(act.dynprm))
                 dynprm[0] = vehicle.motor_time_constant
                 act.dynprm = dynprm
@@ -239,7 +254,7 @@ def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
         raise ModelError(f"{path}: {exc}") from None
-    _apply_vehicle(spec, vehicle, sim.actuator_limits)
+    _apply_vehicle(spec, vehicle, sim.actuator_limits, sim.integrator)
     _set_options(spec, sim)
     try:
         model = spec.compile()

@@ -311,8 +311,9 @@ def test_allocation_self_test_passes_for_every_variant(name):
     euler = np.array([0.3, -0.2, 1.1])
     forces = np.array([1.0, 2.5, 4.0, 0.5])
     force_world, torque_body, applied = free_joint_wrench(model, h, forces, euler)
-    if vehicle.motor_time_constant > 0:  # first-order lag: the first step applies a part
-        lag = 1.0 - np.exp(-model.opt.timestep / vehicle.motor_time_constant)
+    if vehicle.motor_time_constant > 0:  # first-order lag: the first step applies h / tau
+        assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4     # (RK4's filter)
+        lag = model.opt.timestep / vehicle.motor_time_constant
         np.testing.assert_allclose(applied, lag * forces, rtol=1e-9)
     else:
         np.testing.assert_array_equal(applied, forces)

@@ -67,9 +67,10 @@ def start_actuator_force(plant, forces):
 def test_applied_force_is_the_force_at_the_period_start(path, rate, integrator):
     """hold_and_step returns, bit for bit, the actuator force MuJoCo computes for the state
     at the period's start and the period's command: ideal rotors (f = command) and the
-    limited, lagged ones (command clamped to [0, f_max], act' = act + (u - act)(1 - e^{-h/tau}),
-    force clamped), with commands beyond both ends of the ctrl range; under RK4 and Euler, with
-    one and two physics steps per period."""
+    limited, lagged ones (command clamped to [0, f_max], act' = act + (u - act) s, force
+    clamped, s = h / tau under RK4's filter and 1 - e^{-h/tau} under Euler's filterexact:
+    vehicle.model.lag_dynamics), with commands beyond both ends of the ctrl range; under RK4
+    and Euler, with one and two physics steps per period."""
     scenario = load_scenario(path, [f"sim.integrator='{integrator}'", f"controller.rate={rate}"])
     plant = Flight.mujoco(scenario).plant
     plant.reset()
@@ -89,11 +90,12 @@ def test_applied_force_is_the_force_at_the_period_start(path, rate, integrator):
         if path == CASE2:
             assert expected == tuple(forces)       # ideal rotors apply the command as given
             continue
-        # by hand: the exact first-order lag one step on from the state's activation
+        # by hand: the first-order lag one step on from the state's activation
+        step = h / tau if integrator == "RK4" else 1.0 - np.exp(-h / tau)
         for a, command, force in zip(act, forces, expected, strict=True):
             u = min(max(command, 0.0), f_max)
             clamped += u != command
-            assert force == pytest.approx(a + (u - a) * (1.0 - np.exp(-h / tau)), rel=1e-12)
+            assert force == pytest.approx(a + (u - a) * step, rel=1e-12)
             assert 0.0 <= force <= f_max
     if path == REALISTIC:
         assert clamped > 40                        # both ends of the ctrl range were hit

@@ -37,9 +37,10 @@ def test_steady_wind_drags_the_resting_vehicle_by_the_closed_form():
 
 
 def test_the_rotor_drag_follows_the_lagged_rotors_thrust_not_their_command():
-    """Lagged rotors start spun down (act = 0): at period 0 each pushes a fraction
-    1 - exp(-h / tau_m) of its command, and the rotor drag (RotorPy's sum k_d omega_i over
-    the rotors' actual speeds) scales with sqrt of that applied force, not the command's."""
+    """Lagged rotors start spun down (act = 0): at period 0 each pushes a fraction h / tau_m
+    of its command (RK4's filter, one step on: vehicle.model.lag_dynamics), and the rotor
+    drag (RotorPy's sum k_d omega_i over the rotors' actual speeds) scales with sqrt of that
+    applied force, not the command's."""
     scenario = load_scenario(SCENARIOS / "case2_vtol_realistic.toml",
                              [*STEADY, "vehicle.aero.enabled=true"])
     traj = Flight.mujoco(scenario).run().trajectory
@@ -47,7 +48,8 @@ def test_the_rotor_drag_follows_the_lagged_rotors_thrust_not_their_command():
     commanded = traj.columns("control", "f1", "f2", "f3", "f4")[0]
     applied = traj.columns("control", "f1_applied", "f2_applied", "f3_applied",
                            "f4_applied")[0]
-    lag = 1.0 - math.exp(-0.001 / scenario.vehicle.motor_time_constant)
+    assert scenario.sim.integrator == "RK4"
+    lag = 0.001 / scenario.vehicle.motor_time_constant
     np.testing.assert_allclose(applied, lag * commanded, rtol=1e-12)
     vehicle = compiled(scenario.vehicle, scenario.sim)[1]
     weight = vehicle.mass * vehicle.gravity

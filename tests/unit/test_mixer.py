@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import pytest
 
-from quad_vtol.scenario.params import VehicleParams
+from quad_vtol.scenario.params import SimParams, VehicleParams
 from quad_vtol.vehicle.kinematics import rotation_matrix
 from quad_vtol.vehicle.mixer import Mixer, allocation_matrix, inverse_allocation_matrix
 from quad_vtol.vehicle.model import build
@@ -117,6 +119,30 @@ def test_real_rotor_has_first_order_lag_and_limits():
     force = data.actuator_force[h.actuators]
     assert force[0] == pytest.approx(5.0 * (1 - np.exp(-1.0)), rel=0.02)
     assert force[2] <= 7.0 and force[3] == 0.0
+
+
+@pytest.mark.parametrize("integrator", ["RK4", "Euler", "implicitfast", "implicit"])
+def test_the_rotor_lag_is_the_exact_first_order_response_under_every_integrator(integrator):
+    """act' = (u - act) / tau from rest under a held command u: act_k = u (1 - e^(-k x)),
+    x = h / tau (the closed form), over five time constants. Euler and the implicit
+    integrators (filterexact) hit it to rounding. RK4 (filter) steps the gap by its Taylor
+    polynomial d = 1 - x + x^2/2 - x^3/6 + x^4/24, within x^5/120 of e^(-x), so after k steps
+    |act_k - exact_k| <= u k d^(k-1) x^5 / 120 (4e-9 of u at most for 30 ms at 1 ms). Under
+    RK4, MuJoCo's filterexact gave an effective tau + h/2 instead (30.5 ms: 2e-3 of u off),
+    hence vehicle.model.lag_dynamics."""
+    tau, u = 0.03, 5.0
+    model, _, h = build(VehicleParams(rotor="real", thrust_max=7.0, motor_time_constant=tau),
+                        SimParams(integrator=integrator))
+    data = mujoco.MjData(model)
+    data.qpos[h.qpos_adr + 2] = 5.0
+    data.ctrl[h.actuators] = u
+    x = model.opt.timestep / tau
+    d = 1.0 - x + x**2 / 2.0 - x**3 / 6.0 + x**4 / 24.0
+    for k in range(1, 151):
+        mujoco.mj_step(model, data)
+        exact = u * (1.0 - math.exp(-k * x))
+        bound = u * k * d ** (k - 1) * x**5 / 120.0 if integrator == "RK4" else 0.0
+        assert np.max(np.abs(data.act - exact)) <= bound + 1e-14 * u, k
 
 
 def test_batch_rows_equal_single_requests_bit_for_bit():
