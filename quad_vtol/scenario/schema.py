@@ -189,12 +189,12 @@ class ControllerParams:
         "rad/s (assumption; PAPER_NOTES 7)", positive, SLIDING))
     filter_damping: float = field(default=1.0, metadata=_doc(
         "damping ratio of the command filter (assumption)", positive, SLIDING))
-    # pid: the PX4 / Crazyflie cascade (control/pid.py). Bandwidths for the Table I vehicle
-    # (m = 1.5 kg, I = (0.075, 0.075, 0.13) kg m^2), the same on ideal and on 30 ms rotors:
-    # rate loop 50 rad/s (tau = I K_p e: K_p is its bandwidth), attitude 10 rad/s (5x slower),
-    # velocity 4 rad/s (2.5x), position 2 rad/s (5x below attitude); z needs no tilt and
-    # runs faster. Tuned by hand (not scripted) on Case 2 (ideal and realistic) and a 2 m + pi
-    # rad step.
+    # pid: the PX4 / Crazyflie cascade (control/pid.py). Each loop's gain by its own
+    # bandwidth for the Table I vehicle (m = 1.5 kg, I = (0.075, 0.075, 0.13) kg m^2): rate
+    # loop 50 rad/s (tau = I K_p e: K_p is its bandwidth), attitude 10 rad/s, velocity 4 rad/s,
+    # position 2 rad/s; z needs no tilt and runs faster. Tuned by hand (not scripted) on
+    # Case 2 (ideal and realistic) and a 2 m + pi rad step. The coupled loops' poles are not
+    # those numbers, and on 30 ms rotors the rate loop rings (docs/controllers.md).
     pos_kp: Vec3 = field(default=(2.0, 2.0, 2.5), metadata=_doc(
         "position P gain per (x, y, z), 1/s: v_sp = v_d + pos_kp (p_d - p) (PX4 MPC_XY_P "
         "0.95, MPC_Z_P 1)", positive, ("pid",)))
@@ -236,19 +236,20 @@ class ControllerParams:
     gyroscopic_feedforward: bool = field(default=True, metadata=_doc(
         "add omega x I omega to the rate loop's torque (PX4 and Crazyflie omit it)",
         kinds=("pid",)))
-    # se3: Lee, Leok & McClamroch (2010) (control/se3.py). Gains from natural frequencies:
-    # position omega_n = 3.2 rad/s, zeta = 0.95 (kx = m omega_n^2, kv = 2 zeta omega_n m);
-    # attitude omega_n = 12.6 rad/s (4x), zeta = 1 (kr = I omega_n^2, komega = 2 I omega_n),
-    # yaw omega_n = 4 rad/s (its torque is 0.24 N m on 2:1 rotors). Tuned as pid's.
-    kx: Vec3 = field(default=(15.0, 15.0, 15.0), metadata=_doc(
+    # se3: Lee, Leok & McClamroch (2010) (control/se3.py). x, y: pole placement on the
+    # linearised lateral loop with the 30 ms rotor lag (docs/controllers.md): a position pair
+    # at 3.2 rad/s, zeta 0.95, an attitude pair at 12.6 rad/s, zeta 0.7 (the fifth pole at
+    # 9.6 rad/s); z: omega_n = 3.2 rad/s, zeta = 0.95 (kx = m omega_n^2, kv = 2 zeta omega_n
+    # m); yaw omega_n = 4 rad/s (its torque is 0.24 N m on 2:1 rotors).
+    kx: Vec3 = field(default=(6.1665, 6.1665, 15.0), metadata=_doc(
         "position gain k_x per (x, y, z), N/m (Lee 2010: 16 m for m = 4.34 kg)", positive,
         ("se3",)))
-    kv: Vec3 = field(default=(9.0, 9.0, 9.0), metadata=_doc(
+    kv: Vec3 = field(default=(4.9880, 4.9880, 9.0), metadata=_doc(
         "velocity gain k_v per axis, N s/m (Lee 2010: 5.6 m)", positive, ("se3",)))
-    kr: Vec3 = field(default=(12.0, 12.0, 2.1), metadata=_doc(
+    kr: Vec3 = field(default=(8.5536, 8.5536, 2.1), metadata=_doc(
         "attitude gain k_R per body (x, y, z), N m per unit of e_R (Lee 2010: 8.81)",
         positive, ("se3",)))
-    komega: Vec3 = field(default=(1.9, 1.9, 1.04), metadata=_doc(
+    komega: Vec3 = field(default=(1.1346, 1.1346, 1.04), metadata=_doc(
         "angular-rate gain k_Omega per body axis, N m s/rad (Lee 2010: 2.54)", positive,
         ("se3",)))
     max_tilt: float | None = field(default=None, metadata=_doc(

@@ -178,15 +178,18 @@ def test_the_whole_law_off_the_reference_equals_lee_by_hand(seed):
 
 
 def test_large_angle_recovery_without_flipping():
-    """Lee's attitude error function Psi = 1/2 tr(I - R_d^T R) is non-increasing under the
-    moment law from rest at 2.6 rad of roll (J Omega' = M - Omega x J Omega, R' = R hat
-    Omega): the error only shrinks, so the body never flips through inversion."""
+    """From rest at 2.6 rad of roll (J Omega' = M - Omega x J Omega, R' = R hat Omega) the
+    motion stays about x, where Lee's error function is Psi = 1/2 tr(I - R_d^T R) =
+    1 - cos(phi) and e_R = sin(phi) e1, so V = 1/2 Omega.J Omega + k_R,x Psi has
+    V' = omega (-k_R sin phi - k_Omega omega) + k_R sin phi omega = -k_Omega omega^2 <= 0:
+    V never grows (whatever the damping), so Psi < V(0) / k_R,x = 1 - cos 2.6 < 2 and the
+    body never passes through inversion (Psi = 2); it converges."""
     ctrl = make()
     j = np.array(INERTIA)
     rot, w = rotation_matrix(np.array([2.6, 0.0, 0.0])), np.zeros(3)
     rot_d = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
     h = 1e-4
-    psi_prev = math.inf
+    energy_prev = math.inf
     for _ in range(30000):
         as_tuple = tuple(tuple(r) for r in rot.tolist())
         e_r, e_w = attitude_errors(as_tuple, rot_d, tuple(w.tolist()))
@@ -199,9 +202,10 @@ def test_large_angle_recovery_without_flipping():
         u, _, vt = np.linalg.svd(rot)
         rot = u @ vt
         psi = 0.5 * (3.0 - np.trace(rot))
-        assert psi <= psi_prev + 1e-9
-        psi_prev = psi
-    assert psi_prev < 1e-6
+        energy = 0.5 * float(w @ (j * w)) + ctrl.gains.kr[0] * psi
+        assert energy <= energy_prev + 1e-9 and psi < 2.0
+        energy_prev = energy
+    assert psi < 1e-6
 
 
 def test_batched_equals_floats_bit_for_bit_and_take():
@@ -231,3 +235,52 @@ def test_batched_equals_floats_bit_for_bit_and_take():
     sub = stacked.take(keep)
     assert sub.gains.kr[:, 1].tolist() == list(members[3].gains.kr)
     assert sub.model.mass.tolist() == [members[0].model.mass, members[3].model.mass]
+
+
+#: docs/controllers.md's design of the default x/y gains: the linearised lateral loop (at
+#: hover: x'' = g theta, I theta'' = tau_a, rotors lagging tau_a' = (tau - tau_a) / T) has
+#: a position pair at 3.2 rad/s, zeta 0.95, and an attitude pair at 12.6 rad/s, zeta 0.7.
+LAG = 0.03
+DESIGN = ((3.2, 0.95), (12.6, 0.7))
+
+
+def _lateral_poles(ctrl: Se3Controller, lag: float) -> np.ndarray:
+    """Closed-loop poles of the pitch / x channel, with the controller linearised by central
+    differences of its own step() at hover (tau_y as a function of x, v_x, theta, q)."""
+    def torque(x=0.0, vx=0.0, theta=0.0, q=0.0):
+        obs = Observation(position=(x, 0.0, 1.0), velocity=(vx, 0.0, 0.0),
+                          euler=(0.0, theta, 0.0), euler_rate=(0.0, q, 0.0))
+        ref = ReferenceSample(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                              acceleration=(0.0, 0.0, 0.0), psi=0.0)
+        return ctrl.step(0.0, Se3State(), obs, ref)[0].torque[1]
+    eps = 1e-6
+    k = {name: (torque(**{name: eps}) - torque(**{name: -eps})) / (2 * eps)
+         for name in ("x", "vx", "theta", "q")}
+    # x = theta g / s^2; (T s + 1) I s^2 theta = k_theta theta + k_q s theta + k_x x + k_vx s x
+    # times s^2 / theta: I T s^5 + I s^4 - k_q s^3 - k_theta s^2 - g k_vx s - g k_x = 0
+    i_y = INERTIA[1]
+    return np.roots([i_y * lag, i_y, -k["q"], -k["theta"], -G * k["vx"], -G * k["x"]])
+
+
+@pytest.mark.parametrize("lag", [LAG, 0.0])
+def test_the_default_lateral_gains_place_the_designed_poles(lag):
+    """With the 30 ms rotors the designed pairs, and the fifth pole where the lag puts it
+    (1/T - 2 (zeta_1 omega_1 + zeta_2 omega_2) = 9.6 rad/s, real), to the defaults' rounding
+    (5 figures: 0.2 %); on ideal rotors the same gains keep every pole damped above 0.6.
+    The former defaults (4x separation designed one loop at a time) had a zeta 0.30 pair
+    at 6.1 rad/s on either rotor model."""
+    poles = _lateral_poles(make(), lag)
+    assert np.all(poles.real < 0.0)
+    pairs = sorted((p for p in poles if p.imag > 1e-9), key=abs)
+    if lag:
+        for pole, (omega, zeta) in zip(pairs, DESIGN, strict=True):
+            assert abs(pole) == pytest.approx(omega, rel=2e-3)
+            assert -pole.real / abs(pole) == pytest.approx(zeta, rel=2e-3)
+        real = [p.real for p in poles if abs(p.imag) <= 1e-9]
+        fifth = 1.0 / LAG - 2.0 * sum(w * z for w, z in DESIGN)
+        assert real == [pytest.approx(-fifth, rel=2e-3)]
+    else:
+        assert min(-p.real / abs(p) for p in poles) > 0.6
+    old = _lateral_poles(make(kx=(15.0, 15.0, 15.0), kv=(9.0, 9.0, 9.0), kr=(12.0, 12.0, 2.1),
+                              komega=(1.9, 1.9, 1.04)), lag)
+    assert min(-p.real / abs(p) for p in old) < 0.35
