@@ -193,11 +193,14 @@ class SlidingCascade(NumericController):
                       law: Value, shared: tuple, numbers: tuple) -> tuple[Value, ...]:
         """One attitude axis for one period (floats, or (3, n) arrays for every axis of a
         batch): the command filter's desired angle y (rad), rate dy (rad/s) and
-        acceleration, eq. 22-23's errors e_1 = wrap(angle - y), e_2 = rate - dy, then the law.
+        acceleration (its command taken to within pi of y: :func:`~.intsm.nearest_turn`),
+        eq. 22-23's errors e_1 = wrap(angle - y), e_2 = rate - dy, then the law.
         ``shared``, ``numbers``: :meth:`law_inputs`' shared values and the axis's
         :meth:`law_numbers`. Returns (torque, desired angle, the filter's next angle and
         rate, the law's next state, the logged values)."""
-        ddy, y_next, dy_next = self.filter.step(y, dy, command)
+        # a command that wrapped (psi_d past +-pi: the same heading) is taken the near way
+        # round from the filter's angle, not through a whole turn
+        ddy, y_next, dy_next = self.filter.step(y, dy, intsm.nearest_turn(command, y))
         torque, law_next, *logged = self.axis_law(intsm.wrap_angle(angle - y), rate - dy, ddy,
                                                   rate, law, *shared, *numbers)
         return (torque, y, y_next, dy_next, law_next, *logged)
@@ -210,7 +213,7 @@ class SlidingCascade(NumericController):
         if self.prefilter is None or ref.attitude is not None:
             return ref, channels
         filters = (self.prefilter,) * 3 + (self.yaw_prefilter,)
-        raw = (*ref.position, ref.psi)
+        raw = (*ref.position, intsm.nearest_turn(ref.psi, channels[3][0]))   # as the filter
         steps = [f.step(y, dy, u) for f, (y, dy), u in zip(filters, channels, raw, strict=True)]
         (x, vx), (y, vy), (z, vz), (psi, _) = channels               # the filters' outputs
         (ax, *_), (ay, *_), (az, *_), _ = steps

@@ -39,6 +39,12 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 
 
+def _floor(x: float) -> float:
+    """The largest whole number <= x, as a float (numpy's ``floor``; NaN stays NaN, where
+    math.floor raises): x - (x mod 1), exact in IEEE arithmetic."""
+    return x - x % 1.0
+
+
 def _where(condition: bool, a: float, b: float) -> float:
     """a where ``condition`` holds, else b (numpy's ``where`` on floats)."""
     return a if condition else b
@@ -62,17 +68,18 @@ def _libm(fn: object, nin: int) -> object:
 
 
 #: Functions on Python floats: sqrt, sin, cos, tan, arcsin, arccos, arctan2 (rad), power,
-#: sign, clip, minimum, maximum, where.
+#: sign, clip, minimum, maximum, floor, where.
 FLOAT_OPS = SimpleNamespace(sqrt=math.sqrt, sin=math.sin, cos=math.cos, tan=math.tan,
                             arcsin=math.asin, arccos=math.acos, arctan2=math.atan2,
                             power=math.pow, sign=_sign, clip=_clip, minimum=min,
-                            maximum=max, where=_where)
+                            maximum=max, floor=_floor, where=_where)
 #: The same functions on numpy arrays (elementwise, broadcasting), with the same results.
 ARRAY_OPS = SimpleNamespace(sqrt=np.sqrt, sin=np.sin, cos=np.cos,
                             tan=_libm(math.tan, 1), arcsin=_libm(math.asin, 1),
                             arccos=_libm(math.acos, 1), arctan2=_libm(math.atan2, 2),
                             power=_libm(math.pow, 2), sign=np.sign, clip=_clip_array,
-                            minimum=np.minimum, maximum=np.maximum, where=np.where)
+                            minimum=np.minimum, maximum=np.maximum, floor=np.floor,
+                            where=np.where)
 
 
 def ops(x: Value) -> SimpleNamespace:

@@ -28,6 +28,14 @@ def wrap_angle(x: Value) -> Value:
     return (x + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def nearest_turn(angle: Value, near: Value) -> Value:
+    """``angle`` moved by whole turns to within pi of ``near`` (rad): the same heading, the
+    nearer way round. Exactly ``angle`` when it already is within pi (the turn count is
+    then 0), so a reference that never wraps keeps its bits. Elementwise."""
+    turns = ops(angle).floor((angle - near) / (2.0 * math.pi) + 0.5)
+    return angle - 2.0 * math.pi * turns
+
+
 def sliding_terms(e1: Value, e2: Value, alpha: Value, r: Value,
                   beta: Value, p_over_q: float
                   ) -> tuple[Value, Value, Value, Value]:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from quad_vtol.control import intsm, ntsm, smc
+from quad_vtol.control.elementwise import ARRAY_OPS, FLOAT_OPS
 from quad_vtol.control.ntsm import NtsmController
 from quad_vtol.control.registry import build_controller
 from quad_vtol.control.signals import Observation, ReferenceSample
@@ -139,3 +140,60 @@ def test_with_an_attitude_reference_the_thrust_holds_the_weight_at_the_measured_
                          angular_damping=np.array([0.004, 0.004, 0.012]), gravity=9.81)
     out, _ = c.step(0.0, c.initial_state(obs, ref), obs, ref)
     assert out.wrench[0] * np.cos(phi) * np.cos(theta) == pytest.approx(1.5 * 9.81, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["intsm", "ntsm", "smc"])
+@pytest.mark.parametrize("prefilter", [None, 2.0])
+def test_a_reference_yaw_that_wraps_at_pi_is_the_same_heading(kind, prefilter):
+    """psi_d = 3 + 0.2 t passes pi at 0.71 s. Given raw or wrapped to [-pi, pi) (the same
+    heading; waypoint and user references may wrap), the commanded torques agree to
+    rounding over 1.5 s, with the yaw prefilter on or off. Before, the command filter and
+    the prefilter followed the wrapped psi_d through a whole turn (the vehicle turned the
+    long way round, its yaw error reaching pi)."""
+    keys = {} if prefilter is None else {"reference_filter": prefilter,
+                                         "reference_filter_yaw": 0.6}
+    def controller():
+        return build_controller(ControllerParams(kind=kind, **keys), mass=1.5,
+                                inertia=np.array([0.075, 0.075, 0.13]),
+                                translational_drag=np.full(3, 0.01),
+                                angular_damping=np.array([0.004, 0.004, 0.012]),
+                                gravity=9.81)
+    raw, wrapped = controller(), controller()
+    h = 1e-3
+    states = None
+    worst = 0.0
+    for k in range(1500):
+        t = k * h
+        psi_d = 3.0 + 0.2 * t
+        yaw = intsm.wrap_angle(psi_d - 0.01)            # measured: wrapped, near psi_d
+        obs = Observation((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, yaw), (0.0, 0.0, 0.2))
+        refs = [ReferenceSample((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), psi)
+                for psi in (psi_d, intsm.wrap_angle(psi_d))]
+        if states is None:
+            states = [c.initial_state(obs, r) for c, r in zip((raw, wrapped), refs, strict=True)]
+        outs = []
+        for i, (c, r) in enumerate(zip((raw, wrapped), refs, strict=True)):
+            out, states[i] = c.step(t, states[i], obs, r)
+            outs.append(out.torque[2])
+        worst = max(worst, abs(outs[0] - outs[1]))
+    assert intsm.wrap_angle(3.0 + 0.2 * 1.499) < 0.0          # the wrapped psi_d did wrap
+    assert worst < 1e-9
+
+
+def test_nearest_turn_keeps_the_bits_of_an_angle_within_pi_and_floats_equal_arrays():
+    """Within pi of ``near`` the angle comes back bit for bit (turn count 0); beyond, it is
+    moved by whole turns to within pi; floats give the arrays' bits (floor included)."""
+    rng = np.random.default_rng(4)
+    near = rng.uniform(-10.0, 10.0, 5000)
+    close = near + rng.uniform(-3.14, 3.14, 5000)
+    assert np.array_equal(intsm.nearest_turn(close, near), close)
+    far = near + rng.uniform(-40.0, 40.0, 5000)
+    moved = intsm.nearest_turn(far, near)
+    assert np.all(np.abs(moved - near) <= np.pi + 1e-12)
+    turns = (far - moved) / (2.0 * np.pi)
+    np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)
+    floats = [intsm.nearest_turn(float(a), float(b)) for a, b in zip(far, near, strict=True)]
+    assert floats == moved.tolist()
+    values = np.concatenate([rng.uniform(-5.0, 5.0, 1000), [-0.0, 0.0, -1.0, 2.0, np.nan]])
+    np.testing.assert_array_equal([FLOAT_OPS.floor(float(v)) for v in values],
+                                  ARRAY_OPS.floor(values))
