@@ -44,7 +44,9 @@ class VehicleAeroParams:
         "k_r, rotor (H-force) drag per unit air speed in the rotor plane at hover thrust, "
         "N s/m", non_negative, when={"enabled": (True,)},
         unset="the preset's (docs/scenarios.md): paper 0.67 (RotorPy's Hummingbird 0.45 1/s "
-              "times 1.5 kg), crazyflie2 and x500 4 k_d omega_hover (0.00696, 0.244)"))
+              "times 1.5 kg), crazyflie2 and x500 4 k_d omega_hover (0.00696, 0.244); with "
+              "vehicle.mass set, times sqrt(mass / the preset's): its rotors at that "
+              "mass's hover speed"))
     air_density: float = field(default=1.225, metadata=_doc(
         "rho, kg/m^3 (ISA sea level)", positive, when={"enabled": (True,)}))
 

@@ -254,8 +254,10 @@ def resolve(params: VehicleParams) -> VehicleParams:
     """``params`` with every unset (None) number taken from its preset: explicit keys win.
 
     The paper preset leaves the body values unset (the MJCF's own, Table I for the shipped
-    file); every preset fills the rotor values and the drag of [vehicle.aero]. Resolving
-    twice changes nothing.
+    file); every preset fills the rotor values and the drag of [vehicle.aero] (its rotor
+    drag, taken at its own mass, scaled by sqrt(m / m_preset) for a ``mass`` of the
+    scenario's: the same rotors, at the hover speed of that mass). Resolving twice changes
+    nothing.
 
     Args:
         params: a scenario's ``[vehicle]`` table.
@@ -267,6 +269,10 @@ def resolve(params: VehicleParams) -> VehicleParams:
     names = ROTOR_FIELDS if p.body_from_mjcf else BODY_FIELDS + ROTOR_FIELDS
     filled: dict = {n: getattr(p, n) for n in names if getattr(params, n) is None}
     aero = {n: getattr(p, f"aero_{n}") for n in AERO_FIELDS if getattr(params.aero, n) is None}
+    if "rotor_drag" in aero and params.mass is not None:
+        # the preset's k_r = 4 k_d omega_hover holds at its own mass; the same rotors at
+        # another mass hover at omega ~ sqrt(m g): k_r scales with sqrt(m / m_preset)
+        aero["rotor_drag"] = p.aero_rotor_drag * math.sqrt(params.mass / p.mass)
     if aero:
         filled["aero"] = dataclasses.replace(params.aero, **aero)
     return dataclasses.replace(params, **filled) if filled else params
