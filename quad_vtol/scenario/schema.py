@@ -238,20 +238,20 @@ class ControllerParams:
     gyroscopic_feedforward: bool = field(default=True, metadata=_doc(
         "add omega x I omega to the rate loop's torque (PX4 and Crazyflie omit it)",
         kinds=("pid",)))
-    # se3: Lee, Leok & McClamroch (2010) (control/se3.py). x, y: pole placement on the
-    # linearised lateral loop with the 30 ms rotor lag (docs/controllers.md): a position pair
-    # at 3.2 rad/s, zeta 0.95, an attitude pair at 12.6 rad/s, zeta 0.7 (the fifth pole at
-    # 9.6 rad/s); z: omega_n = 3.2 rad/s, zeta = 0.95 (kx = m omega_n^2, kv = 2 zeta omega_n
-    # m); yaw omega_n = 4 rad/s (its torque is 0.24 N m on 2:1 rotors).
-    kx: Vec3 = field(default=(6.1665, 6.1665, 15.0), metadata=_doc(
+    # se3: Lee, Leok & McClamroch (2010) (control/se3.py). Gains from natural frequencies,
+    # one loop at a time: position omega_n = 3.2 rad/s, zeta = 0.95 (kx = m omega_n^2,
+    # kv = 2 zeta omega_n m); attitude omega_n = 12.6 rad/s (4x), zeta = 1 (kr = I omega_n^2,
+    # komega = 2 I omega_n), yaw omega_n = 4 rad/s (its torque is 0.24 N m on 2:1 rotors).
+    # Coupled, the lateral loop has a zeta 0.30 pair at 6.1 rad/s (docs/controllers.md).
+    kx: Vec3 = field(default=(15.0, 15.0, 15.0), metadata=_doc(
         "position gain k_x per (x, y, z), N/m (Lee 2010: 16 m for m = 4.34 kg)", positive,
         ("se3",)))
-    kv: Vec3 = field(default=(4.9880, 4.9880, 9.0), metadata=_doc(
+    kv: Vec3 = field(default=(9.0, 9.0, 9.0), metadata=_doc(
         "velocity gain k_v per axis, N s/m (Lee 2010: 5.6 m)", positive, ("se3",)))
-    kr: Vec3 = field(default=(8.5536, 8.5536, 2.1), metadata=_doc(
+    kr: Vec3 = field(default=(12.0, 12.0, 2.1), metadata=_doc(
         "attitude gain k_R per body (x, y, z), N m per unit of e_R (Lee 2010: 8.81)",
         positive, ("se3",)))
-    komega: Vec3 = field(default=(1.1346, 1.1346, 1.04), metadata=_doc(
+    komega: Vec3 = field(default=(1.9, 1.9, 1.04), metadata=_doc(
         "angular-rate gain k_Omega per body axis, N m s/rad (Lee 2010: 2.54)", positive,
         ("se3",)))
     max_tilt: float | None = field(default=None, metadata=_doc(

@@ -237,11 +237,13 @@ def test_batched_equals_floats_bit_for_bit_and_take():
     assert sub.model.mass.tolist() == [members[0].model.mass, members[3].model.mass]
 
 
-#: docs/controllers.md's design of the default x/y gains: the linearised lateral loop (at
-#: hover: x'' = g theta, I theta'' = tau_a, rotors lagging tau_a' = (tau - tau_a) / T) has
-#: a position pair at 3.2 rad/s, zeta 0.95, and an attitude pair at 12.6 rad/s, zeta 0.7.
+#: docs/controllers.md: the linearised lateral loop at hover (x'' = g theta, I theta'' = tau_a,
+#: rotors lagging tau_a' = (tau - tau_a) / T) with the default gains, and with the
+#: pole-placement gains that were tried and measured (a position pair at 3.2 rad/s, zeta
+#: 0.95, an attitude pair at 12.6 rad/s, zeta 0.7, the fifth pole at 9.6 rad/s).
 LAG = 0.03
-DESIGN = ((3.2, 0.95), (12.6, 0.7))
+PLACED = {"kx": (6.1665, 6.1665, 15.0), "kv": (4.9880, 4.9880, 9.0),
+          "kr": (8.5536, 8.5536, 2.1), "komega": (1.1346, 1.1346, 1.04)}
 
 
 def _lateral_poles(ctrl: Se3Controller, lag: float) -> np.ndarray:
@@ -262,25 +264,30 @@ def _lateral_poles(ctrl: Se3Controller, lag: float) -> np.ndarray:
     return np.roots([i_y * lag, i_y, -k["q"], -k["theta"], -G * k["vx"], -G * k["x"]])
 
 
-@pytest.mark.parametrize("lag", [LAG, 0.0])
-def test_the_default_lateral_gains_place_the_designed_poles(lag):
-    """With the 30 ms rotors the designed pairs, and the fifth pole where the lag puts it
-    (1/T - 2 (zeta_1 omega_1 + zeta_2 omega_2) = 9.6 rad/s, real), to the defaults' rounding
-    (5 figures: 0.2 %); on ideal rotors the same gains keep every pole damped above 0.6.
-    The former defaults (4x separation designed one loop at a time) had a zeta 0.30 pair
-    at 6.1 rad/s on either rotor model."""
-    poles = _lateral_poles(make(), lag)
-    assert np.all(poles.real < 0.0)
-    pairs = sorted((p for p in poles if p.imag > 1e-9), key=abs)
-    if lag:
-        for pole, (omega, zeta) in zip(pairs, DESIGN, strict=True):
-            assert abs(pole) == pytest.approx(omega, rel=2e-3)
-            assert -pole.real / abs(pole) == pytest.approx(zeta, rel=2e-3)
-        real = [p.real for p in poles if abs(p.imag) <= 1e-9]
-        fifth = 1.0 / LAG - 2.0 * sum(w * z for w, z in DESIGN)
-        assert real == [pytest.approx(-fifth, rel=2e-3)]
-    else:
-        assert min(-p.real / abs(p) for p in poles) > 0.6
-    old = _lateral_poles(make(kx=(15.0, 15.0, 15.0), kv=(9.0, 9.0, 9.0), kr=(12.0, 12.0, 2.1),
-                              komega=(1.9, 1.9, 1.04)), lag)
-    assert min(-p.real / abs(p) for p in old) < 0.35
+def _modes(poles: np.ndarray) -> list[tuple[float, float]]:
+    """(|s|, zeta) of each pole (pairs once), slowest first."""
+    return sorted((float(abs(p)), float(-p.real / abs(p))) for p in poles if p.imag >= 0.0)
+
+
+@pytest.mark.parametrize(("lag", "expected"), [
+    (0.0, [(2.23, 1.0), (6.08, 0.303), (19.4, 1.0)]),
+    (LAG, [(2.22, 1.0), (6.19, 0.333), (25.0, 0.540)])])
+def test_the_default_lateral_loop_has_the_documented_poles(lag, expected):
+    """docs/controllers.md's coupled poles of the default x/y gains (designed one loop at a
+    time), on ideal and on 30 ms rotors, from the code's own linearisation: the 4x
+    separation leaves a zeta 0.30 pair at 6.1 rad/s."""
+    for (omega, zeta), (want_omega, want_zeta) in zip(_modes(_lateral_poles(make(), lag)),
+                                                      expected, strict=True):
+        assert omega == pytest.approx(want_omega, rel=5e-3)
+        assert zeta == pytest.approx(want_zeta, rel=5e-3)
+
+
+def test_the_tried_pole_placement_gains_place_their_poles():
+    """The gains docs/controllers.md reports trying: with the 30 ms lag their poles are the
+    designed pairs and the fifth where the lag puts it (1/T - 2 (zeta_1 omega_1 +
+    zeta_2 omega_2) = 9.6 rad/s), to their 5 figures' rounding."""
+    modes = _modes(_lateral_poles(make(**PLACED), LAG))
+    want = sorted([(3.2, 0.95), (12.6, 0.7), (1.0 / LAG - 2.0 * (3.2 * 0.95 + 12.6 * 0.7), 1.0)])
+    for (omega, zeta), (want_omega, want_zeta) in zip(modes, want, strict=True):
+        assert omega == pytest.approx(want_omega, rel=2e-3)
+        assert zeta == pytest.approx(want_zeta, rel=2e-3)
