@@ -42,9 +42,9 @@ def test_holding_level_takes_a_steady_torque_of_l_quarter_thrust_times_0_43():
 
 @pytest.mark.parametrize(("bound", "flies"), [(0.12, False), (1.0, True)])
 def test_the_intsm_flies_the_weak_rotor_only_with_a_bound_past_the_need(bound, flies):
-    """The scenario's bound (0.12 N m) tips the vehicle in Case 2's climb (~1.4 s); 1 N m
-    (K_s + bound well past the ~0.6 N m the climb needs) flies it past the 2.25 s where a
-    0.3 N m bound still tips."""
+    """The scenario's bound (0.12 N m) tips the vehicle in Case 2's climb (a rotor strikes
+    the ground at ~1.07 s); 1 N m (K_s + bound well past the ~0.6 N m the climb needs) flies
+    it past the 1.67 s where a 0.3 N m bound still tips."""
     scenario = load_scenario(REALISTIC, (WEAK, f"controller.estimator_bound=[{bound}, "
                                                f"{bound}, {bound}]", "sim.duration=3.0"))
     result = Flight.mujoco(scenario).run()
