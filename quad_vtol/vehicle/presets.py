@@ -256,8 +256,9 @@ def resolve(params: VehicleParams) -> VehicleParams:
     The paper preset leaves the body values unset (the MJCF's own, Table I for the shipped
     file); every preset fills the rotor values and the drag of [vehicle.aero] (its rotor
     drag, taken at its own mass, scaled by sqrt(m / m_preset) for a ``mass`` of the
-    scenario's: the same rotors, at the hover speed of that mass). Resolving twice changes
-    nothing.
+    scenario's: the same rotors, at the hover speed of that mass; so is the eq. 1 drag of the
+    presets that fill it, the Crazyflie's and the X500's, which is that rotor drag). Resolving
+    twice changes nothing.
 
     Args:
         params: a scenario's ``[vehicle]`` table.
@@ -269,10 +270,15 @@ def resolve(params: VehicleParams) -> VehicleParams:
     names = ROTOR_FIELDS if p.body_from_mjcf else BODY_FIELDS + ROTOR_FIELDS
     filled: dict = {n: getattr(p, n) for n in names if getattr(params, n) is None}
     aero = {n: getattr(p, f"aero_{n}") for n in AERO_FIELDS if getattr(params.aero, n) is None}
-    if "rotor_drag" in aero and params.mass is not None:
-        # the preset's k_r = 4 k_d omega_hover holds at its own mass; the same rotors at
-        # another mass hover at omega ~ sqrt(m g): k_r scales with sqrt(m / m_preset)
-        aero["rotor_drag"] = p.aero_rotor_drag * math.sqrt(params.mass / p.mass)
+    if params.mass is not None:
+        # the preset's rotor drag 4 k_d omega_hover holds at its own mass; the same rotors at
+        # another mass hover at omega ~ sqrt(m g): it scales with sqrt(m / m_preset), both as
+        # [vehicle.aero]'s k_r and as the eq. 1 drag of the presets whose K is that drag
+        scale = math.sqrt(params.mass / p.mass)
+        if "rotor_drag" in aero:
+            aero["rotor_drag"] = p.aero_rotor_drag * scale
+        if "translational_drag" in filled:
+            filled["translational_drag"] = tuple(k * scale for k in p.translational_drag)
     if aero:
         filled["aero"] = dataclasses.replace(params.aero, **aero)
     return dataclasses.replace(params, **filled) if filled else params

@@ -255,14 +255,18 @@ def test_a_compiled_preset_has_its_sources_numbers(preset):
 def test_a_heavier_x500_keeps_its_rotors_drag_coefficient():
     """RotorPy / Gazebo rotor drag, H = sum_i k_d omega_i v (k_d = rotorDragCoefficient
     8.06428e-5, a property of the rotor), at hover omega_i = sqrt(m g / (4 k_f)): by hand at
-    the preset's 2 kg and at a 2.6 kg vehicle.mass (0.2443 and 0.2786 N s/m). A rotor_drag
-    given explicitly is the scenario's own, kept as given."""
+    the preset's 2 kg and at a 2.6 kg vehicle.mass (0.2443 and 0.2786 N s/m), as
+    [vehicle.aero]'s k_r and as eq. 1's K. A rotor_drag given explicitly is the scenario's
+    own, kept as given."""
     kd, kf, g = 8.06428e-5, 8.54858e-6, 9.81
     for mass in (None, 2.6):
         m = 2.0 if mass is None else mass
         by_hand = 4.0 * kd * math.sqrt(m * g / (4.0 * kf))
         resolved = resolve(VehicleParams(preset="x500", mass=mass))
         assert resolved.aero.rotor_drag == pytest.approx(by_hand, rel=1e-12)
+        # eq. 1's in-plane K of the preset is the same rotor drag (aero off, what flies)
+        assert resolved.translational_drag[:2] == pytest.approx((by_hand, by_hand), rel=1e-12)
+        assert resolved.translational_drag[2] == 0.0
     assert resolve(VehicleParams(preset="x500", mass=2.6)).aero.rotor_drag == pytest.approx(
         0.2786, abs=1e-4)
     own = VehicleParams(preset="x500", mass=2.6,
