@@ -40,9 +40,9 @@ def _clip(x: float, lo: float, hi: float) -> float:
 
 
 def _floor(x: float) -> float:
-    """The largest whole number <= x, as a float (numpy's ``floor``; NaN stays NaN, where
-    math.floor raises): x - (x mod 1), exact in IEEE arithmetic."""
-    return x - x % 1.0
+    """The largest whole number <= x, as a float (numpy's ``floor``: NaN and +-inf stay as
+    they are, where math.floor raises): x - (x mod 1), exact in IEEE arithmetic."""
+    return x - x % 1.0 if -math.inf < x < math.inf else x
 
 
 def _where(condition: bool, a: float, b: float) -> float:

@@ -58,7 +58,11 @@ class VehicleParams:
     Table I). ``rotor = "real"`` is read as its new name ``"lagged"``."""
 
     model: str = field(default="scene.xml", metadata=_doc(
-        "MJCF scene file; a bare name is looked up in the package's models/ folder"))
+        "MJCF scene file; a bare name is looked up in the package's models/ folder. Its body "
+        "'quadrotor' (a free joint) carries the names the testbed reads: sites and actuators "
+        "rotor1-4, feet foot1-4 (spheres), and for the ground-strike check the discs rotor1-4 "
+        "(cylinders), the arms arm1-4 (capsules) and hull_collision (a box), as in "
+        "models/quadrotor.xml"))
     preset: Literal["paper", "crazyflie2", "x500"] = field(default="paper", metadata=_doc(
         "the vehicle's numbers and geometry (docs/scenarios.md, Vehicles): paper (Table I, "
         "the MJCF as it is), crazyflie2 (Bitcraze Crazyflie 2.x, 27 g, 92 mm), x500 (PX4's "

@@ -18,7 +18,7 @@ import numpy as np
 
 from quad_vtol.control.protocol import Controller, internal_names
 from quad_vtol.control.registry import build_controller, declared_kind, load_class
-from quad_vtol.errors import ScenarioError
+from quad_vtol.errors import ModelError, ScenarioError
 from quad_vtol.log.schemas import controller_spec
 from quad_vtol.scenario.loading import sourced
 from quad_vtol.scenario.params import (
@@ -44,6 +44,7 @@ from quad_vtol.sim.plant import Plant
 from quad_vtol.sim.references import make_reference
 from quad_vtol.sim.wind import make_wind
 from quad_vtol.vehicle import presets
+from quad_vtol.vehicle.airframe import Airframe
 from quad_vtol.vehicle.mixer import Mixer
 from quad_vtol.vehicle.model import Vehicle, build, resolve_model_path
 
@@ -74,9 +75,30 @@ def load_flight_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Sce
     try:
         resolve_model_path(presets.resolve(scenario.vehicle).model)   # the MJCF is there
         check_controller(scenario.controller)
+        check_start(scenario)
     except ScenarioError as exc:
         raise sourced(exc, path, overrides) from None
     return scenario
+
+
+def check_start(scenario: Scenario) -> None:
+    """Refuse a start with a part of the airframe in the ground
+    (:func:`~quad_vtol.sim.mujoco_plant.check_start_clear`), on the model's geometry only:
+    compiled once for the flights that differ in nothing else (mass, inertia, the seed and
+    the duration do not move a part), so a sweep's or benchmark's members cost one compile.
+
+    Raises:
+        ScenarioError: naming ``initial.attitude``. An MJCF that does not build is left to the
+        flight's own build, which reports it (a sweep's member: its error row).
+    """
+    shape = replace(scenario.vehicle, mass=None, inertia=None)
+    try:
+        model, _, handles = compiled(shape, replace(scenario.sim, seed=0, duration=1.0))
+    except ModelError:
+        return
+    attitude = scenario.initial.attitude
+    start = initial_com_position(model, handles, scenario.initial.position, attitude)
+    check_start_clear(Airframe.of(model), start, attitude)
 
 
 def known_vehicle(scenario: Scenario, vehicle: Vehicle) -> Vehicle:

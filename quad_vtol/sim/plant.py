@@ -128,7 +128,7 @@ def diagnose(qpos: Sequence[float], qvel: Sequence[float], clock: float, warning
             f"tilt {angle:.3f} rad beyond sim.tilt_limit = {tilt_limit} rad", t)
     part, height = min(airframe.lowest(qpos[2], body_z_row(*qpos[3:7])), key=lambda p: p[1])
     if height < 0.0:
-        return SimulationDivergedError(f"ground strike: {part} reached z = {height:.4f} m "
+        return SimulationDivergedError(f"ground strike: {part} reached z = {height:.2e} m "
                                        "(only the landing gear may touch the ground)", t)
     return None
 

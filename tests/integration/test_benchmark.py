@@ -119,6 +119,9 @@ def test_a_suite_parses_in_file_order_with_paths_relative_to_it(write_suite, tmp
     (("seed = 7", "seed = 7\nrepeats = 3"), "repeats: unknown key"),
     (('"vehicle.mass" = {', 'vehicle.mass = { uniform = [1.5, 1.6] }\n"vehicle.mass" = {'),
      "tasks.gust.vary.vehicle.mass: is given twice"),
+    # on the ground tilted 0.8 rad a rotor starts in it: refused before anything flies
+    (('"initial.position" = [0.0, 0.0, 1.0]', '"initial.position" = [0.0, 0.0, 0.0]'),
+     "tasks.tilt: controller intsm, seed 0: initial.attitude: at the start attitude"),
 ])
 def test_bad_suites_exit_2_with_one_line(write_suite, tmp_path, capsys, edit, named):
     path = write_suite(TINY.replace(*edit, 1))

@@ -268,6 +268,20 @@ def test_a_batch_that_cannot_be_formed_flies_its_members_one_by_one(write_sweep,
     assert "ModelError" in rows[1]["reason"]
 
 
+def test_a_member_that_starts_in_the_ground_is_refused_before_anything_flies(
+        write_sweep, tmp_path, capsys):
+    """A start attitude that puts a rotor in the ground (0.5 rad of roll on the gear) is bad
+    input, found when the members are checked: exit 2, one line naming the run and the key,
+    nothing written."""
+    path = write_sweep(SHORT + '[vary]\ninitial.attitude = [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], '
+                       '[0.01, 0.0, 0.0]]\n')
+    assert sweep(path, tmp_path / "out", "--workers", "1") == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "vary.initial.attitude: run 1:" in err and "rotor1" in err
+    assert not (tmp_path / "out" / "runs.csv").exists()
+
+
 def test_batches_share_the_work_and_fit_in_memory(write_sweep):
     """Compatible members are cut into batches that give every worker one, at most
     BATCH_SIZE, and small enough that the workers' batches in flight hold at most

@@ -194,6 +194,7 @@ def test_nearest_turn_keeps_the_bits_of_an_angle_within_pi_and_floats_equal_arra
     np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)
     floats = [intsm.nearest_turn(float(a), float(b)) for a, b in zip(far, near, strict=True)]
     assert floats == moved.tolist()
-    values = np.concatenate([rng.uniform(-5.0, 5.0, 1000), [-0.0, 0.0, -1.0, 2.0, np.nan]])
+    values = np.concatenate([rng.uniform(-5.0, 5.0, 1000),
+                             [-0.0, 0.0, -1.0, 2.0, np.nan, np.inf, -np.inf]])
     np.testing.assert_array_equal([FLOAT_OPS.floor(float(v)) for v in values],
                                   ARRAY_OPS.floor(values))
