@@ -101,7 +101,7 @@ def suspect(qpos: Sequence[Value], qvel: Sequence[Value], clock: Value, k: int, 
     total = sum(qpos) + sum(qvel)
     broken = (total != total) | (abs(total) == math.inf)
     return (broken | (cos_tilt(qpos[4], qpos[5]) < cos_tilt_limit)
-            | airframe.struck(qpos[2], body_z_row(*qpos[3:7])) | (clock < (k + 0.5) * period))
+            | airframe.struck(qpos[2], qpos[3:7]) | (clock < (k + 0.5) * period))
 
 
 def diagnose(qpos: Sequence[float], qvel: Sequence[float], clock: float, warnings: int,

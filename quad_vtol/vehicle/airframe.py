@@ -171,20 +171,25 @@ class Airframe:
         out.append((b.name, z + _dot(r3, b.centre) - drop))
         return out
 
-    def struck(self, z: Value, r3: Sequence[Value]) -> Value:
+    def struck(self, z: Value, quat: Sequence[Value]) -> Value:
         """Whether some part is below the ground (True/False, or a (m,) bool array).
 
-        Only members whose body origin is within :attr:`reach` of the ground are worked out
-        (the rest cannot have struck it); NaN heights count as not struck (the non-finite
-        check names those)."""
+        Args:
+            z: world height of the body frame's origin, m.
+            quat: the attitude (w, x, y, z), body -> world.
+
+        Only members whose body origin is within :attr:`reach` of the ground are worked out,
+        their rotation row included (the rest cannot have struck it: one comparison each);
+        NaN heights count as not struck (the non-finite check names those)."""
         reach = self.reach
         if not isinstance(z, np.ndarray):
-            return z < reach and min(h for _, h in self.lowest(z, r3)) < 0.0
+            return z < reach and min(h for _, h in self.lowest(z, body_z_row(*quat))) < 0.0
         near = z < reach
         if not near.any():
             return near
         idx = np.nonzero(near)[0]
-        heights = self.lowest(z[idx], [c[idx] if isinstance(c, np.ndarray) else c for c in r3])
+        r3 = body_z_row(*(c[idx] for c in quat))
+        heights = self.lowest(z[idx], r3)
         low = heights[0][1]
         for _, h in heights[1:]:
             low = np.minimum(low, h)

@@ -94,8 +94,8 @@ def test_a_batch_screens_each_member_as_its_own_run_would():
     z = rng.uniform(-0.2, 1.2, size=m)
     z[:3] = np.nan, 5.0, -1.0
     r3 = body_z_row(*quat)
-    batch = airframe.struck(z, r3)
-    single = [airframe.struck(float(z[j]), body_z_row(*quat[:, j].tolist())) for j in range(m)]
+    batch = airframe.struck(z, quat)
+    single = [airframe.struck(float(z[j]), quat[:, j].tolist()) for j in range(m)]
     assert batch.tolist() == single
     assert 50 < batch.sum() < m - 50        # both answers occur
     assert not batch[0] and not batch[1] and batch[2]
