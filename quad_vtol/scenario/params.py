@@ -76,6 +76,7 @@ from quad_vtol.scenario.loading import (  # noqa: F401
 from quad_vtol.scenario.schema import (  # noqa: F401
     AIR_VELOCITY_WINDS,
     MAX_LATENCY_PERIODS,
+    RHO_AIR,
     ControllerParams,
     DisturbanceParams,
     InitialParams,

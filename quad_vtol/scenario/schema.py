@@ -24,6 +24,9 @@ from quad_vtol.scenario.checks import (
     tilt_angle,
 )
 
+#: Air density at sea level (ISA), kg/m^3: ``vehicle.aero.air_density``'s default and the
+#: density the presets' drag areas are derived at.
+RHO_AIR = 1.225
 
 # ----------------------------------------------------------------------------- sections
 @dataclass(frozen=True)
@@ -47,7 +50,7 @@ class VehicleAeroParams:
               "times 1.5 kg), crazyflie2 and x500 4 k_d omega_hover (0.00696, 0.244); with "
               "vehicle.mass set, times sqrt(mass / the preset's): its rotors at that "
               "mass's hover speed"))
-    air_density: float = field(default=1.225, metadata=_doc(
+    air_density: float = field(default=RHO_AIR, metadata=_doc(
         "rho, kg/m^3 (ISA sea level)", positive, when={"enabled": (True,)}))
 
 

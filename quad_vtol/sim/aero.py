@@ -29,11 +29,8 @@ from dataclasses import dataclass
 
 from quad_vtol.control.elementwise import Value, ops
 from quad_vtol.control.signals import Axes
-from quad_vtol.scenario.params import VehicleAeroParams
+from quad_vtol.scenario.params import RHO_AIR, VehicleAeroParams
 from quad_vtol.vehicle.kinematics import rotate
-
-#: Air density at sea level (ISA), kg/m^3.
-RHO_AIR = 1.225
 
 #: The paper's vehicle (Table I: 1.5 kg), its hover thrust m g, N.
 PAPER_HOVER_THRUST = 1.5 * 9.81

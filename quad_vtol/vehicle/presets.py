@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from quad_vtol.scenario.params import VehicleParams
+from quad_vtol.scenario.params import RHO_AIR, VehicleParams
 
 Vec3 = tuple[float, float, float]
 
@@ -130,9 +130,9 @@ _HB_CD, _HB_SPAN = (0.5e-2, 0.5e-2, 1e-2), 0.34
 
 def _scaled_drag_area(span: float) -> Vec3:
     """C_d A (m^2) per body axis of a frame of motor-to-motor span ``span`` (m): the
-    Hummingbird's 2 c_D / rho (1/2 rho C_d A = c_D, rho = 1.225 kg/m^3) times
+    Hummingbird's 2 c_D / rho (1/2 rho C_d A = c_D, rho = RHO_AIR) times
     (span / 0.34)^2, the frontal area growing with the frame's square."""
-    return tuple(2.0 * c / 1.225 * (span / _HB_SPAN) ** 2 for c in _HB_CD)  # type: ignore
+    return tuple(2.0 * c / RHO_AIR * (span / _HB_SPAN) ** 2 for c in _HB_CD)  # type: ignore
 
 
 # --------------------------------------------------------------------------- paper (Table I)
