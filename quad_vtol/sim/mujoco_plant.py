@@ -21,7 +21,7 @@ from quad_vtol.sim.disturbances import force_at
 from quad_vtol.sim.forcing import Forcing, RotorModel, start_forces
 from quad_vtol.sim.motors import MotorState
 from quad_vtol.sim.plant import WARNING_CHECK_EVERY, Failure, diagnose, observation, suspect
-from quad_vtol.vehicle.airframe import Airframe, body_z_row
+from quad_vtol.vehicle.airframe import Airframe
 from quad_vtol.vehicle.kinematics import euler_to_quat
 from quad_vtol.vehicle.model import FEET, Handles, Vehicle
 
@@ -202,8 +202,7 @@ def check_start_clear(airframe: Airframe, start: Sequence[float],
     Raises:
         ScenarioError: naming ``initial.attitude``, the part and how deep it is.
     """
-    quat = euler_to_quat(*attitude)
-    part, height = min(airframe.lowest(float(start[2]), body_z_row(*quat)), key=lambda p: p[1])
+    part, height = airframe.lowest_part(float(start[2]), euler_to_quat(*attitude))
     if height < 0.0:
         raise ScenarioError("", "initial.attitude", (
             f"at the start attitude {[float(a) for a in attitude]} rad, standing on its "

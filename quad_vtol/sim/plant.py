@@ -18,7 +18,7 @@ import numpy as np
 from quad_vtol.control.elementwise import Value
 from quad_vtol.control.signals import Observation
 from quad_vtol.errors import SimulationDivergedError
-from quad_vtol.vehicle.airframe import Airframe, body_z_row
+from quad_vtol.vehicle.airframe import Airframe
 from quad_vtol.vehicle.kinematics import euler_rates, quat_to_euler
 
 #: MuJoCo's warning counters are read every this many control periods.
@@ -126,7 +126,7 @@ def diagnose(qpos: Sequence[float], qvel: Sequence[float], clock: float, warning
         angle = math.acos(max(-1.0, min(1.0, r33)))
         return SimulationDivergedError(
             f"tilt {angle:.3f} rad beyond sim.tilt_limit = {tilt_limit} rad", t)
-    part, height = min(airframe.lowest(qpos[2], body_z_row(*qpos[3:7])), key=lambda p: p[1])
+    part, height = airframe.lowest_part(qpos[2], qpos[3:7])
     if height < 0.0:
         return SimulationDivergedError(f"ground strike: {part} reached z = {height:.2e} m "
                                        "(only the landing gear may touch the ground)", t)

@@ -171,6 +171,11 @@ class Airframe:
         out.append((b.name, z + _dot(r3, b.centre) - drop))
         return out
 
+    def lowest_part(self, z: float, quat: Sequence[float]) -> tuple[str, float]:
+        """(name, height m) of the part reaching lowest for one body pose: the body origin at
+        height ``z`` (m) and attitude ``quat`` (w, x, y, z), floats."""
+        return min(self.lowest(z, body_z_row(*quat)), key=lambda part: part[1])
+
     def struck(self, z: Value, quat: Sequence[Value]) -> Value:
         """Whether some part is below the ground (True/False, or a (m,) bool array).
 
@@ -183,7 +188,7 @@ class Airframe:
         NaN heights count as not struck (the non-finite check names those)."""
         reach = self.reach
         if not isinstance(z, np.ndarray):
-            return z < reach and min(h for _, h in self.lowest(z, body_z_row(*quat))) < 0.0
+            return z < reach and self.lowest_part(z, quat)[1] < 0.0
         near = z < reach
         if not near.any():
             return near
