@@ -22,9 +22,9 @@ from quad_vtol.envs.policy import PaperController, ScenarioController
 from quad_vtol.envs.task import ACTION_KINDS, ActionKind, VtolTask
 from quad_vtol.envs.variants import RANDOMIZABLE, Randomization, variant
 from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.checks import control_periods
 from quad_vtol.scenario.params import Scenario, load_scenario, validate
 from quad_vtol.sim.flight import Flight
-from quad_vtol.sim.loop import control_periods
 
 __all__ = ["ACTION_KINDS", "RANDOMIZABLE", "PaperController", "QuadrotorPhysics",
            "ScenarioController", "VtolTask", "load", "variant"]

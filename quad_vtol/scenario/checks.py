@@ -88,6 +88,11 @@ def non_negative(value: Any) -> str | None:
     return None if all(v >= 0 for v in values) else "expected a value >= 0"
 
 
+def control_periods(duration: float, period: float) -> int:
+    """Whole control periods of ``period`` s in ``duration`` s (a run's number of rows)."""
+    return math.floor(duration / period + 1e-9)
+
+
 def triangle_breach(largest: Sequence[float], others_least: Sequence[float]
                     ) -> tuple[int, float] | None:
     """The first axis c whose moment breaks a rigid body's I_a + I_b >= I_c

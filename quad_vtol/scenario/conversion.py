@@ -21,6 +21,7 @@ from quad_vtol.scenario.checks import (
     UserValue,
     Vec3,
     _conditions,
+    control_periods,
     within_magnitude,
 )
 from quad_vtol.scenario.schema import (
@@ -276,7 +277,7 @@ def validate(scenario: Scenario, source: str) -> Scenario:
                             f"the control period 1/{c.rate:g} s must be a whole multiple of "
                             f"sim.timestep = {scenario.sim.timestep:g} s")
     check_physics_steps(scenario, scenario.sim.duration, source, "sim.duration")
-    if scenario.sim.duration / period + 1e-9 < 1.0:   # sim.loop.control_periods would be 0
+    if control_periods(scenario.sim.duration, period) == 0:   # a run of no rows
         raise ScenarioError(source, "sim.duration", "expected at least one control period "
                             f"(1/controller.rate = {period:g} s), found "
                             f"{scenario.sim.duration:g} s")

@@ -18,13 +18,14 @@ from typing import Any
 from quad_vtol.control.groups import ControllerGroups
 from quad_vtol.control.registry import batchable
 from quad_vtol.control.stacking import stack_fields, stack_values
+from quad_vtol.scenario.checks import control_periods
 from quad_vtol.scenario.params import Scenario
 from quad_vtol.sim.batch_plant import BatchPlant
 from quad_vtol.sim.disturbances import batch_key as disturbance_key
 from quad_vtol.sim.disturbances import stack_disturbances
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.forcing import Forcing
-from quad_vtol.sim.loop import RowMemory, RunResult, check_row_memory, control_periods, fly
+from quad_vtol.sim.loop import RowMemory, RunResult, check_row_memory, fly
 from quad_vtol.sim.wind import batch_key as wind_key
 
 

@@ -20,6 +20,7 @@ from quad_vtol.control.protocol import Controller, internal_names
 from quad_vtol.control.registry import build_controller, declared_kind, load_class
 from quad_vtol.errors import ModelError, ScenarioError
 from quad_vtol.log.schemas import controller_spec
+from quad_vtol.scenario.checks import control_periods
 from quad_vtol.scenario.loading import sourced
 from quad_vtol.scenario.params import (
     ControllerParams,
@@ -36,7 +37,6 @@ from quad_vtol.sim.loop import (
     Progress,
     RunResult,
     check_row_memory,
-    control_periods,
     fly,
 )
 from quad_vtol.sim.mujoco_plant import MujocoPlant, check_start_clear, initial_com_position

@@ -48,11 +48,6 @@ class RunResult:
     batched: bool = True
 
 
-def control_periods(duration: float, period: float) -> int:
-    """Whole control periods of ``period`` s in ``duration`` s (a run's number of rows)."""
-    return math.floor(duration / period + 1e-9)
-
-
 def row_bytes(n_periods: int) -> int:
     """Memory the recorded rows of one run of ``n_periods`` control periods take, bytes."""
     return n_periods * ROW_WIDTH * 8

@@ -227,8 +227,8 @@ def _internal_names(scenario: Scenario) -> tuple[str, ...]:
 def member_row_bytes(scenario: Scenario) -> int:
     """Memory a batch member's recorded rows take, bytes (its own controller's internals
     columns: :class:`~quad_vtol.sim.loop.RowMemory` holds each member's own table)."""
+    from quad_vtol.scenario.checks import control_periods
     from quad_vtol.sim.flight import steps_per_period
-    from quad_vtol.sim.loop import control_periods
     from quad_vtol.sim.table import row_width
 
     period = steps_per_period(scenario) * scenario.sim.timestep
