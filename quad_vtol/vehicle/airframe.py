@@ -103,9 +103,9 @@ class Airframe:
     @cached_property
     def reach(self) -> float:
         """A bound on every part's distance from the body origin, m (triangle inequality)."""
-        disc = max(_norm(d.centre) + d.radius + d.half_height for d in self.discs)
-        arm = max(max(_norm(e) for e in a.ends) + a.radius for a in self.arms)
-        return max(disc, arm, _norm(self.hull.centre) + _norm(self.hull.half))
+        disc = max(math.hypot(*d.centre) + d.radius + d.half_height for d in self.discs)
+        arm = max(max(math.hypot(*e) for e in a.ends) + a.radius for a in self.arms)
+        return max(disc, arm, math.hypot(*self.hull.centre) + math.hypot(*self.hull.half))
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> Airframe:
@@ -210,10 +210,6 @@ def body_z_row(qw: Value, qx: Value, qy: Value, qz: Value) -> tuple[Value, Value
 
 def _dot(r3: Sequence[Value], v: Vec3) -> Value:
     return r3[0] * v[0] + r3[1] * v[1] + r3[2] * v[2]
-
-
-def _norm(v: Vec3) -> float:
-    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 
 
 def _vec(a: np.ndarray) -> Vec3:
