@@ -193,11 +193,14 @@ class SlidingCascade(NumericController):
                       law: Value, shared: tuple, numbers: tuple) -> tuple[Value, ...]:
         """One attitude axis for one period (floats, or (3, n) arrays for every axis of a
         batch): the command filter's desired angle y (rad), rate dy (rad/s) and
-        acceleration, eq. 22-23's errors e_1 = wrap(angle - y), e_2 = rate - dy, then the law.
+        acceleration (its command taken to within pi of y: :func:`~.intsm.nearest_turn`),
+        eq. 22-23's errors e_1 = wrap(angle - y), e_2 = rate - dy, then the law.
         ``shared``, ``numbers``: :meth:`law_inputs`' shared values and the axis's
         :meth:`law_numbers`. Returns (torque, desired angle, the filter's next angle and
         rate, the law's next state, the logged values)."""
-        ddy, y_next, dy_next = self.filter.step(y, dy, command)
+        # a command that wrapped (psi_d past +-pi: the same heading) is taken the near way
+        # round from the filter's angle, not through a whole turn
+        ddy, y_next, dy_next = self.filter.step(y, dy, intsm.nearest_turn(command, y))
         torque, law_next, *logged = self.axis_law(intsm.wrap_angle(angle - y), rate - dy, ddy,
                                                   rate, law, *shared, *numbers)
         return (torque, y, y_next, dy_next, law_next, *logged)
@@ -243,7 +246,6 @@ class SlidingCascade(NumericController):
         """One control period at time t (s): command to hold, and the next state."""
         ref, channels = self.filtered_reference(ref, state.ref)
         thrust, command, _, _ = self.attitude_command(obs, ref)
-        command = yaw_near(command, state.y)
         law, shared = self.law_inputs(t, state.law)
         if isinstance(obs.position, np.ndarray):          # a batch: each law once on (3, n)
             torque, y, y_next, dy_next, law_next, *logged = self.attitude_axis(
@@ -271,17 +273,6 @@ class SlidingCascade(NumericController):
         logged = [v for j in range(5, len(a)) for v in (a[j], b[j], c[j])]
         return ((a[0], b[0], c[0]), (a[1], b[1], c[1]), (a[2], b[2], c[2]),
                 (a[3], b[3], c[3]), (a[4], b[4], c[4]), logged)
-
-
-def yaw_near(command: Axes, y: Axes) -> Axes:
-    """The attitude command with its yaw moved by whole turns to within pi of the command
-    filter's (:func:`~.intsm.nearest_turn`): a psi_d that wrapped at +-pi is the same
-    heading, taken the near way round, not through a whole turn. Roll and pitch commands
-    (within +-pi/2, eq. 18-19) never wrap. Floats, or (3, n) arrays of a batch."""
-    psi = intsm.nearest_turn(command[2], y[2])
-    if isinstance(command, np.ndarray):        # rows may broadcast ((3, 1) for Case 1)
-        return np.array(np.broadcast_arrays(command[0], command[1], psi))
-    return (command[0], command[1], psi)
 
 
 def limit_tilt(ux: Value, uy: Value, uz: Value, max_tilt: float, gravity: Value
