@@ -44,6 +44,25 @@ def test_hover_is_an_exact_equilibrium():
     assert out.internals["tilt_cmd"] == 0.0
 
 
+def test_attitude_reference_holds_the_altitude_by_hand():
+    """Case 1 (an attitude reference): only z runs; at the reference height, at rest,
+    tilted (0.2, -0.3): T = m g / (cos phi cos theta) (the vertical demand met by the tilted
+    body axis: R_33 = cos phi cos theta, eq. 16), the setpoint is the reference attitude
+    itself, and the logged commanded tilt is arccos(cos phi_d cos theta_d)."""
+    ctrl = make()
+    obs = Observation(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                      euler=(0.2, -0.3, 0.0), euler_rate=(0.0, 0.0, 0.0))
+    ref = ReferenceSample(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                          acceleration=(0.0, 0.0, 0.0), psi=0.0, attitude=(0.1, 0.25, 0.0))
+    out, state = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    assert out.thrust == pytest.approx(MASS * G / (math.cos(0.2) * math.cos(-0.3)),
+                                       rel=1e-14)
+    assert out.attitude_d == pytest.approx((0.1, 0.25, 0.0), abs=1e-15)
+    assert out.internals["tilt_cmd"] == pytest.approx(math.acos(math.cos(0.1)
+                                                                * math.cos(0.25)), abs=1e-14)
+    assert state.vel_int == (0.0, 0.0, 0.0)
+
+
 def test_body_rates_are_the_kinematics_ones_bit_for_bit():
     rng = np.random.default_rng(5)
     for _ in range(50):

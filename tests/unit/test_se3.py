@@ -147,6 +147,28 @@ def _lee_by_hand(ctrl, obs, ref, attitude_d=None):
     return thrust, -kr * e_r - kw * omega + np.cross(omega, j * omega)
 
 
+@pytest.mark.parametrize("max_tilt", [0.3, 0.6])
+def test_max_tilt_limits_the_desired_force_by_hand(max_tilt):
+    """Level, 10 m behind the reference along x: F_d = -k_x e_x + m g e3 = (150, 0, m g) N
+    (k_x = 15) would tilt atan(150 / 14.7) = 1.47 rad. max_tilt scales the horizontal part to
+    tan(max_tilt) m g, so R_d is pitched by exactly max_tilt towards +x (theta_d > 0: R_y e3
+    = (sin theta, 0, cos theta)) and f = F_d . e3 = m g. 10 m above it instead: F_z = m g -
+    150 < 0 is floored at 0.2 m g (limit_tilt's MIN_VERTICAL_ACCEL), and f is that floor."""
+    ctrl = make(max_tilt=max_tilt)
+    behind = Observation(position=(-10.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                         euler=(0.0, 0.0, 0.0), euler_rate=(0.0, 0.0, 0.0))
+    _, ref = at()
+    out, _ = ctrl.step(0.0, Se3State(), behind, ref)
+    assert out.thrust == pytest.approx(MASS * G, rel=1e-14)
+    assert out.attitude_d == pytest.approx((0.0, max_tilt, 0.0), abs=1e-13)
+    above = Observation(position=(0.0, 0.0, 11.0), velocity=(0.0, 0.0, 0.0),
+                        euler=(0.0, 0.0, 0.0), euler_rate=(0.0, 0.0, 0.0))
+    out, _ = ctrl.step(0.0, Se3State(), above, ref)
+    assert out.thrust == pytest.approx(0.2 * MASS * G, rel=1e-14)
+    unlimited, _ = make().step(0.0, Se3State(), above, ref)
+    assert unlimited.thrust == pytest.approx(MASS * G - 150.0, rel=1e-14)   # the law unprotected
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_the_whole_law_off_the_reference_equals_lee_by_hand(seed):
     """Away from every equilibrium (position and velocity errors, a feed-forward

@@ -15,12 +15,14 @@ from quad_vtol.sim.wind import (
     FOOT,
     KNOT,
     MIN_AIRSPEED,
+    WIND_STREAM,
     CsvWind,
     Dryden,
     FormingFilterStep,
     OneMinusCosine,
     SteadyWind,
     batch_key,
+    dryden_turbulence,
     low_altitude_turbulence,
     make_wind,
 )
@@ -127,6 +129,24 @@ def test_dryden_is_seeded_and_exactly_a_lookup_of_its_steps():
     only_u = Dryden.generate(seed=3, **{**kw, "sigma": (1.0, 0.0, 0.0)})
     assert np.all(only_u.velocity[:, 0] == 0.0) and np.all(only_u.velocity[:, 2] == 0.0)
     assert np.std(only_u.velocity[:, 1]) > 0.1                   # u along the mean wind (+y)
+
+
+def test_dryden_axes_are_along_across_and_up_the_mean_wind():
+    """u lies along the mean wind's horizontal direction e = (3, 4) / 5, v across it along
+    (-4, 3) / 5 (so that along, across, up is right-handed), w up: the world velocity
+    projected back on those axes is the mean speed plus dryden_turbulence's own samples from
+    the run's stream. An axis that is not e's perpendicular (a sign slip in the rotation)
+    leaves a v that is not the filter's."""
+    sigma, length, speed = (1.5, 1.0, 0.5), (23.0, 23.0, 3.0), 4.0
+    d = Dryden.generate(speed=speed, direction=(3.0, 4.0, 0.0), sigma=sigma,
+                        length_scale=length, airspeed=5.0, seed=7, duration=2.0,
+                        timestep=0.01)
+    uvw = dryden_turbulence(sigma, length, 5.0, 201, 0.01,
+                            np.random.default_rng([7, WIND_STREAM]))
+    along, across = np.array([0.6, 0.8]), np.array([-0.8, 0.6])
+    np.testing.assert_allclose(d.velocity[:, :2] @ along, speed + uvw[:, 0], atol=1e-12)
+    np.testing.assert_allclose(d.velocity[:, :2] @ across, uvw[:, 1], atol=1e-12)
+    assert np.array_equal(d.velocity[:, 2], uvw[:, 2])
 
 
 def test_mil_f_8785c_low_altitude_values_by_hand():
