@@ -31,6 +31,19 @@ def test_table1_torque_and_the_gusts_by_hand():
     assert np.abs(samples).max() <= 0.12
 
 
+def test_the_scales_multiply_the_torque_per_axis_and_the_gust_force():
+    """disturbance.torque.scale = (2, 0.5, 0): Table I's d(t) times 2, 0.5 and 0 on roll,
+    pitch and yaw; disturbance.wind.scale = 1.5: the gust force 1.5 (1, 1, 0) N (what the
+    benchmark draws per seed as the gust amplitude)."""
+    d = make_disturbances(load_scenario(CASE2, ["disturbance.torque.scale=[2.0, 0.5, 0.0]",
+                                                "disturbance.wind.scale=1.5"]).disturbance)
+    t = 5.5
+    base = 0.05 * math.sin(20 * t) + 0.05 * math.cos(10 * t) + 0.02
+    force, torque = d(t)
+    assert force == (1.5, 1.5, 0.0)
+    assert torque == (2.0 * base, 0.5 * base, 0.0)
+
+
 def test_a_stack_gives_every_member_exactly_its_own_disturbance():
     members = [make_disturbances(load_scenario(CASE2, [
         f"disturbance.wind.scale={s}", f"disturbance.torque.scale=[{s},1.0,{2 * s}]"]).disturbance)

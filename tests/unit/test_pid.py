@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quad_vtol.control import frames
-from quad_vtol.control.pid import PidController, PidState
+from quad_vtol.control.pid import PidController, PidState, rate_channel, velocity_channel
 from quad_vtol.control.signals import Observation, ReferenceSample
 from quad_vtol.scenario.params import ControllerParams
 from quad_vtol.vehicle import kinematics
@@ -61,6 +61,21 @@ def test_attitude_reference_holds_the_altitude_by_hand():
     assert out.internals["tilt_cmd"] == pytest.approx(math.acos(math.cos(0.1)
                                                                 * math.cos(0.25)), abs=1e-14)
     assert state.vel_int == (0.0, 0.0, 0.0)
+
+
+def test_the_derivatives_act_on_the_measurement_by_hand():
+    """Rate loop, h = 0.01 s: sp 1, w 0.2, w_prev 0.1 rad/s, K_p 2, K_d 0.03, I 0.075:
+    tau = I (K_p (sp - w) - K_d (w - w_prev) / h) = 0.075 (1.6 - 0.3) = 0.0975 N m (PX4's
+    D on the measured rate, not on the error); the velocity loop likewise, with a_d 0.5:
+    a = a_d + K_p (v_sp - v) - K_d (v - v_prev) / h, v_sp = v_d + K_p,pos (p_d - p)."""
+    torque, integral = rate_channel(0.01, 1.0, 0.2, 0.1, 0.0, 5.0, 2.0, 0.0, 0.03, 1.0,
+                                    0.075)
+    assert torque == pytest.approx(0.0975, rel=1e-14) and integral == 0.0
+    accel, _ = velocity_channel(0.01, 0.0, 0.3, 0.1, 0.0, 1.0, 0.2, 0.5, 2.0, 4.0, 0.0,
+                                0.05, 2.0)
+    v_sp = 0.2 + 2.0 * (1.0 - 0.0)
+    assert accel == pytest.approx(0.5 + 4.0 * (v_sp - 0.3) - 0.05 * (0.3 - 0.1) / 0.01,
+                                  rel=1e-14)
 
 
 def test_body_rates_are_the_kinematics_ones_bit_for_bit():

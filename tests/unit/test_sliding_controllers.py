@@ -17,6 +17,7 @@ from quad_vtol.control.registry import build_controller
 from quad_vtol.control.signals import Observation, ReferenceSample
 from quad_vtol.control.smc import SmcController
 from quad_vtol.scenario.params import ControllerParams
+from quad_vtol.vehicle.kinematics import rotation_matrix
 
 RNG = np.random.default_rng(8)
 N = 2000
@@ -140,6 +141,31 @@ def test_with_an_attitude_reference_the_thrust_holds_the_weight_at_the_measured_
                          angular_damping=np.array([0.004, 0.004, 0.012]), gravity=9.81)
     out, _ = c.step(0.0, c.initial_state(obs, ref), obs, ref)
     assert out.wrench[0] * np.cos(phi) * np.cos(theta) == pytest.approx(1.5 * 9.81, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["intsm", "ntsm", "smc"])
+@pytest.mark.parametrize("frame", ["reference", "measured"])
+def test_yaw_frame_rotates_eq18_19_by_the_chosen_yaw(kind, frame):
+    """1 m behind the reference along x, at rest, yawed 0.7 rad with psi_d = 0: U = (U_x, 0,
+    U_z). Eq. 18-19 solve R(phi_d, theta_d, psi) e3 = U / |U| for the yaw psi they are given:
+    psi_d (the paper) gives phi_d = 0; yaw_frame = "measured" the vehicle's 0.7 rad, so the
+    thrust axis at the attitude (phi_d, theta_d, 0.7) has no world y part, and phi_d =
+    arcsin(U_x sin 0.7 / |U|) > 0."""
+    c = build_controller(ControllerParams(kind=kind, yaw_frame=frame), mass=1.5,
+                         inertia=np.array([0.075, 0.075, 0.13]),
+                         translational_drag=np.full(3, 0.01),
+                         angular_damping=np.array([0.004, 0.004, 0.012]), gravity=9.81)
+    obs = Observation((-1.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.7), (0.0, 0.0, 0.0))
+    ref = ReferenceSample((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+    _, (phi_d, theta_d, psi_d), _, _ = c.attitude_command(obs, ref)
+    yaw = 0.7 if frame == "measured" else 0.0
+    axis = rotation_matrix(np.array([phi_d, theta_d, yaw]))[:, 2]
+    assert axis[0] > 0.1 and abs(axis[1]) < 1e-15 and psi_d == 0.0
+    if frame == "measured":
+        assert phi_d == pytest.approx(np.arcsin(axis[0] * np.sin(0.7)), abs=1e-12)
+        assert phi_d > 0.0
+    else:
+        assert phi_d == 0.0
 
 
 @pytest.mark.parametrize("kind", ["intsm", "ntsm", "smc"])
