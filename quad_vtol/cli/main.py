@@ -1,9 +1,10 @@
 """The ``quad-vtol`` command: parse, call the library, print, choose the exit code.
 
-Exit codes: 0 completed (also when the reader of stdout goes away, ``| head``); 1 the run
+Exit codes: 0 completed; 1 the run
 diverged or crashed, or the machine failed (disk full, ...), with the metrics printed and the
 log finished where it can be; 2 bad input (one-line message, no traceback unless --debug);
-130 interrupted by SIGINT or SIGTERM (results so far kept and finished).
+130 interrupted by SIGINT or SIGTERM (results so far kept and finished). When the reader of
+stdout goes away (``| head``) the command ends quietly with the code its work chose.
 """
 
 from __future__ import annotations
@@ -153,6 +154,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:  # found when the flight is built (a user's constructor;
         named = as_duration_error(exc, args.duration)        # the rows' memory: --duration)
         raise (named if named is not exc else sourced(exc, args.scenario, given)) from None
+    code = (EXIT_FAILED if result.error is not None else
+            {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(result.status,
+                                                                      EXIT_FAILED))
+    args.exit_code = code        # the run's own: a reader of stdout that goes away keeps it
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:
@@ -160,11 +165,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         # the machine failed writing it (disk full): the reason above says what it holds
         print(f"log: {out}" + (" (incomplete)" if isinstance(result.error, LogError) else ""))
-    if result.error is not None:
-        if args.debug:
-            traceback.print_exception(result.error)
-        return EXIT_FAILED
-    return {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(result.status, EXIT_FAILED)
+    if result.error is not None and args.debug:
+        traceback.print_exception(result.error)
+    return code
 
 
 def run_inputs(path: str, scenario: Any) -> list[Path]:
@@ -292,6 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     restore = interrupt_on_signals()
     _received.clear()
     debug = False
+    args = None
     try:
         args = build_parser().parse_args(argv)
         debug = args.debug
@@ -305,9 +309,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("quad-vtol: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except BrokenPipeError:  # the reader of stdout went away: a normal end
+    except BrokenPipeError:  # the reader of stdout went away (| head): the work's own code
         _stdout_gone()
-        return EXIT_OK
+        return getattr(args, "exit_code", EXIT_OK)
     except Exception as exc:
         if _received:  # e.g. a C extension's import ended by the signal
             print("quad-vtol: interrupted", file=sys.stderr)

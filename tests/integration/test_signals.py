@@ -1,5 +1,6 @@
 """Signals and exit codes in every command: SIGINT and SIGTERM end a command with 130 and
-no traceback, from the first instant of start-up on; EPIPE on stdout is a normal end (0)."""
+no traceback, from the first instant of start-up on; EPIPE on stdout ends a command quietly
+with its own code."""
 
 from __future__ import annotations
 
@@ -131,6 +132,20 @@ def test_inspect_into_a_closed_pipe_exits_0_without_a_traceback(tmp_path):
         os.close(write)
         assert proc.returncode == 0, proc.stderr
         assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
+
+
+def test_a_diverged_run_into_a_closed_pipe_keeps_its_exit_code_1():
+    """Case 2 on real rotors tips over at 5.7 s (README): exit 1, also when the reader of
+    stdout is gone before the summary is printed (``| head`` under pipefail)."""
+    read, write = os.pipe()
+    os.close(read)
+    proc = subprocess.run([sys.executable, "-m", "quad_vtol.cli", "run",
+                           str(SCENARIOS / "case2_vtol.toml"), "--no-log", "--duration", "7",
+                           "--set", "vehicle.rotor='real'"], cwd=ROOT, stdout=write,
+                          stderr=subprocess.PIPE, text=True, timeout=60)
+    os.close(write)
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
 
 
 def test_ctrl_c_in_compare_stops_it_and_keeps_what_was_compared(tmp_path):
