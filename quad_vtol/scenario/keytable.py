@@ -48,6 +48,12 @@ def _default_text(f: dataclasses.Field) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
+def _cell(text: str) -> str:
+    """A table cell's text with its pipes escaped (GFM splits cells at a bare ``|``, also
+    inside a code span)."""
+    return text.replace("|", "\\|")
+
+
 def scenario_key_table() -> str:
     """Markdown tables of every scenario key (the body of docs/scenarios.md)."""
     lines: list[str] = []
@@ -62,8 +68,9 @@ def scenario_key_table() -> str:
                 continue
             only = "; ".join(f"{n} {', '.join(map(str, v))}" for n, v in _conditions(f).items())
             only = f" ({only})" if only else ""
-            rows.append(f"| `{prefix}{f.name}` | {_type_name(hints[f.name])} | "
-                        f"{_default_text(f)} | {f.metadata.get('doc', '')}{only} |")
+            cells = (f"`{prefix}{f.name}`", _type_name(hints[f.name]), _default_text(f),
+                     f"{f.metadata.get('doc', '')}{only}")
+            rows.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         if rows:
             title = prefix.rstrip(".") or "top level"
             lines.extend([f"### `[{title}]`" if prefix else "### top level", "",

@@ -246,7 +246,7 @@ def markdown(results: dict[str, Any]) -> str:
                   f"Hover (15–20 s, no gust): max |e_x| = {st['x']:.3g} m, max |e_y| = "
                   f"{st['y']:.3g} m, max |e_z| = {st['z']:.3g} m "
                   f"({100 * st['z'] / r['hover_height_m']:.3g} % of the 1 m hover height).", "",
-                  "| gust start (s) | max lateral error during (m) | max |e_z| during (m) | "
+                  "| gust start (s) | max lateral error during (m) | max \\|e_z\\| during (m) | "
                   "max lateral error 2–3 s after (m) |", "|---|---|---|---|"]
         for g in r["gusts"]:
             after = "n/a" if g["max_lateral_2_to_3s_after_m"] is None else (
@@ -256,7 +256,7 @@ def markdown(results: dict[str, Any]) -> str:
         lines.append("")
     if "eq31" in results:
         lines += ["### Eq. 31 on the nominal analytic system (10 kHz)", "",
-                  "| e0 (rad) | reaching time t_r (s) | e1(t_r) (rad) | time to |e1| < e0/100 (s) "
+                  "| e0 (rad) | reaching time t_r (s) | e1(t_r) (rad) | time to \\|e1\\| < e0/100 (s) "
                   "| sliding time (s) | eq. 31 bound, e1(t_r) to e0/100 (s) | eq. 31 at e0 (s) |",
                   "|---|---|---|---|---|---|---|"]
         for row in results["eq31"]:
@@ -285,7 +285,7 @@ def markdown(results: dict[str, Any]) -> str:
     if "real_rotors" in results:
         lines += ["### The paper's gains on rotors that only push and saturate", "",
                   "| configuration | status | flown (s) | time saturated | max tilt (rad) | "
-                  "max lateral (m) | max |f_i| commanded (N) |", "|---|---|---|---|---|---|---|"]
+                  "max lateral (m) | max \\|f_i\\| commanded (N) |", "|---|---|---|---|---|---|---|"]
         for label, r in results["real_rotors"].items():
             lines.append(f"| {label} | {r['status']} | {r['flown_s']:.3g} | "
                          f"{100 * r['saturation_fraction']:.3g} % | {r['max_tilt_rad']:.3g} | "
