@@ -256,8 +256,9 @@ def markdown(results: dict[str, Any]) -> str:
         lines.append("")
     if "eq31" in results:
         lines += ["### Eq. 31 on the nominal analytic system (10 kHz)", "",
-                  "| e0 (rad) | reaching time t_r (s) | e1(t_r) (rad) | time to \\|e1\\| < e0/100 (s) "
-                  "| sliding time (s) | eq. 31 bound, e1(t_r) to e0/100 (s) | eq. 31 at e0 (s) |",
+                  "| e0 (rad) | reaching time t_r (s) | e1(t_r) (rad) | "
+                  "time to \\|e1\\| < e0/100 (s) | sliding time (s) | "
+                  "eq. 31 bound, e1(t_r) to e0/100 (s) | eq. 31 at e0 (s) |",
                   "|---|---|---|---|---|---|---|"]
         for row in results["eq31"]:
             lines.append(f"| {row['e0_rad']:g} | {row['reaching_time_s']:.4g} | "
@@ -285,7 +286,8 @@ def markdown(results: dict[str, Any]) -> str:
     if "real_rotors" in results:
         lines += ["### The paper's gains on rotors that only push and saturate", "",
                   "| configuration | status | flown (s) | time saturated | max tilt (rad) | "
-                  "max lateral (m) | max \\|f_i\\| commanded (N) |", "|---|---|---|---|---|---|---|"]
+                  "max lateral (m) | max \\|f_i\\| commanded (N) |",
+                  "|---|---|---|---|---|---|---|"]
         for label, r in results["real_rotors"].items():
             lines.append(f"| {label} | {r['status']} | {r['flown_s']:.3g} | "
                          f"{100 * r['saturation_fraction']:.3g} % | {r['max_tilt_rad']:.3g} | "

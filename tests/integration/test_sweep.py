@@ -97,6 +97,8 @@ def test_a_sweep_member_equals_the_single_run_with_its_set_values(write_sweep, t
     assert sweep(path, tmp_path / "out", "--workers", "1", "--logs") == 0
     rows = read_csv(tmp_path / "out" / "runs.csv")
     assert [r["status"] for r in rows] == ["completed", "completed"]
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["executor"] == "local"         # batch hands a sweep with --logs to local
     for row in rows:
         log = tmp_path / f"single_{row['index']}.mcap"
         code = main(["run", str(BASE), "--out", str(log),

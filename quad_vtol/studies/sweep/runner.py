@@ -64,7 +64,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     prepare_out_dir(out, force)
     n = min(workers or os.cpu_count() or 1, len(tasks))
     log_dir = out / LOGS_DIR if logs else None
-    extra = {"executor": executor, "workers": n} if scheduler is None else \
+    flown_by = "local" if executor == "batch" and logs else executor  # execute_batch's rule
+    extra = {"executor": flown_by, "workers": n} if scheduler is None else \
         {"executor": executor, "scheduler": scheduler}
     run = EXECUTORS[executor]
     if scheduler is not None:
