@@ -130,6 +130,7 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
     _resolve_controller_path(data.get("controller"), Path(path).parent)
     _resolve_controller_path(data.get("reference"), Path(path).parent)  # a user reference
     _resolve_file(_subtable(data, "disturbance.wind"), "path", Path(path).parent)  # csv wind
+    _resolve_model(_subtable(data, "vehicle"), Path(path).parent)
     try:
         return scenario_from_dict(data, source)
     except ScenarioError as exc:
@@ -196,6 +197,16 @@ def _resolve_file(table: Any, key: str, folder: Path) -> None:
     path = table.get(key) if isinstance(table, dict) else None
     if isinstance(path, str) and path and not Path(path).is_absolute():
         table[key] = str(folder / path)
+
+
+def _resolve_model(table: Any, folder: Path) -> None:
+    """``vehicle.model`` given as a relative path with a folder (``mine/scene.xml``,
+    ``./scene.xml``) is relative to the scenario's folder; a bare name stays a name, looked up
+    in the package's models/ folder (:func:`quad_vtol.vehicle.model.resolve_model_path`)."""
+    model = table.get("model") if isinstance(table, dict) else None
+    if isinstance(model, str) and ("/" in model or os.sep in model) and not Path(
+            model).is_absolute():
+        table["model"] = os.path.abspath(folder / model)
 
 
 def _drop_other_kinds(table: Any, cls: type | None, value: Any, name: str = "kind",

@@ -61,7 +61,9 @@ class VehicleParams:
     Table I). ``rotor = "real"`` is read as its new name ``"lagged"``."""
 
     model: str = field(default="scene.xml", metadata=_doc(
-        "MJCF scene file; a bare name is looked up in the package's models/ folder. Its body "
+        "MJCF scene file; a bare name (no folder) is looked up in the package's models/ "
+        "folder, a relative path (with a folder: mine/scene.xml, ./scene.xml) is relative to "
+        "the scenario file's folder. Its body "
         "'quadrotor' (a free joint) carries the names the testbed reads: sites and actuators "
         "rotor1-4, feet foot1-4 (spheres), and for the ground-strike check the discs rotor1-4 "
         "(cylinders), the arms arm1-4 (capsules) and hull_collision (a box), as in "
@@ -579,8 +581,9 @@ class LogParams:
 
     enabled: bool = field(default=True, metadata=_doc("write the MCAP log"))
     path: str = field(default="", metadata=_doc(
-        "MCAP path; empty: runs/<scenario name>.mcap, or runs/<scenario name>-<8 hex "
-        "digits>.mcap for a run with --set or --duration (the CLI's --out wins)", file_path))
+        "MCAP path, relative to the current directory (an output, like --out); empty: "
+        "runs/<scenario name>.mcap, or runs/<scenario name>-<8 hex digits>.mcap for a run "
+        "with --set or --duration (the CLI's --out wins)", file_path))
     flush_interval: float = field(default=1.0, metadata=_doc(
         "longest wall time between flushes of the log to disk, s", positive))
 

@@ -14,6 +14,7 @@ import pytest
 
 from quad_vtol.cli.main import main
 from quad_vtol.log import LogError, RunLogWriter, read_log
+from quad_vtol.scenario.params import load_scenario
 
 from ..conftest import ROOT, SCENARIOS
 
@@ -56,6 +57,22 @@ def test_a_scenario_file_over_1_mib_is_refused(tmp_path, capsys):
     sweep.write_text(f'base = "{BASE}"\n[vary]\nvehicle.mass = [1.5]\n' + " " * (1 << 20))
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "out")]) == 2
     assert "1 MiB" in one_line_error(capsys)
+
+
+@pytest.mark.parametrize("model", ["mine/scene.xml", "./mine/scene.xml"])
+def test_a_users_mjcf_path_is_relative_to_the_scenario_file(tmp_path, monkeypatch, model):
+    """vehicle.model with a folder is the scenario's neighbour wherever the command runs
+    from (as controller.path and the other path keys); a bare name stays the package's."""
+    folder = tmp_path / "study"
+    shutil.copytree(ROOT / "models", folder / "mine")
+    scenario = folder / "own_model.toml"
+    scenario.write_text(BASE.read_text().replace("[vehicle]", f'[vehicle]\nmodel = "{model}"'))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert main(["run", str(scenario), "--no-log", "--duration", "0.05"]) == 0
+    assert load_scenario(scenario).vehicle.model == str(folder / "mine" / "scene.xml")
+    assert load_scenario(BASE).vehicle.model == "scene.xml"
 
 
 def test_a_missing_mjcf_names_the_file_or_the_set_that_gave_it(tmp_path, capsys):
