@@ -1,17 +1,21 @@
 """User code named in a scenario by path: ``"file.py:name"`` or ``"package.module:name"``.
 
 A file path is relative to the scenario file's folder (resolved when the scenario is
-loaded, :func:`quad_vtol.scenario.params.load_scenario`); a module path is imported from
-``sys.path``. Every failure is a one-line :class:`ScenarioError` naming the scenario key
+loaded, :func:`quad_vtol.scenario.params.load_scenario`), and its folder is at the front of
+``sys.path`` while it is imported, as for ``python file.py``, so that its own imports of
+modules beside it work; a module path is imported from ``sys.path`` (an installed package,
+or ``PYTHONPATH``). Every failure is a one-line :class:`ScenarioError` naming the scenario key
 that gave the path (``controller.path``, ``reference.path``), so the CLI exits 2.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import importlib.util
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -60,7 +64,8 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
             module = importlib.util.module_from_spec(spec)
             sys.modules[module_id] = module
             try:
-                spec.loader.exec_module(module)
+                with _on_sys_path(file.resolve().parent):
+                    spec.loader.exec_module(module)
             except BaseException:
                 del sys.modules[module_id]             # never a half-imported module
                 raise
@@ -70,9 +75,29 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
         raise
     except (Exception, SystemExit) as exc:
         # the user's code failed to import (or called sys.exit there): say how, in one line
+        hint = ""
+        if file is None and isinstance(exc, ModuleNotFoundError) and exc.name and \
+                module_name.split(".")[0] == exc.name.split(".")[0]:
+            hint = (" (a module path is imported from sys.path: install the package or set "
+                    "PYTHONPATH; a file beside the scenario is \"file.py:" + what + "\")")
         raise ScenarioError("", key, f"{path}: cannot import: {type(exc).__name__}: "
-                                     f"{exc}") from None
+                                     f"{exc}{hint}") from None
     return _attribute(module, path, name, key, what)
+
+
+@contextlib.contextmanager
+def _on_sys_path(folder: Path) -> Iterator[None]:
+    """``folder`` first on ``sys.path`` while the block runs (unless it is there already)."""
+    entry = str(folder)
+    if entry in sys.path:
+        yield
+        return
+    sys.path.insert(0, entry)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(ValueError):
+            sys.path.remove(entry)
 
 
 def _attribute(module: Any, path: str, name: str, key: str, what: str) -> Any:

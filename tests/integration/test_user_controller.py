@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 
 import numpy as np
 import pytest
@@ -75,6 +76,28 @@ def test_the_env_flies_a_user_controller():
     while not timestep.last():
         timestep = env.step(policy(timestep))
     assert policy.controller.kind == "my_pd" and timestep.discount == 1.0
+
+
+def test_a_controller_file_imports_its_own_helper_modules_beside_it(tmp_path):
+    """As for ``python file.py``: a module beside the controller file imports from it (its
+    folder is on sys.path while it is imported, and off it again after)."""
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    shutil.copy(FIXTURES / "my_controller.py", folder / "pd_helpers.py")
+    (folder / "uses_helper.py").write_text("from pd_helpers import MyController as Wrapped\n\n"
+                                           "class UsesHelper(Wrapped):\n    pass\n")
+    before = list(sys.path)
+    assert main(["run", CASE2, "--no-log", "--duration", "0.1",
+                 *user(f"{folder}/uses_helper.py:UsesHelper")]) == 0
+    assert sys.path == before
+
+
+def test_a_module_path_that_is_not_importable_says_where_it_is_looked_for(capsys):
+    code = main(["run", CASE2, "--no-log", "--duration", "0.1",
+                 *user("my_own_pkg.controllers:Mine")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "No module named 'my_own_pkg'" in err and "set PYTHONPATH" in err
 
 
 @pytest.mark.parametrize(("path", "message"), [
