@@ -35,6 +35,11 @@ class ModelError(QuadVtolError):
     """The MJCF model cannot be loaded or lacks a named element the testbed needs."""
 
 
+class ControllerOutputError(QuadVtolError):
+    """A controller's ``step`` returned something other than ``(ControlOutput, state)`` with a
+    4-value wrench, 3 desired angles and numeric internals (checked on the first period)."""
+
+
 class SimulationDivergedError(QuadVtolError):
     """The simulated state left the physically meaningful region (reason and time given)."""
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.control.groups import take_state
-from quad_vtol.control.protocol import Controller, internal_names
+from quad_vtol.control.protocol import Controller, checked_step_result, internal_names
 from quad_vtol.control.stacking import take_members
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
 from quad_vtol.sim.metrics import compute_metrics
@@ -254,9 +254,11 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
             ref = reference(t)
             if sensors is not None:
                 seen, sstate = sensors.measure(k, obs, omega, sstate)
-                out, cstate = controller.step(t, cstate, seen.observation, ref)
+                result = controller.step(t, cstate, seen.observation, ref)
             else:
-                out, cstate = controller.step(t, cstate, obs, ref)
+                result = controller.step(t, cstate, obs, ref)
+            out, cstate = result if k else checked_step_result(
+                result, getattr(controller, "kind", type(controller).__name__))
             forces, saturated = mixer.forces(out.wrench)
             bad = nonfinite(out.wrench, out.attitude_d)
             if bad:                          # MuJoCo would warn and reset those members

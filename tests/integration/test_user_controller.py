@@ -147,6 +147,28 @@ def test_a_controller_that_changes_the_folder_still_gets_its_log_finished(tmp_pa
     assert sorted(p.name for p in (tmp_path / "rel").iterdir()) == ["chdir.mcap"]
 
 
+@pytest.mark.parametrize(("name", "problem"), [
+    ("ThreeValueWrench", "short_wrench.step: its wrench is not 4 numbers"),
+    ("PlainTupleOutput", "plain_tuple.step: its output is a tuple, not a ControlOutput"),
+    ("OutputWithoutState", "no_state.step returned a 3-tuple"),
+    ("TextInternal", "text_internal.step: its internal 'mode' is not a number"),
+])
+def test_a_step_that_returns_the_wrong_shape_says_what_was_expected(tmp_path, capsys, name,
+                                                                    problem):
+    """Checked on the first period: the run ends as "error" (exit 1, the log finished) with
+    a reason that names the controller and what step must return, instead of an unpacking
+    error deep in the mixer or the log."""
+    out = tmp_path / "shape.mcap"
+    code = main(["run", CASE2, "--out", str(out), "--duration", "0.1",
+                 *user(f"{FIXTURES}/bad_controllers.py:{name}")])
+    printed = capsys.readouterr().out
+    summary = read_log(out).summary
+    assert code == 1 and summary["status"] == "error"
+    assert summary["reason"].startswith(f"ControllerOutputError: {problem}")
+    assert "expected (ControlOutput(wrench=(T, tau_1, tau_2, tau_3)" in summary["reason"]
+    assert problem in printed
+
+
 def test_a_controller_that_calls_sys_exit_is_an_error_not_the_end_of_the_command(tmp_path,
                                                                                  capsys):
     """sys.exit(3) in a user's step is the controller failing: the run ends as "error" with
