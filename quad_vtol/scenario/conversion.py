@@ -25,6 +25,7 @@ from quad_vtol.scenario.checks import (
     within_magnitude,
 )
 from quad_vtol.scenario.schema import (
+    AIR_VELOCITY_WINDS,
     ReferenceParams,
     Scenario,
 )
@@ -301,6 +302,11 @@ def validate(scenario: Scenario, source: str) -> Scenario:
     if wind.kind == "dryden" and wind.direction[2] != 0:
         raise ScenarioError(source, "disturbance.wind.direction", "the Dryden mean wind is "
                             f"horizontal: expected z = 0, found {list(wind.direction)}")
+    if wind.kind in AIR_VELOCITY_WINDS and not scenario.vehicle.aero.enabled:
+        raise ScenarioError(source, "disturbance.wind.kind", f"{wind.kind!r} is an air "
+                            "velocity, which pushes the vehicle only through the drag of "
+                            "[vehicle.aero]: set vehicle.aero.enabled = true (or a force: "
+                            "kind 'gusts' or 'constant')")
     ref = scenario.reference
     _validate_reference(ref, source)
     if ref.kind in ("waypoints", "polynomial"):

@@ -487,6 +487,10 @@ def latency(value: Any) -> str | None:
     return f"expected 0 to {MAX_LATENCY_PERIODS} control periods"
 
 
+#: Where the [sensors] keys apply: with the sensor model on.
+SENSING = {"enabled": (True,)}
+
+
 @dataclass(frozen=True)
 class SensorParams:
     """What the controller measures: noise, bias random walks, latency, a slower position loop.
@@ -497,42 +501,44 @@ class SensorParams:
     """
 
     enabled: bool = field(default=False, metadata=_doc(
-        "measure the state through this model (false: the controller sees the truth and "
-        "every other [sensors] key is ignored)"))
+        "measure the state through this model (false: the controller sees the truth; the "
+        "other [sensors] keys apply only when it is true)"))
     position_noise: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "standard deviation of the white noise on the position, m", non_negative))
+        "standard deviation of the white noise on the position, m", non_negative, when=SENSING))
     velocity_noise: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "standard deviation of the white noise on the velocity, m/s", non_negative))
+        "standard deviation of the white noise on the velocity, m/s", non_negative,
+        when=SENSING))
     attitude_noise: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "standard deviation of the white noise on (phi, theta, psi), rad", non_negative))
+        "standard deviation of the white noise on (phi, theta, psi), rad", non_negative,
+        when=SENSING))
     rate_noise: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
         "standard deviation of the white noise on the body rates (p, q, r), rad/s",
-        non_negative))
+        non_negative, when=SENSING))
     position_bias_walk: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
         "position bias random walk: standard deviation of its increments per sqrt(s), "
-        "m/sqrt(s) (variance sigma^2 t)", non_negative))
+        "m/sqrt(s) (variance sigma^2 t)", non_negative, when=SENSING))
     velocity_bias_walk: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "velocity bias random walk, m/s/sqrt(s)", non_negative))
+        "velocity bias random walk, m/s/sqrt(s)", non_negative, when=SENSING))
     attitude_bias_walk: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "attitude bias random walk, rad/sqrt(s)", non_negative))
+        "attitude bias random walk, rad/sqrt(s)", non_negative, when=SENSING))
     rate_bias_walk: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "body-rate (gyro) bias random walk, rad/s/sqrt(s)", non_negative))
+        "body-rate (gyro) bias random walk, rad/s/sqrt(s)", non_negative, when=SENSING))
     position_bias: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "initial position bias, m"))
+        "initial position bias, m", when=SENSING))
     velocity_bias: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "initial velocity bias, m/s"))
+        "initial velocity bias, m/s", when=SENSING))
     attitude_bias: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "initial attitude bias, rad"))
+        "initial attitude bias, rad", when=SENSING))
     rate_bias: Vec3 = field(default=(0.0, 0.0, 0.0), metadata=_doc(
-        "initial body-rate bias, rad/s"))
+        "initial body-rate bias, rad/s", when=SENSING))
     latency_periods: int = field(default=0, metadata=_doc(
         "latency N, control periods: the controller sees at period k the measurement of the "
         f"truth at k - N (the first N periods: of the initial state); at most "
-        f"{MAX_LATENCY_PERIODS}", latency))
+        f"{MAX_LATENCY_PERIODS}", latency, when=SENSING))
     position_rate: float = field(default=0.0, metadata=_doc(
         "rate of the position and velocity measurements, Hz, held in between (e.g. 100 at a "
         "1 kHz controller.rate, which it must divide); 0: every control period",
-        non_negative))
+        non_negative, when=SENSING))
 
 
 @dataclass(frozen=True)

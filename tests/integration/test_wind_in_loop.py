@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from quad_vtol.errors import ScenarioError
 from quad_vtol.scenario.params import load_scenario
 from quad_vtol.sim.flight import Flight, compiled
 from quad_vtol.vehicle.presets import resolve
@@ -84,10 +85,10 @@ def test_with_aero_on_the_rotor_drag_is_counted_once(preset):
     assert data.qfrc_passive[handles.qvel_adr] == 0.0
 
 
-def test_air_velocity_without_the_drag_model_pushes_nothing():
-    traj = Flight.mujoco(load_scenario(CASE2, STEADY)).run().trajectory
-    np.testing.assert_array_equal(traj.column("disturbance", "wind_x"), 5.0)
-    np.testing.assert_array_equal(traj.block("disturbance")[:, :6], 0.0)
+def test_air_velocity_without_the_drag_model_is_refused():
+    """Without [vehicle.aero] the air would push nothing: bad input, not a calm flight."""
+    with pytest.raises(ScenarioError, match=r"vehicle\.aero\.enabled = true"):
+        load_scenario(CASE2, STEADY)
 
 
 def test_gusts_scaled_to_weight_are_in_units_of_m_g():
@@ -152,7 +153,7 @@ ONE_MINUS_COSINE = [
 def test_a_wind_gust_is_found_from_the_air_velocity_where_the_air_acts():
     """A 1 - cos gust (air velocity, through the drag): its window is the rows where the air
     moves, [start, start + 2 d_m / V] = [0.5, 0.9] s; its recovery is gust_recovery's on that
-    window by hand. With [vehicle.aero] off the air pushes nothing: no gust."""
+    window by hand."""
     from quad_vtol.sim.metrics import gust_recovery
 
     result = Flight.mujoco(load_scenario(CASE2, [*ONE_MINUS_COSINE,
@@ -165,8 +166,6 @@ def test_a_wind_gust_is_found_from_the_air_velocity_where_the_air_acts():
     expected = gust_recovery(t, distance, (wind != 0.0)[:, None].astype(float))
     assert expected["gusts"] == 1.0 and expected["recovery_max_s"] > 0.1
     assert {k: result.metrics[k] for k in expected} == expected
-    calm = Flight.mujoco(load_scenario(CASE2, ONE_MINUS_COSINE)).run()
-    assert "gusts" not in calm.metrics and calm.metrics["max_position_error_m"] < 1e-3
 
 
 def test_each_batch_member_recovers_from_its_own_gusts():

@@ -290,8 +290,24 @@ def test_the_sensor_scenario_loads_and_the_paper_scenarios_are_ideal():
     ("sensors.noise=0.1", "unknown key"),
 ])
 def test_bad_sensor_keys_exit_2_with_one_line(capsys, override, message):
-    code = main(["run", str(SCENARIOS / "case2_vtol.toml"), "--no-log", "--set", override])
+    """With the model on (a [sensors] key where sensors.enabled is false is refused: the
+    test below)."""
+    code = main(["run", str(SCENARIOS / "case2_vtol.toml"), "--no-log",
+                 "--set", "sensors.enabled=true", "--set", override])
     err = capsys.readouterr().err.strip()
     key = override.split("=")[0]
     assert code == 2 and len(err.splitlines()) == 1
     assert key in err and message in err, err
+
+
+def test_a_sensor_key_without_the_sensor_model_is_refused_not_ignored(capsys):
+    """sensors.position_noise with sensors.enabled = false would fly on the truth: refused
+    (exit 2, one line) like every key where it does not apply; switching the model off
+    with --set drops a scenario file's own sensor keys."""
+    code = main(["run", str(SCENARIOS / "case2_vtol.toml"), "--no-log",
+                 "--set", "sensors.position_noise=[0.05, 0.05, 0.05]"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "sensors.position_noise: belongs to sensors.enabled = true" in err
+    off = load_scenario(SCENARIOS / "sensor_noise_delay.toml", ["sensors.enabled=false"])
+    assert off.sensors.latency_periods == 0 and off.sensors.position_noise == (0.0, 0.0, 0.0)

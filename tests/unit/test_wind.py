@@ -31,7 +31,8 @@ STATIONARY = np.array([[1.0, 0.5], [0.5, 0.5]])   # covariance of the normalised
 
 
 def _wind(table: dict, **sim) -> object:
-    sc = scenario_from_dict({"disturbance": {"wind": table}, "sim": sim})
+    sc = scenario_from_dict({"disturbance": {"wind": table}, "sim": sim,
+                             "vehicle": {"aero": {"enabled": True}}})
     return make_wind(sc.disturbance.wind, sc.sim.timestep, sc.sim.duration, sc.sim.seed)
 
 
@@ -246,7 +247,8 @@ def test_make_wind_from_the_scenario(tmp_path):
                            timestep=0.001)
     assert np.array_equal(d.velocity, same.velocity)            # V floored at 1 m/s
     (tmp_path / "w.csv").write_text("0, 1, 0, 0\n1, 2, 0, 0\n")
-    (tmp_path / "s.toml").write_text('[disturbance.wind]\nkind = "csv"\npath = "w.csv"\n')
+    (tmp_path / "s.toml").write_text('[vehicle.aero]\nenabled = true\n'
+                                     '[disturbance.wind]\nkind = "csv"\npath = "w.csv"\n')
     sc = load_scenario(tmp_path / "s.toml")                    # relative to the scenario
     assert make_wind(sc.disturbance.wind, 0.001, 1.0, 0)(0.5) == (1.5, 0.0, 0.0)
 
@@ -312,3 +314,15 @@ def test_winds_of_other_shapes_do_not_share_a_batch():
     assert batch_key(OneMinusCosine(1.0, 1.0, (1.0,), (1.0, 0.0, 0.0))) != batch_key(
         OneMinusCosine(1.0, 1.0, (1.0, 2.0), (1.0, 0.0, 0.0)))
     assert batch_key(None) != batch_key(SteadyWind((0.0, 0.0, 0.0)))
+
+
+@pytest.mark.parametrize("kind", ["steady", "one_minus_cosine", "dryden", "csv"])
+def test_an_air_velocity_without_aero_is_refused_not_ignored(kind):
+    """Without [vehicle.aero] no drag turns the air velocity into a force: the wind would do
+    nothing, so it is bad input naming disturbance.wind.kind (the force kinds need no aero)."""
+    table = {"kind": kind, **({"path": "w.csv"} if kind == "csv" else {})}
+    with pytest.raises(ScenarioError, match=r"disturbance.wind.kind: .* air velocity.*"
+                                            r"vehicle.aero.enabled = true"):
+        scenario_from_dict({"disturbance": {"wind": table}})
+    for force in ("gusts", "constant"):
+        scenario_from_dict({"disturbance": {"wind": {"kind": force}}})
