@@ -492,3 +492,40 @@ def test_the_shipped_suite_loads_every_task_with_every_controller():
     quick, expanded = prepare(suite, quick=True)
     assert sum(len(m) for _, m in expanded) == 11 * 5 * 2
     assert all(t.fixed["sim.duration"] <= 3.0 for t in quick.tasks)
+
+
+@pytest.mark.parametrize("executor", ["batch", "local"])
+def test_a_worker_killed_by_one_controller_fails_only_that_controller(tmp_path, capsys,
+                                                                      executor):
+    """One controller kills its worker process (as an out-of-memory kill or a native crash
+    would): the pool breaks, the members it took down fly again each alone, so only the
+    killer's runs are errors and the other controller's are its own flights (before: a
+    batch benchmark stopped with an internal error and wrote nothing; a local one gave every
+    unfinished run of either controller an error row, and the scorecard blamed both)."""
+    shutil.copy(ROOT / "tests" / "fixtures" / "bad_controllers.py", tmp_path)
+    suite = tmp_path / "crash.toml"
+    suite.write_text(f"""
+seed = 3
+seeds = 2
+
+[controllers.dies]
+kind = "python"
+path = "bad_controllers.py:KillsItsProcess"
+gains = {{ params = {{ die = 1 }} }}
+
+[controllers.intsm]
+kind = "intsm"
+
+[tasks.hover]
+scenario = "{BASE}"
+[tasks.hover.set]
+"sim.duration" = 0.3
+""")
+    out = tmp_path / "out"
+    assert main(["benchmark", str(suite), "--out", str(out), "--executor", executor,
+                 "--workers", "2", "--no-report"]) == 0
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert sorted((r["controller"], r["status"]) for r in rows) == [
+        ("dies", "error"), ("dies", "error"), ("intsm", "completed"), ("intsm", "completed")]
+    assert all("its process died" in r["reason"] for r in rows if r["controller"] == "dies")
+    capsys.readouterr()

@@ -31,7 +31,13 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
     """``done(row)`` for every row of ``fn(*args, tasks)`` over each ``tasks`` in ``work``:
     in this process for ``workers == 1`` (a member ended by Ctrl-C stops the sweep after the
     rows of its unit of work), else in a ``ProcessPoolExecutor`` of ``workers`` spawned
-    processes, where a worker that dies gives error rows for its tasks and the rest go on.
+    processes.
+
+    A worker that dies (killed, or a crash in native code) breaks the whole pool: every unit
+    of work that had not come back is then flown again member by member, each member alone
+    in a process of its own (:func:`_fly_alone`), so that only the member that kills its
+    process gets an error row and the others get their own rows. Work items are tasks or
+    (base, task) members (a benchmark's).
 
     KeyboardInterrupt (Ctrl-C, or SIGTERM as the CLI maps it) stops the pool at once
     (:func:`stop_pool`: no worker outlives it); every row that came back before is reported
@@ -45,19 +51,22 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
                 raise KeyboardInterrupt
         return
     import concurrent.futures as cf
-    import multiprocessing
 
-    pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint,
-                                  mp_context=multiprocessing.get_context("spawn"))
+    pool = _spawn_pool(workers)
     futures: dict[cf.Future, Sequence[Task]] = {}
     reported: set[cf.Future] = set()
+    broken: list[Sequence[Task]] = []       # units of work that a dead worker took down
 
     def report(future: cf.Future, stopping: bool = False) -> None:
         reported.add(future)
         try:
             rows = future.result()
-        except Exception as exc:  # a worker died (e.g. killed); keep going
-            rows = [error_row(task, f"worker failed: {type(exc).__name__}: {exc}")
+        except cf.process.BrokenProcessPool:
+            if not stopping:
+                broken.append(futures[future])
+            return
+        except Exception as exc:  # e.g. a result that does not unpickle; keep going
+            rows = [error_row(_task_of(task), f"worker failed: {type(exc).__name__}: {exc}")
                     for task in futures[future]]
         for row in rows:
             if not (stopping and row["status"] == "interrupted"):  # stopped, or never begun
@@ -77,6 +86,57 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
                     report(future, stopping=True)
         raise
     pool.shutdown(wait=True)
+    if broken:
+        _fly_alone([task for tasks in broken for task in tasks], fn, args, workers, done)
+
+
+def _task_of(item: Any) -> Task:
+    """The :class:`Task` of a work item: a task, or a benchmark's (base, task) member."""
+    return item[1] if isinstance(item, tuple) else item
+
+
+def _spawn_pool(workers: int) -> Any:
+    """A ``ProcessPoolExecutor`` of ``workers`` spawned processes that ignore Ctrl-C."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    return cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint,
+                                  mp_context=multiprocessing.get_context("spawn"))
+
+
+def _fly_alone(items: Sequence[Any], fn: Callable[..., list[dict[str, Any]]], args: tuple,
+               workers: int, done: Progress) -> None:
+    """``fn(*args, [item])`` for each work item in a process of its own, ``workers`` at a
+    time: a member whose process dies gets an error row that names it, and no other. Ctrl-C
+    stops every process at once, as :func:`execute_pool`."""
+    import concurrent.futures as cf
+
+    pending = list(items)
+    running: dict[cf.Future, tuple[Any, Any]] = {}
+    try:
+        while pending or running:
+            while pending and len(running) < workers:
+                item = pending.pop(0)
+                alone = _spawn_pool(1)
+                running[alone.submit(fn, *args, [item])] = (alone, item)
+            finished, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+            for future in finished:
+                alone, item = running.pop(future)
+                try:
+                    rows = future.result()
+                except cf.process.BrokenProcessPool:
+                    rows = [error_row(_task_of(item), "its process died while it flew alone "
+                                      "(killed, or a crash in native code)")]
+                except Exception as exc:
+                    rows = [error_row(_task_of(item),
+                                      f"worker failed: {type(exc).__name__}: {exc}")]
+                alone.shutdown(wait=True)
+                for row in rows:
+                    done(row)
+    except BaseException:
+        for alone, _ in running.values():
+            stop_pool(alone)
+        raise
 
 
 def _ignore_sigint() -> None:
