@@ -237,6 +237,18 @@ def create_exclusive(folder: str | os.PathLike[str], prefix: str,
     raise FileExistsError(f"no free temporary name {prefix}*{suffix} in {str(base)!r}")
 
 
+#: Inserted before the suffix of what an interrupted command keeps beside an earlier result
+#: (``case2.mp4`` -> ``case2.interrupted.mp4``; ``-1``, ``-2`` ... are added rather than
+#: replace one): a video, a run log.
+INTERRUPTED_INFIX = ".interrupted"
+
+
+def interrupted_path(path: Path) -> Path:
+    """Where an interrupted command keeps its output instead of ``path``:
+    ``<stem>.interrupted<suffix>`` (:func:`rename_no_clobber` adds ``-1``, ``-2`` ...)."""
+    return path.with_name(f"{path.stem}{INTERRUPTED_INFIX}{path.suffix}")
+
+
 def rename_no_clobber(source: Path, target: Path) -> Path:
     """Rename ``source`` to ``target``, or to ``<stem>-1<suffix>``, ``-2`` ... when that
     exists: never over an existing file. Returns the name used.

@@ -35,11 +35,18 @@ def _say(text: str) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from quad_vtol.cli.main import EXIT_OK, as_duration_error, check_duration, with_duration
+    from quad_vtol.cli.main import (
+        EXIT_FAILED,
+        EXIT_INTERRUPTED,
+        EXIT_OK,
+        as_duration_error,
+        check_duration,
+        with_duration,
+    )
     from quad_vtol.errors import ScenarioError
     from quad_vtol.paths import check_output_dir
     from quad_vtol.sim.flight import load_flight_scenario
-    from quad_vtol.studies.compare import compare
+    from quad_vtol.studies.compare import CompareInterruptedError, compare
 
     check_duration(args.duration)
     overrides, label = with_duration(args.overrides, args.duration)
@@ -50,6 +57,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
                          notify=_say if sys.stderr.isatty() else None, overrides=overrides)
     except ScenarioError as exc:
         raise as_duration_error(exc, args.duration, label) from None
+    except CompareInterruptedError as exc:
+        print(f"quad-vtol: compare interrupted: what was compared is in {exc.path}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     report = result.report
     print(f"{scenario.name}: MuJoCo {report['status']['mujoco']}, analytic "
           f"{report['status']['analytic']}")
@@ -60,7 +71,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             print(f"  {row['effect']:<28} {row['max_position_deviation_m']:.4g} m  "
                   f"{row['max_attitude_deviation_rad']:.4g} rad")
     print(f"report: {out / 'report.md'}")
-    return EXIT_OK
+    flown = (report["status"]["mujoco"], report["status"]["analytic"])
+    return EXIT_OK if flown == ("completed", "completed") else EXIT_FAILED  # compared anyway
 
 
 def cmd_plot(args: argparse.Namespace) -> int:

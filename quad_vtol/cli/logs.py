@@ -36,14 +36,19 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: What ``recover --out`` may replace: only an empty file. Its copy is a fragment of a run,
+#: so it never replaces a log (an earlier finished run, or an earlier copy: a new path keeps
+#: both).
+RECOVER_OUTPUT = ("an empty file (a recovered copy never replaces a log)", lambda head: False)
+
+
 def cmd_recover(args: argparse.Namespace) -> int:
     from quad_vtol.cli.main import EXIT_OK
-    from quad_vtol.log.files import MCAP_OUTPUT
     from quad_vtol.log.recover import recover_log
     from quad_vtol.paths import check_output_file
 
     check_output_file(args.out, inputs=[args.log],  # recover_log creates the folders
-                      replaces=MCAP_OUTPUT)
+                      replaces=RECOVER_OUTPUT)
     result = recover_log(args.log, args.out)
     if result.source_complete:
         state = "was already finished; copied"

@@ -164,7 +164,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         from quad_vtol.log import LogError
 
         # the machine failed writing it (disk full): the reason above says what it holds
-        print(f"log: {out}" + (" (incomplete)" if isinstance(result.error, LogError) else ""))
+        kept = result.log_path or out    # beside it: an interrupted run kept an earlier log
+        print(f"log: {kept}" + (" (incomplete)" if isinstance(result.error, LogError) else "")
+              + (f" ({out} kept as it was)" if kept != out else ""))
     if result.error is not None and args.debug:
         traceback.print_exception(result.error)
     return code

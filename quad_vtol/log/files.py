@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 from typing import IO
 
-from quad_vtol.paths import Replaceable, create_exclusive
+from quad_vtol.paths import Replaceable, create_exclusive, interrupted_path, rename_no_clobber
 
 from .errors import LogError
 from .scan import MCAP_MAGIC
@@ -95,13 +95,21 @@ def _unpoint_partial(path: Path, own: Path) -> None:
             os.unlink(pointer)
 
 
-def _commit_output(file: IO[bytes], own: Path, path: Path) -> None:
+def _commit_output(file: IO[bytes], own: Path, path: Path, beside: bool = False) -> Path:
     """Make the finished file ``own`` durable (fsync), rename it over ``path`` (atomic: a
-    reader of ``path`` sees the old log or the new one, never a mix) and drop the link."""
+    reader of ``path`` sees the old log or the new one, never a mix) and drop the link.
+    ``beside`` (an interrupted run) with a file at ``path`` already: never over it, but to
+    ``<stem>.interrupted<suffix>`` (``-1``, ``-2`` ...: :func:`quad_vtol.paths.
+    interrupted_path`), so that a cut-short run cannot replace an earlier finished log.
+    Returns where the log is."""
     file.flush()
     os.fsync(file.fileno())
     file.close()
-    os.replace(own, path)
+    if beside and os.path.lexists(path):
+        kept = rename_no_clobber(own, interrupted_path(path))
+    else:
+        os.replace(own, path)
+        kept = path
     _unpoint_partial(path, own)
     with contextlib.suppress(OSError):  # the rename itself durable
         folder = os.open(path.parent if str(path.parent) else ".", os.O_RDONLY)
@@ -109,3 +117,4 @@ def _commit_output(file: IO[bytes], own: Path, path: Path) -> None:
             os.fsync(folder)
         finally:
             os.close(folder)
+    return kept

@@ -174,6 +174,9 @@ class RunLogWriter:
         #: ``path`` made absolute now: the files are named, renamed and unlinked by it, so a
         #: user controller that changes the working directory mid-run cannot lose the log.
         self._target = Path(os.path.abspath(path))
+        #: Where the finished log is: ``path``, or beside it for an interrupted run that
+        #: found a file there (:func:`~quad_vtol.log.files._commit_output`).
+        self.kept_at = self.path
         self._flush_interval_s = float(flush_interval_s)
         self._finished = False
         self._last_t_ns = 0
@@ -465,7 +468,9 @@ class RunLogWriter:
             self._pending_size += len(self._pending[-1])
             self._close_chunk()
             self._mcap.finish()
-            _commit_output(self._file, self.partial, self._target)
+            kept = _commit_output(self._file, self.partial, self._target,
+                                  beside=summary.get("status") == "interrupted")
+            self.kept_at = self.path if kept == self._target else kept
         except OSError as exc:
             raise self._error("finish", exc) from exc
         finally:

@@ -173,6 +173,8 @@ def _finish(writer: RunLogWriter, guard: _LogFailureGuard | None,
         if result is None:  # nothing to report the metrics of: the error is it
             raise
         return _log_failed(result, failure or exc, finished=False)
+    if result is not None:
+        result.log_path = writer.kept_at
     if failure is not None and result is not None:
         return _log_failed(result, failure, finished=True)
     return result

@@ -16,6 +16,7 @@ import struct
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -46,6 +47,9 @@ class RunResult:
     error: BaseException | None = field(default=None, repr=False)
     #: False for a member a batch had to fly alone (a controller whose numbers do not stack).
     batched: bool = True
+    #: Where its log was finished (None: no log): its path, or beside it for an interrupted
+    #: run that found an earlier file there (``<stem>.interrupted.mcap``).
+    log_path: Path | None = None
 
 
 def row_bytes(n_periods: int) -> int:

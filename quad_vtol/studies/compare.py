@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -163,6 +165,26 @@ def attribution(scenario: Scenario, analytic: Trajectory, notify: Notify | None 
     return rows
 
 
+class CompareInterruptedError(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM during :func:`compare`; ``path``: the folder holding what was
+    compared (``out_dir``, or ``out_dir/interrupted`` beside an earlier comparison)."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(f"interrupted; what was compared is in {path}")
+        self.path = path
+
+
+def _keep_beside(work: Path, out_dir: Path) -> Path:
+    """Rename the interrupted comparison's folder ``work`` to ``out_dir/interrupted`` (or
+    ``interrupted-1``, ``-2`` ...: never over an existing name); returns the name."""
+    for k in range(1000):
+        target = out_dir / ("interrupted" if k == 0 else f"interrupted-{k}")
+        if not os.path.lexists(target):
+            os.rename(work, target)
+            return target
+    return work
+
+
 @dataclass
 class Comparison:
     report: dict[str, Any]
@@ -177,11 +199,15 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
 
     On Ctrl-C (or SIGTERM, as the CLI maps it) the comparison stops at once: the logs are
     finished, report.json (and report.md once both models have flown) hold what was
-    compared, with ``"interrupted": true``, no plots are drawn, and KeyboardInterrupt
-    propagates; one while the plots are drawn leaves the whole report, ``"interrupted":
-    "plots"``. An earlier comparison's outputs in ``out_dir`` that this one does not write
-    again are removed (:func:`drop_stale`). A run whose log cannot be written (a full disk)
-    stops the comparison with that LogError, which names the log.
+    compared, with ``"interrupted": true``, no plots are drawn, and
+    :class:`CompareInterruptedError` (a KeyboardInterrupt) propagates, naming the folder
+    that holds them; one while the plots are drawn leaves the whole report,
+    ``"interrupted": "plots"``. Into a folder that holds an earlier comparison, this one is
+    written to a fresh folder inside it and moved over the earlier files only once both
+    models have been compared (an earlier output it does not write again is then removed,
+    :func:`drop_stale`); interrupted before that, it is kept whole in ``out_dir/interrupted``
+    (``-1``, ``-2`` ...) and the earlier comparison stays as it was. A run whose log cannot
+    be written (a full disk) stops the comparison with that LogError, which names the log.
     """
     from quad_vtol.log import read_log
     from quad_vtol.viz.plots import overlay
@@ -189,13 +215,14 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     check_outputs(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     earlier = file_identities(out_dir)
+    work = Path(tempfile.mkdtemp(prefix=".compare-", dir=out_dir)) if earlier else out_dir
     report: dict[str, Any] = {"scenario": scenario.name, "status": {}}
     runs: dict[str, RunResult] = {}
     try:
         for label, runner in (("mujoco", Flight.mujoco), ("analytic", Flight.analytic)):
             if notify:
                 notify(f"{'MuJoCo' if label == 'mujoco' else 'analytic'} run")
-            runs[label] = run_with_log(runner(scenario), out_dir / f"{label}.mcap",
+            runs[label] = run_with_log(runner(scenario), work / f"{label}.mcap",
                                        overrides=overrides)     # recorded in both logs
             report["status"][label] = runs[label].status
             if runs[label].status == "interrupted":
@@ -209,12 +236,20 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
             report["attribution"] = []
             attribution(scenario, analytic.trajectory, notify, rows=report["attribution"])
     except KeyboardInterrupt:
-        with signals_deferred():                  # this run's report, and no other's files
-            _write_report({**report, "interrupted": True}, out_dir)
-            drop_stale(out_dir, earlier)
+        with signals_deferred():                  # this run's report, beside the earlier
+            _write_report({**report, "interrupted": True}, work)
+            kept = out_dir if work == out_dir else _keep_beside(work, out_dir)
+        raise CompareInterruptedError(kept) from None
+    except BaseException:                         # e.g. a full disk: what was flown kept
+        if work != out_dir:
+            _keep_beside(work, out_dir)
         raise
     with signals_deferred():                      # the report, and the earlier plots gone
-        _write_report(report, out_dir)
+        _write_report(report, work)
+        if work != out_dir:
+            for name in os.listdir(work):
+                os.replace(work / name, out_dir / name)
+            work.rmdir()
         drop_stale(out_dir, earlier)
     try:
         overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),

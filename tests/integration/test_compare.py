@@ -99,6 +99,18 @@ def test_compare_command_writes_report_and_plots(tmp_path, capsys):
     assert "max position deviation" in capsys.readouterr().out
 
 
+def test_a_comparison_whose_flight_diverged_exits_1_with_its_report(tmp_path, capsys):
+    """Case 2 on real rotors tips over at 5.7 s in MuJoCo (README): the comparison is
+    written, and the exit code says a model did not complete (1, as for run)."""
+    out = tmp_path / "cmp"
+    code = main(["compare", str(SCENARIOS / "case2_vtol.toml"), "--out", str(out),
+                 "--duration", "7", "--no-attribution", "--set", "vehicle.rotor='real'"])
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"]["mujoco"] == "diverged" and code == 1
+    assert (out / "report.md").is_file()
+    capsys.readouterr()
+
+
 def test_plot_command_writes_every_figure(tmp_path):
     log = tmp_path / "run.mcap"
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--out", str(log),

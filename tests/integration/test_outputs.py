@@ -285,11 +285,13 @@ def test_a_compare_whose_first_log_fails_stops_there_naming_that_log(tmp_path, c
     assert err.count("\n") == 1 and "mujoco.mcap" in err and "No space left" in err
 
 
-def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_own(
+def test_an_interrupted_compare_keeps_the_earlier_comparison_and_its_own_beside_it(
         tmp_path, capsys, monkeypatch):
     """Into the folder of a finished comparison, a comparison interrupted in its analytic
-    run leaves its own report.json ("interrupted") and mujoco.mcap only: the earlier
-    analytic.mcap, report.md and plots, which said "completed" of another run, are gone."""
+    run leaves the earlier comparison's six files byte for byte and keeps its own whole in
+    cmp/interrupted: report.json ("interrupted") and its finished mujoco.mcap (until
+    2026-12-24 it removed the earlier comparison's files, a previous result). Finished, a
+    comparison replaces the earlier one."""
     from quad_vtol.studies import compare
 
     out = tmp_path / "cmp"
@@ -298,6 +300,7 @@ def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_o
     assert main(args) == 0 and len(list(out.iterdir())) == 6
     for log in ("mujoco.mcap", "analytic.mcap"):                 # --duration, recorded
         assert read_log(out / log).metadata["scenario"]["overrides"] == '["sim.duration=0.2"]'
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
     flown = compare.run_with_log
 
     def interrupted_analytic(runner, path, *a, **k):
@@ -308,21 +311,28 @@ def test_an_interrupted_compare_leaves_no_earlier_comparisons_files_beside_its_o
     with monkeypatch.context() as m:
         m.setattr(compare, "run_with_log", interrupted_analytic)
         assert main(args) == 130
-    assert sorted(p.name for p in out.iterdir()) == ["mujoco.mcap", "report.json"]
-    assert '"interrupted": true' in (out / "report.json").read_text()
+    assert "what was compared is in" in capsys.readouterr().err
+    kept = out / "interrupted"
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert sorted(p.name for p in kept.iterdir()) == ["mujoco.mcap", "report.json"]
+    assert '"interrupted": true' in (kept / "report.json").read_text()
+    assert read_log(kept / "mujoco.mcap").summary["status"] == "completed"
     # a Ctrl-C that lands after the flight, as its log is finished: that log is this run's
     from quad_vtol.sim import loop
-
-    assert main(args) == 0
-    earlier = (out / "mujoco.mcap").stat().st_ino
 
     def interrupted_after_the_flight(*_args, **_kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(loop, "compute_metrics", interrupted_after_the_flight)
-    assert main(args) == 130
-    assert sorted(p.name for p in out.iterdir()) == ["mujoco.mcap", "report.json"]
-    assert (out / "mujoco.mcap").stat().st_ino != earlier and read_log(out / "mujoco.mcap").complete
+    with monkeypatch.context() as m:
+        m.setattr(loop, "compute_metrics", interrupted_after_the_flight)
+        assert main(args) == 130
+    again = out / "interrupted-1"
+    assert sorted(p.name for p in again.iterdir()) == ["mujoco.mcap", "report.json"]
+    assert read_log(again / "mujoco.mcap").summary["status"] == "interrupted"
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert main(args) == 0                                     # finished: it replaces
+    assert sorted(p.name for p in out.iterdir() if p.is_file()) == sorted(before)
+    assert not [p for p in out.iterdir() if p.name.startswith(".compare-")]
     capsys.readouterr()
 
 
@@ -381,9 +391,11 @@ def test_plot_never_replaces_a_file_that_is_not_a_png(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("earlier", ["log", "empty"])
-def test_run_and_recover_replace_an_earlier_log_or_an_empty_file(tmp_path, earlier):
-    """What they may replace: their own kind of output (re-running into one --out is how a
-    log is refreshed) and an empty file (nothing to lose)."""
+def test_run_replaces_an_earlier_log_and_recover_only_an_empty_file(tmp_path, capsys,
+                                                                    earlier):
+    """What they may replace: run its own kind of output (re-running into one --out is how
+    a log is refreshed) and an empty file (nothing to lose); recover only an empty file: its
+    copy is a fragment, which must not replace a finished log (it did until 2026-12-24)."""
     log = tmp_path / "in.mcap"
     synthetic_log(log, 10)
     for command in ("run", "recover"):
@@ -392,8 +404,14 @@ def test_run_and_recover_replace_an_earlier_log_or_an_empty_file(tmp_path, earli
             synthetic_log(out, 3)
         else:
             out.write_bytes(b"")
+        before = out.read_bytes()
         argv = (["run", CASE2, "--out", str(out), *FAST] if command == "run"
                 else ["recover", str(log), "--out", str(out)])
+        if command == "recover" and earlier == "log":
+            assert main(argv) == 2
+            one_line_error(capsys, "--out", "never replaces a log")
+            assert out.read_bytes() == before
+            continue
         assert main(argv) == 0
         replaced = read_log(out)
         assert replaced.complete and len(replaced.topics["/quad/state"]["t"]) > 3

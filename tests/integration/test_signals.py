@@ -95,6 +95,29 @@ def test_sigterm_during_a_run_finishes_the_log_and_exits_130(tmp_path):
     assert 0 < len(log.topics["/quad/state"]["t"]) < 300_000
 
 
+def test_an_interrupted_run_keeps_an_earlier_log_at_its_path(tmp_path):
+    """A finished log at --out is a previous result: a rerun cut short by a signal keeps
+    its own (readable, "interrupted") log beside it as s.interrupted.mcap and leaves the
+    earlier one byte for byte (before, the cut-short run replaced a completed log)."""
+    from quad_vtol.log import read_log
+
+    out = tmp_path / "s.mcap"
+    assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
+                 "--out", str(out)]) == 0
+    before = out.read_bytes()
+    proc = launch("run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "300",
+                  "--out", str(out))
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    stdout, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    kept = tmp_path / "s.interrupted.mcap"
+    assert out.read_bytes() == before
+    assert read_log(kept).complete and read_log(kept).summary["status"] == "interrupted"
+    assert f"log: {kept}" in stdout and f"{out} kept as it was" in stdout
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.interrupted.mcap", "s.mcap"]
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_while_the_log_is_being_finished_still_gives_the_log_its_name(
         tmp_path, monkeypatch, signum):

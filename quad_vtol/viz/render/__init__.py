@@ -68,6 +68,8 @@ from .scene import (
     render_frames,
     trail_rows,
 )
+from quad_vtol.paths import INTERRUPTED_INFIX, interrupted_path
+
 from .sources import (
     Source,
     load_source,
@@ -75,10 +77,8 @@ from .sources import (
     simulate,
 )
 from .video import (
-    INTERRUPTED_INFIX,
     MP4_OUTPUT,
     RenderInterruptedError,
-    interrupted_path,
     H264_ENCODERS,
     QUEUE_FRAMES,
     VideoStats,

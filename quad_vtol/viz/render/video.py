@@ -16,7 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_vtol.paths import Replaceable, create_exclusive, rename_no_clobber
+from quad_vtol.paths import (
+    Replaceable,
+    create_exclusive,
+    interrupted_path,
+    rename_no_clobber,
+)
 from quad_vtol.signals import signals_deferred
 
 from .gl import RenderError
@@ -49,9 +54,6 @@ def h264_encoder() -> str:
 #: check_output_file`).
 MP4_OUTPUT: Replaceable = ("an MP4 video", lambda head: head[4:8] == b"ftyp")
 
-#: Inserted before the suffix of the video an interrupted render keeps (``case2.mp4`` ->
-#: ``case2.interrupted.mp4``; ``-1``, ``-2`` ... are added rather than replace one).
-INTERRUPTED_INFIX = ".interrupted"
 
 
 class RenderInterruptedError(KeyboardInterrupt):
@@ -67,11 +69,6 @@ class RenderInterruptedError(KeyboardInterrupt):
     def __init__(self, path: Path | None, frames: int) -> None:
         super().__init__(f"interrupted after {frames} frames")
         self.path, self.frames = path, frames
-
-
-def interrupted_path(path: Path) -> Path:
-    """Where an interrupted render of ``path`` keeps its frames: ``<stem>.interrupted<suffix>``."""
-    return path.with_name(f"{path.stem}{INTERRUPTED_INFIX}{path.suffix}")
 
 
 class VideoWriter:
