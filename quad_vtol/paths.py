@@ -329,6 +329,21 @@ def write_text_whole(path: str | os.PathLike[str], text: str) -> Path:
     return write_whole(path, lambda fh: fh.write(text))
 
 
+def write_text_beside(path: str | os.PathLike[str], text: str) -> Path:
+    """``text`` written whole (:func:`write_whole`) to :func:`interrupted_path` of ``path``
+    (``-1``, ``-2`` ... when that exists: :func:`rename_no_clobber`), never over a file: what
+    an interrupted command keeps beside an earlier result at ``path``. Returns its name."""
+    target = Path(path)
+    fd, tmp = create_exclusive(target.parent, f".{target.name}.", ".tmp")
+    os.close(fd)
+    try:
+        write_text_whole(tmp, text)
+        return rename_no_clobber(tmp, interrupted_path(target))
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def write_bytes_whole(path: str | os.PathLike[str], data: bytes) -> Path:
     """:func:`write_whole` of ``data``."""
     return write_whole(path, lambda fh: fh.write(data), binary=True)

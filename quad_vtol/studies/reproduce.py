@@ -22,6 +22,7 @@ from quad_vtol.paths import (
     Replaceable,
     check_output_file,
     remove_earlier_output,
+    write_text_beside,
     write_text_whole,
 )
 from quad_vtol.scenario.params import load_scenario
@@ -383,32 +384,37 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
     study that finishes removes an earlier one's sweeps as it writes the reports
     (:func:`drop_earlier_robustness`): the folder then holds one reproduce's output. An
     interrupted run removes nothing: its report says which studies it holds, and an earlier
-    study's sweeps (hours of work, perhaps) stay.
+    study's sweeps (hours of work, perhaps) stay; beside an earlier report its own are
+    reproduction.interrupted.json and .md (``-1``, ...), the earlier ones kept as they were.
     """
     check_outputs(out_dir, names)
     out_dir.mkdir(parents=True, exist_ok=True)
+    earlier = any((out_dir / name).is_file() for name in OUTPUTS)
     results: dict[str, Any] = {}
     try:
         run_studies(names, out_dir, notify, results)
     except KeyboardInterrupt:
         stopped = next((name for name in names if name not in results), "")
-        _write(out_dir, results, {"interrupted": stopped}, drop_robustness=False)
+        _write(out_dir, results, {"interrupted": stopped}, drop_robustness=False,
+               beside=earlier)
         raise
     _write(out_dir, results, {}, drop_robustness="robustness" not in names)
     return results
 
 
 def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any], *,
-           drop_robustness: bool) -> None:
+           drop_robustness: bool, beside: bool = False) -> None:
     """reproduction.json (results and ``extra``) and reproduction.md; with
-    ``drop_robustness`` an earlier robustness study's sweeps removed."""
+    ``drop_robustness`` an earlier robustness study's sweeps removed; with ``beside`` (an
+    interrupted run, an earlier report there) both written beside the earlier ones
+    (:func:`quad_vtol.paths.write_text_beside`)."""
+    write = write_text_beside if beside else write_text_whole
     with signals_deferred():                      # both reports whole, a signal or not
         if drop_robustness:
             drop_earlier_robustness(out_dir)
-        write_text_whole(out_dir / "reproduction.json", json.dumps(
+        write(out_dir / "reproduction.json", json.dumps(
             {"_kind": "quad-vtol reproduce report", **results, **extra}, indent=2,
             sort_keys=True, default=float) + "\n")
         note = ([f"**Interrupted** during `{extra['interrupted']}`: the studies before it "
                  "only.", ""] if extra.get("interrupted") else [])
-        write_text_whole(out_dir / "reproduction.md",
-                         "\n".join([HEADING, "", *note, markdown(results)]))
+        write(out_dir / "reproduction.md", "\n".join([HEADING, "", *note, markdown(results)]))

@@ -207,6 +207,30 @@ def test_reproduce_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path,
     capsys.readouterr()
 
 
+def test_an_interrupted_reproduce_keeps_the_earlier_report_and_its_own_beside_it(
+        tmp_path, capsys, monkeypatch):
+    """A finished report is a previous result: a rerun cut short writes its reports as
+    reproduction.interrupted.json and .md beside them (until 2026-12-24 it replaced them
+    with a report of the studies it had finished, perhaps none)."""
+    out = tmp_path / "rep"
+    args = ["reproduce", "--out", str(out), "--only", "real_rotors"]
+    monkeypatch.setitem(STUDIES, "real_rotors", dict)         # a study that flies nothing
+    assert main(args) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def stopped(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(STUDIES, "real_rotors", stopped)
+    assert main(args) == 130
+    files = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert {name: files[name] for name in before} == before
+    assert sorted(files) == ["reproduction.interrupted.json", "reproduction.interrupted.md",
+                             "reproduction.json", "reproduction.md"]
+    assert b'"interrupted": "real_rotors"' in files["reproduction.interrupted.json"]
+    capsys.readouterr()
+
+
 def test_reproduce_without_robustness_removes_an_earlier_ones_sweeps_not_a_users_file(
         tmp_path, monkeypatch, capsys):
     """--only eq31 into a folder holding an earlier robustness study writes a report without
