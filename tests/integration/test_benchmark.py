@@ -348,11 +348,13 @@ def test_ctrl_c_keeps_the_finished_rows_and_exits_130(write_suite, tmp_path, mon
     assert "interrupted" in capsys.readouterr().err
 
 
-def test_an_interrupt_leaves_no_earlier_report_and_one_in_the_report_says_so(
+def test_an_interrupt_keeps_the_earlier_benchmark_and_one_in_the_report_says_so(
         write_suite, tmp_path, monkeypatch, capsys):
-    """Into a previous benchmark's folder: interrupted during the runs, that run's report.html
-    goes (it describes other rows); interrupted while the report is made, every row stays,
-    benchmark.json says "report", and there is no report."""
+    """Into a previous benchmark's folder: interrupted during the runs, its tables go to
+    out/interrupted and the previous benchmark stays as it was (until 2026-12-24 the
+    interrupted tables replaced it and its report.html went); interrupted while the report
+    is made (every row flown: the tables replace the previous ones), benchmark.json says
+    "report", and there is no report of other rows."""
     import quad_vtol.cli.benchmark as cli
     import quad_vtol.studies.benchmark.runner as runner
 
@@ -370,12 +372,13 @@ def test_an_interrupt_leaves_no_earlier_report_and_one_in_the_report_says_so(
 
     args = ["benchmark", str(write_suite()), "--out", str(out), "--quick", "--executor",
             "local", "--workers", "1"]
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
     with monkeypatch.context() as m:
         m.setattr(cli, "_run_counter", interrupt_at_once)
         assert main(args) == 130
-    assert not (out / "report.html").exists()
-
-    (out / "report.html").write_text(earlier_page)
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    kept = json.loads((out / "interrupted" / "benchmark.json").read_text())
+    assert kept["interrupted"] is True and (out / "interrupted" / "runs.csv").is_file()
 
     def interrupted_report(*_args, **_kwargs):
         raise KeyboardInterrupt

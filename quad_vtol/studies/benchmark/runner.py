@@ -76,13 +76,16 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
 
     Raises:
         KeyboardInterrupt: Ctrl-C or SIGTERM: the workers are stopped, the tables of the
-            runs that finished are written (``"interrupted": true``, no report).
+            runs that finished are written (``"interrupted": true``, no report): into
+            ``out``, or into ``out/interrupted`` (``-1``, ...) when ``out`` holds a previous
+            benchmark, which then stays as it was.
         QuadVtolError: bad input, before anything runs or is written.
     """
     check_executor(executor, workers, scheduler)
     suite, expanded = prepare(suite, quick=quick)
     out = Path(out)
     prepare_out_dir(out)
+    earlier = (out / MARKER).is_file()          # a previous benchmark's, checked as ours
     runs = sum(len(members) for _, members in expanded)
     n = default_workers(workers, runs)
     finished: list[dict[str, Any]] = []
@@ -106,9 +109,11 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
         run_members(expanded, executor, n, on_row, scheduler)
     except KeyboardInterrupt:
         with signals_deferred():  # a second Ctrl-C does not cut the tables short
-            _write(suite, finished, {**base, "interrupted": True}, wall0, out, tasks,
+            kept = _fresh_folder(out, "interrupted") if earlier else out  # beside it
+            _write(suite, finished, {**base, "interrupted": True}, wall0, kept, tasks,
                    controllers)
-            _drop_stale_report(out)
+            if not earlier:
+                _drop_stale_report(out)
         raise
     result = None
     try:
@@ -134,6 +139,18 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                 _drop_stale_report(out)
         raise
     return result
+
+
+def _fresh_folder(out: Path, name: str) -> Path:
+    """A new folder ``out/name`` (or ``name-1``, ``-2`` ...: never an existing one)."""
+    for k in range(1000):
+        folder = out / (name if k == 0 else f"{name}-{k}")
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        return folder
+    raise FileExistsError(f"no free name like {str(out / name)!r}")
 
 
 def _drop_stale_report(out: Path) -> None:
