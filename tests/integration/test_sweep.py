@@ -218,6 +218,19 @@ def test_bad_sweep_files_exit_2_naming_the_key(write_sweep, tmp_path, capsys, bo
     assert not (tmp_path / "out").exists()                  # nothing ran, nothing written
 
 
+@pytest.mark.parametrize("address", ["bad", "", "tcp://host:notaport", "foo://127.0.0.1:8786",
+                                     "tcp://[::1"])
+def test_a_malformed_scheduler_address_is_bad_input_before_anything(write_sweep, tmp_path,
+                                                                    capsys, address):
+    """One line naming --scheduler and the expected form, exit 2, no folder (it was an
+    internal error after the output folder had been made)."""
+    path = write_sweep("[vary]\nvehicle.mass = [1.5]\n")
+    assert sweep(path, tmp_path / "out", "--executor", "dask", "--scheduler", address) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--scheduler {address}: expected an address like" in err
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_missing_base_and_a_non_empty_out_are_refused(write_sweep, tmp_path, capsys):
     assert sweep(write_sweep("[vary]\nvehicle.mass = [1.5]\n", head='base = "nope.toml"\n'),
                  tmp_path / "out") == 2

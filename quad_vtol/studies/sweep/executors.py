@@ -3,6 +3,7 @@ machine, one member or one batch per task, or a Dask cluster); :data:`EXECUTORS`
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 from collections.abc import Callable, Sequence
@@ -210,16 +211,23 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
     Client, LocalCluster, as_completed = dask_distributed()
     rows: list[dict[str, Any]] = []
     cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None,   # its workers' warnings (a task
-                               silence_logs=logging.ERROR)  # cancelled by Ctrl-C) unsaid
     try:
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None,   # its workers' warnings (a task
+                                   silence_logs=logging.ERROR)  # cancelled by Ctrl-C) unsaid
         client = Client(cluster if cluster is not None else scheduler)
-    except OSError as exc:
+    except (OSError, ValueError, TypeError) as exc:   # unreachable, or not an address
         if cluster is not None:
             cluster.close()
         raise QuadVtolError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    except BaseException:       # Ctrl-C while the local cluster starts: closed, not leaked
+        for name in ("distributed", "tornado", "asyncio"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close()
+        raise
     try:
         base = str(Path(base_path).resolve())
         logs = None if log_dir is None else str(Path(log_dir).resolve())
@@ -255,6 +263,25 @@ def check_executor(executor: str, workers: int | None, scheduler: str | None) ->
         raise QuadVtolError(f"--workers: expected a positive integer, found {workers}")
     if executor == "dask":
         dask_distributed()
+    if scheduler is not None:
+        _check_address(scheduler)
+
+
+def _check_address(scheduler: str) -> None:
+    """QuadVtolError for a scheduler address that is not ``SCHEME://HOST:PORT`` of a scheme
+    Dask knows, before anything runs or is written (one that cannot be reached is found when
+    the sweep connects)."""
+    from distributed.comm import registry
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, location = parse_address(scheduler, strict=True)
+        parse_host_port(location)
+        if scheme not in registry.backends:
+            raise ValueError(f"unknown scheme {scheme!r}")
+    except (ValueError, TypeError) as exc:
+        raise QuadVtolError(f"--scheduler {scheduler}: expected an address like "
+                            f"tcp://HOST:8786 ({exc})") from None
 
 
 #: Most members flown together in one process by the batch executor. Memory: each member
