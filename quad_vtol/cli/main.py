@@ -296,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     restore = interrupt_on_signals()
     _received.clear()
-    debug = False
+    debug = "--debug" in (sys.argv[1:] if argv is None else argv)  # before any import fails
     args = None
     try:
         args = build_parser().parse_args(argv)
@@ -318,6 +318,11 @@ def main(argv: list[str] | None = None) -> int:
         if _received:  # e.g. a C extension's import ended by the signal
             print("quad-vtol: interrupted", file=sys.stderr)
             return EXIT_INTERRUPTED
+        if isinstance(exc, RuntimeError) and "MUJOCO_GL" in str(exc):  # mujoco's import
+            if debug:
+                traceback.print_exception(exc)
+            print(f"quad-vtol: error: {exc} (expected egl, osmesa or glfw)", file=sys.stderr)
+            return EXIT_BAD_INPUT
         return _report_error(exc, debug)
     finally:
         restore()

@@ -209,3 +209,18 @@ def test_a_really_full_disk_exits_1_with_the_metrics(tmp_path):
     assert proc.returncode == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     assert "No space left" in proc.stdout and "max tilt" in proc.stdout
+
+
+def test_a_bad_mujoco_gl_is_one_line_of_bad_input():
+    """MuJoCo refuses an unknown MUJOCO_GL when it is imported (every command imports it):
+    one line naming the variable, exit 2 (it was an "internal error" whose --debug hint
+    showed nothing, --debug being read after the import)."""
+    env = {**os.environ, "MUJOCO_GL": "bogus"}
+    for argv in (["--help"], ["inspect", "x.mcap", "--debug"]):
+        proc = subprocess.run([sys.executable, "-m", "quad_vtol.cli", *argv], cwd=ROOT,
+                              env=env, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.strip().splitlines()[-1] == (
+            "quad-vtol: error: invalid value for environment variable MUJOCO_GL: bogus "
+            "(expected egl, osmesa or glfw)")
+    assert "Traceback" in proc.stderr                         # --debug shows it
