@@ -6,8 +6,9 @@ before that. A signal in that window would stop the import with a KeyboardInterr
 traceback (SIGINT) or end the process with 143 (SIGTERM). This module, the console script's
 entry point, first installs handlers that end such a start-up as the command ends any
 interrupt: one line, exit 130 (nothing has been done that could need finishing). Only the
-interpreter's own start-up is left outside. Importing :mod:`quad_vtol.cli` (tests, library
-use) does not install them.
+interpreter's own start-up is left outside. After the command, :func:`main` ignores both
+signals for the interpreter's shutdown. Importing :mod:`quad_vtol.cli` (tests, library use)
+does not install them.
 """
 
 from __future__ import annotations
@@ -51,6 +52,21 @@ else:
         signal.signal(signal.SIGINT, _interrupted_in_start_up)
     signal.signal(signal.SIGTERM, _interrupted_in_start_up)
 
-from quad_vtol.cli.main import main  # noqa: E402  (after the handlers, by design)
+from quad_vtol.cli.main import main as _command  # noqa: E402  (after the handlers, by design)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command; once it has ended, SIGINT and SIGTERM are ignored, so that one
+    landing while the interpreter shuts down (which resets a Python handler to the default
+    action: a SIGTERM ended the process with 143 after the command had finished and printed
+    its result) leaves the command's own exit code. Ignored, not blocked: a process-wide
+    disposition (any thread may receive the signal, e.g. a BLAS worker), and one the
+    interpreter's finalisation keeps."""
+    try:
+        return _command(argv)
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
 
 __all__ = ["main"]

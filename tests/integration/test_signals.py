@@ -142,6 +142,23 @@ def test_a_signal_while_the_log_is_being_finished_still_gives_the_log_its_name(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mcap"]
 
 
+def test_a_signal_after_the_command_has_ended_leaves_its_exit_code(tmp_path):
+    """The console script ignores SIGINT and SIGTERM once the command has ended: one that
+    lands while the interpreter shuts down (default actions restored: it ended the process
+    with 143 after the command had printed its result) no longer changes the exit code."""
+    log = tmp_path / "good.mcap"
+    assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
+                 "--out", str(log)]) == 0
+    code = ("import os, signal, sys\nfrom quad_vtol.console import main\n"
+            f"status = main(['inspect', {str(log)!r}])\n"
+            "os.kill(os.getpid(), signal.SIGTERM)\nos.kill(os.getpid(), signal.SIGINT)\n"
+            "sys.exit(status)\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "duration" in proc.stdout and "interrupted" not in proc.stderr
+
+
 def test_inspect_into_a_closed_pipe_exits_0_without_a_traceback(tmp_path):
     log = tmp_path / "good.mcap"
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
