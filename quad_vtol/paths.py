@@ -45,10 +45,19 @@ def _probe_writable(folder: Path, option: str, path: Path) -> None:
     raise error
 
 
-def _nearest_existing(path: Path) -> Path:
-    """``path`` itself or its closest existing ancestor (``.`` for a relative path)."""
+def _nearest_existing(path: Path, option: str, shown: Path) -> Path:
+    """``path`` itself or its closest existing ancestor (``.`` for a relative path).
+
+    Raises:
+        ScenarioError: that name is a symbolic link to nothing (a folder cannot be made
+            through it; ``shown``: the path the message names).
+    """
     for candidate in (path, *path.parents):
-        if candidate.exists():
+        if os.path.lexists(candidate):
+            if candidate.is_symlink() and not candidate.exists():
+                raise ScenarioError("", option, f"cannot write {str(shown)!r}: "
+                                    f"{str(candidate)!r} is a symbolic link to a missing "
+                                    f"path ({os.readlink(candidate)!r})")
             return candidate
     return Path(".")
 
@@ -131,6 +140,10 @@ def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
         mode = os.stat(p).st_mode  # follows a symlink: what would be written through it
     except (FileNotFoundError, NotADirectoryError):  # the folder checks below say which
         mode = None
+        if p.is_symlink():        # a user's link to nothing: the rename would replace it
+            raise ScenarioError("", option, f"{str(p)!r} is a symbolic link to a missing "
+                                f"path ({os.readlink(p)!r}): it is never replaced; choose "
+                                "a file path") from None
     except OSError as exc:
         raise ScenarioError("", option, f"cannot write {str(p)!r}: {exc.strerror}") from None
     if mode is not None:
@@ -147,7 +160,7 @@ def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
             _check_replaceable(p, option, replaces)
     folder = p.parent
     if create_parents:
-        folder = _nearest_existing(folder)
+        folder = _nearest_existing(folder, option, p)
     elif not folder.exists():
         raise ScenarioError("", option, f"cannot write {str(p)!r}: folder {str(folder)!r} "
                             "does not exist (create it first)")
@@ -282,7 +295,7 @@ def check_output_dir(path: str | os.PathLike[str], *, option: str = "--out") -> 
         ScenarioError: ``path`` or an ancestor is a file, or it is not writable.
     """
     p = Path(path)
-    existing = _nearest_existing(p)
+    existing = _nearest_existing(p, option, p)
     if not existing.is_dir():
         raise ScenarioError("", option, f"cannot create folder {str(p)!r}: {str(existing)!r} "
                             "is a file")

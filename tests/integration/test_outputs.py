@@ -820,3 +820,26 @@ def test_no_failing_command_changes_a_file_on_disk(argv, target):
         code = main([word.format(**words) for word in argv])
         assert code != 0, argv
         assert snapshot(folder) == before, argv
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "compare", "benchmark", "reproduce"])
+def test_an_out_through_a_link_to_nothing_is_bad_input_naming_it(tmp_path, capsys, command):
+    """--out under (or at) a symbolic link to a missing path: one line naming --out and the
+    link, exit 2 (it was an errno message, exit 1; and a link at --out itself was replaced
+    by the log)."""
+    link = tmp_path / "gone"
+    link.symlink_to(tmp_path / "nowhere" / "zz")
+    sweep_file = tmp_path / "sw.toml"
+    sweep_file.write_text(f'base = "{CASE2}"\n[vary]\n"vehicle.mass" = [1.5]\n')
+    suite = tmp_path / "suite.toml"
+    suite.write_text(f'seeds = 1\n[controllers.a]\nkind = "pid"\n[tasks.t]\n'
+                     f'scenario = "{CASE2}"\n')
+    first = {"run": ["run", CASE2, *FAST], "sweep": ["sweep", str(sweep_file)],
+             "compare": ["compare", CASE2, *FAST], "benchmark": ["benchmark", str(suite)],
+             "reproduce": ["reproduce", "--only", "eq31"]}[command]
+    assert main([*first, "--out", str(link / "x")]) == 2
+    one_line_error(capsys, "--out", "is a symbolic link to a missing path")
+    if command == "run":
+        assert main([*first, "--out", str(link)]) == 2
+        one_line_error(capsys, "--out", "is a symbolic link to a missing path")
+    assert link.is_symlink() and not (tmp_path / "nowhere").exists()
