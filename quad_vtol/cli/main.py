@@ -139,6 +139,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         raise as_duration_error(as_controller_error(exc, args), args.duration,
                                 label) from None
+    if args.out is not None and (args.no_log or not scenario.log.enabled):
+        why = "--no-log" if args.no_log else "log.enabled = false"
+        raise ScenarioError("", "--out", f"no log is written ({why}): give one or the other")
     out = None
     if not args.no_log and scenario.log.enabled:
         out = Path(args.out if args.out is not None else scenario.log.path

@@ -224,3 +224,14 @@ def test_a_bad_mujoco_gl_is_one_line_of_bad_input():
             "quad-vtol: error: invalid value for environment variable MUJOCO_GL: bogus "
             "(expected egl, osmesa or glfw)")
     assert "Traceback" in proc.stderr                         # --debug shows it
+
+
+def test_out_with_no_log_is_refused_not_ignored(tmp_path, capsys):
+    """--out names a log that --no-log (or log.enabled = false) says not to write: one line,
+    exit 2, nothing written (it was silently ignored)."""
+    out = tmp_path / "x.mcap"
+    for extra in (["--no-log"], ["--set", "log.enabled=false"]):
+        assert main(["run", str(BASE), "--duration", "0.1", "--out", str(out), *extra]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "--out: no log is written" in err
+    assert not out.exists()
