@@ -5,7 +5,7 @@ Each check raises :class:`~quad_vtol.errors.ScenarioError` (bad input: exit code
 one line naming the option, the path and the fix. One behaviour for every command that writes
 a file: missing parent folders are created (after the checks, by the command), an existing
 output is replaced only if it is a regular file that is not one of the command's inputs and
-is empty or the command's own kind of output (an MCAP log for ``run`` and ``recover``, an MP4
+is empty or the command's own kind of output (a run log for ``run``, an MP4
 video for ``render``: pointed at a notes file or a model by mistake, a command refuses), and
 the bytes go to a fresh file created exclusively in the output's folder
 (:func:`create_exclusive`) that is renamed over the output only when finished.

@@ -23,9 +23,27 @@ from .scan import MCAP_MAGIC
 #: Suffix of the file a log is written to until it is finished.
 PARTIAL_SUFFIX = ".partial"
 
-#: What a run or recover may replace at its output: an earlier MCAP file (an empty file too;
-#: anything else is refused, :func:`quad_vtol.paths.check_output_file`).
-MCAP_OUTPUT: Replaceable = ("an MCAP log", lambda head: head.startswith(MCAP_MAGIC))
+def is_run_log_head(head: bytes) -> bool:
+    """Whether a file's first bytes are those of a run log as this package writes it: the
+    MCAP magic, then a Header record (opcode 0x01, u64 length) with an empty profile and the
+    ``mcap`` Python library's name (:class:`~quad_vtol.log.container.McapContainer`). Another
+    tool's MCAP file (a ROS 2 bag: profile ``ros2``; rosbag2 or Foxglove's writers: their
+    own library) is not, and is never replaced."""
+    rest = head[len(MCAP_MAGIC):]
+    if not head.startswith(MCAP_MAGIC) or len(rest) < 13 or rest[0] != 0x01:
+        return False
+    profile_length = int.from_bytes(rest[9:13], "little")
+    library_at = 13 + profile_length
+    if profile_length != 0 or len(rest) < library_at + 4:
+        return False
+    library_length = int.from_bytes(rest[library_at:library_at + 4], "little")
+    library = rest[library_at + 4:library_at + 4 + library_length]
+    return library.startswith(b"mcap-python/")
+
+
+#: What a run may replace at its output: an earlier run log (an empty file too; anything
+#: else is refused, :func:`quad_vtol.paths.check_output_file`).
+MCAP_OUTPUT: Replaceable = ("a quad-vtol run log (MCAP)", is_run_log_head)
 
 
 def partial_path(path: str | os.PathLike[str]) -> Path:

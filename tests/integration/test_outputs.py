@@ -144,14 +144,16 @@ def test_a_non_regular_output_is_never_replaced(tmp_path, capsys, command, kind)
 def test_an_output_that_is_not_the_commands_kind_of_file_is_never_replaced(
         tmp_path, capsys, command, content):
     """--out pointed by mistake at a notes file or at a model the scene includes (the scene
-    itself is an input and refused as one): run and recover replace only an earlier MCAP log,
-    render only an earlier MP4; anything else exits 2 with one line and stays as it was.
+    itself is an input and refused as one): run replaces only an earlier run log, recover
+    only an empty file, render only an earlier MP4; anything else exits 2 with one line and
+    stays as it was.
     (Until 2026-12-15 a run overwrote any regular file at --out with its log.)"""
     out = tmp_path / "quadrotor.xml"
     out.write_bytes(content)
     log = tmp_path / "in.mcap"
     assert main(writing_to(command, out, log)) == 2
-    kind = "an MP4 video" if command == "render" else "an MCAP log"
+    kind = {"render": "an MP4 video", "recover": "an empty file",
+            "run": "a quad-vtol run log"}[command]
     one_line_error(capsys, "--out", str(out), f"is not {kind}")
     assert out.read_bytes() == content
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, log.name])
@@ -843,3 +845,27 @@ def test_an_out_through_a_link_to_nothing_is_bad_input_naming_it(tmp_path, capsy
         assert main([*first, "--out", str(link)]) == 2
         one_line_error(capsys, "--out", "is a symbolic link to a missing path")
     assert link.is_symlink() and not (tmp_path / "nowhere").exists()
+
+
+def test_another_tools_mcap_file_is_never_replaced_by_a_run(tmp_path, capsys):
+    """A ROS 2 bag (profile "ros2") or an MCAP file of another writer at --out is a user's
+    file, not an earlier run log: refused, byte for byte kept (the MCAP magic alone used to
+    make it replaceable); a quad-vtol log there is replaced."""
+    import io
+
+    from mcap.writer import Writer
+
+    for profile, library in (("ros2", "rosbag2"), ("", "mcap-cpp/1.4")):
+        buffer = io.BytesIO()
+        writer = Writer(buffer)
+        writer.start(profile=profile, library=library)
+        writer.finish()
+        bag = tmp_path / f"bag_{library.split('/')[0]}.mcap"
+        bag.write_bytes(buffer.getvalue())
+        assert main(["run", CASE2, *FAST, "--out", str(bag)]) == 2
+        one_line_error(capsys, "--out", "is not a quad-vtol run log")
+        assert bag.read_bytes() == buffer.getvalue()
+    ours = tmp_path / "ours.mcap"
+    assert main(["run", CASE2, *FAST, "--out", str(ours)]) == 0
+    assert main(["run", CASE2, *FAST, "--out", str(ours)]) == 0
+    capsys.readouterr()

@@ -450,7 +450,7 @@ def test_drop_plots_removes_only_a_sweeps_own_figures(tmp_path):
 
 def test_a_sweep_never_logs_over_a_users_file_or_through_a_linked_logs_folder(
         write_sweep, tmp_path, capsys):
-    """--logs --force: a file of the user's named as a member's log (not an MCAP log), or a
+    """--logs --force: a file of the user's named as a member's log (not a run log), or a
     logs/ that links elsewhere, is refused before anything runs (exit 2), and kept; without
     --logs the folder is not the sweep's business."""
     path = write_sweep(SHORT + '[vary]\n"sim.tilt_limit" = [1.0]\n')
@@ -460,7 +460,7 @@ def test_a_sweep_never_logs_over_a_users_file_or_through_a_linked_logs_folder(
     mine.write_text("precious")
     args = ["sweep", str(path), "--out", str(out), "--force", "--workers", "1", "--no-plots"]
     assert main([*args, "--logs"]) == 2
-    assert "is not an MCAP log" in capsys.readouterr().err
+    assert "is not a quad-vtol run log" in capsys.readouterr().err
     assert mine.read_text() == "precious" and not (out / "runs.csv").exists()
     elsewhere = tmp_path / "elsewhere"
     (out / "logs").rename(elsewhere)
