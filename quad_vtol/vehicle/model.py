@@ -251,18 +251,21 @@ def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
     sim = sim or SimParams()
     path = resolve_model_path(vehicle.model)
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
-    except ValueError as exc:
-        raise ModelError(f"{path}: {exc}") from None
-    _apply_vehicle(spec, vehicle, sim.actuator_limits, sim.integrator)
-    _set_options(spec, sim)
-    try:
-        model = spec.compile()
-    except ValueError as exc:
-        raise ModelError(f"{path}: {exc}") from None
-    handles = _handles(model)
-    _apply_drag(model, handles)
-    vehicle_values = read_vehicle(model, handles)
+        try:
+            spec = mujoco.MjSpec.from_file(str(path))
+        except ValueError as exc:
+            raise ModelError(f"cannot read it as MJCF ({exc})") from None
+        _apply_vehicle(spec, vehicle, sim.actuator_limits, sim.integrator)
+        _set_options(spec, sim)
+        try:
+            model = spec.compile()
+        except ValueError as exc:
+            raise ModelError(str(exc)) from None
+        handles = _handles(model)
+        _apply_drag(model, handles)
+        vehicle_values = read_vehicle(model, handles)
+    except ModelError as exc:      # which file, and the key that named it
+        raise ModelError(f"vehicle.model: {path}: {exc}") from None
     if sim.rotational_drag_frame == "euler":  # the runner applies eq. 2's Euler-rate drag
         model.dof_damping[handles.qvel_adr + 3:handles.qvel_adr + 6] = 0.0
     if vehicle.aero.enabled:   # [vehicle.aero]'s body and rotor drag on the air-relative
