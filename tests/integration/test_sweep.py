@@ -6,7 +6,9 @@ import csv
 import itertools
 import json
 import math
+import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -15,7 +17,7 @@ from quad_vtol.cli.main import main
 from quad_vtol.log import read_log
 from quad_vtol.studies.sweep import WALL_CLOCK_METRICS, expand, load_sweep
 
-from ..conftest import SCENARIOS
+from ..conftest import ROOT, SCENARIOS
 
 BASE = SCENARIOS / "case2_vtol_realistic.toml"
 
@@ -523,3 +525,32 @@ def test_a_sweep_never_draws_over_a_users_file_or_through_a_linked_plots_folder(
                  "--no-plots"]) == 0                       # no plots: nothing to draw there
     assert mine.read_bytes() == b"\x89PNG\r\n\x1a\n" + bytes(8)
     capsys.readouterr()
+
+
+def test_a_sweep_killed_outright_leaves_its_finished_rows_in_a_journal(write_sweep, tmp_path):
+    """With --workers 1 the members fly in the sweep's own process, so SIGKILL (or a native
+    crash) ends it before runs.csv is written: the rows that had finished are in
+    runs.<random>.partial.jsonl, one JSON object a line (they were lost); a sweep that ends
+    removes its journal."""
+    path = write_sweep("runs = 40\n" + SHORT
+                       + '[vary]\n"vehicle.mass" = { uniform = [1.4, 1.6] }\n')
+    out = tmp_path / "out"
+    assert sweep(path, tmp_path / "done", "--workers", "1") == 0
+    assert not list((tmp_path / "done").glob("*.jsonl"))
+    proc = subprocess.Popen([sys.executable, "-m", "quad_vtol.cli", "sweep", str(path),
+                             "--out", str(out), "--workers", "1", "--no-plots",
+                             "--executor", "local"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    journal = []
+    while time.monotonic() < deadline and proc.poll() is None:
+        journal = list(out.glob("runs.*.partial.jsonl"))
+        if journal and journal[0].read_text().count("\n") >= 3:
+            break
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    assert journal and not (out / "runs.csv").exists()
+    rows = [json.loads(line) for line in journal[0].read_text().splitlines()]
+    assert len(rows) >= 3 and all(r["status"] == "completed" for r in rows)
+    assert {"index", "seed", "vehicle.mass", "rms_ez_m"} <= set(rows[0])

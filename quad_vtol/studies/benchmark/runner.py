@@ -31,6 +31,7 @@ from quad_vtol.studies.benchmark.runs import (
 )
 from quad_vtol.studies.benchmark.suite import Suite, expand, validate_members
 from quad_vtol.studies.sweep.executors import check_executor
+from quad_vtol.studies.sweep.outputs import RowJournal
 
 
 @dataclass
@@ -90,12 +91,14 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
     n = default_workers(workers, runs)
     finished: list[dict[str, Any]] = []
     tracks: list[Track] = []
+    journal = RowJournal(out)
 
     def on_row(row: dict[str, Any]) -> None:
         track = take_track(row)
         if track is not None:
             tracks.append(track)
         finished.append(row)
+        journal.add(row)
         if progress is not None:
             progress(row)
 
@@ -112,6 +115,7 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             kept = _fresh_folder(out, "interrupted") if earlier else out  # beside it
             _write(suite, finished, {**base, "interrupted": True}, wall0, kept, tasks,
                    controllers)
+            journal.close()
             if not earlier:
                 _drop_stale_report(out)
         raise
@@ -120,6 +124,7 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
         with signals_deferred():  # the tables are written whole before a signal counts
             result = _write(suite, finished, {**base, "interrupted": False}, wall0, out,
                             tasks, controllers)
+            journal.close()
         result.tracks = tracks
         if report:
             if on_phase is not None:

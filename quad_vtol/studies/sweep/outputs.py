@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -19,6 +20,7 @@ from quad_vtol.paths import (
     PNG_OUTPUT,
     Replaceable,
     check_output_file,
+    create_exclusive,
     remove_earlier_output,
     write_bytes_whole,
     write_text_whole,
@@ -230,3 +232,45 @@ def plot_sweep(spec: SweepSpec, rows: Sequence[dict[str, Any]], out: Path) -> li
             write_bytes_whole(path, buffer.getvalue())
             paths.append(path)
     return paths
+
+
+class RowJournal:
+    """Each finished member's row as it comes back, one JSON object a line, in a file of its
+    own, ``runs.<random>.partial.jsonl`` in the output folder (created exclusively: never a
+    file that was there). Removed once the tables are written (:meth:`close`). After a crash
+    of the sweep's own process (SIGKILL, out of memory, a crash in native code while members
+    fly in it with ``--workers 1``) it holds every row that had finished: what would
+    otherwise be lost with the rows kept in memory. Best effort: a journal that cannot be
+    written (a full disk) stops journaling, never the sweep."""
+
+    def __init__(self, out: Path) -> None:
+        self.path: Path | None = None
+        self._file: Any = None
+        try:
+            fd, self.path = create_exclusive(out, "runs.", ".partial.jsonl")
+            self._file = open(fd, "w", encoding="utf-8")  # noqa: SIM115 (closed in close())
+        except OSError:
+            self.path = None
+
+    def add(self, row: Mapping[str, Any]) -> None:
+        """Append ``row`` (its numbers and strings; arrays, such as a kept track, left out)."""
+        if self._file is None:
+            return
+        kept = {k: (float(v) if isinstance(v, np.floating) else v) for k, v in row.items()
+                if v is None or isinstance(v, (str, bool, int, float, np.floating))}
+        try:
+            self._file.write(json.dumps(kept) + "\n")
+            self._file.flush()
+        except (OSError, ValueError):
+            self.close()
+
+    def close(self) -> None:
+        """Close and remove the journal (the tables now hold its rows)."""
+        if self._file is not None:
+            with contextlib.suppress(OSError):
+                self._file.close()
+            self._file = None
+        if self.path is not None:
+            self.path.unlink(missing_ok=True)
+            self.path = None
+

@@ -14,6 +14,7 @@ from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executo
 from quad_vtol.studies.sweep.outputs import (
     LOGS_DIR,
     PLOTS_DIR,
+    RowJournal,
     SweepResult,
     check_log_outputs,
     check_plot_outputs,
@@ -71,9 +72,11 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     if scheduler is not None:
         run = functools.partial(execute_dask, scheduler=scheduler)
     finished: list[dict[str, Any]] = []
+    journal = RowJournal(out)
 
     def on_row(row: dict[str, Any]) -> None:
         finished.append(row)
+        journal.add(row)
         if progress is not None:
             progress(row)
 
@@ -84,6 +87,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
             write_outputs(spec, finished, time.perf_counter() - wall0, out,
                           extra={**extra, "interrupted": True})
+            journal.close()
             drop_plots(out / PLOTS_DIR)   # an earlier sweep's (--force): not of these rows
         raise
     wall = time.perf_counter() - wall0
@@ -91,6 +95,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     try:
         with signals_deferred():  # the tables are written whole before a signal counts
             result = write_outputs(spec, finished, wall, out, extra=extra)
+            journal.close()
             drop_plots(out / PLOTS_DIR)
         if plots:
             result.files += plot_sweep(spec, result.rows, out / PLOTS_DIR)
