@@ -52,7 +52,9 @@ def _type_name(tp: Any) -> str:
             return "a list of " + plural.get(element, element.replace("a list", "lists"))
         return f"a list of {len(args)} numbers"
     if origin in (typing.Union, types.UnionType):
-        return " or ".join(_type_name(a) for a in typing.get_args(tp) if a is not type(None))
+        args = typing.get_args(tp)
+        named = " or ".join(_type_name(a) for a in args if a is not type(None))
+        return named + (" (false: unset)" if _unsettable(tp) else "")
     if tp is FreeTable:
         return f"a table: name = {USER_VALUE_TEXT}"
     return str(tp)
@@ -67,9 +69,18 @@ class _MismatchError(Exception):
     pass
 
 
+def _unsettable(tp: Any) -> bool:
+    """An optional key that is not a boolean: TOML has no null, so ``false`` stands for
+    unset (``--set 'controller.estimator_bound=false'`` switches a file's protection off)."""
+    args = typing.get_args(tp)
+    return type(None) in args and bool not in args
+
+
 def _convert(value: Any, tp: Any) -> Any:
     """Convert a TOML value to the annotated type, or raise _MismatchError."""
     origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType) and value is False and _unsettable(tp):
+        return None
     if origin in (typing.Union, types.UnionType):
         for arg in typing.get_args(tp):
             if arg is type(None):

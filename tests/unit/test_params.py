@@ -189,3 +189,16 @@ def test_shipped_scenarios_load_and_scalars_broadcast():
     assert sc.controller.alpha == (2.5, 2.5, 2.5)
     assert sc.controller.p == 5 and sc.controller.q == 3           # Table II
     assert sc.controller.ks == (3.0, 3.0, 3.0)
+
+
+def test_false_unsets_an_optional_key_so_a_files_protection_can_be_switched_off():
+    """TOML has no null: for a key whose default is unset (none), false unsets it, so a
+    protection a scenario file sets is switched off from --set, a sweep or a suite (it
+    could not be); any other value of the wrong type is still refused."""
+    realistic = SCENARIOS / "case2_vtol_realistic.toml"
+    assert load_scenario(realistic).controller.estimator_bound == (0.12, 0.12, 0.12)
+    off = load_scenario(realistic, ["controller.estimator_bound=false",
+                                    "controller.max_tilt=false"])
+    assert off.controller.estimator_bound is None and off.controller.max_tilt is None
+    with pytest.raises(ScenarioError, match=r"expected a list of 3 numbers \(false: unset\)"):
+        load_scenario(realistic, ["controller.estimator_bound=true"])
