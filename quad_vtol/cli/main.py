@@ -139,6 +139,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         raise as_duration_error(as_controller_error(exc, args), args.duration,
                                 label) from None
+    if args.out is not None and not args.out:
+        raise ScenarioError("", "--out", "expected a file path, found an empty string")
     if args.out is not None and (args.no_log or not scenario.log.enabled):
         why = "--no-log" if args.no_log else "log.enabled = false"
         raise ScenarioError("", "--out", f"no log is written ({why}): give one or the other")
