@@ -235,3 +235,9 @@ def test_out_with_no_log_is_refused_not_ignored(tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "--out: no log is written" in err
     assert not out.exists()
+
+
+def test_an_empty_out_is_refused_as_such(capsys):
+    """--out "" is no path (Path("") would be the current folder, '.')."""
+    assert main(["run", str(BASE), "--duration", "0.1", "--out", ""]) == 2
+    assert "--out: expected a file path, found an empty string" in capsys.readouterr().err
