@@ -62,6 +62,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_INTERRUPTED
     report = result.report
+    flown = (report["status"]["mujoco"], report["status"]["analytic"])
+    code = EXIT_OK if flown == ("completed", "completed") else EXIT_FAILED  # compared anyway
+    args.exit_code = code          # a reader of stdout that goes away (| head) keeps it
     print(f"{scenario.name}: MuJoCo {report['status']['mujoco']}, analytic "
           f"{report['status']['analytic']}")
     print(f"  max position deviation  {report['max_position_deviation_m']:.4g} m")
@@ -71,8 +74,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             print(f"  {row['effect']:<28} {row['max_position_deviation_m']:.4g} m  "
                   f"{row['max_attitude_deviation_rad']:.4g} rad")
     print(f"report: {out / 'report.md'}")
-    flown = (report["status"]["mujoco"], report["status"]["analytic"])
-    return EXIT_OK if flown == ("completed", "completed") else EXIT_FAILED  # compared anyway
+    return code
 
 
 def cmd_plot(args: argparse.Namespace) -> int:

@@ -307,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         debug = args.debug
         try:
-            code = args.func(args)
+            code = args.exit_code = args.func(args)   # kept if the flush below meets EPIPE
         finally:
             sys.stdout.flush()  # here, so that EPIPE is seen while it is handled
         if _received and code == EXIT_OK:   # the signal was swallowed where it landed

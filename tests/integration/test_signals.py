@@ -188,6 +188,21 @@ def test_a_diverged_run_into_a_closed_pipe_keeps_its_exit_code_1():
     assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
 
 
+def test_every_command_into_a_closed_pipe_keeps_its_exit_code(tmp_path):
+    """compare whose MuJoCo flight diverges exits 1 also when stdout is gone (every command's
+    own code is kept on EPIPE, not only run's)."""
+    read, write = os.pipe()
+    os.close(read)
+    proc = subprocess.run([sys.executable, "-m", "quad_vtol.cli", "compare",
+                           str(SCENARIOS / "case2_vtol.toml"), "--out", str(tmp_path / "c"),
+                           "--duration", "7", "--no-attribution", "--set",
+                           "vehicle.rotor='real'"], cwd=ROOT, stdout=write,
+                          stderr=subprocess.PIPE, text=True, timeout=120)
+    os.close(write)
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
 def test_ctrl_c_in_compare_stops_it_and_keeps_what_was_compared(tmp_path):
     out = tmp_path / "cmp"
     proc = launch("compare", str(SCENARIOS / "case2_vtol.toml"), "--duration", "10",

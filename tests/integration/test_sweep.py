@@ -233,6 +233,14 @@ def test_a_malformed_scheduler_address_is_bad_input_before_anything(write_sweep,
     assert not (tmp_path / "out").exists()
 
 
+def test_dasks_own_address_forms_are_taken():
+    """tcp://HOST:PORT, and HOST:PORT (tcp by default, as Dask's Client takes it)."""
+    from quad_vtol.studies.sweep.executors import _check_address
+
+    for address in ("tcp://127.0.0.1:8786", "127.0.0.1:8786", "tcp://[::1]:8786"):
+        _check_address(address)
+
+
 def test_a_missing_base_and_a_non_empty_out_are_refused(write_sweep, tmp_path, capsys):
     assert sweep(write_sweep("[vary]\nvehicle.mass = [1.5]\n", head='base = "nope.toml"\n'),
                  tmp_path / "out") == 2

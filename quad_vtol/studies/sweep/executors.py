@@ -275,7 +275,7 @@ def _check_address(scheduler: str) -> None:
     from distributed.comm.addressing import parse_address, parse_host_port
 
     try:
-        scheme, location = parse_address(scheduler, strict=True)
+        scheme, location = parse_address(scheduler, strict=False)  # HOST:PORT is tcp
         parse_host_port(location)
         if scheme not in registry.backends:
             raise ValueError(f"unknown scheme {scheme!r}")
