@@ -37,12 +37,14 @@ class Controller(Protocol):
         ...
 
 
-def checked_step_result(result: Any, kind: str) -> tuple[ControlOutput, Any]:
+def checked_step_result(result: Any, kind: str, names: Sequence[str] = ()
+                        ) -> tuple[ControlOutput, Any]:
     """``step``'s result, unpacked, once its shape is checked: a pair whose first item is a
     :class:`ControlOutput` with 4 wrench values, 3 desired angles (numbers, or arrays in a
-    batch) and a mapping of numeric internals. The loop checks the first period's (a user
-    controller's mistake then names what was expected instead of failing deep in the
-    mixer or the log).
+    batch) and a mapping of internals whose logged ``names`` (the controller's
+    ``internal_names``) are numbers; an internal it does not declare is not logged, so it
+    may be anything. The loop checks the first period's (a user controller's mistake then
+    names what was expected instead of failing deep in the mixer or the log).
 
     Raises:
         ControllerOutputError: naming ``kind`` and what it returned.
@@ -62,7 +64,8 @@ def checked_step_result(result: Any, kind: str) -> tuple[ControlOutput, Any]:
     elif not isinstance(out.internals, Mapping):
         problem = f"its internals are a {type(out.internals).__name__}, not a mapping"
     else:
-        bad = [name for name, value in out.internals.items() if not _numbers((value,), 1)]
+        bad = [name for name in names
+               if name in out.internals and not _numbers((out.internals[name],), 1)]
         if bad:
             problem = f"its internal {bad[0]!r} is not a number"
     if problem:

@@ -262,7 +262,7 @@ def fly(plant: Plant, controller: Controller, mixer: Mixer, reference: Callable[
             else:
                 result = controller.step(t, cstate, obs, ref)
             out, cstate = result if k else checked_step_result(
-                result, getattr(controller, "kind", type(controller).__name__))
+                result, getattr(controller, "kind", type(controller).__name__), names)
             forces, saturated = mixer.forces(out.wrench)
             bad = nonfinite(out.wrench, out.attitude_d)
             if bad:                          # MuJoCo would warn and reset those members

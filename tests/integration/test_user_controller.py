@@ -169,6 +169,13 @@ def test_a_step_that_returns_the_wrong_shape_says_what_was_expected(tmp_path, ca
     assert problem in printed
 
 
+def test_an_undeclared_internal_may_be_anything():
+    """Only the declared internal_names are logged, so only they must be numbers: a label
+    the controller returns without declaring it flies as before."""
+    assert main(["run", CASE2, "--no-log", "--duration", "0.1",
+                 *user(f"{FIXTURES}/bad_controllers.py:UndeclaredLabel")]) == 0
+
+
 def test_a_controller_that_calls_sys_exit_is_an_error_not_the_end_of_the_command(tmp_path,
                                                                                  capsys):
     """sys.exit(3) in a user's step is the controller failing: the run ends as "error" with
