@@ -31,7 +31,7 @@ from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.loop import RunResult
 from quad_vtol.sim.table import Trajectory
-from quad_vtol.studies.sweep.outputs import TABLE_OUTPUTS
+from quad_vtol.studies.sweep.outputs import JOURNAL_NAME, TABLE_OUTPUTS
 
 SCENARIOS = scenarios_dir()
 Notify = Callable[[str], None]
@@ -340,7 +340,8 @@ def check_outputs(out_dir: Path, names: Sequence[str]) -> None:
         if folder == root or not folder.is_dir():
             continue
         for entry in folder.iterdir():
-            if LEFT_BY_A_KILLED_WRITE.fullmatch(entry.name):   # an earlier reproduce's too
+            if LEFT_BY_A_KILLED_WRITE.fullmatch(entry.name) or JOURNAL_NAME.fullmatch(
+                    entry.name):                       # an earlier reproduce's too
                 continue
             if entry.name not in SWEEP_OUTPUTS:
                 raise ScenarioError("", "--out", f"{str(folder)!r} holds {entry.name!r}, "
@@ -365,7 +366,8 @@ def drop_earlier_robustness(out_dir: Path) -> None:
             for entry in folder.iterdir():
                 if entry.name in SWEEP_OUTPUTS:
                     remove_earlier_output(entry, SWEEP_OUTPUTS[entry.name])
-                elif LEFT_BY_A_KILLED_WRITE.fullmatch(entry.name) and not entry.is_symlink():
+                elif ((LEFT_BY_A_KILLED_WRITE.fullmatch(entry.name)
+                       or JOURNAL_NAME.fullmatch(entry.name)) and not entry.is_symlink()):
                     entry.unlink(missing_ok=True)
             with contextlib.suppress(OSError):          # not empty: something of yours
                 folder.rmdir()

@@ -869,3 +869,18 @@ def test_another_tools_mcap_file_is_never_replaced_by_a_run(tmp_path, capsys):
     assert main(["run", CASE2, *FAST, "--out", str(ours)]) == 0
     assert main(["run", CASE2, *FAST, "--out", str(ours)]) == 0
     capsys.readouterr()
+
+
+def test_a_killed_robustness_sweeps_journal_does_not_bar_the_next_reproduce(tmp_path):
+    """A robustness sweep killed outright leaves its row journal in its folder: reproduce's
+    own file, so the next reproduce takes the folder (it refused it as a user's file), and
+    a reproduce without the study removes it with the earlier sweeps."""
+    from quad_vtol.studies import reproduce
+
+    folder = tmp_path / "rep" / "robustness" / "ideal_mass"
+    folder.mkdir(parents=True)
+    journal = folder / "runs.0123abcd.partial.jsonl"
+    journal.write_text('{"index": 0}\n')
+    reproduce.check_outputs(tmp_path / "rep", ["robustness"])
+    reproduce.drop_earlier_robustness(tmp_path / "rep")
+    assert not journal.exists() and not folder.exists()

@@ -562,3 +562,23 @@ def test_a_sweep_killed_outright_leaves_its_finished_rows_in_a_journal(write_swe
     rows = [json.loads(line) for line in journal[0].read_text().splitlines()]
     assert len(rows) >= 3 and all(r["status"] == "completed" for r in rows)
     assert {"index", "seed", "vehicle.mass", "rms_ez_m"} <= set(rows[0])
+
+
+def test_a_sweep_that_fails_leaves_no_journal_of_nothing_and_a_folder_of_journals_is_empty(
+        write_sweep, tmp_path, capsys):
+    """The journal is made at the first row: a sweep that fails before any (an unreachable
+    scheduler) leaves its folder as empty as before, so a rerun into it is not refused;
+    a folder holding only the journals of killed sweeps counts as empty too (they stay)."""
+    from quad_vtol.studies.sweep.outputs import RowJournal
+
+    path = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.5]\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    journal = RowJournal(out)
+    assert journal.path is None and list(out.iterdir()) == []      # nothing before a row
+    journal.add({"index": 0, "status": "completed"})
+    journal._file.close()                                          # as SIGKILL leaves it
+    left = journal.path
+    assert sweep(path, out, "--workers", "1") == 0
+    assert left.is_file() and (out / "runs.csv").is_file()
+    capsys.readouterr()

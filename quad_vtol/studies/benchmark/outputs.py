@@ -13,7 +13,7 @@ from typing import Any
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.paths import Replaceable, check_output_file, write_text_whole, write_whole
 from quad_vtol.studies.benchmark.suite import MEMBER_KEYS, Suite
-from quad_vtol.studies.sweep.outputs import BOOKKEEPING, _cell
+from quad_vtol.studies.sweep.outputs import BOOKKEEPING, _cell, journals_only
 
 #: Files a benchmark writes into its folder; ``benchmark.json`` marks the folder as one.
 MARKER = "benchmark.json"
@@ -43,7 +43,7 @@ def prepare_out_dir(out: Path) -> None:
     Nothing else in it is touched."""
     if out.exists() and not out.is_dir():
         raise QuadVtolError(f"--out {out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()):
+    if out.is_dir() and not journals_only(out):
         if not (out / MARKER).is_file():
             raise QuadVtolError(f"--out {out}: folder is not empty and holds no previous "
                                 f"benchmark output ({MARKER}); choose another folder")

@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import os
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -234,26 +235,42 @@ def plot_sweep(spec: SweepSpec, rows: Sequence[dict[str, Any]], out: Path) -> li
     return paths
 
 
+#: The name of a :class:`RowJournal` (what a sweep or benchmark killed outright leaves): the
+#: output folder's own file, never a user's, so a folder holding only journals counts as
+#: empty and reproduce's folder checks take it.
+JOURNAL_NAME = re.compile(r"runs\.[0-9a-f]{8}\.partial\.jsonl")
+
+
+def journals_only(folder: Path) -> bool:
+    """Whether ``folder`` holds nothing but :data:`JOURNAL_NAME` files (or nothing)."""
+    return all(JOURNAL_NAME.fullmatch(entry.name) and entry.is_file()
+               and not entry.is_symlink() for entry in folder.iterdir())
+
+
 class RowJournal:
     """Each finished member's row as it comes back, one JSON object a line, in a file of its
-    own, ``runs.<random>.partial.jsonl`` in the output folder (created exclusively: never a
-    file that was there). Removed once the tables are written (:meth:`close`). After a crash
-    of the sweep's own process (SIGKILL, out of memory, a crash in native code while members
-    fly in it with ``--workers 1``) it holds every row that had finished: what would
-    otherwise be lost with the rows kept in memory. Best effort: a journal that cannot be
-    written (a full disk) stops journaling, never the sweep."""
+    own, ``runs.<random>.partial.jsonl`` in the output folder (created exclusively at the
+    first row: never a file that was there). Removed once the tables are written
+    (:meth:`close`). After a crash of the sweep's own process (SIGKILL, out of memory, a
+    crash in native code while members fly in it with ``--workers 1``) or an error that
+    ends the sweep, it holds every row that had finished: what would otherwise be lost with
+    the rows kept in memory. Best effort: a journal that cannot be written (a full disk)
+    stops journaling, never the sweep."""
 
     def __init__(self, out: Path) -> None:
+        self.out = out
         self.path: Path | None = None
         self._file: Any = None
-        try:
-            fd, self.path = create_exclusive(out, "runs.", ".partial.jsonl")
-            self._file = open(fd, "w", encoding="utf-8")  # noqa: SIM115 (closed in close())
-        except OSError:
-            self.path = None
+        self._broken = False
 
     def add(self, row: Mapping[str, Any]) -> None:
         """Append ``row`` (its numbers and strings; arrays, such as a kept track, left out)."""
+        if self._file is None and not self._broken:
+            try:
+                fd, self.path = create_exclusive(self.out, "runs.", ".partial.jsonl")
+                self._file = open(fd, "w", encoding="utf-8")  # noqa: SIM115 (see close())
+            except OSError:
+                self._broken = True
         if self._file is None:
             return
         kept = {k: (float(v) if isinstance(v, np.floating) else v) for k, v in row.items()
@@ -262,6 +279,7 @@ class RowJournal:
             self._file.write(json.dumps(kept) + "\n")
             self._file.flush()
         except (OSError, ValueError):
+            self._broken = True
             self.close()
 
     def close(self) -> None:

@@ -20,6 +20,7 @@ from quad_vtol.studies.sweep.outputs import (
     check_plot_outputs,
     check_table_outputs,
     drop_plots,
+    journals_only,
     plot_sweep,
     write_outputs,
     write_summary,
@@ -33,7 +34,7 @@ def prepare_out_dir(out: Path, force: bool) -> None:
     runs end, ``outputs.drop_plots``)."""
     if out.exists() and not out.is_dir():
         raise QuadVtolError(f"{out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not force:
+    if out.is_dir() and not journals_only(out) and not force:
         raise QuadVtolError(f"{out}: folder is not empty; choose another --out or pass --force "
                             "(overwrites runs.csv, summary.json, plots/ and logs/run_*.mcap "
                             "only)")
