@@ -582,3 +582,22 @@ def test_a_sweep_that_fails_leaves_no_journal_of_nothing_and_a_folder_of_journal
     assert sweep(path, out, "--workers", "1") == 0
     assert left.is_file() and (out / "runs.csv").is_file()
     capsys.readouterr()
+
+
+def test_after_a_worker_dies_only_the_units_it_had_begun_fly_alone():
+    """Unit 0 kills its worker at once; the pool breaks with units queued that no worker had
+    begun. Those go to a fresh pool as they were (a few processes for many units); only the
+    begun ones fly each in a process of its own, and only unit 0 is an error row."""
+    from quad_vtol.studies.sweep.executors import execute_pool
+    from quad_vtol.studies.sweep.spec import Task
+    from tests.fixtures.pool_work import fly
+
+    work = [[Task(index=i, seed=i, overrides=(), values={})] for i in range(12)]
+    rows: list[dict] = []
+    execute_pool(work, fly, (), 2, rows.append)
+    by_index = {row["index"]: row for row in rows}
+    assert sorted(by_index) == list(range(12)) and len(rows) == 12
+    assert by_index[0]["status"] == "error" and "its process died" in by_index[0]["reason"]
+    assert all(by_index[i]["status"] == "completed" for i in range(1, 12))
+    pids = {by_index[i]["pid"] for i in range(1, 12)}
+    assert len(pids) < 11          # not one process per unit: the queued ones were batched

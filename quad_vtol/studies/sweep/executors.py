@@ -34,11 +34,12 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
     rows of its unit of work), else in a ``ProcessPoolExecutor`` of ``workers`` spawned
     processes.
 
-    A worker that dies (killed, or a crash in native code) breaks the whole pool: every unit
-    of work that had not come back is then flown again member by member, each member alone
-    in a process of its own (:func:`_fly_alone`), so that only the member that kills its
-    process gets an error row and the others get their own rows. Work items are tasks or
-    (base, task) members (a benchmark's).
+    A worker that dies (killed, or a crash in native code) breaks the whole pool: the units
+    of work that had started and not come back are then flown again member by member, each
+    member alone in a process of its own (:func:`_fly_alone`), so that only the member that
+    kills its process gets an error row and the others get their own rows; the units that
+    had not started go to a fresh pool as they were (a worker marks each unit as it begins
+    it, :func:`_begin`). Work items are tasks or (base, task) members (a benchmark's).
 
     KeyboardInterrupt (Ctrl-C, or SIGTERM as the CLI maps it) stops the pool at once
     (:func:`stop_pool`: no worker outlives it); every row that came back before is reported
@@ -52,11 +53,15 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
                 raise KeyboardInterrupt
         return
     import concurrent.futures as cf
+    import shutil
+    import tempfile
 
     pool = _spawn_pool(workers)
     futures: dict[cf.Future, Sequence[Task]] = {}
+    numbers: dict[cf.Future, int] = {}
     reported: set[cf.Future] = set()
-    broken: list[Sequence[Task]] = []       # units of work that a dead worker took down
+    broken: list[cf.Future] = []            # units of work that a dead worker took down
+    marks = Path(tempfile.mkdtemp(prefix="quad_vtol_begun_"))
 
     def report(future: cf.Future, stopping: bool = False) -> None:
         reported.add(future)
@@ -64,7 +69,7 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
             rows = future.result()
         except cf.process.BrokenProcessPool:
             if not stopping:
-                broken.append(futures[future])
+                broken.append(future)
             return
         except Exception as exc:  # e.g. a result that does not unpickle; keep going
             rows = [error_row(_task_of(task), f"worker failed: {type(exc).__name__}: {exc}")
@@ -74,7 +79,9 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
                 done(row)
 
     try:
-        futures.update({pool.submit(fn, *args, tasks): tasks for tasks in work})
+        for number, tasks in enumerate(work):
+            future = pool.submit(_begin, marks / str(number), fn, *args, tasks)
+            futures[future], numbers[future] = tasks, number
         for future in cf.as_completed(futures):
             report(future)
     except BaseException:  # Ctrl-C, SIGTERM (as KeyboardInterrupt) or a failure here
@@ -85,10 +92,23 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
                 if (future not in reported and future.done() and not future.cancelled()
                         and future.exception() is None):
                     report(future, stopping=True)
+            shutil.rmtree(marks, ignore_errors=True)
         raise
     pool.shutdown(wait=True)
+    begun = [f for f in broken if (marks / str(numbers[f])).exists()]
+    shutil.rmtree(marks, ignore_errors=True)
     if broken:
-        _fly_alone([task for tasks in broken for task in tasks], fn, args, workers, done)
+        waiting = [futures[f] for f in broken if f not in begun]
+        _fly_alone([task for f in begun for task in futures[f]], fn, args, workers, done)
+        if waiting:                   # never begun: batched again, in a fresh pool
+            execute_pool(waiting, fn, args, workers, done)
+
+
+def _begin(mark: Path, fn: Callable[..., list[dict[str, Any]]], *args: Any
+           ) -> list[dict[str, Any]]:
+    """In a worker: leave ``mark`` (this unit of work has begun), then ``fn(*args)``."""
+    mark.touch()
+    return fn(*args)
 
 
 def _task_of(item: Any) -> Task:
