@@ -262,6 +262,29 @@ def interrupted_path(path: Path) -> Path:
     return path.with_name(f"{path.stem}{INTERRUPTED_INFIX}{path.suffix}")
 
 
+def staging_folder(out_dir: Path, prefix: str) -> Path:
+    """A fresh folder ``out_dir/<prefix><random>`` for a result to be made in before it
+    replaces an earlier one there, with the mode a plain ``mkdir`` gives (0777 less the
+    umask; ``tempfile.mkdtemp`` alone makes it 0700)."""
+    folder = Path(tempfile.mkdtemp(prefix=prefix, dir=out_dir))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(folder, 0o777 & ~umask)
+    return folder
+
+
+def keep_beside(folder: Path, out_dir: Path, name: str = "interrupted") -> Path:
+    """Rename ``folder`` to ``out_dir/<name>`` (or ``<name>-1``, ``-2`` ...: never over an
+    existing name): where a command cut short keeps its result beside an earlier one.
+    Returns the new name (``folder`` itself if no name was free)."""
+    for k in range(1000):
+        target = out_dir / (name if k == 0 else f"{name}-{k}")
+        if not os.path.lexists(target):
+            os.rename(folder, target)
+            return target
+    return folder
+
+
 def rename_no_clobber(source: Path, target: Path) -> Path:
     """Rename ``source`` to ``target``, or to ``<stem>-1<suffix>``, ``-2`` ... when that
     exists: never over an existing file. Returns the name used.
@@ -340,21 +363,6 @@ def write_whole(path: str | os.PathLike[str], write: Callable[[Any], None],
 def write_text_whole(path: str | os.PathLike[str], text: str) -> Path:
     """:func:`write_whole` of ``text``."""
     return write_whole(path, lambda fh: fh.write(text))
-
-
-def write_text_beside(path: str | os.PathLike[str], text: str) -> Path:
-    """``text`` written whole (:func:`write_whole`) to :func:`interrupted_path` of ``path``
-    (``-1``, ``-2`` ... when that exists: :func:`rename_no_clobber`), never over a file: what
-    an interrupted command keeps beside an earlier result at ``path``. Returns its name."""
-    target = Path(path)
-    fd, tmp = create_exclusive(target.parent, f".{target.name}.", ".tmp")
-    os.close(fd)
-    try:
-        write_text_whole(tmp, text)
-        return rename_no_clobber(tmp, interrupted_path(target))
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def write_bytes_whole(path: str | os.PathLike[str], data: bytes) -> Path:

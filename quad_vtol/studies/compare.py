@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +24,14 @@ import numpy as np
 from quad_vtol.control.intsm import wrap_angle
 from quad_vtol.log.errors import LogError
 from quad_vtol.log.files import MCAP_OUTPUT
-from quad_vtol.paths import PNG_OUTPUT, Replaceable, check_output_file, write_text_whole
+from quad_vtol.paths import (
+    PNG_OUTPUT,
+    Replaceable,
+    check_output_file,
+    keep_beside,
+    staging_folder,
+    write_text_whole,
+)
 from quad_vtol.scenario.params import Scenario
 from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
@@ -174,17 +180,6 @@ class CompareInterruptedError(KeyboardInterrupt):
         self.path = path
 
 
-def _keep_beside(work: Path, out_dir: Path) -> Path:
-    """Rename the interrupted comparison's folder ``work`` to ``out_dir/interrupted`` (or
-    ``interrupted-1``, ``-2`` ...: never over an existing name); returns the name."""
-    for k in range(1000):
-        target = out_dir / ("interrupted" if k == 0 else f"interrupted-{k}")
-        if not os.path.lexists(target):
-            os.rename(work, target)
-            return target
-    return work
-
-
 @dataclass
 class Comparison:
     report: dict[str, Any]
@@ -215,7 +210,7 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     check_outputs(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     earlier = file_identities(out_dir)
-    work = Path(tempfile.mkdtemp(prefix=".compare-", dir=out_dir)) if earlier else out_dir
+    work = staging_folder(out_dir, ".compare-") if earlier else out_dir
     report: dict[str, Any] = {"scenario": scenario.name, "status": {}}
     runs: dict[str, RunResult] = {}
     try:
@@ -238,11 +233,14 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
     except KeyboardInterrupt:
         with signals_deferred():                  # this run's report, beside the earlier
             _write_report({**report, "interrupted": True}, work)
-            kept = out_dir if work == out_dir else _keep_beside(work, out_dir)
+            kept = out_dir if work == out_dir else keep_beside(work, out_dir)
         raise CompareInterruptedError(kept) from None
-    except BaseException:                         # e.g. a full disk: what was flown kept
-        if work != out_dir:
-            _keep_beside(work, out_dir)
+    except BaseException:      # bad input found as a flight is built, or a full disk
+        if work != out_dir:    # what was flown is kept; nothing flown, nothing kept
+            if any(work.iterdir()):
+                keep_beside(work, out_dir)
+            else:
+                work.rmdir()
         raise
     with signals_deferred():                      # the report, and the earlier plots gone
         _write_report(report, work)

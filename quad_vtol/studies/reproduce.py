@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import re
+import shutil
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -21,8 +23,9 @@ from quad_vtol.paths import (
     HEAD_BYTES,
     Replaceable,
     check_output_file,
+    keep_beside,
     remove_earlier_output,
-    write_text_beside,
+    staging_folder,
     write_text_whole,
 )
 from quad_vtol.scenario.params import load_scenario
@@ -349,6 +352,18 @@ def check_outputs(out_dir: Path, names: Sequence[str]) -> None:
             check_output_file(entry, replaces=SWEEP_OUTPUTS[entry.name])
 
 
+def _drop_sweep_outputs(folder: Path) -> None:
+    """Remove from one robustness sweep folder the files that are a sweep's own (its tables,
+    the fresh files a killed write leaves, a killed sweep's row journal); anything else, and
+    links, stay."""
+    for entry in folder.iterdir():
+        if entry.name in SWEEP_OUTPUTS:
+            remove_earlier_output(entry, SWEEP_OUTPUTS[entry.name])
+        elif ((LEFT_BY_A_KILLED_WRITE.fullmatch(entry.name)
+               or JOURNAL_NAME.fullmatch(entry.name)) and not entry.is_symlink()):
+            entry.unlink(missing_ok=True)
+
+
 def drop_earlier_robustness(out_dir: Path) -> None:
     """Remove an earlier reproduce's robustness sweeps from ``out_dir`` (a run whose
     ``--only`` leaves the study out writes a report without them): in each
@@ -363,12 +378,7 @@ def drop_earlier_robustness(out_dir: Path) -> None:
             folder = root / f"{config}_{factor}"
             if folder.is_symlink() or not folder.is_dir():
                 continue
-            for entry in folder.iterdir():
-                if entry.name in SWEEP_OUTPUTS:
-                    remove_earlier_output(entry, SWEEP_OUTPUTS[entry.name])
-                elif ((LEFT_BY_A_KILLED_WRITE.fullmatch(entry.name)
-                       or JOURNAL_NAME.fullmatch(entry.name)) and not entry.is_symlink()):
-                    entry.unlink(missing_ok=True)
+            _drop_sweep_outputs(folder)
             with contextlib.suppress(OSError):          # not empty: something of yours
                 folder.rmdir()
     with contextlib.suppress(OSError):
@@ -386,37 +396,69 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
     study that finishes removes an earlier one's sweeps as it writes the reports
     (:func:`drop_earlier_robustness`): the folder then holds one reproduce's output. An
     interrupted run removes nothing: its report says which studies it holds, and an earlier
-    study's sweeps (hours of work, perhaps) stay; beside an earlier report its own are
-    reproduction.interrupted.json and .md (``-1``, ...), the earlier ones kept as they were.
+    study's sweeps (hours of work, perhaps) stay. Into a folder that holds an earlier
+    reproduce (its reports, or its robustness sweeps), the studies are made in a fresh folder
+    inside it and moved over the earlier outputs only when every study has finished;
+    interrupted before, that folder is kept whole as ``out_dir/interrupted`` (``-1``, ...),
+    its reports and sweeps together, and the earlier reproduce stays as it was.
     """
     check_outputs(out_dir, names)
     out_dir.mkdir(parents=True, exist_ok=True)
-    earlier = any((out_dir / name).is_file() for name in OUTPUTS)
+    earlier = any((out_dir / name).is_file() for name in OUTPUTS) or (
+        out_dir / ROBUSTNESS_DIR).is_dir()
+    work = staging_folder(out_dir, ".reproduce-") if earlier else out_dir
     results: dict[str, Any] = {}
     try:
-        run_studies(names, out_dir, notify, results)
+        run_studies(names, work, notify, results)
     except KeyboardInterrupt:
         stopped = next((name for name in names if name not in results), "")
-        _write(out_dir, results, {"interrupted": stopped}, drop_robustness=False,
-               beside=earlier)
+        _write(work, results, {"interrupted": stopped}, drop_robustness=False)
+        if work != out_dir:
+            keep_beside(work, out_dir)
         raise
+    except BaseException:
+        if work != out_dir:
+            keep_beside(work, out_dir) if any(work.iterdir()) else work.rmdir()
+        raise
+    if work != out_dir:
+        with signals_deferred():                 # the finished sweeps over the earlier ones
+            _adopt_robustness(work / ROBUSTNESS_DIR, out_dir / ROBUSTNESS_DIR)
+            shutil.rmtree(work, ignore_errors=True)
     _write(out_dir, results, {}, drop_robustness="robustness" not in names)
     return results
 
 
+def _adopt_robustness(made: Path, root: Path) -> None:
+    """Move each finished sweep folder of ``made`` over its earlier namesake in ``root``:
+    the earlier one's own files removed first (:func:`drop_earlier_robustness`'s rule; a
+    user's file there stays, the new files then moved in beside it)."""
+    if not made.is_dir():
+        return
+    root.mkdir(exist_ok=True)
+    for folder in made.iterdir():
+        earlier = root / folder.name
+        if earlier.is_dir() and not earlier.is_symlink():
+            _drop_sweep_outputs(earlier)
+            with contextlib.suppress(OSError):
+                earlier.rmdir()
+        if not os.path.lexists(earlier):
+            os.rename(folder, earlier)
+            continue
+        for entry in folder.iterdir():
+            os.replace(entry, earlier / entry.name)
+
+
 def _write(out_dir: Path, results: dict[str, Any], extra: dict[str, Any], *,
-           drop_robustness: bool, beside: bool = False) -> None:
+           drop_robustness: bool) -> None:
     """reproduction.json (results and ``extra``) and reproduction.md; with
-    ``drop_robustness`` an earlier robustness study's sweeps removed; with ``beside`` (an
-    interrupted run, an earlier report there) both written beside the earlier ones
-    (:func:`quad_vtol.paths.write_text_beside`)."""
-    write = write_text_beside if beside else write_text_whole
+    ``drop_robustness`` an earlier robustness study's sweeps removed."""
     with signals_deferred():                      # both reports whole, a signal or not
         if drop_robustness:
             drop_earlier_robustness(out_dir)
-        write(out_dir / "reproduction.json", json.dumps(
+        write_text_whole(out_dir / "reproduction.json", json.dumps(
             {"_kind": "quad-vtol reproduce report", **results, **extra}, indent=2,
             sort_keys=True, default=float) + "\n")
         note = ([f"**Interrupted** during `{extra['interrupted']}`: the studies before it "
                  "only.", ""] if extra.get("interrupted") else [])
-        write(out_dir / "reproduction.md", "\n".join([HEADING, "", *note, markdown(results)]))
+        write_text_whole(out_dir / "reproduction.md",
+                         "\n".join([HEADING, "", *note, markdown(results)]))

@@ -209,27 +209,49 @@ def test_reproduce_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path,
     capsys.readouterr()
 
 
-def test_an_interrupted_reproduce_keeps_the_earlier_report_and_its_own_beside_it(
+def test_an_interrupted_reproduce_keeps_the_earlier_one_and_its_own_beside_it(
         tmp_path, capsys, monkeypatch):
-    """A finished report is a previous result: a rerun cut short writes its reports as
-    reproduction.interrupted.json and .md beside them (until 2026-12-24 it replaced them
-    with a report of the studies it had finished, perhaps none)."""
+    """A finished reproduce is a previous result: a rerun cut short is made in a fresh folder
+    and kept whole as rep/interrupted, reports and robustness sweeps together; the earlier
+    reports and sweep tables stay byte for byte (until 2026-12-24 the rerun replaced the
+    reports, and its sweeps had rewritten the earlier tables as they went). Finished, a
+    rerun replaces them and leaves no staging folder."""
+    from quad_vtol.studies import reproduce
+
     out = tmp_path / "rep"
-    args = ["reproduce", "--out", str(out), "--only", "real_rotors"]
+    args = ["reproduce", "--out", str(out), "--only", "real_rotors", "--only", "robustness"]
+    tiny = tmp_path / "shipped" / "sweeps" / "robustness"     # one robustness sweep, short
+    tiny.mkdir(parents=True)
+    (tiny / "ideal_mass.toml").write_text(
+        f'base = "{CASE2}"\n[set]\n"sim.duration" = 0.2\n[vary]\n"vehicle.mass" = [1.4, 1.6]\n')
+    monkeypatch.setattr(reproduce, "SCENARIOS", tmp_path / "shipped")
+
+    def one_sweep(out_dir):
+        return reproduce.robustness_study(out_dir, configs=["ideal"], factors=["mass"],
+                                          workers=1)
+
     monkeypatch.setitem(STUDIES, "real_rotors", dict)         # a study that flies nothing
+    monkeypatch.setitem(STUDIES, "robustness", one_sweep)
     assert main(args) == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert any(p.name == "runs.csv" for p in before)
 
     def stopped(*_args, **_kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setitem(STUDIES, "real_rotors", stopped)
+    monkeypatch.setitem(STUDIES, "robustness", lambda out_dir: (one_sweep(out_dir),
+                                                                stopped())[0])
     assert main(args) == 130
-    files = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert {name: files[name] for name in before} == before
-    assert sorted(files) == ["reproduction.interrupted.json", "reproduction.interrupted.md",
-                             "reproduction.json", "reproduction.md"]
-    assert b'"interrupted": "real_rotors"' in files["reproduction.interrupted.json"]
+    now = {p.relative_to(out): p.read_bytes() for p in out.rglob("*")
+           if p.is_file() and p.relative_to(out).parts[0] != "interrupted"}
+    assert now == before
+    kept = out / "interrupted"
+    assert b'"interrupted": "robustness"' in (kept / "reproduction.json").read_bytes()
+    assert (kept / "robustness" / "ideal_mass" / "runs.csv").is_file()
+    monkeypatch.setitem(STUDIES, "robustness", one_sweep)
+    assert main(args) == 0
+    assert not [p for p in out.iterdir() if p.name.startswith(".reproduce-")]
+    assert (out / "robustness" / "ideal_mass" / "runs.csv").is_file()
     capsys.readouterr()
 
 
