@@ -64,7 +64,8 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
             module = importlib.util.module_from_spec(spec)
             sys.modules[module_id] = module
             try:
-                with _on_sys_path(file.resolve().parent):
+                with _on_sys_path(file.resolve().parent), _own_modules(file.resolve().parent,
+                                                                      module_id):
                     spec.loader.exec_module(module)
             except BaseException:
                 del sys.modules[module_id]             # never a half-imported module
@@ -83,6 +84,22 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
         raise ScenarioError("", key, f"{path}: cannot import: {type(exc).__name__}: "
                                      f"{exc}{hint}") from None
     return _attribute(module, path, name, key, what)
+
+
+@contextlib.contextmanager
+def _own_modules(folder: Path, keep: str) -> Iterator[None]:
+    """Modules the block imports from ``folder`` (a user file's ``import helper`` of a file
+    beside it) are taken out of ``sys.modules`` after it, the importing module (``keep``)
+    aside: the file holds them by reference, and another user file's ``helper`` from
+    another folder is then its own, not this one's cached under the same name."""
+    before = set(sys.modules)
+    try:
+        yield
+    finally:
+        for name in set(sys.modules) - before - {keep}:
+            origin = getattr(sys.modules.get(name), "__file__", None)
+            if origin is not None and Path(origin).resolve().is_relative_to(folder):
+                sys.modules.pop(name, None)
 
 
 @contextlib.contextmanager

@@ -92,6 +92,22 @@ def test_a_controller_file_imports_its_own_helper_modules_beside_it(tmp_path):
     assert sys.path == before
 
 
+def test_two_controller_files_import_their_own_helper_of_one_name(tmp_path):
+    """a/ctl.py and b/ctl.py each import helper.py beside them: each gets its own (the first
+    helper cached in sys.modules under its bare name would have served both)."""
+    from quad_vtol.scenario.user_code import load_object
+
+    for who in ("a", "b"):
+        (tmp_path / who).mkdir()
+        (tmp_path / who / "helper.py").write_text(f"WHO = {who!r}\n")
+        (tmp_path / who / "ctl.py").write_text("from helper import WHO\n\n"
+                                               "class C:\n    who = WHO\n")
+    classes = [load_object(f"{tmp_path / who / 'ctl.py'}:C", "controller.path", "Class")
+               for who in ("a", "b")]
+    assert [c.who for c in classes] == ["a", "b"]
+    assert "helper" not in sys.modules
+
+
 def test_a_module_path_that_is_not_importable_says_where_it_is_looked_for(capsys):
     code = main(["run", CASE2, "--no-log", "--duration", "0.1",
                  *user("my_own_pkg.controllers:Mine")])
