@@ -79,16 +79,23 @@ def test_a_signal_while_the_console_script_imports_the_cli_exits_130_in_one_line
     assert scripts["quad-vtol"] == "quad_vtol.console:main"
 
 
+def _signal_a_long_run(out: Path, signum: int) -> tuple[str, str]:
+    """Start a 300 s Case 2 run logging to ``out``, send ``signum`` 1.5 s in; it must exit
+    130. Returns its (stdout, stderr)."""
+    proc = launch("run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "300",
+                  "--out", str(out))
+    time.sleep(1.5)
+    proc.send_signal(signum)
+    stdout, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    return stdout, err
+
+
 def test_sigterm_during_a_run_finishes_the_log_and_exits_130(tmp_path):
     from quad_vtol.log import read_log
 
     out = tmp_path / "term.mcap"
-    proc = launch("run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "300",
-                  "--out", str(out))
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGTERM)
-    stdout, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err
+    stdout, err = _signal_a_long_run(out, signal.SIGTERM)
     assert "interrupted" in stdout and "Traceback" not in err
     log = read_log(out)
     assert log.complete and log.summary["status"] == "interrupted"
@@ -105,12 +112,7 @@ def test_an_interrupted_run_keeps_an_earlier_log_at_its_path(tmp_path):
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
                  "--out", str(out)]) == 0
     before = out.read_bytes()
-    proc = launch("run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "300",
-                  "--out", str(out))
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGINT)
-    stdout, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err
+    stdout, _ = _signal_a_long_run(out, signal.SIGINT)
     kept = tmp_path / "s.interrupted.mcap"
     assert out.read_bytes() == before
     assert read_log(kept).complete and read_log(kept).summary["status"] == "interrupted"
