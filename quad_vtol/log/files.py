@@ -15,30 +15,31 @@ import os
 from pathlib import Path
 from typing import IO
 
+from mcap.opcode import Opcode
+
 from quad_vtol.paths import Replaceable, create_exclusive, interrupted_path, rename_no_clobber
 
 from .errors import LogError
-from .scan import MCAP_MAGIC
+from .scan import MCAP_MAGIC, parse_record
 
 #: Suffix of the file a log is written to until it is finished.
 PARTIAL_SUFFIX = ".partial"
 
 def is_run_log_head(head: bytes) -> bool:
     """Whether a file's first bytes are those of a run log as this package writes it: the
-    MCAP magic, then a Header record (opcode 0x01, u64 length) with an empty profile and the
-    ``mcap`` Python library's name (:class:`~quad_vtol.log.container.McapContainer`). Another
-    tool's MCAP file (a ROS 2 bag: profile ``ros2``; rosbag2 or Foxglove's writers: their
-    own library) is not, and is never replaced."""
+    MCAP magic, then a Header record (parsed as the scan parses every record) with an empty
+    profile and the ``mcap`` Python library's name (:class:`~quad_vtol.log.container.
+    McapContainer`). Another tool's MCAP file (a ROS 2 bag: profile ``ros2``; rosbag2 or
+    Foxglove's writers: their own library) is not, and is never replaced."""
     rest = head[len(MCAP_MAGIC):]
-    if not head.startswith(MCAP_MAGIC) or len(rest) < 13 or rest[0] != 0x01:
+    if not head.startswith(MCAP_MAGIC) or len(rest) < 9 or rest[0] != Opcode.HEADER:
         return False
-    profile_length = int.from_bytes(rest[9:13], "little")
-    library_at = 13 + profile_length
-    if profile_length != 0 or len(rest) < library_at + 4:
+    length = int.from_bytes(rest[1:9], "little")
+    try:
+        header = parse_record(Opcode.HEADER, rest[9:9 + length])
+    except (ValueError, EOFError):       # cut off by the head: a long profile or library
         return False
-    library_length = int.from_bytes(rest[library_at:library_at + 4], "little")
-    library = rest[library_at + 4:library_at + 4 + library_length]
-    return library.startswith(b"mcap-python/")
+    return header.profile == "" and header.library.startswith("mcap-python/")
 
 
 #: What a run may replace at its output: an earlier run log (an empty file too; anything

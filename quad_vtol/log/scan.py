@@ -113,7 +113,7 @@ class _Strict:
         return data
 
 
-def _parse(opcode: int, body: bytes) -> McapRecord | None:
+def parse_record(opcode: int, body: bytes) -> McapRecord | None:
     """The record of ``opcode`` in ``body`` (None for an opcode this reader skips)."""
     stream = ReadDataStream(_Strict(body))  # type: ignore[arg-type]
     if opcode == Opcode.MESSAGE:
@@ -215,7 +215,7 @@ class RecordScan:
                 yield from records
                 continue
             try:
-                record = _parse(opcode, body)
+                record = parse_record(opcode, body)
             except Exception as exc:
                 if not self._skip or opcode == Opcode.FOOTER:
                     raise
