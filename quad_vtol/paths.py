@@ -274,15 +274,19 @@ def staging_folder(out_dir: Path, prefix: str) -> Path:
 
 
 def keep_beside(folder: Path, out_dir: Path, name: str = "interrupted") -> Path:
-    """Rename ``folder`` to ``out_dir/<name>`` (or ``<name>-1``, ``-2`` ...: never over an
-    existing name): where a command cut short keeps its result beside an earlier one.
-    Returns the new name (``folder`` itself if no name was free)."""
-    for k in range(1000):
-        target = out_dir / (name if k == 0 else f"{name}-{k}")
-        if not os.path.lexists(target):
-            os.rename(folder, target)
-            return target
-    return folder
+    """Rename ``folder`` to ``out_dir/<name>`` (or ``<name>-1``, ``-2`` ...:
+    :func:`rename_no_clobber`, never over an existing name): where a command cut short keeps
+    its result beside an earlier one. Returns the new name."""
+    return rename_no_clobber(folder, out_dir / name)
+
+
+def keep_unless_empty(folder: Path, out_dir: Path) -> None:
+    """After a failure: a staging ``folder`` that holds anything is kept beside
+    (:func:`keep_beside`: what was made is not lost), an empty one removed."""
+    if any(folder.iterdir()):
+        keep_beside(folder, out_dir)
+    else:
+        folder.rmdir()
 
 
 def rename_no_clobber(source: Path, target: Path) -> Path:

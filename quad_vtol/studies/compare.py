@@ -29,6 +29,7 @@ from quad_vtol.paths import (
     Replaceable,
     check_output_file,
     keep_beside,
+    keep_unless_empty,
     staging_folder,
     write_text_whole,
 )
@@ -237,10 +238,7 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
         raise CompareInterruptedError(kept) from None
     except BaseException:      # bad input found as a flight is built, or a full disk
         if work != out_dir:    # what was flown is kept; nothing flown, nothing kept
-            if any(work.iterdir()):
-                keep_beside(work, out_dir)
-            else:
-                work.rmdir()
+            keep_unless_empty(work, out_dir)
         raise
     with signals_deferred():                      # the report, and the earlier plots gone
         _write_report(report, work)

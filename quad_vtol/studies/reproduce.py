@@ -24,6 +24,7 @@ from quad_vtol.paths import (
     Replaceable,
     check_output_file,
     keep_beside,
+    keep_unless_empty,
     remove_earlier_output,
     staging_folder,
     write_text_whole,
@@ -418,7 +419,7 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
         raise
     except BaseException:
         if work != out_dir:
-            keep_beside(work, out_dir) if any(work.iterdir()) else work.rmdir()
+            keep_unless_empty(work, out_dir)
         raise
     if work != out_dir:
         with signals_deferred():                 # the finished sweeps over the earlier ones

@@ -9,7 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from quad_vtol.paths import remove_earlier_output, write_text_whole
+from quad_vtol.paths import (
+    keep_beside,
+    remove_earlier_output,
+    staging_folder,
+    write_text_whole,
+)
 from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.benchmark.aggregates import aggregate
 from quad_vtol.studies.benchmark.outputs import (
@@ -112,7 +117,8 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
         run_members(expanded, executor, n, on_row, scheduler)
     except KeyboardInterrupt:
         with signals_deferred():  # a second Ctrl-C does not cut the tables short
-            kept = _fresh_folder(out, "interrupted") if earlier else out  # beside it
+            kept = (keep_beside(staging_folder(out, ".interrupted-"), out) if earlier
+                    else out)                                  # beside a previous one
             _write(suite, finished, {**base, "interrupted": True}, wall0, kept, tasks,
                    controllers)
             journal.close()
@@ -144,18 +150,6 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                 _drop_stale_report(out)
         raise
     return result
-
-
-def _fresh_folder(out: Path, name: str) -> Path:
-    """A new folder ``out/name`` (or ``name-1``, ``-2`` ...: never an existing one)."""
-    for k in range(1000):
-        folder = out / (name if k == 0 else f"{name}-{k}")
-        try:
-            folder.mkdir()
-        except FileExistsError:
-            continue
-        return folder
-    raise FileExistsError(f"no free name like {str(out / name)!r}")
 
 
 def _drop_stale_report(out: Path) -> None:
