@@ -54,12 +54,19 @@ def _nearest_existing(path: Path, option: str, shown: Path) -> Path:
     """
     for candidate in (path, *path.parents):
         if os.path.lexists(candidate):
-            if candidate.is_symlink() and not candidate.exists():
-                raise ScenarioError("", option, f"cannot write {str(shown)!r}: "
-                                    f"{str(candidate)!r} is a symbolic link to a missing "
-                                    f"path ({os.readlink(candidate)!r})")
+            _refuse_dangling_link(candidate, option, shown)
             return candidate
     return Path(".")
+
+
+def _refuse_dangling_link(path: Path, option: str, shown: Path) -> None:
+    """ScenarioError naming ``option`` when ``path`` is a symbolic link to nothing: a file
+    cannot be written, nor a folder made, through it, and replacing it would destroy the
+    user's link."""
+    if path.is_symlink() and not path.exists():
+        raise ScenarioError("", option, f"cannot write {str(shown)!r}: {str(path)!r} is a "
+                            f"symbolic link to a missing path ({os.readlink(path)!r}); "
+                            "choose another path")
 
 
 #: Longest file-name component most file systems take, bytes (NAME_MAX of ext4, xfs, btrfs).
@@ -140,10 +147,7 @@ def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
         mode = os.stat(p).st_mode  # follows a symlink: what would be written through it
     except (FileNotFoundError, NotADirectoryError):  # the folder checks below say which
         mode = None
-        if p.is_symlink():        # a user's link to nothing: the rename would replace it
-            raise ScenarioError("", option, f"{str(p)!r} is a symbolic link to a missing "
-                                f"path ({os.readlink(p)!r}): it is never replaced; choose "
-                                "a file path") from None
+        _refuse_dangling_link(p, option, p)   # the rename would replace the user's link
     except OSError as exc:
         raise ScenarioError("", option, f"cannot write {str(p)!r}: {exc.strerror}") from None
     if mode is not None:
