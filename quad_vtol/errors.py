@@ -37,7 +37,8 @@ class ModelError(QuadVtolError):
 
 class ControllerOutputError(QuadVtolError):
     """A controller's ``step`` returned something other than ``(ControlOutput, state)`` with a
-    4-value wrench, 3 desired angles and numeric internals (checked on the first period)."""
+    4-value wrench, 3 desired angles and numbers for its declared internals (checked on the
+    first period)."""
 
 
 class SimulationDivergedError(QuadVtolError):

@@ -72,8 +72,7 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
                 broken.append(future)
             return
         except Exception as exc:  # e.g. a result that does not unpickle; keep going
-            rows = [error_row(_task_of(task), f"worker failed: {type(exc).__name__}: {exc}")
-                    for task in futures[future]]
+            rows = _failed_rows(futures[future], exc)
         for row in rows:
             if not (stopping and row["status"] == "interrupted"):  # stopped, or never begun
                 done(row)
@@ -109,6 +108,12 @@ def _begin(mark: Path, fn: Callable[..., list[dict[str, Any]]], *args: Any
     """In a worker: leave ``mark`` (this unit of work has begun), then ``fn(*args)``."""
     mark.touch()
     return fn(*args)
+
+
+def _failed_rows(items: Sequence[Any], exc: Exception) -> list[dict[str, Any]]:
+    """Error rows for work items whose worker failed outside the flight (``exc``)."""
+    return [error_row(_task_of(item), f"worker failed: {type(exc).__name__}: {exc}")
+            for item in items]
 
 
 def _task_of(item: Any) -> Task:
@@ -149,8 +154,7 @@ def _fly_alone(items: Sequence[Any], fn: Callable[..., list[dict[str, Any]]], ar
                     rows = [error_row(_task_of(item), "its process died while it flew alone "
                                       "(killed, or a crash in native code)")]
                 except Exception as exc:
-                    rows = [error_row(_task_of(item),
-                                      f"worker failed: {type(exc).__name__}: {exc}")]
+                    rows = _failed_rows([item], exc)
                 alone.shutdown(wait=True)
                 for row in rows:
                     done(row)
