@@ -145,3 +145,11 @@ def test_unset_drag_is_the_presets_own(preset, drag_area, rotor_drag):
                                           "aero": {"enabled": True, "rotor_drag": 0.1}}})
     assert resolve(own.vehicle).aero.rotor_drag == 0.1
     assert resolve(own.vehicle).aero.drag_area == aero.drag_area
+
+
+def test_the_default_coefficients_hold_at_the_paper_vehicles_hover():
+    """The defaults are the paper's 1.5 kg vehicle: four rotors at m g / 4 = 1.5 * 9.81 / 4 N
+    (written out, not through PAPER_HOVER_THRUST) give the hover rotor drag k_r = 0.67 N s/m
+    (sum sqrt(f_i) / (2 sqrt(m g)) = 1; a 10 % wrong m or g would be ~5 % off)."""
+    assert rotor_drag_gain(AeroParams(), (1.5 * 9.81 / 4,) * 4) == pytest.approx(0.67,
+                                                                                  rel=1e-12)

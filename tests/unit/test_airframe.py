@@ -15,7 +15,16 @@ import pytest
 
 from quad_vtol.scenario.params import VehicleParams
 from quad_vtol.sim.plant import diagnose, suspect
-from quad_vtol.vehicle.airframe import ARMS, DISCS, HULL, Airframe, body_z_row
+from quad_vtol.vehicle.airframe import (
+    ARMS,
+    DISCS,
+    HULL,
+    Airframe,
+    Box,
+    Capsule,
+    Disc,
+    body_z_row,
+)
 from quad_vtol.vehicle.model import build
 from quad_vtol.vehicle.presets import PRESETS
 
@@ -82,6 +91,28 @@ def test_no_part_reaches_farther_than_the_bound_and_a_far_body_is_never_screened
     # the paper's frame: rotor discs 0.18 m at (0.33, 0.33) m: the bound is at least that far
     assert airframe.reach >= math.hypot(0.33, 0.33) + 0.18
 
+
+
+def test_the_bound_holds_for_an_arm_that_reaches_farthest():
+    """reach bounds every part, whichever reaches farthest: tiny discs and hull at the body
+    origin and one 1 m arm of radius 0.1 m along +x (the arm reaches 1 + 0.1 = 1.1 m). Pitched
+    +90 deg about y (body x straight down) at z = 1.05 m the capsule reaches
+    1.05 - 1 - 0.1 = -0.05 m: a strike, on the float path and the batch path, though the
+    origin is above 1 m."""
+    discs = tuple(Disc(name, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.01, 0.001) for name in DISCS)
+    arms = (Capsule(ARMS[0], ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)), 0.1),
+            *(Capsule(name, ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), 0.01) for name in ARMS[1:]))
+    hull = Box(HULL, (0.0, 0.0, 0.0), ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+               (0.01, 0.01, 0.01))
+    frame = Airframe(discs, arms, hull)
+    assert frame.reach >= 1.1 - 1e-12
+    c = math.cos(math.pi / 4)
+    quat = (c, 0.0, c, 0.0)
+    name, height = frame.lowest_part(1.05, quat)
+    assert name == ARMS[0] and height == pytest.approx(-0.05, abs=1e-12)
+    assert frame.struck(1.05, quat)
+    batch = frame.struck(np.array([1.05, 1.2]), tuple(np.array([q, q]) for q in quat))
+    assert batch.tolist() == [True, False]
 
 def test_a_batch_screens_each_member_as_its_own_run_would():
     """struck() on (m,) arrays gives each member the float answer, bit for bit; members far

@@ -56,6 +56,39 @@ def test_recovery_is_the_last_exit_from_the_radius_before_the_next_gust():
     assert out["recovery_mean_s"] == pytest.approx(0.55, abs=1e-12)
 
 
+
+def test_three_gusts_each_span_ends_at_the_next_gusts_start():
+    """Three ended gusts on rows [10, 20), [40, 50), [70, 80) (0.1 s rows). The error is
+    0.2 m on [20, 25) (gust 1 recovered 0.5 s after its end at t = 2.0 s), on [50, 53)
+    (gust 2: 0.3 s) and never after gust 3 (0 s). Each gust's span runs from its end to the
+    next gust's start, so all three recover: max 0.5 s, mean 0.8 / 3 s."""
+    n = 100
+    t = np.arange(n) * 0.1
+    f = np.zeros((n, 3))
+    for a in (10, 40, 70):
+        f[a:a + 10, 0] = 1.0
+    d = np.full(n, 0.01)
+    d[20:25] = 0.2
+    d[50:53] = 0.2
+    out = gust_recovery(t, d, f)
+    assert out["gusts"] == 3
+    assert out["recovery_max_s"] == pytest.approx(0.5, abs=1e-12)
+    assert out["recovery_mean_s"] == pytest.approx(0.8 / 3, abs=1e-12)
+
+
+def test_the_recovery_radius_is_five_centimetres():
+    """Recovered = back within 5 cm (the scorecard's definition): a gust on rows [10, 20)
+    (0.1 s rows), then errors of 4.9 cm (inside) on [20, 25) and 5.1 cm (outside) at row 25:
+    recovered at row 26, 0.6 s after the gust's end."""
+    n = 60
+    t = np.arange(n) * 0.1
+    f = np.zeros((n, 3))
+    f[10:20, 0] = 1.0
+    d = np.full(n, 0.01)
+    d[20:25] = 0.049
+    d[25] = 0.051
+    assert gust_recovery(t, d, f)["recovery_max_s"] == pytest.approx(0.6, abs=1e-12)
+
 def test_a_gust_still_on_at_the_end_bounds_the_span_of_the_one_before():
     """Gust A on rows [100, 200) (0.01 s rows) ends; gust B from row 600 is still on at the
     end. The error is 0.08 m over rows [200, 250) and again from row 650 (B's doing): A

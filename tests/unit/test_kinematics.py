@@ -108,3 +108,14 @@ def test_tilt_is_the_angle_of_body_z_from_world_z():
         z_body = rotation_matrix(euler)[:, 2]
         assert tilt(euler[0], euler[1]) == pytest.approx(
             math.acos(min(1.0, z_body[2])), abs=1e-7)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_pitch_at_90_degrees_from_a_slightly_long_quaternion_is_finite(sign):
+    """An integrator's quaternion is unit only to rounding. At theta = +-90 deg,
+    (w, 0, +-y, 0) with w = y = sqrt(1/2) (1 + 1e-15) has 2 (w y - z x) = +-(1 + 2e-15): the
+    arcsin argument is clipped to [-1, 1], giving +-pi/2, not NaN."""
+    c = math.sqrt(0.5) * (1.0 + 1e-15)
+    assert 2.0 * c * c > 1.0                         # the premise: the argument is past 1
+    _, theta, _ = quat_to_euler(c, 0.0, sign * c, 0.0)
+    assert theta == pytest.approx(sign * math.pi / 2, abs=1e-12)

@@ -93,9 +93,11 @@ def test_attitude_error_wraps_across_pi():
 
 def test_max_tilt_is_the_angle_of_body_z_from_world_z():
     """tilt = arccos(cos phi cos theta): a row with phi = 0.4, theta = 0.35 tilts more than
-    one with phi = 0.5 alone (0.5 rad), though each angle is smaller; yaw does not tilt."""
+    one with phi = 0.5 alone (0.5 rad) and one with theta = 0.45 (0.461 rad), though each
+    of its angles is smaller (a worst row found from one angle alone is another row); yaw
+    does not tilt."""
     phi = np.array([0.0, 0.5, 0.4, -0.1, 0.0])
-    theta = np.array([0.0, 0.0, -0.35, 0.2, 0.0])
+    theta = np.array([0.0, 0.0, -0.35, 0.45, 0.0])
     psi = np.array([3.0, -3.0, 1.0, 2.0, 3.1])
     m = compute_metrics(table(5, state__phi=phi, state__theta=theta, state__psi=psi), H)
     expected = math.acos(math.cos(0.4) * math.cos(0.35))

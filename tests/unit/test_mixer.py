@@ -106,6 +106,39 @@ def test_saturation_keeps_feasible_requests_and_priorities():
     np.testing.assert_allclose(f, 0.0)
 
 
+
+@pytest.mark.parametrize("rotor", range(4))
+@pytest.mark.parametrize("value", [7.5, -0.5])
+def test_one_rotor_alone_beyond_a_limit_is_caught_and_brought_within(rotor, value):
+    """Every rotor's force is checked against both limits: the request M f with f = 5 N on
+    three rotors and 7.5 N (above f_max = 7) or -0.5 N (below f_min = 0) on one is saturated,
+    and what comes back lies in [0, 7] (exactly: the final clip), its thrust kept (T = 22.5 or
+    14.5 N is within 4 f_min .. 4 f_max, and thrust has priority)."""
+    lo, hi = 0.0, 7.0
+    mixer = Mixer(L, C, lo, hi)
+    f = np.full(4, 5.0)
+    f[rotor] = value
+    request = allocation_matrix(L, C) @ f
+    out, saturated = mixer.forces(request)
+    out = np.asarray(out)
+    assert saturated
+    assert np.all(out >= lo) and np.all(out <= hi)
+    assert mixer.wrench(out)[0] == pytest.approx(request[0], abs=1e-12)
+
+
+def test_a_diagonal_roll_pitch_request_is_scaled_to_the_authority_left():
+    """tau_1 = tau_2 = 4 N m at T = 14 N, limits [0, 7] N: the roll/pitch part is
+    (-2b, 0, 2b, 0) with b = tau / (4 l) (f3 = 3.5 + 6.06 > 7), two rotors untouched (a zero
+    share must set no bound on the scale). Rotor 3 reaches f_max (and rotor 1 f_min) at
+    lambda = (f_max - T/4) / 2b, so the torques delivered are lambda tau = 4 l b lambda =
+    2 l (f_max - T/4) = 2 * 0.33 * 3.5 = 2.31 N m each, yaw 0, T kept (closed form, exact to
+    rounding)."""
+    mixer = Mixer(L, C, 0.0, 7.0)
+    out, saturated = mixer.forces(np.array([14.0, 4.0, 4.0, 0.0]))
+    w = mixer.wrench(np.asarray(out))
+    assert saturated
+    np.testing.assert_allclose(w, [14.0, 2 * L * 3.5, 2 * L * 3.5, 0.0], atol=1e-12)
+
 def test_real_rotor_has_first_order_lag_and_limits():
     model, vehicle, h = build(VehicleParams(rotor="real", thrust_max=7.0,
                                             motor_time_constant=0.03))

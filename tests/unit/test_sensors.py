@@ -114,6 +114,22 @@ def test_bias_walk_variance_grows_as_sigma_squared_t():
         assert abs(walks[:, i, :].mean()) < 5 * math.sqrt(t / samples)
 
 
+
+def test_the_built_models_bias_walk_steps_by_sigma_sqrt_of_its_control_period():
+    """SensorModel.build walks with h_c = 1 / rate: each period's bias step is
+    sigma_b sqrt(h_c) w, w ~ N(0, 1). At 100 Hz (h_c = 0.01 s, not the 1 kHz above) over
+    5000 periods x 12 channels the unit steps' std estimates sqrt(h_c) with a relative
+    standard error 1 / sqrt(2 * 59988) = 0.29 %; 1.5 % is 5 of them (a period of 1.1 / rate
+    would be 4.9 % off, rate instead of 1 / rate a factor 100)."""
+    rate, n = 100.0, 5000
+    model = SensorModel.build(on(**WALK), seed=11, rate=rate, n_periods=n)
+    bias = np.array([flat(m) for m in fly(model, [zero_truth()] * n)])   # the truth is 0
+    bias = np.delete(bias, range(9, 12), axis=1)         # the Euler rates: not a channel
+    sigma_b = np.concatenate([WALK[k] for k in ("position_bias_walk", "velocity_bias_walk",
+                                                "attitude_bias_walk", "rate_bias_walk")])
+    unit_steps = np.diff(bias, axis=0) / sigma_b                        # sqrt(h_c) w
+    assert abs(unit_steps.std(ddof=1) / math.sqrt(1.0 / rate) - 1.0) < 0.015
+
 def test_bias_walk_is_its_recursion_on_the_drawn_increments():
     n = 1000
     params = on(**WALK, rate_bias=(0.01, 0.02, 0.03))

@@ -115,6 +115,40 @@ def test_dryden_is_stationary_from_its_first_sample():
     np.testing.assert_allclose(variance, np.square([sigma, sigma]), rtol=0.1)
 
 
+
+def test_dryden_v_and_w_start_with_variance_sigma_squared():
+    """The second-order filters' state (z1, z2) starts in its stationary law (var z1 = 1,
+    cov 1/2, var z2 = 1/2), so v(0) / sigma_v and w(0) / sigma_w have variance 1. Pooled over
+    16000 seeds (32000 draws) the variance's sampling error is sqrt(2 / 32000) = 0.8 %:
+    rtol 2.5 % (a start z2 = 0.55 z1 + 0.5 n would give 0.95, a start at rest 0)."""
+    sigma = (1.0, 0.9, 0.6)
+    first = np.array([Dryden.generate(speed=0.0, direction=(1.0, 0.0, 0.0), sigma=sigma,
+                                      length_scale=(23.0, 23.0, 3.0), airspeed=1.0, seed=s,
+                                      duration=0.0, timestep=0.01).velocity[0]
+                      for s in range(16000)])
+    unit = first[:, 1:] / np.array(sigma[1:])
+    assert np.mean(unit ** 2) == pytest.approx(1.0, rel=0.025)
+
+
+def test_dryden_is_exact_at_a_coarse_step_a_h_of_one():
+    """The discretisation is exact for any h (FormingFilterStep), so even at a h = V h / L = 1
+    (v, w: L = 1 m, V = 10 m/s, h = 0.1 s; w at L = 2 m: a h = 0.5) the samples have variance
+    sigma^2 and the continuous autocorrelation at lag k h: e^(-x) (1 - x / 2), x = k a h
+    (v: 0.184, 0, -0.025 at k = 1, 2, 3). 400k samples with correlation times of a few steps:
+    the std's sampling error is ~0.3 %, a lag correlation's ~0.002, so rtol 3 % and atol 0.01.
+    (The e2 noise must be l21 n1 + l22 n2 with n1 e1's own draw: with another draw v's
+    variance comes out 1.45 sigma^2 here.)"""
+    sigma, length, airspeed, h = (1.0, 1.0, 1.0), (1.0, 1.0, 2.0), 10.0, 0.1
+    x = Dryden.generate(speed=0.0, direction=(1.0, 0.0, 0.0), sigma=sigma,
+                        length_scale=length, airspeed=airspeed, seed=3, duration=40000.0,
+                        timestep=h).velocity
+    np.testing.assert_allclose(x.std(axis=0), sigma, rtol=0.03)
+    for k in (1, 2, 3):
+        for axis in (1, 2):
+            rho = np.mean(x[:-k, axis] * x[k:, axis]) / np.mean(x[:, axis] ** 2)
+            a = airspeed * k * h / length[axis]
+            assert rho == pytest.approx(math.exp(-a) * (1 - a / 2), abs=0.01), (k, axis)
+
 def test_dryden_is_seeded_and_exactly_a_lookup_of_its_steps():
     kw = dict(speed=5.0, direction=(0.0, 2.0, 0.0), sigma=(1.5, 1.5, 0.75),
               length_scale=(23.0, 23.0, 3.0), airspeed=5.0, duration=3.0, timestep=0.001)
@@ -196,6 +230,19 @@ def test_one_minus_cosine_shape_exact_at_start_peak_and_end():
     two = OneMinusCosine(4.0, 4.0, (1.0, 3.0), (1.0, 0.0, 0.0))                # overlap adds
     assert two(5.0)[0] == pytest.approx(4.0 + 2.0 * (1 - math.cos(math.pi * 0.5)))
 
+
+
+def test_a_gust_without_an_airspeed_is_crossed_at_the_default_5_m_s():
+    """MIL-F-8785C's x = V (t - start): with no airspeed given V = 5 m/s (the documented
+    default), so a 10 m gust peaks 10 / 5 = 2 s after its start and ends at 4 s; at 1 s
+    (x = d_m / 2) it is V_m / 2 (1 - cos(pi / 2)) = V_m / 2."""
+    gust = _wind({"kind": "one_minus_cosine", "amplitude": 3.0, "gust_length": 10.0,
+                  "gust_times": [1.0], "direction": [1, 0, 0]})
+    assert isinstance(gust, OneMinusCosine)
+    assert gust.rise_time == pytest.approx(2.0, rel=1e-15)
+    assert gust(3.0)[0] == pytest.approx(3.0, rel=1e-15)          # peak at start + 2 s
+    assert gust(2.0)[0] == pytest.approx(1.5, rel=1e-15)
+    assert gust(5.0 + 1e-9) == (0.0, 0.0, 0.0)                    # over at start + 4 s
 
 # ----------------------------------------------------------------------------- CSV
 def test_csv_interpolates_linearly_and_holds_at_both_ends(tmp_path):
