@@ -315,8 +315,6 @@ class Dryden:
             rows = self.velocity[k, :, np.arange(k.shape[0])]          # (members, 3)
             return rows[:, 0], rows[:, 1], rows[:, 2]
         row = self.velocity[min(max(round(t / self.timestep), 0), last)]
-        if row.ndim == 2:                                  # stacked rows, a shared step
-            return row[0], row[1], row[2]
         return float(row[0]), float(row[1]), float(row[2])
 
 
