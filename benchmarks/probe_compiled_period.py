@@ -47,6 +47,7 @@ from quad_vtol.sim.loop import RowMemory
 
 ROOT = Path(__file__).resolve().parent.parent
 ROW = 48          # values the compiled period records per member and period
+TASK = "case2_ideal"
 CHUNK = 16        # periods recorded member-last before the move (sim/loop.py's chunk)
 
 
@@ -209,7 +210,29 @@ def compiled_kernels():
     return period, move, screen
 
 
+def check_supported(flight: Flight) -> None:
+    """Stop unless the flight is what the compiled period implements: the INTSM with the sgn
+    law and its estimator from t = 0, no tilt limit, prefilter or projection bound, the eq. 18-19
+    yaw of the reference; ideal rotors through an unlimited mixer; no aero, wind, Euler-rate
+    damping, gyroscopic term or sensors (case2_ideal, as shipped)."""
+    st, forcing = flight.controller.settings, flight.plant.forcing
+    implemented = (
+        flight.controller.kind == "intsm" and st.switching == "sgn" and st.estimator
+        and st.estimator_start == 0.0 and st.max_tilt is None and st.yaw_frame == "reference"
+        and st.reference_filter is None and st.position_loop == "xyz"
+        and not flight.controller.bounded and not flight.mixer.limited
+        and flight.plant.rotors.ideal and flight.plant.substeps == 1
+        and forcing.aero is None and forcing.wind is None and forcing.euler_damping is None
+        and forcing.inertia is None and not flight.scenario.sensors.enabled)
+    if not implemented:
+        raise SystemExit("the compiled period implements case2_ideal's INTSM as shipped; "
+                         "this scenario differs")
+
+
 def airframe_arrays(airframe) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ground-strike parts as arrays for the compiled screen: discs (4, 8: centre, axis,
+    radius, half height), arms (4, 7: both ends, radius), hull (15: centre, axes, half
+    sizes), m, body frame."""
     discs = np.array([(*d.centre, *d.axis, d.radius, d.half_height) for d in airframe.discs])
     arms = np.array([(*a.ends[0], *a.ends[1], a.radius) for a in airframe.arms])
     b = airframe.hull
@@ -295,19 +318,20 @@ def main() -> None:
     parser.add_argument("--members", type=int, default=160)
     parser.add_argument("--duration", type=float, default=6.0)   # the first gust: 4-6 s
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--task", default="case2_ideal")
     args = parser.parse_args()
     try:
         import numba
     except ImportError:
         raise SystemExit("this probe needs numba: pip install numba") from None
     suite = ROOT / "scenarios" / "suites" / "robust.toml"
-    seeds = task_runs(suite, args.task, args.duration)["intsm"]
+    seeds = task_runs(suite, TASK, args.duration)["intsm"]
     scenarios = [seeds[i % len(seeds)] for i in range(args.members)]
     n_periods = control_periods(args.duration, 1.0 / scenarios[0].controller.rate)
 
     def flights() -> list:
         return [Flight.mujoco(s) for s in scenarios]
+
+    check_supported(flights()[0])
 
     t0 = time.perf_counter()
     kernels = compiled_kernels()
@@ -337,7 +361,7 @@ def main() -> None:
     per = {name: statistics.median(v) / member_periods * 1e6
            for name, v in (("loop", loop), ("compiled", compiled), ("step", step),
                            ("floor", floor))}
-    print(f"{args.members} {args.task} intsm members, {n_periods} periods, "
+    print(f"{args.members} {TASK} intsm members, {n_periods} periods, "
           f"{args.repeats} repeats, one thread; us per member-period (median), x floor:")
     for name, value in per.items():
         print(f"  {name:9s} {value:7.2f} us   {value / per['floor']:5.2f}x")
