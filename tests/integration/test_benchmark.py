@@ -233,6 +233,9 @@ def test_quick_suite_end_to_end(quick_run):
     assert summary["quick"] is True and summary["interrupted"] is False
     assert summary["runs_finished"] == 9
     assert 0 < summary["report_s"] < wall - summary["wall_s"]     # the report's own time
+    assert summary["physics_steps"] == sum(int(r["physics_steps"]) for r in rows) > 0
+    assert summary["quad_steps_per_s"] == pytest.approx(          # steps per second of runs
+        summary["physics_steps"] / summary["wall_s"], rel=1e-12)
     md = (out / "scorecard.md").read_text()
     assert "## gust" in md and "## tilt" in md and "| intsm |" in md
 

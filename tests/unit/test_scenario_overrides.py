@@ -1,0 +1,31 @@
+"""--set overrides: a value holding '=', the default scenario name, and the error that names the
+override which took effect."""
+
+from __future__ import annotations
+
+import pytest
+
+from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.params import load_scenario, parse_override
+from quad_vtol.shipped import scenarios_dir
+
+
+def test_an_override_splits_at_its_first_equals_sign_only():
+    assert parse_override("name='a=b'") == ("name", "a=b")
+    assert parse_override("name = x=y=z") == ("name", "x=y=z")      # a bare string
+
+
+def test_a_scenario_without_a_name_takes_its_file_stem(tmp_path):
+    text = (scenarios_dir() / "case2_vtol.toml").read_text()
+    lines = [line for line in text.splitlines() if not line.startswith("name =")]
+    path = tmp_path / "my_hover.v2.toml"
+    path.write_text("\n".join(lines) + "\n")
+    assert load_scenario(path).name == "my_hover.v2"
+    assert load_scenario(path, ["name='a=b'"]).name == "a=b"
+
+
+def test_a_problem_names_the_last_override_of_its_key():
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(scenarios_dir() / "case2_vtol.toml",
+                      ["sim.duration=-1", "controller.rate=1000", "sim.duration=-2"])
+    assert info.value.source == "--set sim.duration=-2" and info.value.key == "sim.duration"
