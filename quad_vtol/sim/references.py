@@ -24,16 +24,17 @@ _ZERO = (0.0, 0.0, 0.0)
 class VtolProfile:
     """Table III: z_d = v t up to h, hold h for T_h, descend at v, then hold the ground.
 
+    The numbers come from the scenario (``[reference]``, whose defaults are Table III's).
     With v = 0.1 m/s, h = 1 m, T_h = 10 s: climb 0 < t <= 10, hover 10 < t <= 20, land
     20 < t <= 30 (z_d = 3 - 0.1 t) and z_d = 0 after 30 s. x_d = y_d = 0, psi_d = 0.
     The corners make z_d'' a Dirac impulse, which is dropped (z_d'' = 0 everywhere).
     """
 
     origin: Axes
-    climb_rate: float = 0.1
-    height: float = 1.0
-    hover_duration: float = 10.0
-    psi: float = 0.0
+    climb_rate: float
+    height: float
+    hover_duration: float
+    psi: float
 
     def __call__(self, t: float) -> ReferenceSample:
         t_climb = self.height / self.climb_rate
