@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import json
 import struct
+from pathlib import Path
 
 from quad_vtol.log import RunLogWriter, read_log
 from quad_vtol.log.inspect import format_info, inspect_log
-from quad_vtol.log.recover import recover_log
+from quad_vtol.log.recover import RecoverResult, recover_log
+from quad_vtol.log.scan import DamagedChunk
 from quad_vtol.log.writer import partial_path
 
 from .test_log import METADATA, step_values, write_log, write_steps
@@ -69,3 +71,18 @@ def test_inspect_says_the_logs_duration_in_seconds(tmp_path):
     first, last = info.time_span_ns
     assert (last - first) == 49_000_000
     assert "duration: 0.049 s (log time 0.000 .. 0.049 s)" in format_info(info)
+
+
+def test_the_messages_lost_are_the_skipped_chunks_and_the_orphans():
+    """messages_lost = the damaged chunks' messages (a damaged Channel record holds none) plus
+    the messages left out for want of their channel: 7 + 0 + 5 + 3 = 15; unknown (None) when
+    a damaged chunk's count is."""
+    damaged = (DamagedChunk(0, 1, 2, 7, "CRC mismatch"),
+               DamagedChunk(100, 0, 0, 0, "CRC mismatch", kind="Channel record"),
+               DamagedChunk(200, 3, 4, 5, "decompression error"))
+    result = RecoverResult(source=Path("a.mcap"), out=Path("b.mcap"), messages=10,
+                           source_complete=False, stop_reason=None, summary_added=True,
+                           last_time_ns=4, damaged=damaged, orphaned=3)
+    assert result.messages_lost == 15
+    unknown = (*damaged, DamagedChunk(300, 5, 6, None, "CRC mismatch"))
+    assert RecoverResult(**{**vars(result), "damaged": unknown}).messages_lost is None
