@@ -108,8 +108,37 @@ Replaceable = tuple[str, Callable[[bytes], bool]]
 #: line, e.g. the benchmark page's doctype, html and title tags).
 HEAD_BYTES = 128
 
-#: A PNG image (its 8-byte signature): what ``plot`` and ``compare`` replace.
-PNG_OUTPUT: Replaceable = ("a PNG image", lambda head: head.startswith(b"\x89PNG\r\n\x1a\n"))
+#: The text chunk every PNG figure quad_vtol writes carries (matplotlib's
+#: ``savefig(metadata=PNG_METADATA)``, in place of matplotlib's own "Software" entry): how a
+#: command tells its own earlier figure from a user's image that has the same name.
+PNG_METADATA = {"Software": "quad_vtol"}
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def is_own_png(head: bytes) -> bool:
+    """Whether ``head`` (a file's first bytes) opens a PNG that quad_vtol wrote: the PNG
+    signature, then chunks (4-byte big-endian length, 4-byte type, data, 4-byte CRC) among
+    which, before the image data, a ``tEXt`` chunk ``Software\\0quad_vtol``
+    (:data:`PNG_METADATA`; Pillow writes it right after the 25-byte IHDR chunk)."""
+    if not head.startswith(_PNG_SIGNATURE):
+        return False
+    keyword, text = next(iter(PNG_METADATA.items()))
+    stamp = keyword.encode("latin-1") + b"\0" + text.encode("latin-1")
+    at = len(_PNG_SIGNATURE)
+    while at + 8 <= len(head):
+        length = int.from_bytes(head[at:at + 4], "big")
+        kind = head[at + 4:at + 8]
+        if kind == b"IDAT":
+            return False
+        if kind == b"tEXt" and head[at + 8:at + 8 + length] == stamp:
+            return True
+        at += 12 + length
+    return False
+
+
+#: A PNG figure quad_vtol drew (:func:`is_own_png`): what ``plot``, ``compare`` and
+#: ``sweep`` replace. A user's image at that name, even a PNG, is never replaced.
+PNG_OUTPUT: Replaceable = ("a PNG figure quad_vtol drew", is_own_png)
 
 
 def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",

@@ -55,3 +55,23 @@ def free_joint_wrench(model: mujoco.MjModel, h: Handles, forces: np.ndarray,
     mujoco.mj_forward(model, data)
     qfrc = data.qfrc_actuator[h.qvel_adr:h.qvel_adr + 6]  # free joint: world force, body torque
     return qfrc[:3].copy(), qfrc[3:].copy(), data.actuator_force[h.actuators].copy()
+
+
+def png_bytes(*texts: tuple[str, str], text_after_data: bool = False) -> bytes:
+    """A valid 1x1 grey PNG (signature, IHDR, IDAT, IEND, each chunk with its CRC-32) with a
+    ``tEXt`` chunk per (keyword, text), before the image data or, with
+    ``text_after_data``, after it: a user's image or another tool's, or one stamped as
+    quad_vtol's."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data)))
+
+    header = chunk(b"IHDR", struct.pack(">IIBBBBB", 1, 1, 8, 0, 0, 0, 0))
+    text = b"".join(chunk(b"tEXt", k.encode("latin-1") + b"\0" + v.encode("latin-1"))
+                    for k, v in texts)
+    data = chunk(b"IDAT", zlib.compress(b"\0\x80"))
+    body = data + text if text_after_data else text + data
+    return b"\x89PNG\r\n\x1a\n" + header + body + chunk(b"IEND", b"")

@@ -167,13 +167,14 @@ def _finish(fig: Figure, axes: Sequence[Axes], title: str, log: RunLog | None = 
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    """The figure as a PNG at ``path``, written whole; an existing file there that is not a
-    PNG (a user's file that happens to have the name) is refused, never replaced."""
-    from quad_vtol.paths import PNG_OUTPUT, check_output_file, write_bytes_whole
+    """The figure as a PNG at ``path``, stamped as quad_vtol's (``paths.PNG_METADATA``) and
+    written whole; an existing file there that is not a figure quad_vtol drew (a user's file
+    or image that happens to have the name) is refused, never replaced."""
+    from quad_vtol.paths import PNG_METADATA, PNG_OUTPUT, check_output_file, write_bytes_whole
 
     check_output_file(path, replaces=PNG_OUTPUT)
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=DPI)
+    fig.savefig(buffer, format="png", dpi=DPI, metadata=PNG_METADATA)
     write_bytes_whole(path, buffer.getvalue())
     return path
 

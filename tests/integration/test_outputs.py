@@ -29,7 +29,7 @@ from quad_vtol.log.recover import recover_log
 from quad_vtol.log.writer import partial_files, partial_path
 from quad_vtol.studies.reproduce import STUDIES
 
-from ..conftest import ROOT, SCENARIOS
+from ..conftest import ROOT, SCENARIOS, png_bytes
 
 CASE2 = str(SCENARIOS / "case2_vtol.toml")
 FAST = ["--duration", "0.3"]
@@ -429,13 +429,23 @@ def test_plot_never_replaces_a_file_that_is_not_a_png(tmp_path, capsys):
     capsys.readouterr()
     before = sorted(tmp_path.iterdir())
     assert main(["plot", str(log), "--out", str(tmp_path)]) == 2
-    one_line_error(capsys, "--out", str(figure), "is not a PNG image")
+    one_line_error(capsys, "--out", str(figure), "is not a PNG figure quad_vtol drew")
     assert figure.read_bytes() == b"my notes\n"
     figure.rename(tmp_path / "rotor_forces.png")              # the last figure drawn
     assert main(["plot", str(log), "--out", str(tmp_path)]) == 2
-    one_line_error(capsys, "--out", "rotor_forces.png", "is not a PNG image")
+    one_line_error(capsys, "--out", "rotor_forces.png", "is not a PNG figure quad_vtol drew")
     assert sorted(tmp_path.iterdir()) == sorted(              # none drawn before it
         p.with_name("rotor_forces.png") if p == figure else p for p in before)
+    image = png_bytes(("Software", "my camera"))              # a user's PNG of that name
+    (tmp_path / "rotor_forces.png").write_bytes(image)
+    assert main(["plot", str(log), "--out", str(tmp_path)]) == 2
+    one_line_error(capsys, "--out", "rotor_forces.png", "is not a PNG figure quad_vtol drew")
+    assert (tmp_path / "rotor_forces.png").read_bytes() == image
+    (tmp_path / "rotor_forces.png").unlink()
+    assert main(["plot", str(log), "--out", str(tmp_path)]) == 0
+    drawn = (tmp_path / "rotor_forces.png").read_bytes()
+    assert main(["plot", str(log), "--out", str(tmp_path)]) == 0   # its own figure: replaced
+    assert (tmp_path / "rotor_forces.png").read_bytes() == drawn
 
 
 @pytest.mark.parametrize("earlier", ["log", "empty"])

@@ -17,7 +17,7 @@ from quad_vtol.cli.main import main
 from quad_vtol.log import read_log
 from quad_vtol.studies.sweep import WALL_CLOCK_METRICS, expand, load_sweep
 
-from ..conftest import ROOT, SCENARIOS
+from ..conftest import ROOT, SCENARIOS, png_bytes
 
 BASE = SCENARIOS / "case2_vtol_realistic.toml"
 
@@ -430,17 +430,20 @@ def test_a_forced_sweep_leaves_no_plot_of_the_sweep_before(write_sweep, tmp_path
 
 
 def test_drop_plots_removes_only_a_sweeps_own_figures(tmp_path):
-    """Named METRIC_vs_KEY.png with a scenario key, and a PNG image: a user's figure with
-    another name, a file that is not a PNG, a link, and a linked plots/ folder stay."""
+    """Named METRIC_vs_KEY.png with a scenario key, and a PNG figure quad_vtol drew: a
+    user's figure with another name, a user's image (a PNG without quad_vtol's stamp) with a
+    sweep's name, a file that is not a PNG, a link, and a linked plots/ folder stay."""
+    from quad_vtol.paths import PNG_METADATA
     from quad_vtol.studies.sweep.outputs import drop_plots
 
-    png = b"\x89PNG\r\n\x1a\n" + bytes(8)
+    png = png_bytes(*PNG_METADATA.items())
     plots = tmp_path / "plots"
     plots.mkdir()
     (plots / "max_ez_m_vs_vehicle.mass.png").write_bytes(png)          # a sweep's: goes
     (plots / "max_tilt_rad_vs_controller.params.kp.png").write_bytes(png)   # goes
     kept = {"max_ez_m_vs_my_thesis.png": png, "max_lateral_m_vs_sim.tilt_limit.png": b"notes",
-            "other.png": png}
+            "other.png": png, "saturation_fraction_vs_sim.tilt_limit.png": png_bytes(),
+            "max_tilt_rad_vs_sim.tilt_limit.png": png_bytes(("Software", "matplotlib"))}
     for name, data in kept.items():
         (plots / name).write_bytes(data)
     outside = tmp_path / "mine"
@@ -511,16 +514,21 @@ def test_force_never_writes_its_tables_over_a_users_file(write_sweep, tmp_path, 
 
 def test_a_sweep_never_draws_over_a_users_file_or_through_a_linked_plots_folder(
         write_sweep, tmp_path, capsys):
-    """With --force, a file of the user's named as one of the sweep's plots (not a PNG), or a
-    plots/ that links elsewhere, is refused before anything runs (exit 2), and kept."""
+    """With --force, a file of the user's named as one of the sweep's plots (not a PNG, or
+    a PNG image quad_vtol did not draw), or a plots/ that links elsewhere, is refused before
+    anything runs (exit 2), and kept."""
     path = write_sweep(SHORT + '[vary]\n"sim.tilt_limit" = [1.0]\n')
     out = tmp_path / "out"
     (out / "plots").mkdir(parents=True)
     mine = out / "plots" / "max_ez_m_vs_sim.tilt_limit.png"
     mine.write_text("my notes")
     assert main(["sweep", str(path), "--out", str(out), "--force", "--workers", "1"]) == 2
-    assert "is not a PNG image" in capsys.readouterr().err
+    assert "is not a PNG figure quad_vtol drew" in capsys.readouterr().err
     assert mine.read_text() == "my notes" and not (out / "runs.csv").exists()
+    mine.write_bytes(png_bytes())                         # a user's image of that name
+    assert main(["sweep", str(path), "--out", str(out), "--force", "--workers", "1"]) == 2
+    assert "is not a PNG figure quad_vtol drew" in capsys.readouterr().err
+    assert mine.read_bytes() == png_bytes() and not (out / "runs.csv").exists()
     elsewhere = tmp_path / "elsewhere"
     (out / "plots").rename(elsewhere)
     (out / "plots").symlink_to(elsewhere)

@@ -18,6 +18,7 @@ import numpy as np
 from quad_vtol.errors import ScenarioError
 from quad_vtol.log.files import MCAP_OUTPUT
 from quad_vtol.paths import (
+    PNG_METADATA,
     PNG_OUTPUT,
     Replaceable,
     check_output_file,
@@ -138,9 +139,9 @@ def write_summary(out: Path, summary: Mapping[str, Any]) -> Path:
 
 def check_plot_outputs(spec: SweepSpec, folder: Path) -> None:
     """Before the runs: the plots :func:`plot_sweep` will write into ``folder`` replace only
-    an earlier sweep's (PNG images, ``paths.check_output_file``), and ``folder`` is not a
-    link (the figures would land outside ``--out``). Raises ScenarioError (exit 2) naming
-    ``--out``."""
+    an earlier sweep's (PNG figures quad_vtol drew, ``paths.check_output_file``), and
+    ``folder`` is not a link (the figures would land outside ``--out``). Raises
+    ScenarioError (exit 2) naming ``--out``."""
     if folder.is_symlink():
         raise ScenarioError("", "--out", f"{folder} is a link; the sweep draws its plots into "
                             "a folder of its own (remove the link, or choose another --out)")
@@ -181,7 +182,8 @@ def drop_plots(folder: Path) -> None:
     """Remove the plots an earlier sweep drew into ``folder``, so that the folder never shows
     another sweep's figures beside this one's rows: regular files named
     ``METRIC_vs_KEY.png`` with a metric of PLOT_METRICS and a scenario key (whatever that
-    sweep varied) that are PNG images. Nothing else, and nothing when ``folder`` is a link
+    sweep varied) that are PNG figures quad_vtol drew (``paths.PNG_OUTPUT``: a user's image
+    of that name stays). Nothing else, and nothing when ``folder`` is a link
     (its files are not the sweep's)."""
     if folder.is_symlink() or not folder.is_dir():
         return
@@ -228,7 +230,7 @@ def plot_sweep(spec: SweepSpec, rows: Sequence[dict[str, Any]], out: Path) -> li
                 ax.legend()
             path = out / f"{metric}_vs_{key}.png"
             buffer = io.BytesIO()
-            fig.savefig(buffer, format="png", dpi=100)
+            fig.savefig(buffer, format="png", dpi=100, metadata=PNG_METADATA)
             plt.close(fig)
             write_bytes_whole(path, buffer.getvalue())
             paths.append(path)
