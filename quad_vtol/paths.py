@@ -20,7 +20,7 @@ import stat
 import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from quad_vtol.errors import ScenarioError
 
@@ -100,13 +100,21 @@ def _input_named(p: Path, inputs: Iterable[str | os.PathLike[str]]) -> str | Non
     return None
 
 
-#: What an existing output may be replaced by a command: (what it is, in words; a test of
-#: the file's first HEAD_BYTES bytes).
-Replaceable = tuple[str, Callable[[bytes], bool]]
-
 #: Bytes of an existing output read to tell what it is (enough for a report's fixed first
 #: line, e.g. the benchmark page's doctype, html and title tags).
 HEAD_BYTES = 128
+
+
+class Replaceable(NamedTuple):
+    """What an existing output may be replaced by a command: the kind of file a command
+    writes there, told by the file's first bytes."""
+
+    #: What it is, in words (the refusal's message: "... exists and is not KIND").
+    kind: str
+    #: Whether the file's first ``head_bytes`` bytes (fewer for a shorter file) are of it.
+    test: Callable[[bytes], bool]
+    #: How many bytes the test reads.
+    head_bytes: int = HEAD_BYTES
 
 #: The text chunk every PNG figure quad_vtol writes carries (matplotlib's
 #: ``savefig(metadata=PNG_METADATA)``, in place of matplotlib's own "Software" entry): how a
@@ -138,7 +146,7 @@ def is_own_png(head: bytes) -> bool:
 
 #: A PNG figure quad_vtol drew (:func:`is_own_png`): what ``plot``, ``compare`` and
 #: ``sweep`` replace. A user's image at that name, even a PNG, is never replaced.
-PNG_OUTPUT: Replaceable = ("a PNG figure quad_vtol drew", is_own_png)
+PNG_OUTPUT = Replaceable("a PNG figure quad_vtol drew", is_own_png)
 
 
 def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
@@ -206,10 +214,10 @@ def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
 
 def _check_replaceable(p: Path, option: str, replaces: Replaceable) -> None:
     """Refuse an existing, non-empty output that is not the command's kind of file."""
-    kind, test = replaces
+    kind, test, head_bytes = replaces
     try:
         with open(p, "rb") as file:
-            head = file.read(HEAD_BYTES)
+            head = file.read(head_bytes)
     except OSError as exc:
         raise ScenarioError("", option, f"cannot check {str(p)!r} before replacing it: "
                             f"{exc.strerror}; choose another path") from None
@@ -220,13 +228,13 @@ def _check_replaceable(p: Path, option: str, replaces: Replaceable) -> None:
 
 def remove_earlier_output(path: str | os.PathLike[str], kind: Replaceable) -> bool:
     """Remove ``path`` if it is an earlier output of ``kind`` (a regular file, not a link,
-    whose first :data:`HEAD_BYTES` are that kind's); anything else stays. Returns whether it
+    whose first bytes are that kind's); anything else stays. Returns whether it
     was removed."""
     p = Path(path)
     if p.is_symlink() or not p.is_file():
         return False
     with open(p, "rb") as file:
-        if not kind[1](file.read(HEAD_BYTES)):
+        if not kind.test(file.read(kind.head_bytes)):
             return False
     p.unlink(missing_ok=True)
     return True

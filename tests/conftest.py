@@ -75,3 +75,24 @@ def png_bytes(*texts: tuple[str, str], text_after_data: bool = False) -> bytes:
     data = chunk(b"IDAT", zlib.compress(b"\0\x80"))
     body = data + text if text_after_data else text + data
     return b"\x89PNG\r\n\x1a\n" + header + body + chunk(b"IEND", b"")
+
+
+def mp4_head(comment: str | None = "quad_vtol", *, wide_size: bool = False) -> bytes:
+    """The first boxes of an MP4 as FFmpeg writes them with ``+faststart`` (ISO/IEC
+    14496-12): ``ftyp``, then ``moov`` holding ``udta/meta/ilst/\\xa9cmt/data`` with
+    ``comment`` (none: no ``udta``), then the start of ``mdat``; ``wide_size``: ``moov``
+    with a 64-bit size (size field 1)."""
+    import struct
+
+    def box(kind: bytes, payload: bytes) -> bytes:
+        return struct.pack(">I", 8 + len(payload)) + kind + payload
+
+    ftyp = box(b"ftyp", b"isom" + struct.pack(">I", 512) + b"isomiso2avc1mp41")
+    children = box(b"mvhd", bytes(100))
+    if comment is not None:
+        item = box(b"\xa9cmt", box(b"data", struct.pack(">II", 1, 0) + comment.encode()))
+        hdlr = box(b"hdlr", bytes(8) + b"mdirappl" + bytes(9))
+        children += box(b"udta", box(b"meta", bytes(4) + hdlr + box(b"ilst", item)))
+    moov = (struct.pack(">I", 1) + b"moov" + struct.pack(">Q", 16 + len(children)) + children
+            if wide_size else box(b"moov", children))
+    return ftyp + moov + struct.pack(">I", 1000) + b"mdat" + bytes(24)

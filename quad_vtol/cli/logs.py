@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from quad_vtol.paths import Replaceable
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``inspect`` and ``recover`` subcommands."""
@@ -39,7 +41,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 #: What ``recover --out`` may replace: only an empty file. Its copy is a fragment of a run,
 #: so it never replaces a log (an earlier finished run, or an earlier copy: a new path keeps
 #: both).
-RECOVER_OUTPUT = ("an empty file (a recovered copy never replaces a log)", lambda head: False)
+RECOVER_OUTPUT = Replaceable("an empty file (a recovered copy never replaces a log)",
+                             lambda head: False)
 
 
 def cmd_recover(args: argparse.Namespace) -> int:

@@ -44,7 +44,7 @@ def is_run_log_head(head: bytes) -> bool:
 
 #: What a run may replace at its output: an earlier run log (an empty file too; anything
 #: else is refused, :func:`quad_vtol.paths.check_output_file`).
-MCAP_OUTPUT: Replaceable = ("a quad-vtol run log (MCAP)", is_run_log_head)
+MCAP_OUTPUT = Replaceable("a quad-vtol run log (MCAP)", is_run_log_head)
 
 
 def partial_path(path: str | os.PathLike[str]) -> Path:

@@ -259,10 +259,11 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
 #: What compare writes into its folder, and the kind of file each may replace there.
 OUTPUTS: dict[str, Replaceable] = {
     "mujoco.mcap": MCAP_OUTPUT, "analytic.mcap": MCAP_OUTPUT,
-    "report.json": ("a comparison report", lambda head: head.startswith(tuple(
+    "report.json": Replaceable("a comparison report", lambda head: head.startswith(tuple(
         b'{\n  "' + key for key in (b'_kind": "quad-vtol compare', b'attribution": [',
                                      b'compared_s": ', b'interrupted": ')))),
-    "report.md": ("a comparison report", lambda head: head.startswith(b"# MuJoCo vs the ")),
+    "report.md": Replaceable("a comparison report",
+                             lambda head: head.startswith(b"# MuJoCo vs the ")),
     "overlay.png": PNG_OUTPUT, "difference.png": PNG_OUTPUT}
 
 

@@ -308,11 +308,11 @@ HEADING = "# quad-vtol reproduce: the paper's claims, measured"
 #: own earlier reports (also those written before HEADING, which began with a study's table
 #: or the interrupted note).
 OUTPUTS: dict[str, Replaceable] = {
-    "reproduction.json": ("a reproduce report", lambda head: head.startswith(tuple(
+    "reproduction.json": Replaceable("a reproduce report", lambda head: head.startswith(tuple(
         b'{\n  "' + key for key in (b'_kind": "quad-vtol reproduce', b'case1": {',
                                      b'case2": {', b'eq31": [', b'interrupted": "',
                                      b'real_rotors": {', b'robustness": {')))),
-    "reproduction.md": ("a reproduce report", lambda head: head.startswith(tuple(
+    "reproduction.md": Replaceable("a reproduce report", lambda head: head.startswith(tuple(
         start.encode()[:HEAD_BYTES] for start in (
             HEADING, "**Interrupted** during `", "### Case 1: attitude", "### Case 2: static",
             "### Eq. 31 on the", "### Robustness (one", "### The paper's gains"))))}

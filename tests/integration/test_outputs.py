@@ -29,7 +29,7 @@ from quad_vtol.log.recover import recover_log
 from quad_vtol.log.writer import partial_files, partial_path
 from quad_vtol.studies.reproduce import STUDIES
 
-from ..conftest import ROOT, SCENARIOS, png_bytes
+from ..conftest import ROOT, SCENARIOS, mp4_head, png_bytes
 
 CASE2 = str(SCENARIOS / "case2_vtol.toml")
 FAST = ["--duration", "0.3"]
@@ -140,19 +140,21 @@ def test_a_non_regular_output_is_never_replaced(tmp_path, capsys, command, kind)
 
 
 @pytest.mark.parametrize("command", ["run", "recover", "render"])
-@pytest.mark.parametrize("content", [b"my notes\n", b"<mujoco model='quadrotor'/>\n"])
+@pytest.mark.parametrize("content", [b"my notes\n", b"<mujoco model='quadrotor'/>\n",
+                                     mp4_head(None)], ids=["notes", "model", "a user's video"])
 def test_an_output_that_is_not_the_commands_kind_of_file_is_never_replaced(
         tmp_path, capsys, command, content):
-    """--out pointed by mistake at a notes file or at a model the scene includes (the scene
-    itself is an input and refused as one): run replaces only an earlier run log, recover
-    only an empty file, render only an earlier MP4; anything else exits 2 with one line and
-    stays as it was.
-    (Until 2026-12-15 a run overwrote any regular file at --out with its log.)"""
+    """--out pointed by mistake at a notes file, at a model the scene includes (the scene
+    itself is an input and refused as one) or at a video of the user's: run replaces only an
+    earlier run log, recover only an empty file, render only a video quad_vtol encoded;
+    anything else exits 2 with one line and stays as it was.
+    (Until 2026-12-15 a run overwrote any regular file at --out with its log; until
+    2026-12-25 render any MP4.)"""
     out = tmp_path / "quadrotor.xml"
     out.write_bytes(content)
     log = tmp_path / "in.mcap"
     assert main(writing_to(command, out, log)) == 2
-    kind = {"render": "an MP4 video", "recover": "an empty file",
+    kind = {"render": "an MP4 video quad_vtol encoded", "recover": "an empty file",
             "run": "a quad-vtol run log"}[command]
     one_line_error(capsys, "--out", str(out), f"is not {kind}")
     assert out.read_bytes() == content
@@ -753,8 +755,9 @@ def test_out_with_a_nul_byte_or_a_long_component_is_bad_input(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------- render
-#: An earlier video's bytes as render may replace them: an MP4's ``ftyp`` box first.
-PREVIOUS_VIDEO = b"\x00\x00\x00\x18ftypisom" + b"the previous video"
+#: An earlier video's bytes as render may replace them: an MP4 quad_vtol encoded (its
+#: index holds the comment ``quad_vtol``).
+PREVIOUS_VIDEO = mp4_head() + b"the previous video"
 
 
 @pytest.mark.render

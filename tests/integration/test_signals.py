@@ -18,7 +18,7 @@ import pytest
 from quad_vtol.cli.main import main
 from quad_vtol.scenario.params import load_scenario
 
-from ..conftest import ROOT, SCENARIOS
+from ..conftest import ROOT, SCENARIOS, mp4_head
 
 #: The console script's body (its entry point, quad_vtol.console), with a line on stdout
 #: once ``main`` is about to be called (the interpreter's own start-up, before the entry
@@ -227,7 +227,7 @@ def test_a_signal_while_render_flies_its_scenario_draws_nothing_and_keeps_the_vi
     --out byte for byte as it was, no partial video (it used to render the part flown and
     replace the video with it)."""
     video = tmp_path / "keep.mp4"
-    earlier = b"\x00\x00\x00\x18ftypisom" + bytes(range(256))   # an MP4's head
+    earlier = mp4_head() + bytes(range(256))   # the head of a video quad_vtol encoded
     video.write_bytes(earlier)
     proc = launch("render", str(SCENARIOS / "case2_vtol.toml"), "--duration", "300",
                   "--out", str(video), "--width", "64", "--height", "48")

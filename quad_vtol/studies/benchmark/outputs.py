@@ -21,14 +21,14 @@ OUTPUT_FILES = ("runs.csv", "scorecard.csv", "scorecard.md", "report.html", MARK
 
 #: The kind of file each output may replace: a benchmark's own (by its fixed first bytes).
 OUTPUT_KINDS: dict[str, Replaceable] = {
-    "runs.csv": ("a benchmark's runs.csv", lambda head: head.startswith(b"index,task,")),
-    "scorecard.csv": ("a benchmark scorecard", lambda head: head.startswith(
+    "runs.csv": Replaceable("a benchmark's runs.csv", lambda head: head.startswith(b"index,task,")),
+    "scorecard.csv": Replaceable("a benchmark scorecard", lambda head: head.startswith(
         (b"task,controller,", b"task\r\n"))),
-    "scorecard.md": ("a benchmark scorecard", lambda head: head.startswith(
+    "scorecard.md": Replaceable("a benchmark scorecard", lambda head: head.startswith(
         b"# Benchmark scorecard: ")),
-    "report.html": ("a benchmark report", lambda head: head.startswith(
+    "report.html": Replaceable("a benchmark report", lambda head: head.startswith(
         b'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>Benchmark: ')),
-    MARKER: ("a benchmark summary", lambda head: head.startswith(b'{\n  "suite": ')),
+    MARKER: Replaceable("a benchmark summary", lambda head: head.startswith(b'{\n  "suite": ')),
 }
 
 #: runs.csv's first columns (then the drawn keys, STATUS_COLUMNS, the sorted metrics).

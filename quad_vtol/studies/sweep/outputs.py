@@ -152,8 +152,8 @@ def check_plot_outputs(spec: SweepSpec, folder: Path) -> None:
 
 #: The tables a sweep writes into ``--out``, and the kind of file each may replace there.
 TABLE_OUTPUTS: dict[str, Replaceable] = {
-    "runs.csv": ("a sweep's runs.csv", lambda head: head.startswith(b"index,seed,")),
-    "summary.json": ("a sweep summary", lambda head: head.startswith(b'{\n  "sweep": ')),
+    "runs.csv": Replaceable("a sweep's runs.csv", lambda head: head.startswith(b"index,seed,")),
+    "summary.json": Replaceable("a sweep summary", lambda head: head.startswith(b'{\n  "sweep": ')),
 }
 
 

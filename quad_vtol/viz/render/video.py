@@ -49,10 +49,67 @@ def h264_encoder() -> str:
                       "pip install --force-reinstall av (PyPI wheels ship libx264)")
 
 
-#: What a render may replace at its output: an earlier MP4 (ISO base media: an ``ftyp`` box
-#: first; an empty file too; anything else is refused, :func:`quad_vtol.paths.
-#: check_output_file`).
-MP4_OUTPUT: Replaceable = ("an MP4 video", lambda head: head[4:8] == b"ftyp")
+#: The comment every video quad_vtol encodes carries (FFmpeg's ``comment`` metadata: the
+#: MP4's ``moov/udta/meta/ilst/\\xa9cmt`` item): how a render tells its own earlier video
+#: from a user's of the same name.
+MP4_COMMENT = "quad_vtol"
+#: Bytes of an existing MP4 read to find the comment. With the index at the front
+#: (``+faststart``) it ends the ``moov`` box right after the 32-byte ``ftyp``, ~12-16 bytes
+#: of index per frame in: 1 MiB holds a video of about 35 minutes at 30 fps; one whose
+#: comment lies further in is refused, not replaced.
+MP4_HEAD_BYTES = 1 << 20
+#: The boxes from the file's top level down to the comment's text, and the bytes each box
+#: holds before its children: ``meta`` is a full box (version and flags), ``data`` starts
+#: with its value type and locale (ISO/IEC 14496-12; Apple's metadata item list).
+_COMMENT_PATH = (b"moov", b"udta", b"meta", b"ilst", b"\xa9cmt", b"data")
+_BOX_PREAMBLE = {b"meta": 4, b"data": 8}
+
+
+def _boxes(data: bytes, start: int, end: int) -> Iterator[tuple[bytes, int, int]]:
+    """(type, first payload byte, end of payload) of each ISO base media box in
+    ``data[start:end]`` (4-byte big-endian size, 4-byte type; size 1: a 64-bit size
+    follows; size 0: to the end), a payload cut off at ``end`` ending there."""
+    at = start
+    while at + 8 <= end:
+        size, header = int.from_bytes(data[at:at + 4], "big"), 8
+        if size == 1:
+            if at + 16 > end:
+                return
+            size, header = int.from_bytes(data[at + 8:at + 16], "big"), 16
+        elif size == 0:
+            size = end - at
+        if size < header:
+            return
+        yield data[at + 4:at + 8], at + header, min(at + size, end)
+        at += size
+
+
+def _has_comment(data: bytes, start: int, end: int, depth: int = 0) -> bool:
+    """Whether the boxes of ``data[start:end]`` hold :data:`MP4_COMMENT` at
+    ``_COMMENT_PATH[depth:]``."""
+    for kind, first, last in _boxes(data, start, end):
+        if kind != _COMMENT_PATH[depth]:
+            continue
+        first += _BOX_PREAMBLE.get(kind, 0)
+        if depth + 1 == len(_COMMENT_PATH):
+            if data[first:last] == MP4_COMMENT.encode():
+                return True
+        elif _has_comment(data, first, last, depth + 1):
+            return True
+    return False
+
+
+def is_own_mp4(head: bytes) -> bool:
+    """Whether ``head`` (a file's first :data:`MP4_HEAD_BYTES`) opens an MP4 that quad_vtol
+    encoded: an ``ftyp`` box first, then, at the top level, a ``moov`` box whose metadata
+    item list holds the comment :data:`MP4_COMMENT`."""
+    return head[4:8] == b"ftyp" and _has_comment(head, 0, len(head))
+
+
+#: What a render may replace at its output: an MP4 that quad_vtol encoded (:func:`is_own_mp4`;
+#: an empty file too; anything else, a user's video of that name included, is refused,
+#: :func:`quad_vtol.paths.check_output_file`).
+MP4_OUTPUT = Replaceable("an MP4 video quad_vtol encoded", is_own_mp4, MP4_HEAD_BYTES)
 
 
 
@@ -105,6 +162,7 @@ class VideoWriter:
         except (OSError, av.error.FFmpegError) as exc:
             self.partial.unlink(missing_ok=True)
             raise RenderError(f"--out: cannot write {str(self.path)!r}: {exc}") from exc
+        self._container.metadata["comment"] = MP4_COMMENT   # what a later render replaces
         self.frames = 0
         stream = self._container.add_stream(codec, rate=Fraction(fps))
         stream.width, stream.height, stream.pix_fmt = width, height, "yuv420p"
