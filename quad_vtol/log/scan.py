@@ -86,8 +86,9 @@ class DamagedChunk:
     end_ns: int
     messages: int | None
     reason: str
-    #: What was lost: "chunk", or the record outside the chunks ("Channel record", ...),
-    #: which holds no message (``messages`` 0, no time range).
+    #: What was lost: "chunk", or the record outside the chunks ("Channel record", ...;
+    #: no time range), which holds no message (``messages`` 0) or, a "Message record" (an
+    #: MCAP file written without chunks), one.
     kind: str = "chunk"
 
     def describe(self) -> str:
@@ -219,7 +220,8 @@ class RecordScan:
             except Exception as exc:
                 if not self._skip or opcode == Opcode.FOOTER:
                     raise
-                self.damaged.append(DamagedChunk(position, 0, 0, 0,
+                held = 1 if opcode == Opcode.MESSAGE else 0   # a message outside the chunks
+                self.damaged.append(DamagedChunk(position, 0, 0, held,
                                                  f"{type(exc).__name__}: {exc}",
                                                  kind=f"{_record_name(opcode)} record"))
                 position = self.bytes_read = end

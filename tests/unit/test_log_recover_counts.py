@@ -86,3 +86,38 @@ def test_the_messages_lost_are_the_skipped_chunks_and_the_orphans():
     assert result.messages_lost == 15
     unknown = (*damaged, DamagedChunk(300, 5, 6, None, "CRC mismatch"))
     assert RecoverResult(**{**vars(result), "damaged": unknown}).messages_lost is None
+
+
+def test_a_damaged_message_outside_the_chunks_is_one_message_lost(tmp_path):
+    """An MCAP file written without chunks (another tool's, or mcap's ``use_chunking=False``)
+    holds its messages as records of their own: a Message record too short to parse is
+    skipped and counted as one lost message, a damaged Channel record as none. (Until
+    2026-12-25 the Message record counted as none: messages_lost 0.)"""
+    import io
+
+    from mcap.writer import Writer
+
+    buf = io.BytesIO()
+    writer = Writer(buf, use_chunking=False)
+    writer.start(profile="", library="a test")
+    channel = writer.register_channel("/t", "json", writer.register_schema("s", "jsonschema",
+                                                                           b"{}"))
+    for i in range(5):
+        writer.add_message(channel, log_time=1000 * i, data=b"{}", publish_time=1000 * i)
+    writer.finish()
+    data = buf.getvalue()
+    pos, records = len(MAGIC), []
+    while pos < len(data) - len(MAGIC):
+        opcode, length = struct.unpack_from("<BQ", data, pos)
+        records.append((opcode, pos + 9 + length))
+        pos += 9 + length
+    after_third = [end for opcode, end in records if opcode == 0x05][2]
+    short_message = struct.pack("<BQ", 0x05, 10) + bytes(10)   # 22 bytes before its data
+    short_channel = struct.pack("<BQ", 0x04, 3) + bytes(3)     # id and topic cut off
+    for bad, kind, lost in ((short_message, "Message record", 1),
+                            (short_channel, "Channel record", 0)):
+        damaged = tmp_path / "damaged.mcap"
+        damaged.write_bytes(data[:after_third] + bad + data[after_third:])
+        result = recover_log(damaged, tmp_path / f"fixed_{lost}.mcap")
+        assert [c.kind for c in result.damaged] == [kind]
+        assert result.messages == 5 and result.messages_lost == lost
