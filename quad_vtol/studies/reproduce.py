@@ -111,6 +111,14 @@ def case2_study() -> dict[str, Any]:
     return out
 
 
+def first_sign_change(values: np.ndarray) -> int:
+    """Index of the first sample of ``values`` (n,) whose sign differs from that of the first
+    sample: where a sliding variable has reached zero (eq. 31's reaching time); the last
+    index when none does."""
+    crossing = np.nonzero(np.sign(values[1:]) != np.sign(values[0]))[0]
+    return int(crossing[0]) + 1 if len(crossing) else len(values) - 1
+
+
 def eq31_study(initial_errors: Sequence[float] = (0.005, 0.01, 0.05, 0.1, 0.3),
                rate: float = 10000.0, fraction: float = 0.01, duration: float = 4.0
                ) -> list[dict[str, float]]:
@@ -134,8 +142,7 @@ def eq31_study(initial_errors: Sequence[float] = (0.005, 0.01, 0.05, 0.1, 0.3),
         t = traj.time
         s = traj.column("internals", "s_phi")
         e1 = _attitude_error(traj)[:, 0]
-        crossing = np.nonzero(np.sign(s[1:]) != np.sign(s[0]))[0]
-        k_r = int(crossing[0]) + 1 if len(crossing) else traj.n - 1
+        k_r = first_sign_change(s)
         eps = fraction * e0
         below = np.nonzero(np.abs(e1) <= eps)[0]
         t_conv = float(t[below[0]]) if len(below) else float("nan")

@@ -1,6 +1,6 @@
 """The numbers of compare and reproduce without flying: the deviations MuJoCo vs the analytic
 model (hand-computed), which scenario each attribution row flies, reproduce's 'copes' rule
-(docs/robustness.md) and the Case 1 window statistics."""
+(docs/robustness.md), the Case 1 window statistics and eq. 31's reaching sample."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from quad_vtol.scenario.params import load_scenario
 from quad_vtol.shipped import scenarios_dir
 from quad_vtol.sim.table import BLOCKS, Trajectory, row_width
 from quad_vtol.studies.compare import EFFECTS, attribution, deviations
-from quad_vtol.studies.reproduce import _window_stats, robustness_study
+from quad_vtol.studies.reproduce import _window_stats, first_sign_change, robustness_study
 
 
 def _trajectory(rows: list[dict[tuple[str, str], float]]) -> Trajectory:
@@ -123,3 +123,13 @@ def test_window_stats_are_the_rms_and_max_over_lo_inclusive_to_hi_exclusive():
     assert stats["rms_rad"] == pytest.approx(
         [math.sqrt(11 / 3), math.sqrt(8 / 3), math.sqrt(16 / 3)], rel=1e-12)
     assert stats["max_rad"] == [3.0, 2.0, 4.0]
+
+
+def test_the_reaching_sample_is_the_first_whose_sign_differs_from_the_start():
+    """eq. 31's reaching time t_r is t at the first sample where s has left its starting
+    sign (the sample after the last one on the start's side), the last sample when s never
+    does; a start at exactly 0 counts any non-zero sample as a change."""
+    assert first_sign_change(np.array([3.0, 2.0, 1.0, -0.5, -1.0, 2.0])) == 3
+    assert first_sign_change(np.array([-1.0, 0.0, 1.0])) == 1      # reaching zero counts
+    assert first_sign_change(np.array([1.0, 0.5, 0.25, 0.125])) == 3   # never: the last
+    assert first_sign_change(np.array([0.0, 0.0, 2.0])) == 2
