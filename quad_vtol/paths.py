@@ -116,6 +116,7 @@ class Replaceable(NamedTuple):
     #: How many bytes the test reads.
     head_bytes: int = HEAD_BYTES
 
+
 #: The text chunk every PNG figure quad_vtol writes carries (matplotlib's
 #: ``savefig(metadata=PNG_METADATA)``, in place of matplotlib's own "Software" entry): how a
 #: command tells its own earlier figure from a user's image that has the same name.
@@ -145,8 +146,9 @@ def is_own_png(head: bytes) -> bool:
 
 
 #: A PNG figure quad_vtol drew (:func:`is_own_png`): what ``plot``, ``compare`` and
-#: ``sweep`` replace. A user's image at that name, even a PNG, is never replaced.
-PNG_OUTPUT = Replaceable("a PNG figure quad_vtol drew", is_own_png)
+#: ``sweep`` replace. A user's image at that name, even a PNG, is never replaced. The stamp
+#: lies at byte 33; 4 KiB leave room for chunks a later Pillow might write before it.
+PNG_OUTPUT = Replaceable("a PNG figure quad_vtol drew", is_own_png, 4096)
 
 
 def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import io
 
-from quad_vtol.paths import HEAD_BYTES, PNG_METADATA, is_own_png
+from quad_vtol.paths import PNG_METADATA, PNG_OUTPUT, is_own_png
 
 from ..conftest import png_bytes
 
@@ -23,8 +23,8 @@ def test_a_figure_saved_with_the_stamp_is_quad_vtols_and_matplotlibs_own_is_not(
     fig.savefig(stamped, format="png", dpi=10, metadata=PNG_METADATA)
     fig.savefig(plain, format="png", dpi=10)
     plt.close(fig)
-    assert is_own_png(stamped.getvalue()[:HEAD_BYTES])
-    assert not is_own_png(plain.getvalue()[:HEAD_BYTES])   # "Software: Matplotlib version..."
+    assert is_own_png(stamped.getvalue()[:PNG_OUTPUT.head_bytes])
+    assert not is_own_png(plain.getvalue()[:PNG_OUTPUT.head_bytes])   # "Matplotlib version..."
 
 
 def test_the_stamp_counts_in_any_text_chunk_before_the_image_data_and_nowhere_else():
