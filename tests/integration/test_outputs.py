@@ -161,6 +161,26 @@ def test_an_output_that_is_not_the_commands_kind_of_file_is_never_replaced(
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, log.name])
 
 
+def test_a_link_at_out_is_checked_by_its_target_and_replaced_the_target_kept(tmp_path, capsys):
+    """--out a symbolic link: to a user's file it is refused (exit 2, both kept); to an earlier
+    run log the new log replaces the link, and the log it pointed at stays byte for byte
+    (docs/logs.md, "Outputs")."""
+    notes, earlier, out = tmp_path / "notes.txt", tmp_path / "earlier.mcap", tmp_path / "l.mcap"
+    notes.write_text("my notes\n")
+    out.symlink_to(notes)
+    assert main(["run", CASE2, "--out", str(out), *FAST]) == 2
+    one_line_error(capsys, "--out", "is not a quad-vtol run log")
+    assert out.is_symlink() and notes.read_text() == "my notes\n"
+    synthetic_log(earlier, 3)
+    before = earlier.read_bytes()
+    out.unlink()
+    out.symlink_to(earlier)
+    assert main(["run", CASE2, "--out", str(out), *FAST]) == 0
+    capsys.readouterr()
+    assert not out.is_symlink() and read_log(out).complete
+    assert earlier.read_bytes() == before
+
+
 @pytest.mark.parametrize("name", ["mujoco.mcap", "report.md", "report.json", "overlay.png",
                                   "report.json indented"])
 def test_compare_never_replaces_a_file_of_another_kind_in_its_folder(tmp_path, capsys, name):
