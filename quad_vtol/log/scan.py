@@ -87,8 +87,8 @@ class DamagedChunk:
     messages: int | None
     reason: str
     #: What was lost: "chunk", or the record outside the chunks ("Channel record", ...;
-    #: no time range), which holds no message (``messages`` 0) or, a "Message record" (an
-    #: MCAP file written without chunks), one.
+    #: no time range), which holds no message (``messages`` 0), or one for a "Message
+    #: record" (an MCAP file written without chunks).
     kind: str = "chunk"
 
     def describe(self) -> str:
