@@ -20,7 +20,7 @@ import stat
 import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, BinaryIO, NamedTuple
 
 from quad_vtol.errors import ScenarioError
 
@@ -115,6 +115,26 @@ class Replaceable(NamedTuple):
     test: Callable[[bytes], bool]
     #: How many bytes the test reads.
     head_bytes: int = HEAD_BYTES
+    #: The bytes the file must end with, if any (a finished MCAP file's closing magic: an
+    #: unfinished log, a killed run's partial, is never replaced).
+    ends_with: bytes = b""
+
+
+def _is_of_kind(file: BinaryIO, replaces: Replaceable) -> tuple[bool, bool]:
+    """(whether the file is empty, whether it is of the kind ``replaces`` names), the file
+    open for reading at its start."""
+    head = file.read(replaces.head_bytes)
+    if not head:
+        return True, False
+    if not replaces.test(head):
+        return False, False
+    if replaces.ends_with:
+        size = file.seek(0, os.SEEK_END)
+        if size < len(replaces.ends_with):
+            return False, False
+        file.seek(size - len(replaces.ends_with))
+        return False, file.read() == replaces.ends_with
+    return False, True
 
 
 #: The text chunk every PNG figure quad_vtol writes carries (matplotlib's
@@ -216,27 +236,26 @@ def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
 
 def _check_replaceable(p: Path, option: str, replaces: Replaceable) -> None:
     """Refuse an existing, non-empty output that is not the command's kind of file."""
-    kind, test, head_bytes = replaces
     try:
         with open(p, "rb") as file:
-            head = file.read(head_bytes)
+            empty, of_kind = _is_of_kind(file, replaces)
     except OSError as exc:
         raise ScenarioError("", option, f"cannot check {str(p)!r} before replacing it: "
                             f"{exc.strerror}; choose another path") from None
-    if head and not test(head):
-        raise ScenarioError("", option, f"{str(p)!r} exists and is not {kind}: it is never "
-                            "replaced; remove it or choose another path")
+    if not empty and not of_kind:
+        raise ScenarioError("", option, f"{str(p)!r} exists and is not {replaces.kind}: it is "
+                            "never replaced; remove it or choose another path")
 
 
 def remove_earlier_output(path: str | os.PathLike[str], kind: Replaceable) -> bool:
     """Remove ``path`` if it is an earlier output of ``kind`` (a regular file, not a link,
-    whose first bytes are that kind's); anything else stays. Returns whether it
-    was removed."""
+    whose first bytes, and last where the kind names them, are that kind's); anything else
+    stays. Returns whether it was removed."""
     p = Path(path)
     if p.is_symlink() or not p.is_file():
         return False
     with open(p, "rb") as file:
-        if not kind.test(file.read(kind.head_bytes)):
+        if not _is_of_kind(file, kind)[1]:
             return False
     p.unlink(missing_ok=True)
     return True

@@ -42,9 +42,12 @@ def is_run_log_head(head: bytes) -> bool:
     return header.profile == "" and header.library.startswith("mcap-python/")
 
 
-#: What a run may replace at its output: an earlier run log (an empty file too; anything
-#: else is refused, :func:`quad_vtol.paths.check_output_file`).
-MCAP_OUTPUT = Replaceable("a quad-vtol run log (MCAP)", is_run_log_head)
+#: What a run may replace at its output: an earlier, finished run log (closed by the MCAP
+#: magic; an empty file too; anything else is refused, :func:`quad_vtol.paths.
+#: check_output_file`, a killed run's unfinished partial included: its flight is in no other
+#: file until ``recover`` copies it).
+MCAP_OUTPUT = Replaceable("a finished quad-vtol run log (MCAP)", is_run_log_head,
+                          ends_with=MCAP_MAGIC)
 
 
 def partial_path(path: str | os.PathLike[str]) -> Path:

@@ -155,10 +155,27 @@ def test_an_output_that_is_not_the_commands_kind_of_file_is_never_replaced(
     log = tmp_path / "in.mcap"
     assert main(writing_to(command, out, log)) == 2
     kind = {"render": "an MP4 video quad_vtol encoded", "recover": "an empty file",
-            "run": "a quad-vtol run log"}[command]
+            "run": "a finished quad-vtol run log"}[command]
     one_line_error(capsys, "--out", str(out), f"is not {kind}")
     assert out.read_bytes() == content
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, log.name])
+
+
+def test_run_never_replaces_a_killed_runs_unfinished_log(tmp_path, capsys):
+    """A killed run's partial (its header, chunks, no footer: the flight is in no other file
+    until recover copies it) at --out is refused (exit 2), byte for byte as it was; once
+    recovered, the finished copy may be replaced. (Until 2026-12-25 a run replaced the
+    partial with its own log: 27 s of flight gone.)"""
+    synthetic_log(tmp_path / "run.mcap", 50, finish=False).flush()   # then killed
+    (partial,) = partial_files(tmp_path / "run.mcap")           # run.mcap.<random>.partial
+    before = partial.read_bytes()
+    assert main(["run", CASE2, "--out", str(partial), *FAST]) == 2
+    one_line_error(capsys, "--out", "is not a finished quad-vtol run log")
+    assert partial.read_bytes() == before
+    fixed = tmp_path / "fixed.mcap"
+    assert main(["recover", str(partial), "--out", str(fixed)]) == 0
+    assert main(["run", CASE2, "--out", str(fixed), *FAST]) == 0
+    capsys.readouterr()
 
 
 def test_a_link_at_out_is_checked_by_its_target_and_replaced_the_target_kept(tmp_path, capsys):
@@ -169,7 +186,7 @@ def test_a_link_at_out_is_checked_by_its_target_and_replaced_the_target_kept(tmp
     notes.write_text("my notes\n")
     out.symlink_to(notes)
     assert main(["run", CASE2, "--out", str(out), *FAST]) == 2
-    one_line_error(capsys, "--out", "is not a quad-vtol run log")
+    one_line_error(capsys, "--out", "is not a finished quad-vtol run log")
     assert out.is_symlink() and notes.read_text() == "my notes\n"
     synthetic_log(earlier, 3)
     before = earlier.read_bytes()
@@ -918,7 +935,7 @@ def test_another_tools_mcap_file_is_never_replaced_by_a_run(tmp_path, capsys):
         bag = tmp_path / f"bag_{library.split('/')[0]}.mcap"
         bag.write_bytes(buffer.getvalue())
         assert main(["run", CASE2, *FAST, "--out", str(bag)]) == 2
-        one_line_error(capsys, "--out", "is not a quad-vtol run log")
+        one_line_error(capsys, "--out", "is not a finished quad-vtol run log")
         assert bag.read_bytes() == buffer.getvalue()
     ours = tmp_path / "ours.mcap"
     assert main(["run", CASE2, *FAST, "--out", str(ours)]) == 0

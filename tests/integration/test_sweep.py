@@ -473,7 +473,7 @@ def test_a_sweep_never_logs_over_a_users_file_or_through_a_linked_logs_folder(
     mine.write_text("precious")
     args = ["sweep", str(path), "--out", str(out), "--force", "--workers", "1", "--no-plots"]
     assert main([*args, "--logs"]) == 2
-    assert "is not a quad-vtol run log" in capsys.readouterr().err
+    assert "is not a finished quad-vtol run log" in capsys.readouterr().err
     assert mine.read_text() == "precious" and not (out / "runs.csv").exists()
     elsewhere = tmp_path / "elsewhere"
     (out / "logs").rename(elsewhere)
