@@ -356,8 +356,10 @@ def test_an_interrupt_keeps_the_earlier_benchmark_and_one_in_the_report_says_so(
     """Into a previous benchmark's folder: interrupted during the runs, its tables go to
     out/interrupted and the previous benchmark stays as it was (until 2026-12-24 the
     interrupted tables replaced it and its report.html went); interrupted while the report
-    is made (every row flown: the tables replace the previous ones), benchmark.json says
-    "report", and there is no report of other rows."""
+    is made (every row flown), the same: the new tables, whose benchmark.json says
+    "report", go to out/interrupted-1 (until 2026-12-25 they replaced the previous ones and
+    its report.html went). A finished benchmark then replaces the previous one, and with
+    --no-report leaves no report of other rows."""
     import quad_vtol.cli.benchmark as cli
     import quad_vtol.studies.benchmark.runner as runner
 
@@ -386,13 +388,22 @@ def test_an_interrupt_keeps_the_earlier_benchmark_and_one_in_the_report_says_so(
     def interrupted_report(*_args, **_kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runner, "write_report", interrupted_report)
-    assert main(args) == 130
-    summary = json.loads((out / "benchmark.json").read_text())
+    with monkeypatch.context() as m:
+        m.setattr(runner, "write_report", interrupted_report)
+        assert main(args) == 130
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    summary = json.loads((out / "interrupted-1" / "benchmark.json").read_text())
     assert summary["interrupted"] == "report" and summary["runs_finished"] == summary["runs"]
-    assert len(read_csv(out / "runs.csv")) == summary["runs"]
-    assert not (out / "report.html").exists()
-    assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]
+    assert len(read_csv(out / "interrupted-1" / "runs.csv")) == summary["runs"]
+    assert not (out / "interrupted-1" / "report.html").exists()
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["interrupted",
+                                                                    "interrupted-1"]
+    assert main(args) == 0                              # finished: it replaces the previous
+    summary = json.loads((out / "benchmark.json").read_text())
+    assert summary["interrupted"] is False and summary["runs_finished"] == summary["runs"]
+    assert (out / "report.html").read_text() != earlier_page
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["interrupted",
+                                                                    "interrupted-1"]
 
     (out / "report.html").write_text(earlier_page)     # --no-report: no page of other rows
     assert main([*args, "--no-report"]) == 0

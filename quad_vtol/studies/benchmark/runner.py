@@ -3,6 +3,7 @@ executors, aggregate, write the tables, then the report page."""
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -11,6 +12,7 @@ from typing import Any
 
 from quad_vtol.paths import (
     keep_beside,
+    keep_unless_empty,
     remove_earlier_output,
     staging_folder,
     write_text_whole,
@@ -126,30 +128,55 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                 _drop_stale_report(out)
         raise
     result = None
+    # Over a previous benchmark the new one is made in a fresh folder inside ``out`` and
+    # replaces the previous files only once its report is written too.
+    made = staging_folder(out, ".new-") if earlier else out
     try:
         with signals_deferred():  # the tables are written whole before a signal counts
-            result = _write(suite, finished, {**base, "interrupted": False}, wall0, out,
+            result = _write(suite, finished, {**base, "interrupted": False}, wall0, made,
                             tasks, controllers)
             journal.close()
         result.tracks = tracks
         if report:
             if on_phase is not None:
                 on_phase("report")
-            result.files.append(write_report(suite, expanded, result, out, make_clip))
+            result.files.append(write_report(suite, expanded, result, made, make_clip))
             result.summary["report_s"] = (time.perf_counter() - wall0
                                           - result.summary["wall_s"])
             with signals_deferred():
-                write_text_whole(out / MARKER, summary_json(result.summary))
-        else:
-            _drop_stale_report(out)      # --no-report: no page of other rows beside these
+                write_text_whole(made / MARKER, summary_json(result.summary))
+        with signals_deferred():
+            if earlier:
+                result.files = _adopt(made, out, result.files)
+            if not report:
+                _drop_stale_report(out)  # --no-report: no page of other rows beside these
     except KeyboardInterrupt:  # after the runs: every row is there, the report is not
-        if result is not None:
-            with signals_deferred():
+        with signals_deferred():
+            if result is not None:
                 result.summary["interrupted"] = "report"
-                write_text_whole(out / MARKER, summary_json(result.summary))
+                write_text_whole(made / MARKER, summary_json(result.summary))
+            if earlier:                  # kept beside the previous one, which stays whole
+                keep_unless_empty(made, out)
+            else:
                 _drop_stale_report(out)
         raise
+    except BaseException:
+        if earlier:
+            keep_unless_empty(made, out)
+        raise
     return result
+
+
+def _adopt(made: Path, out: Path, files: Sequence[Path]) -> list[Path]:
+    """Move each file of the finished benchmark in ``made`` over its namesake in ``out``
+    (each an earlier benchmark's own output, checked before the runs), then remove the
+    emptied ``made``. Returns the files' new paths."""
+    moved = []
+    for path in files:
+        os.replace(path, out / path.name)
+        moved.append(out / path.name)
+    made.rmdir()
+    return moved
 
 
 def _drop_stale_report(out: Path) -> None:
