@@ -397,9 +397,11 @@ def test_an_interrupt_while_plotting_keeps_every_row_and_says_so(write_sweep, tm
 
 def test_a_forced_sweep_leaves_no_plot_of_the_sweep_before(write_sweep, tmp_path,
                                                            monkeypatch, capsys):
-    """--force into an earlier sweep's folder: its plots (another varied key) go, whether this
-    sweep draws its own, is cut while drawing them, or is cut while flying; a file of the
-    user's in plots/ stays."""
+    """--force into an earlier sweep's folder: once this sweep has drawn its own plots, the
+    earlier one's (another varied key) go; a file of the user's in plots/ stays. Cut while
+    flying or while drawing, this sweep's tables go to out/interrupted and the earlier sweep
+    stays as it was, its plots included (until 2026-12-25 a cut sweep replaced its tables
+    and removed its plots: a finished sweep was lost to an interrupted one)."""
     import quad_vtol.studies.sweep.runner as runner
 
     out = tmp_path / "out"
@@ -417,15 +419,61 @@ def test_a_forced_sweep_leaves_no_plot_of_the_sweep_before(write_sweep, tmp_path
     def interrupted(*_args, **_kwargs):
         raise KeyboardInterrupt
 
-    for cut in ("plot_sweep", "EXECUTORS"):
-        assert main(["sweep", str(first), "--out", str(out), "--workers", "1", "--force"]) == 0
+    assert main(["sweep", str(first), "--out", str(out), "--workers", "1", "--force"]) == 0
+    earlier = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    for cut, kept in (("plot_sweep", "interrupted"), ("EXECUTORS", "interrupted-1")):
         if cut == "plot_sweep":
             monkeypatch.setattr(runner, "plot_sweep", interrupted)
         else:
             monkeypatch.setitem(runner.EXECUTORS, "batch", interrupted)
         assert main(["sweep", str(second), "--out", str(out), "--workers", "1", "--force"]) == 130
-        assert sorted(p.name for p in (out / "plots").iterdir()) == ["notes.txt"], cut
         monkeypatch.undo()
+        assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()
+                and not p.relative_to(out).parts[0].startswith("interrupted")} == earlier, cut
+        summary = json.loads((out / kept / "summary.json").read_text())
+        assert summary["interrupted"] == ("plots" if cut == "plot_sweep" else True), cut
+        assert summary["finished"] == (2 if cut == "plot_sweep" else 0), cut
+    assert not [p for p in out.iterdir() if p.name.startswith(".new-")]
+    capsys.readouterr()
+
+
+def test_a_forced_sweep_with_logs_replaces_the_earlier_logs_only_when_it_has_flown(
+        write_sweep, tmp_path, monkeypatch, capsys):
+    """--force --logs over an earlier sweep with logs: the members' logs are made beside the
+    earlier ones and moved over them only when every member has flown; cut short, the
+    earlier logs stay byte for byte and the new ones are kept in out/interrupted."""
+    import quad_vtol.studies.sweep.runner as runner
+    from quad_vtol.log import read_log
+
+    out = tmp_path / "out"
+    first = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.4, 1.6]\n', name="first.toml")
+    second = write_sweep(SHORT.replace("1.0", "0.5") + '[vary]\n"vehicle.mass" = [1.5, 1.7]\n',
+                         name="second.toml")
+    args = ["--out", str(out), "--workers", "1", "--logs", "--no-plots"]
+    assert main(["sweep", str(first), *args]) == 0
+    earlier = {p.name: p.read_bytes() for p in (out / "logs").iterdir()}
+    assert sorted(earlier) == ["run_0000.mcap", "run_0001.mcap"]
+
+    original = runner.write_outputs
+
+    def cut_once_flown(*args, **kwargs):
+        """Every member flown and logged, the tables written: then Ctrl-C."""
+        original(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "write_outputs", cut_once_flown)
+    assert main(["sweep", str(second), *args, "--force"]) == 130
+    monkeypatch.undo()
+    assert {p.name: p.read_bytes() for p in (out / "logs").iterdir()} == earlier
+    kept = out / "interrupted" / "logs"
+    assert sorted(p.name for p in kept.iterdir()) == sorted(earlier)
+    assert all(read_log(kept / name).complete and (kept / name).read_bytes() != earlier[name]
+               for name in earlier)
+    assert main(["sweep", str(second), *args, "--force"]) == 0
+    replaced = {p.name: p.read_bytes() for p in (out / "logs").iterdir()}
+    assert sorted(replaced) == sorted(earlier) and all(
+        replaced[name] != earlier[name] for name in earlier)
+    assert not [p for p in out.iterdir() if p.name.startswith(".new-")]
     capsys.readouterr()
 
 

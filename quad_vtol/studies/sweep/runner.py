@@ -9,10 +9,12 @@ from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import QuadVtolError
+from quad_vtol.paths import keep_beside, keep_unless_empty, staging_folder
 from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executor, execute_dask
 from quad_vtol.studies.sweep.outputs import (
     LOGS_DIR,
+    OUTPUT_FILES,
     PLOTS_DIR,
     RowJournal,
     SweepResult,
@@ -41,6 +43,24 @@ def prepare_out_dir(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
+def _adopt(made: Path, out: Path, files: list[Path]) -> list[Path]:
+    """A sweep over an earlier one (``--force``), finished in ``made``: the earlier sweep's
+    plots removed (``drop_plots``), then each of this sweep's tables, plots and logs moved
+    over its namesake in ``out`` (each an earlier sweep's, checked before the runs) and
+    ``made`` removed. Returns the new paths of ``files``."""
+    drop_plots(out / PLOTS_DIR)
+    for sub in (PLOTS_DIR, LOGS_DIR):
+        if (made / sub).is_dir():
+            (out / sub).mkdir(exist_ok=True)
+            for path in (made / sub).iterdir():
+                os.replace(path, out / sub / path.name)
+            (made / sub).rmdir()
+    for name in OUTPUT_FILES:
+        os.replace(made / name, out / name)
+    made.rmdir()
+    return [out / path.relative_to(made) for path in files]
+
+
 def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
               workers: int | None = None, logs: bool = False, force: bool = False,
               scheduler: str | None = None, progress: Progress | None = None,
@@ -63,9 +83,13 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     if logs:
         check_log_outputs(tasks, out / LOGS_DIR)
     check_table_outputs(out)
+    earlier = force and (out / "summary.json").is_file()    # a sweep's: checked just above
     prepare_out_dir(out, force)
+    # Over an earlier sweep (--force) the logs are made in a fresh folder inside ``out``
+    # and the earlier sweep's files replaced only once every member has flown.
+    made = staging_folder(out, ".new-") if earlier else out
     n = min(workers or os.cpu_count() or 1, len(tasks))
-    log_dir = out / LOGS_DIR if logs else None
+    log_dir = made / LOGS_DIR if logs else None
     flown_by = "local" if executor == "batch" and logs else executor  # execute_batch's rule
     extra = {"executor": flown_by, "workers": n} if scheduler is None else \
         {"executor": executor, "scheduler": scheduler}
@@ -86,25 +110,40 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         run(tasks, spec.base, n, log_dir, on_row)
     except KeyboardInterrupt:
         with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
-            write_outputs(spec, finished, time.perf_counter() - wall0, out,
+            write_outputs(spec, finished, time.perf_counter() - wall0, made,
                           extra={**extra, "interrupted": True})
             journal.close()
-            drop_plots(out / PLOTS_DIR)   # an earlier sweep's (--force): not of these rows
+            if earlier:           # beside the earlier sweep, which stays as it was
+                keep_beside(made, out)
+            else:
+                drop_plots(out / PLOTS_DIR)   # an earlier sweep's: not of these rows
+        raise
+    except BaseException:
+        if earlier:
+            keep_unless_empty(made, out)
         raise
     wall = time.perf_counter() - wall0
     result = None
     try:
         with signals_deferred():  # the tables are written whole before a signal counts
-            result = write_outputs(spec, finished, wall, out, extra=extra)
+            result = write_outputs(spec, finished, wall, made, extra=extra)
             journal.close()
-            drop_plots(out / PLOTS_DIR)
+            drop_plots(made / PLOTS_DIR)
         if plots:
-            result.files += plot_sweep(spec, result.rows, out / PLOTS_DIR)
-    except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
-        if result is not None:
+            result.files += plot_sweep(spec, result.rows, made / PLOTS_DIR)
+        if earlier:
             with signals_deferred():
+                result.files = _adopt(made, out, result.files)
+    except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
+        with signals_deferred():
+            if result is not None:
                 result.summary["interrupted"] = "plots"
-                write_summary(out, result.summary)
+                write_summary(made, result.summary)
+            if earlier:
+                keep_beside(made, out)
+        raise
+    except BaseException:
+        if earlier:
+            keep_unless_empty(made, out)
         raise
     return result
-
