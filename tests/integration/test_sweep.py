@@ -620,6 +620,26 @@ def test_a_sweep_killed_outright_leaves_its_finished_rows_in_a_journal(write_swe
     assert {"index", "seed", "vehicle.mass", "rms_ez_m"} <= set(rows[0])
 
 
+def test_the_batch_executor_in_process_journals_each_row_as_its_member_ends(
+        write_sweep, tmp_path):
+    """--workers 1 with the default executor: a user controller that does not stack flies
+    its members one after another inside one unit of work; the last kills the process, and
+    the three rows before it are in the journal (until 2026-12-25 the unit's rows were
+    reported only when all of it had flown: none was kept)."""
+    controller = ROOT / "tests" / "fixtures" / "bad_controllers.py"
+    path = write_sweep('[set]\nsim.duration = 0.2\ncontroller.kind = "python"\n'
+                       f'controller.path = "{controller}:KillsItsProcess"\n'
+                       '[vary]\n"controller.params.die" = [0, 0, 0, 1]\n')
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "quad_vtol.cli", "sweep", str(path), "--out",
+                           str(out), "--workers", "1", "--no-plots"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -9, proc.stderr              # SIGKILL: no runs.csv written
+    (journal,) = out.glob("runs.*.partial.jsonl")
+    rows = [json.loads(line) for line in journal.read_text().splitlines()]
+    assert [(r["index"], r["status"]) for r in rows] == [(i, "completed") for i in range(3)]
+
+
 def test_a_sweep_that_fails_leaves_no_journal_of_nothing_and_a_folder_of_journals_is_empty(
         write_sweep, tmp_path, capsys):
     """The journal is made at the first row: a sweep that fails before any (an unreachable

@@ -30,8 +30,9 @@ Executor = Callable[[Sequence[Task], Path, int, Path | None, Progress | None],
 def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str, Any]]],
                  args: tuple, workers: int, done: Progress) -> None:
     """``done(row)`` for every row of ``fn(*args, tasks)`` over each ``tasks`` in ``work``:
-    in this process for ``workers == 1`` (a member ended by Ctrl-C stops the sweep after the
-    rows of its unit of work), else in a ``ProcessPoolExecutor`` of ``workers`` spawned
+    in this process for ``workers == 1`` (``fn(..., report=done)`` reports each row as its
+    member ends; a member ended by Ctrl-C stops the sweep after the rows of its unit of
+    work), else in a ``ProcessPoolExecutor`` of ``workers`` spawned
     processes.
 
     A worker that dies (killed, or a crash in native code) breaks the whole pool: the units
@@ -46,11 +47,9 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
     and the exception propagates."""
     if workers == 1:
         for tasks in work:
-            rows = fn(*args, tasks)
-            for row in rows:
-                done(row)
-            if any(row["status"] == "interrupted" for row in rows):  # Ctrl-C ended a member
-                raise KeyboardInterrupt
+            rows = fn(*args, tasks, report=done)   # each row as its member ends: a member
+            if any(row["status"] == "interrupted" for row in rows):   # that kills this
+                raise KeyboardInterrupt            # process loses none before it
         return
     import concurrent.futures as cf
     import shutil

@@ -5,7 +5,7 @@ members flown together; each gives CSV rows."""
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -82,10 +82,17 @@ def error_row(task: Task, reason: str) -> dict[str, Any]:
             "reason": reason, "physics_steps": 0}
 
 
-def run_tasks(base_path: str | Path, log_dir: str | Path | None, tasks: Sequence[Task]
+def run_tasks(base_path: str | Path, log_dir: str | Path | None, tasks: Sequence[Task],
+              report: Callable[[dict[str, Any]], None] | None = None
               ) -> list[dict[str, Any]]:
-    """:func:`run_task` of each task, in order (the local executor's unit of work)."""
-    return [run_task(base_path, task, log_dir) for task in tasks]
+    """:func:`run_task` of each task, in order (the local executor's unit of work); each
+    row also goes to ``report`` as soon as it is made."""
+    rows = []
+    for task in tasks:
+        rows.append(run_task(base_path, task, log_dir))
+        if report is not None:
+            report(rows[-1])
+    return rows
 
 
 _ROW_MEMORY: list = []
@@ -107,19 +114,33 @@ def release_row_memory() -> None:
     _ROW_MEMORY.clear()
 
 
-def run_batch_members(members: Sequence[tuple[str | Path, Task]]) -> list[dict[str, Any]]:
+def run_batch_members(members: Sequence[tuple[str | Path, Task]],
+                      report: Callable[[dict[str, Any]], None] | None = None
+                      ) -> list[dict[str, Any]]:
     """Fly members (each its base scenario and its task) together on the batch plant
     (:func:`quad_vtol.sim.batch.fly_batch`: compatible ones share a batch, whatever their
-    controllers): the rows :func:`run_task` gives for each, in order. If the batch fails as a
-    whole, its members are flown one by one."""
+    controllers): the rows :func:`run_task` gives for each, in order, each also passed to
+    ``report`` as soon as its member has flown (a member flown alone before the others ends
+    the process: the rows before it are not lost). If the batch fails as a whole, the
+    members without a row are flown one by one."""
     from quad_vtol.sim.batch import fly_batch
     from quad_vtol.sim.flight import steps_per_period
 
+    rows: dict[int, dict[str, Any]] = {}
+
     def row(i: int, result: Any) -> dict[str, Any]:   # while its trajectory is valid
-        return result_row(members[i][1], result, steps_per_period(scenarios[i]))
+        rows[i] = result_row(members[i][1], result, steps_per_period(scenarios[i]))
+        if report is not None:
+            report(rows[i])
+        return rows[i]
 
     try:
         scenarios = [load_scenario(base, task.overrides) for base, task in members]
         return fly_batch(scenarios, memory=_row_memory(), finish=row)
     except (Exception, SystemExit):           # a user's sys.exit while the batch is built
-        return [run_task(base, task) for base, task in members]
+        for i, (base, task) in enumerate(members):
+            if i not in rows:
+                rows[i] = run_task(base, task)
+                if report is not None:
+                    report(rows[i])
+        return [rows[i] for i in range(len(members))]
