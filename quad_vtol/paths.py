@@ -198,10 +198,16 @@ def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
             ``replaces`` names; its folder is missing (without ``create_parents``), is a file
             or is not writable.
     """
+    text = os.fspath(path)
+    if not text:
+        raise ScenarioError("", option, "expected a file path, found an empty string")
     problem = path_problem(path)
-    p = Path(path)
     if problem is not None:
-        raise ScenarioError("", option, f"cannot write {str(p)!r}: {problem}")
+        raise ScenarioError("", option, f"cannot write {text!r}: {problem}")
+    if text.endswith(os.sep) or (os.altsep is not None and text.endswith(os.altsep)):
+        raise ScenarioError("", option, f"{text!r} ends in {text[-1]!r}, so it names a folder; "
+                            "expected a file path")
+    p = Path(path)
     try:
         mode = os.stat(p).st_mode  # follows a symlink: what would be written through it
     except (FileNotFoundError, NotADirectoryError):  # the folder checks below say which
@@ -381,8 +387,15 @@ def check_output_dir(path: str | os.PathLike[str], *, option: str = "--out") -> 
     existing one must be a writable folder.
 
     Raises:
-        ScenarioError: ``path`` or an ancestor is a file, or it is not writable.
+        ScenarioError: ``path`` is empty (it would be the working folder), holds a NUL byte
+            or a component over 255 bytes; it or an ancestor is a file, or it is not
+            writable.
     """
+    if not os.fspath(path):
+        raise ScenarioError("", option, "expected a folder path, found an empty string")
+    problem = path_problem(path)
+    if problem is not None:
+        raise ScenarioError("", option, f"cannot create folder {os.fspath(path)!r}: {problem}")
     p = Path(path)
     existing = _nearest_existing(p, option, p)
     if not existing.is_dir():

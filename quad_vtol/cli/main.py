@@ -146,12 +146,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ScenarioError("", "--out", f"no log is written ({why}): give one or the other")
     out = None
     if not args.no_log and scenario.log.enabled:
-        out = Path(args.out if args.out is not None else scenario.log.path
-                   or default_log_path(scenario.name, given))
-        option = ("--out" if args.out is not None else f"{args.scenario}: log.path"
-                  if scenario.log.path else f"{args.scenario}: name")
-        check_output_file(out, option=option, inputs=run_inputs(args.scenario, scenario),
-                          replaces=MCAP_OUTPUT)      # its folder made once the flight is built
+        named = (args.out if args.out is not None else scenario.log.path
+                 or default_log_path(scenario.name, given))
+        set_path = any(o.partition("=")[0].strip() == "log.path" for o in given)
+        option = ("--out" if args.out is not None else "--set log.path" if set_path
+                  else f"{args.scenario}: log.path" if scenario.log.path
+                  else f"{args.scenario}: name")
+        out = check_output_file(named, option=option, inputs=run_inputs(args.scenario,
+                                scenario), replaces=MCAP_OUTPUT)   # its folder made later
     duration = args.duration if args.duration is not None else scenario.sim.duration
     try:
         with ProgressBar(duration, "sim s", decimals=1) as bar:

@@ -161,6 +161,48 @@ def test_an_output_that_is_not_the_commands_kind_of_file_is_never_replaced(
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, log.name])
 
 
+@pytest.mark.parametrize("command", ["run", "recover", "render"])
+def test_a_file_output_ending_in_a_slash_is_refused(tmp_path, capsys, monkeypatch, command):
+    """--out newdir/ names a folder: refused (exit 2, one line), and no file named newdir is
+    made (until 2026-12-25 the slash was dropped and a file newdir written)."""
+    monkeypatch.chdir(tmp_path)
+    log = tmp_path / "in.mcap"
+    argv = writing_to(command, Path("newdir/"), log)
+    argv[argv.index("newdir")] = "newdir/"                   # Path() drops the slash
+    assert main(argv) == 2
+    one_line_error(capsys, "--out", "'newdir/' ends in '/'", "expected a file path")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.mcap"]
+
+
+@pytest.mark.parametrize("command", ["compare", "plot", "reproduce", "sweep", "benchmark"])
+def test_an_empty_folder_output_is_refused_not_the_working_folder(tmp_path, capsys,
+                                                                   monkeypatch, command):
+    """--out '' would be the working folder: refused (exit 2, one line) before anything is
+    read or flown (until 2026-12-25 compare, plot and reproduce wrote into it)."""
+    monkeypatch.chdir(tmp_path)
+    log = tmp_path / "in.mcap"
+    synthetic_log(log, 10)
+    sweep_file = tmp_path / "s.toml"
+    sweep_file.write_text(f'base = "{CASE2}"\n[vary]\n"vehicle.mass" = [1.5]\n')
+    suite = SCENARIOS / "suites" / "robust.toml"
+    argv = {"compare": ["compare", CASE2, *FAST], "plot": ["plot", str(log)],
+            "reproduce": ["reproduce", "--only", "eq31"], "sweep": ["sweep", str(sweep_file)],
+            "benchmark": ["benchmark", str(suite), "--quick"]}[command]
+    assert main([*argv, "--out", ""]) == 2
+    one_line_error(capsys, "--out", "expected a folder path, found an empty string")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.mcap", "s.toml"]
+
+
+def test_a_log_path_set_on_the_command_line_is_blamed_on_set(tmp_path, capsys, monkeypatch):
+    """A log.path from --set that cannot be written names --set log.path, not the scenario
+    file (which says nothing of it)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "outdir").mkdir()
+    assert main(["run", CASE2, "--set", 'log.path="outdir"', *FAST]) == 2
+    err = one_line_error(capsys, "--set log.path", "'outdir' is a folder")
+    assert "case2_vtol.toml" not in err
+
+
 def test_run_never_replaces_a_killed_runs_unfinished_log(tmp_path, capsys):
     """A killed run's partial (its header, chunks, no footer: the flight is in no other file
     until recover copies it) at --out is refused (exit 2), byte for byte as it was; once
