@@ -19,6 +19,7 @@ from quad_vtol.scenario.checks import (
     _conditions,
 )
 from quad_vtol.scenario.conversion import (
+    _found,
     applies,
     discriminators,
     from_mapping,
@@ -124,7 +125,14 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
         below = f"{table}." if table else ""    # the table's keys given before, nested too
         kept = {k[len(below):].split(".")[0] for k, _ in given if k.startswith(below)}
         _drop_other_kinds(_subtable(data, table), _table_class(table), value, name, kept)
-        apply_override(data, key, value)
+        try:
+            apply_override(data, key, value, override_label(text))
+        except ScenarioError as exc:          # a value where the key needs a table: whose?
+            if override_source(exc.key, given) is None:       # the file's, not a --set's
+                found = _subtable(data, exc.key.rpartition(".")[0])[exc.key.split(".")[-1]]
+                raise ScenarioError(source, exc.key, "expected a table, found "
+                                    f"{_found(found)}") from None
+            raise
         given.append((key, text))
     data.setdefault("name", Path(path).stem)
     _resolve_controller_path(data.get("controller"), Path(path).parent)

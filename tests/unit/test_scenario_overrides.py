@@ -29,3 +29,21 @@ def test_a_problem_names_the_last_override_of_its_key():
         load_scenario(scenarios_dir() / "case2_vtol.toml",
                       ["sim.duration=-1", "controller.rate=1000", "sim.duration=-2"])
     assert info.value.source == "--set sim.duration=-2" and info.value.key == "sim.duration"
+
+
+def test_a_value_where_an_override_needs_a_table_blames_whoever_set_it(tmp_path):
+    """``sim = 5`` in the file and ``sim.duration`` overridden: the file's key is at fault,
+    as without the override (until 2026-12-25 the message named --set, which the user had
+    not given: ``--duration`` is one internally); a value that an earlier --set put there
+    names the override that needed the table."""
+    path = tmp_path / "odd.toml"
+    path.write_text("sim = 5\n")
+    for overrides in ((), ("sim.duration=1.0",)):
+        with pytest.raises(ScenarioError) as exc:
+            load_scenario(path, overrides)
+        assert (exc.value.source, exc.value.key) == (str(path), "sim")
+        assert exc.value.problem == "expected a table, found 5"
+    case2 = scenarios_dir() / "case2_vtol.toml"
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario(case2, ["sim=5", "sim.duration=1.0"])
+    assert (exc.value.source, exc.value.key) == ("--set sim.duration=1.0", "sim")
