@@ -264,8 +264,8 @@ def build(vehicle: VehicleParams | None = None, sim: SimParams | None = None
         handles = _handles(model)
         _apply_drag(model, handles)
         vehicle_values = read_vehicle(model, handles)
-    except ModelError as exc:      # which file, and the key that named it
-        raise ModelError(f"vehicle.model: {path}: {exc}") from None
+    except ModelError as exc:      # which file, and the key that named it, on one line
+        raise ModelError(f"vehicle.model: {path}: {' '.join(str(exc).split())}") from None
     if sim.rotational_drag_frame == "euler":  # the runner applies eq. 2's Euler-rate drag
         model.dof_damping[handles.qvel_adr + 3:handles.qvel_adr + 6] = 0.0
     if vehicle.aero.enabled:   # [vehicle.aero]'s body and rotor drag on the air-relative

@@ -75,6 +75,19 @@ def test_a_users_mjcf_path_is_relative_to_the_scenario_file(tmp_path, monkeypatc
     assert load_scenario(BASE).vehicle.model == "scene.xml"
 
 
+def test_an_mjcf_that_does_not_parse_is_one_line_naming_the_key_and_the_file(tmp_path,
+                                                                             capsys):
+    """MuJoCo's XML error spans lines (error, element, line number): the message is one
+    line naming vehicle.model and the MJCF file (it was three lines)."""
+    model = tmp_path / "bad.xml"
+    model.write_text('<mujoco>\n<worldbody>\n<body name="x">\n</worldbody>\n')
+    scenario = tmp_path / "bad.toml"
+    scenario.write_text(BASE.read_text().replace("[vehicle]", '[vehicle]\nmodel = "./bad.xml"'))
+    assert main(["run", str(scenario), "--no-log", "--duration", "0.05"]) == 2
+    line = one_line_error(capsys)
+    assert f"vehicle.model: {model}: cannot read it as MJCF" in line and "Line number=3" in line
+
+
 def test_a_missing_mjcf_names_the_file_or_the_set_that_gave_it(tmp_path, capsys):
     scenario = tmp_path / "moved.toml"
     scenario.write_text(BASE.read_text().replace("[vehicle]", '[vehicle]\nmodel = "gone.xml"'))
