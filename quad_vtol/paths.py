@@ -279,6 +279,13 @@ def non_regular(path: str | os.PathLike[str]) -> str | None:
     return "a folder" if stat.S_ISDIR(mode) else _kind(mode)
 
 
+def missing_input(path: str | os.PathLike[str]) -> str:
+    """Why an input ``path`` that is not a regular file cannot be read, in words: "no such
+    file", or what it is instead ("is a folder, expected a file", "is a FIFO, ...")."""
+    kind = non_regular(path)
+    return "no such file" if kind is None else f"is {kind}, expected a file"
+
+
 def _kind(mode: int) -> str:
     """What a non-regular file is, in words."""
     for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),

@@ -328,7 +328,8 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(exc, RuntimeError) and "MUJOCO_GL" in str(exc):  # mujoco's import
             if debug:
                 traceback.print_exception(exc)
-            print(f"quad-vtol: error: {exc} (expected egl, osmesa or glfw)", file=sys.stderr)
+            print(f"quad-vtol: error: {exc} (expected egl or osmesa offscreen, glfw or glx "
+                  "with a display)", file=sys.stderr)
             return EXIT_BAD_INPUT
         return _report_error(exc, debug)
     finally:

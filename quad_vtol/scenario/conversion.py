@@ -8,6 +8,7 @@ import dataclasses
 import difflib
 import functools
 import math
+import sys
 import types
 import typing
 from typing import Any, Literal
@@ -187,9 +188,10 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
             if _int_type(tp) and finite_float and value.is_integer() and abs(value) < 2**63:
                 raise ScenarioError(source, key, f"{value!r} is not an integer; write "
                                     f"{int(value)}") from None
-            number = isinstance(value, (int, float)) and not isinstance(value, bool)
-            extra = " (finite numbers only)" if number and not (
-                _int_type(tp) and finite_float) else ""
+            whole = isinstance(value, int) and not isinstance(value, bool)
+            out_of_range = (isinstance(value, float) and not math.isfinite(value)) or (
+                whole and abs(value) > sys.float_info.max)    # nan, inf, 1e400 as an integer
+            extra = " (finite numbers only)" if out_of_range else ""
             raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
                                 f"found {_found(value)}") from None
         check = fields[name].metadata.get("check")

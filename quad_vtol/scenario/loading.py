@@ -85,7 +85,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ScenarioError(str(p), "", f"is larger than {MAX_INPUT_BYTES >> 20} MiB, the "
                             "limit for scenario and sweep files")
     if not raw.strip():
-        raise ScenarioError(str(p), "", "is empty, expected a TOML scenario")
+        raise ScenarioError(str(p), "", "is empty, expected TOML text")
     try:
         text = raw.decode("utf-8-sig")  # a byte-order mark is tolerated
     except UnicodeDecodeError as exc:

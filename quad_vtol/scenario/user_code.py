@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import ScenarioError
+from quad_vtol.paths import missing_input
 
 
 def user_file(path: str) -> Path | None:
@@ -50,10 +51,13 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
         raise ScenarioError("", key, f"expected \"file.py:{what}\" or \"package.module:{what}\""
                                      f", found {path!r}")
     file = user_file(path)
+    if file is None and not all(part.isidentifier() for part in module_name.split(".")):
+        raise ScenarioError("", key, f"expected \"file.py:{what}\" or \"package.module:{what}\""
+                                     f", found {path!r} (a module path is dotted names)")
     try:
         if file is not None:
             if not file.is_file():
-                raise ScenarioError("", key, f"{file}: no such file")
+                raise ScenarioError("", key, f"{file}: {missing_input(file)}")
             unique = hashlib.sha1(str(file.resolve()).encode()).hexdigest()[:8]
             module_id = f"quad_vtol_user_{unique}"
             if module_id in sys.modules:               # imported before in this process

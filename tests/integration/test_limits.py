@@ -235,7 +235,7 @@ def test_a_bad_mujoco_gl_is_one_line_of_bad_input():
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.strip().splitlines()[-1] == (
             "quad-vtol: error: invalid value for environment variable MUJOCO_GL: bogus "
-            "(expected egl, osmesa or glfw)")
+            "(expected egl or osmesa offscreen, glfw or glx with a display)")
     assert "Traceback" in proc.stderr                         # --debug shows it
 
 

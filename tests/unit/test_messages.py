@@ -69,3 +69,56 @@ def test_sweep_key_typos_get_a_did_you_mean(tmp_path, body, hint):
     sweep.write_text(f'base = "{CASE2}"\n{body}')
     with pytest.raises(ScenarioError, match=hint.replace("?", r"\?")):
         load_sweep(sweep)
+
+
+def test_an_input_that_is_a_folder_is_named_a_folder_not_a_missing_file(tmp_path):
+    """A sweep's base, a suite task's scenario and a user controller's file.py that are
+    folders: "is a folder, expected a file" (they said "no such file")."""
+    from quad_vtol.studies.benchmark import load_suite
+
+    (tmp_path / "scen").mkdir()
+    (tmp_path / "ctrl.py").mkdir()
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('base = "scen"\n[vary]\n"vehicle.mass" = [1.5]\n')
+    with pytest.raises(ScenarioError, match="scen: is a folder, expected a file") as info:
+        load_sweep(sweep)
+    assert info.value.key == "base"
+    suite = tmp_path / "suite.toml"
+    suite.write_text('seeds = 1\n[controllers.a]\nkind = "intsm"\n'
+                     '[tasks.t]\nscenario = "scen"\n')
+    with pytest.raises(ScenarioError, match="scen: is a folder, expected a file"):
+        load_suite(suite)
+    scenario = tmp_path / "c.toml"
+    scenario.write_text('[controller]\nkind = "python"\npath = "ctrl.py:C"\n')
+    with pytest.raises(ScenarioError, match=r"ctrl.py: is a folder, expected a file"):
+        from quad_vtol.sim.flight import load_flight_scenario
+
+        load_flight_scenario(scenario)
+
+
+def test_small_messages_say_what_is_wrong(tmp_path):
+    """A number for a string is not told "finite numbers only" (kept for nan and inf); a
+    relative module path is refused as a path (it was Python's TypeError about relative
+    imports); a suite controller without a kind says it is missing (it said "unknown
+    controller kind None"); an empty file says it is empty TOML, not a scenario."""
+    from quad_vtol.studies.benchmark import load_suite
+
+    assert str(_problem(["name=5"]).problem) == "expected a string, found 5"
+    assert "finite numbers only" in str(_problem(["controller.p=nan"]))
+    from quad_vtol.sim.flight import load_flight_scenario
+
+    with pytest.raises(ScenarioError) as info:
+        load_flight_scenario(CASE2, ['controller.kind="python"', 'controller.path="../ctrl:X"'])
+    assert info.value.key == "controller.path"
+    assert "a module path is dotted names" in info.value.problem
+    suite = tmp_path / "suite.toml"
+    suite.write_text(f'seeds = 1\n[controllers.a]\ndescription = "x"\n'
+                     f'[tasks.t]\nscenario = "{CASE2}"\n')
+    with pytest.raises(ScenarioError) as info:
+        load_suite(suite)
+    assert (info.value.key, info.value.problem) == (
+        "controllers.a.kind", "missing; expected one of " + info.value.problem.split("of ")[1])
+    empty = tmp_path / "empty.toml"
+    empty.write_text("\n")
+    with pytest.raises(ScenarioError, match="is empty, expected TOML text"):
+        load_sweep(empty)

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.errors import ScenarioError
+from quad_vtol.paths import missing_input
 from quad_vtol.scenario.params import (
     CONTROLLER_KINDS,
     did_you_mean,
@@ -211,8 +212,9 @@ def _task(name: str, value: Any, path: Path, seeds: int) -> BenchmarkTask:
                             "string, relative to the suite file's folder)")
     scenario_path = Path(os.path.normpath(path.parent / scenario))
     if not scenario_path.is_file():
-        raise ScenarioError(source, f"{where}.scenario", f"{scenario_path}: no such file (the "
-                            "path is relative to the suite file's folder)")
+        raise ScenarioError(source, f"{where}.scenario", f"{scenario_path}: "
+                            f"{missing_input(scenario_path)} (the path is relative to the "
+                            "suite file's folder)")
     count = _seed_count(table.get("seeds", seeds), source, f"{where}.seeds")
     fixed = _flatten(_table(table.get("set", {}), source, f"{where}.set"), None, source,
                      f"{where}.set")
@@ -268,6 +270,9 @@ def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
     _known(table, CONTROLLER_KEYS, source, f"{where}.")
     kind = table.get("kind")
     kinds = CONTROLLER_KINDS
+    if kind is None:
+        raise ScenarioError(source, f"{where}.kind", "missing; expected one of "
+                            f"{', '.join(kinds)}")
     if kind not in kinds:
         hint = did_you_mean(kind, kinds) if isinstance(kind, str) else ""
         raise ScenarioError(source, f"{where}.kind", f"unknown controller kind {kind!r}{hint}; "

@@ -32,6 +32,7 @@ import numpy as np
 import tomli_w
 
 from quad_vtol.errors import ScenarioError
+from quad_vtol.paths import missing_input
 from quad_vtol.scenario.checks import USER_NAME, FreeTable
 from quad_vtol.scenario.params import (
     MAX_MAGNITUDE,
@@ -139,8 +140,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
                             "relative to the sweep file's folder)")
     base_path = Path(os.path.normpath(path.parent / base))
     if not base_path.is_file():
-        raise ScenarioError(source, "base", f"{base_path}: no such file (the path is relative "
-                            "to the sweep file's folder)")
+        raise ScenarioError(source, "base", f"{base_path}: {missing_input(base_path)} (the "
+                            "path is relative to the sweep file's folder)")
     seed = check_seed(data.get("seed", 0), source)
     fixed = _flatten(_table(data.get("set", {}), source, "set"), None, source, "set")
     vary = _flatten(_table(data.get("vary", {}), source, "vary"), _is_distribution, source,
