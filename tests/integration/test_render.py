@@ -167,3 +167,28 @@ def test_a_backend_that_fails_to_start_gives_one_line_and_no_traceback(tmp_path)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "MUJOCO_GL=osmesa" in lines[0], proc.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("backend", ["glfw", "glx"])
+def test_a_display_backend_without_a_display_is_one_line_naming_glfws_error(tmp_path, backend):
+    """MUJOCO_GL=glfw (or glx) with no display: the glfw package reports its errors as
+    warnings, two lines each from site-packages, and goes on without a window. The command
+    exits 2 with one line that quotes GLFW's first error and the fix (it printed four lines
+    of warnings first). Skipped where a display is there."""
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "x.mp4"
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run([sys.executable, "-m", "quad_vtol.cli", "render", CASE2,
+                           "--out", str(out), "--duration", "0.1", "--fps", "5", "--width",
+                           "64", "--height", "48"], capture_output=True, text=True,
+                          env={**env, "MUJOCO_GL": backend}, timeout=120, cwd=ROOT)
+    if proc.returncode == 0:
+        pytest.skip("GLFW found a display")
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"no OpenGL context with MUJOCO_GL={backend}" in lines[0], \
+        proc.stderr
+    assert "needs a display" in lines[0] and not out.exists()

@@ -8,11 +8,14 @@ earlier in the process. EGL works on a GPU and, through Mesa's llvmpipe, on a CP
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import importlib
 import os
 import sys
 import traceback
+import warnings
+from collections.abc import Iterator
 from typing import Any
 
 from quad_vtol.errors import QuadVtolError
@@ -50,10 +53,27 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
+@contextlib.contextmanager
+def _glfw_errors() -> Iterator[list[str]]:
+    """Collect the errors the ``glfw`` package reports as warnings (``GLFWError``: printed
+    as two lines each from site-packages before any message of ours) into the list given;
+    any other warning is shown as it would have been."""
+    errors: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield errors
+    for w in caught:
+        if type(w.message).__name__ == "GLFWError":
+            errors.append(str(w.message))
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
 # ``import mujoco`` itself loads the MUJOCO_GL backend and fails on a bad value or a missing
 # library (e.g. MUJOCO_GL=osmesa without libOSMesa): turn that into a one-line fix.
 try:
-    import mujoco  # noqa: F401 - loads the MUJOCO_GL backend
+    with _glfw_errors():
+        import mujoco  # noqa: F401 - loads the MUJOCO_GL backend
 except Exception as _exc:
     raise RenderError(f"cannot load MuJoCo with MUJOCO_GL={gl_backend()} "
                       f"({_first_line(_exc)}): {FIXES[gl_backend()]}") from _exc
@@ -64,12 +84,18 @@ def make_gl_context(width: int, height: int) -> Any:
     """Create and make current an offscreen GL context of the :func:`gl_backend`."""
     name = gl_backend()
     try:
-        context = importlib.import_module(BACKENDS[name]).GLContext(width, height)
-        context.make_current()
+        with _glfw_errors() as glfw_errors:
+            context = importlib.import_module(BACKENDS[name]).GLContext(width, height)
+            context.make_current()
     except Exception as exc:  # ImportError, OSError, RuntimeError, EGL/GLFW errors alike
         _let_go_of_half_made_context(exc)
         raise RenderError(f"no OpenGL context with MUJOCO_GL={name} ({_first_line(exc)}): "
                           f"{FIXES[name]}") from exc
+    if glfw_errors:           # GLFW warned and went on: no window, so no context either
+        with contextlib.suppress(Exception):
+            context.free()
+        raise RenderError(f"no OpenGL context with MUJOCO_GL={name} "
+                          f"({glfw_errors[0].strip().splitlines()[0]}): {FIXES[name]}")
     return context
 
 
