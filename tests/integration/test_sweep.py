@@ -660,6 +660,33 @@ def test_a_sweep_that_fails_leaves_no_journal_of_nothing_and_a_folder_of_journal
     capsys.readouterr()
 
 
+def test_a_sweep_or_benchmark_refused_by_its_executor_leaves_no_folder_it_made(
+        write_sweep, tmp_path, monkeypatch, capsys):
+    """An executor that fails before any row with bad input (an unreachable scheduler,
+    exit 2) leaves no --out folder behind when the command made it (until 2026-12-25 an
+    empty one stayed); a folder that was there before stays."""
+    import quad_vtol.studies.benchmark.runner as bench_runner
+    import quad_vtol.studies.sweep.runner as runner
+    from quad_vtol.errors import QuadVtolError
+
+    def unreachable(*_args, **_kwargs):
+        raise QuadVtolError("--scheduler tcp://127.0.0.1:1: cannot connect (refused)")
+
+    monkeypatch.setitem(runner.EXECUTORS, "batch", unreachable)
+    monkeypatch.setattr(bench_runner, "run_members", unreachable)
+    path = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.5]\n')
+    suite = ROOT / "scenarios" / "suites" / "robust.toml"
+    for argv in (["sweep", str(path)], ["benchmark", str(suite), "--quick"]):
+        out = tmp_path / "new" / argv[0]
+        assert main([*argv, "--out", str(out), "--workers", "1"]) == 2
+        assert "cannot connect" in capsys.readouterr().err
+        assert not out.exists()
+        out.mkdir(parents=True)
+        assert main([*argv, "--out", str(out), "--workers", "1"]) == 2
+        assert out.is_dir() and list(out.iterdir()) == []
+    capsys.readouterr()
+
+
 def test_after_a_worker_dies_only_the_units_it_had_begun_fly_alone():
     """Unit 0 kills its worker at once; the pool breaks with units queued that no worker had
     begun. Those go to a fresh pool as they were (a few processes for many units); only the

@@ -3,6 +3,7 @@ executors, aggregate, write the tables, then the report page."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -92,6 +93,7 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
     check_executor(executor, workers, scheduler)
     suite, expanded = prepare(suite, quick=quick)
     out = Path(out)
+    created = not out.exists()
     prepare_out_dir(out)
     earlier = (out / MARKER).is_file()          # a previous benchmark's, checked as ours
     runs = sum(len(members) for _, members in expanded)
@@ -126,6 +128,11 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             journal.close()
             if not earlier:
                 _drop_stale_report(out)
+        raise
+    except BaseException:
+        if created and not finished:          # e.g. no scheduler: nothing is left behind
+            with contextlib.suppress(OSError):
+                out.rmdir()
         raise
     result = None
     # Over a previous benchmark the new one is made in a fresh folder inside ``out`` and

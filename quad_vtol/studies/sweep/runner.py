@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import time
@@ -84,6 +85,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         check_log_outputs(tasks, out / LOGS_DIR)
     check_table_outputs(out)
     earlier = force and (out / "summary.json").is_file()    # a sweep's: checked just above
+    created = not out.exists()
     prepare_out_dir(out, force)
     # Over an earlier sweep (--force) the logs are made in a fresh folder inside ``out``
     # and the earlier sweep's files replaced only once every member has flown.
@@ -121,6 +123,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     except BaseException:
         if earlier:
             keep_unless_empty(made, out)
+        if created and not finished:         # e.g. no scheduler: nothing is left behind
+            with contextlib.suppress(OSError):
+                out.rmdir()
         raise
     wall = time.perf_counter() - wall0
     result = None
