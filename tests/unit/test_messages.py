@@ -118,6 +118,12 @@ def test_small_messages_say_what_is_wrong(tmp_path):
         load_suite(suite)
     assert (info.value.key, info.value.problem) == (
         "controllers.a.kind", "missing; expected one of " + info.value.problem.split("of ")[1])
+    suite.write_text(f'seeds = 1\n[controllers.a]\nkind = "pid"\ndescription = 5\n'
+                     f'[tasks.t]\nscenario = "{CASE2}"\n')
+    with pytest.raises(ScenarioError) as info:
+        load_suite(suite)
+    assert (info.value.key, info.value.problem) == ("controllers.a.description",
+                                                    "expected a string, found 5")
     empty = tmp_path / "empty.toml"
     empty.write_text("\n")
     with pytest.raises(ScenarioError, match="is empty, expected TOML text"):

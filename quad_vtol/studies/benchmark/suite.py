@@ -239,7 +239,8 @@ def _task(name: str, value: Any, path: Path, seeds: int) -> BenchmarkTask:
     random = {key: _draw(vary[key], source, f"{where}.vary.{key}") for key in sorted(vary)}
     description = table.get("description", "")
     if not isinstance(description, str):
-        raise ScenarioError(source, f"{where}.description", "expected a string")
+        raise ScenarioError(source, f"{where}.description", "expected a string, found "
+                            f"{description!r}")
     return BenchmarkTask(name=name, scenario=scenario_path, seeds=count, fixed=fixed,
                          random=random, description=description)
 
@@ -296,8 +297,12 @@ def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
         if key in ("kind", "path"):
             raise ScenarioError(source, f"{where}.gains.{key}", f"set {key} beside gains")
         check_setting(f"controller.{key}", gains[key], source, f"{where}.gains.{key}")
+    description = table.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError(source, f"{where}.description", "expected a string, found "
+                            f"{description!r}")
     return BenchmarkController(name=name, kind=kind, path=user, gains=gains,
-                               description=str(table.get("description", "")))
+                               description=description)
 
 
 # ----------------------------------------------------------------------------- expansion
