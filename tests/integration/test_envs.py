@@ -343,3 +343,209 @@ def test_steps_are_dm_env_timesteps():
     timestep = env.reset()
     assert isinstance(timestep, dm_env.TimeStep) and timestep.first()
     assert env.control_timestep() == pytest.approx(1e-3)
+
+
+# ----------------------------------------------------------------------------- episodes
+def test_every_episode_restarts_the_clock_and_lasts_the_scenarios_periods():
+    """A 20-period scenario gives 20 steps in every episode: the second and third start at
+    t = 0 again with the step count reset (they used to end after one step)."""
+    env = load(_scenario(CASE2, "sim.duration=0.02"))
+    for _ in range(3):
+        timestep = env.reset()
+        assert timestep.observation["time"][0] == 0.0
+        steps = 0
+        while not timestep.last():
+            timestep = env.step(np.full(4, HOVER_FORCE))
+            steps += 1
+        assert steps == 20 and timestep.discount == 1.0
+        assert timestep.observation["time"][0] == pytest.approx(0.02, abs=1e-12)
+
+
+def test_a_divergence_is_dated_at_the_end_of_the_step_that_showed_it():
+    """The tilt found after step n is the state at t = n periods, the time of the LAST
+    observation: the reason carries that time, not one period later."""
+    env = load(_scenario(REALISTIC, "sim.duration=2", AIRBORNE))
+    timestep, steps = env.reset(), 0
+    while not timestep.last():
+        timestep = env.step(np.array([7.0, 0.0, 0.0, 7.0]))
+        steps += 1
+    assert timestep.discount == 0.0
+    assert env.task.divergence.time_s == pytest.approx(steps * 1e-3, abs=1e-12)
+    assert env.task.divergence.time_s == pytest.approx(timestep.observation["time"][0])
+
+
+def test_observations_are_snapshots_not_views_of_the_simulation():
+    """An observation kept by the caller does not change as the vehicle moves on."""
+    env = load(_scenario(CASE2, "sim.duration=0.05", AIRBORNE))
+    rng = np.random.default_rng(1)
+    first = env.reset().observation
+    kept = {key: value.copy() for key, value in first.items()}
+    timestep = first
+    for _ in range(20):
+        timestep = env.step(HOVER_FORCE + rng.normal(0.0, 1.0, 4))
+    for key in ("position", "velocity", "attitude_wxyz", "body_rates"):
+        np.testing.assert_array_equal(first[key], kept[key])
+        assert not np.array_equal(timestep.observation[key], kept[key]), key
+
+
+def test_reference_observations_are_table_iii_climb_and_the_set_yaw():
+    """Case 2 climbs at z_d' = 0.1 m/s with no acceleration (Table III) and psi_d is the
+    scenario's reference.psi (0.7 rad here), whatever the vehicle's own yaw (0.01 rad)."""
+    env = load(_scenario(CASE2, "sim.duration=0.05", "reference.psi=0.7"))
+    timestep = env.reset()
+    while True:
+        obs = timestep.observation
+        np.testing.assert_allclose(obs["reference_velocity"], [0.0, 0.0, 0.1], atol=1e-12)
+        np.testing.assert_allclose(obs["reference_acceleration"], 0.0, atol=1e-12)
+        assert obs["reference_yaw"][0] == pytest.approx(0.7)
+        assert obs["euler"][2] == pytest.approx(0.01, abs=1e-3)
+        if timestep.last():
+            break
+        timestep = env.step(np.full(4, HOVER_FORCE))
+
+
+def test_physics_derived_quantities_follow_each_step():
+    """After every step the body's world pose in ``data`` (xpos, xquat: what rendering and
+    ``physics.named.data`` read) is MuJoCo's kinematics of the current qpos."""
+    env = load(_scenario(CASE2, "sim.duration=0.02", AIRBORNE))
+    physics = env.physics
+    body = physics.plant.handles.body
+    timestep = env.reset()
+    fresh = mujoco.MjData(physics.model.ptr)
+    while not timestep.last():
+        timestep = env.step(np.array([1.0, 3.0, 4.0, 2.0]))  # falls and turns
+        fresh.qpos[:] = physics.data.qpos
+        mujoco.mj_kinematics(physics.model.ptr, fresh)
+        np.testing.assert_array_equal(physics.data.xpos[body], fresh.xpos[body])
+        np.testing.assert_array_equal(physics.data.xquat[body], fresh.xquat[body])
+
+
+def test_the_physics_steps_one_held_period_at_a_time():
+    """QuadrotorPhysics.step needs commands held for that period (hold()) and the plant's
+    substeps; a second step without a new hold, or another nstep, raises."""
+    env = load(_scenario(CASE2, "sim.duration=0.02", AIRBORNE))
+    env.reset()
+    env.step(np.full(4, HOVER_FORCE))
+    physics = env.physics
+    with pytest.raises(RuntimeError, match="after hold"):
+        physics.step(physics.plant.substeps)            # the held commands were used
+    physics.hold(1, np.full(4, HOVER_FORCE))
+    with pytest.raises(RuntimeError, match="after hold"):
+        physics.step(physics.plant.substeps + 1)
+
+
+# ----------------------------------------------------------------------------- action specs
+def _wrench_box(f_min, f_max, arm, c):
+    """Per component of [T, tau_1, tau_2, tau_3] its least and largest value over the 16
+    corners of the rotor box [f_min, f_max]^4 mapped by eq. 4 (linear: the extremes)."""
+    corners = np.array(np.meshgrid(*[[f_min, f_max]] * 4)).reshape(4, -1)
+    wrench = allocation_matrix(arm, c) @ corners
+    return wrench.min(axis=1), wrench.max(axis=1)
+
+
+def test_ideal_rotors_have_unbounded_action_specs():
+    """Two-sided, unlimited rotors: every bound is +-mjMAXVAL, for forces and wrench."""
+    big = float(mujoco.mjMAXVAL)
+    for action in ("rotor_forces", "wrench"):
+        spec = load(_scenario(CASE2, "sim.duration=0.01"), action=action).action_spec()
+        np.testing.assert_array_equal(spec.minimum, -big)
+        np.testing.assert_array_equal(spec.maximum, big)
+
+
+@pytest.mark.parametrize("overrides", [
+    (),                                                        # lagged: 0 .. 7.3575 N
+    ("vehicle.rotor='speed'", "vehicle.omega_min=300.0"),      # idle thrust above 0
+])
+def test_wrench_spec_is_the_rotor_box_through_eq_4(overrides):
+    """The wrench bounds are the image of the rotor-force box under eq. 4 (its corners),
+    with the vehicle's l and c; the rotor-force spec is that box."""
+    scenario = _scenario(REALISTIC, "sim.duration=0.01", *overrides)
+    vehicle = load(scenario).physics.vehicle
+    forces = load(scenario).action_spec()
+    np.testing.assert_array_equal(forces.minimum, vehicle.thrust_min)
+    np.testing.assert_array_equal(forces.maximum, vehicle.thrust_max)
+    lo, hi = _wrench_box(vehicle.thrust_min, vehicle.thrust_max, vehicle.arm,
+                         vehicle.yaw_moment_coeff)
+    spec = load(scenario, action="wrench").action_spec()
+    np.testing.assert_allclose(spec.minimum, lo, rtol=1e-12)
+    np.testing.assert_allclose(spec.maximum, hi, rtol=1e-12)
+
+
+def test_randomised_action_specs_cover_the_largest_vehicle_in_range():
+    """With thrust_max in [6, 8] N, l in [0.25, 0.4] m and c in [0.01, 0.03] m drawn per
+    episode, the specs bound every episode's: rotor forces up to 8 N, and the wrench box of
+    eq. 4 at f_max = 8 N, l = 0.4 m, c = 0.03 m."""
+    randomize = {"thrust_max": (6.0, 8.0), "arm": (0.25, 0.4),
+                 "yaw_moment_coeff": (0.01, 0.03)}
+    scenario = _scenario(REALISTIC, "sim.duration=0.01")
+    forces = load(scenario, randomize=randomize).action_spec()
+    np.testing.assert_array_equal(forces.maximum, 8.0)
+    np.testing.assert_array_equal(forces.minimum, 0.0)
+    lo, hi = _wrench_box(0.0, 8.0, 0.4, 0.03)
+    spec = load(scenario, action="wrench", randomize=randomize).action_spec()
+    np.testing.assert_allclose(spec.minimum, lo, rtol=1e-12)
+    np.testing.assert_allclose(spec.maximum, hi, rtol=1e-12)
+
+
+# ----------------------------------------------------------------------------- policy, variants
+def test_a_policy_must_start_on_the_first_time_step():
+    """A policy first called mid-episode has no controller state: a ScenarioError says to
+    start from env.reset()'s FIRST time step."""
+    env = load(_scenario(CASE2, "sim.duration=0.01"))
+    env.reset()
+    timestep = env.step(np.full(4, HOVER_FORCE))
+    with pytest.raises(ScenarioError, match="FIRST time step"):
+        ScenarioController(env)(timestep)
+
+
+def test_exact_plant_model_designs_on_the_drawn_vehicle_unless_nominal_model():
+    """With controller.plant_model = "exact" a randomised episode's policy knows the drawn
+    mass: it flies ``quad-vtol run --set vehicle.mass=M`` (exact). With nominal_model=True it
+    keeps the loaded vehicle's controller, Table I's mass 1.5 kg: the run of the drawn mass
+    with plant_model = "nominal" (the controller knows the MJCF's Table I values)."""
+    overrides = ("sim.duration=0.5", "controller.plant_model='exact'")
+    randomize = {"mass": (1.2, 1.8)}
+    runs = {}
+    for nominal_model in (False, True):
+        env = load(_scenario(CASE2, *overrides), seed=4, randomize=randomize)
+        policy = ScenarioController(env, nominal_model=nominal_model)
+        runs[nominal_model], _ = _fly(env, policy)
+        drawn = env.physics.flight.scenario.vehicle.mass
+        assert drawn != 1.5
+    exact = Flight.mujoco(_scenario(CASE2, *overrides, f"vehicle.mass={drawn!r}")).run()
+    nominal = Flight.mujoco(_scenario(CASE2, "sim.duration=0.5",
+                                      f"vehicle.mass={drawn!r}")).run()
+    columns = ("state", "x", "y", "z")
+    np.testing.assert_array_equal(runs[False], exact.trajectory.columns(*columns))
+    np.testing.assert_array_equal(runs[True], nominal.trajectory.columns(*columns))
+    assert not np.array_equal(runs[False], runs[True])
+
+
+def test_more_fields_randomise_and_a_range_may_be_one_value():
+    """motor_time_constant is drawn in its range on lagged rotors; (1.6, 1.6) fixes the mass."""
+    env = load(_scenario(REALISTIC, "sim.duration=0.01"), seed=2,
+               randomize={"motor_time_constant": (0.02, 0.04), "mass": (1.6, 1.6)})
+    taus = []
+    for _ in range(3):
+        env.reset()
+        taus.append(env.physics.vehicle.motor_time_constant)
+        assert env.physics.vehicle.mass == pytest.approx(1.6)
+    assert all(0.02 <= tau <= 0.04 for tau in taus) and len(set(taus)) == 3
+
+
+def test_more_bad_ranges_are_refused_at_load():
+    """A scalar lower inertia against a per-axis upper one is a box too (its corner
+    (0.05, 0.05, 0.19) is no rigid body); speed rotors do not take thrust_max draws."""
+    with pytest.raises(ScenarioError, match=r"I_z up to 0.19 against the other two from 0.1"):
+        load(CASE2, randomize={"inertia": (0.05, (0.1, 0.1, 0.19))})
+    with pytest.raises(ScenarioError, match="lagged rotors only"):
+        load(_scenario(CASE2, "vehicle.rotor='speed'"), randomize={"thrust_max": (6.0, 8.0)})
+
+
+def test_variant_takes_numpy_values():
+    """NumPy scalars and arrays (a sweep's or an optimiser's numbers) are plain values."""
+    params = variant(VehicleParams(), mass=np.float32(2.0), arm=np.float64(0.3),
+                     inertia=np.array([0.08, 0.08, 0.14]))
+    assert params.mass == 2.0 and params.arm == 0.3
+    assert params.inertia == pytest.approx((0.08, 0.08, 0.14))
+    assert variant(VehicleParams(), mass=np.int64(2)).mass == 2.0
