@@ -37,7 +37,8 @@ class ProgressBar:
             numbers = f"{{n:.{decimals}f}}/{{total:.{decimals}f}} {unit}"
             self._bar = tqdm(total=round(total, 3), unit=unit, leave=False,
                              dynamic_ncols=True, file=self.stream,
-                             bar_format="{l_bar}{bar}| " + numbers + " [{elapsed}<{remaining}]")
+                             bar_format="{l_bar}{bar}| " + numbers
+                             + " [{elapsed}<{remaining}{postfix}]")   # postfix: note()
 
     @property
     def to(self) -> Callable[[float], None] | None:

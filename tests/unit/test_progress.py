@@ -85,3 +85,14 @@ def test_a_closed_stream_shows_no_bar():
     stream.close()
     with ProgressBar(2.0, "frame", stream=stream) as bar:
         assert not bar.shown and bar.to is None
+
+
+def test_a_note_is_drawn_after_the_bar():
+    """note() text (the sweep's "not completed: N") appears on the bar's line (the format
+    had no postfix field: it was never drawn)."""
+    stream = _Terminal()
+    with ProgressBar(4, "run", stream=stream) as bar:
+        bar.advance()
+        bar.note("not completed: 2")
+        bar._bar.refresh()
+        assert "not completed: 2" in stream.getvalue()
