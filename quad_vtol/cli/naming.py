@@ -3,7 +3,8 @@
 ``quad-vtol run S.toml`` logs to ``runs/<name>.mcap``; with ``--set`` overrides or
 ``--duration`` the name gets a short suffix derived from them,
 ``runs/<name>-<8 hex digits>.mcap``, the same for the same overrides in any order or
-spelling (``controller.ks=[0.5,0.5,0.1]`` and ``controller.ks = [0.5, 0.5, 0.1]``).
+spelling (``controller.ks=[0.5,0.5,0.1]`` and ``controller.ks = [0.5, 0.5, 0.1]``; a whole
+number written ``1`` or ``1.0``, so ``--duration 1`` and ``--set sim.duration=1``).
 """
 
 from __future__ import annotations
@@ -28,9 +29,22 @@ def overrides_of(overrides: Sequence[str], duration: float | None) -> list[str]:
 def overrides_digest(overrides: Sequence[str]) -> str:
     """8 hex digits of a SHA-256 of the overrides' effect: the last value of each key, keys
     sorted, values as parsed TOML (so spacing and order do not matter)."""
-    values = dict(parse_override(text) for text in overrides)
+    values = {key: _as_float(value) for key, value in map(parse_override, overrides)}
     canonical = json.dumps(sorted(values.items()), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()[:8]
+
+
+def _as_float(value: object) -> object:
+    """``value`` with every integer (not a bool) of at most 2**53 in size as a float, in
+    lists and tables too: 1 and 1.0 are one value to the scenario's number keys (an integer
+    key refuses 1.0 when the run loads, so no two valid runs share a name by this)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) <= 2**53:
+        return float(value)
+    if isinstance(value, list):
+        return [_as_float(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _as_float(v) for k, v in value.items()}
+    return value
 
 
 def default_log_path(name: str, overrides: Sequence[str]) -> Path:
