@@ -19,6 +19,8 @@ import tomli_w
 from quad_vtol import __version__
 from quad_vtol.control.registry import provenance
 from quad_vtol.log import LogError, RunLogWriter
+from quad_vtol.log.files import MCAP_OUTPUT
+from quad_vtol.paths import check_output_file
 from quad_vtol.scenario.params import Scenario, to_dict
 from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
@@ -130,9 +132,17 @@ class _TerminateAsInterrupt:
 def run_with_log(runner: Flight, out: str | Path, *,
                  progress: Progress | None = None, duration: float | None = None,
                  overrides: Sequence[str] = ()) -> RunResult:
-    """Run ``runner`` logging to ``out``; the log is finished whatever ends the run. A run
-    too long for memory is refused (ScenarioError) before anything is written.
-    ``overrides`` are recorded in the log's metadata (see :func:`log_metadata`)."""
+    """Run ``runner`` logging to ``out``; the log is finished whatever ends the run.
+    ``overrides`` are recorded in the log's metadata (see :func:`log_metadata`).
+
+    Raises:
+        ScenarioError: before anything is flown or written, naming ``out``: it is a folder,
+            a device or another non-regular file, or an existing file that is not a
+            finished run log of this package (a user's file, a scenario, a model, a killed
+            run's partial: never replaced; ``paths.check_output_file``); or the run is too
+            long for memory.
+    """
+    check_output_file(out, option="out", replaces=MCAP_OUTPUT)
     scenario = runner.scenario
     runner.periods(duration)
     with _TerminateAsInterrupt():
@@ -183,11 +193,13 @@ def _finish(writer: RunLogWriter, guard: _LogFailureGuard | None,
 def run_scenario(scenario: Scenario, out: str | Path | None, *, duration: float | None = None,
                  progress: Progress | None = None, overrides: Sequence[str] = ()) -> RunResult:
     """Fly ``scenario`` in MuJoCo, logging to ``out`` (None: no log); ``overrides`` (the
-    ``KEY=VALUE`` strings that made it from its file) go into the log's metadata."""
+    ``KEY=VALUE`` strings that made it from its file) go into the log's metadata. An ``out``
+    that may not be replaced is refused first (ScenarioError, :func:`run_with_log`)."""
     if duration is not None:
         scenario = replace(scenario, sim=replace(scenario.sim, duration=duration))
     runner = Flight.mujoco(scenario)
     if out is None:
         return runner.run(progress=progress)
+    check_output_file(out, option="out", replaces=MCAP_OUTPUT)   # before its folder is made
     Path(out).parent.mkdir(parents=True, exist_ok=True)   # not before: a bad controller
     return run_with_log(runner, out, progress=progress, overrides=overrides)  # writes nothing

@@ -203,6 +203,33 @@ def test_a_log_path_set_on_the_command_line_is_blamed_on_set(tmp_path, capsys, m
     assert "case2_vtol.toml" not in err
 
 
+def test_the_library_run_refuses_an_out_it_may_not_replace_before_it_flies(tmp_path):
+    """run_scenario (the library, not the CLI) keeps the CLI's rule: a scenario file, a
+    user's file, a device or a folder at ``out`` is refused (ScenarioError naming out)
+    before anything is flown, each as it was; an earlier log is replaced. (Until 2026-12-25
+    only the CLI checked: the library wrote its log over a scenario file.)"""
+    from quad_vtol.errors import ScenarioError
+    from quad_vtol.scenario.params import load_scenario
+    from quad_vtol.sim.logged_run import run_scenario
+
+    scenario_file = tmp_path / "case2.toml"
+    scenario_file.write_bytes(Path(CASE2).read_bytes())
+    notes = tmp_path / "notes.txt"
+    notes.write_text("my notes\n")
+    scenario = load_scenario(scenario_file, ["sim.duration=0.05"])
+    for out in (scenario_file, notes, Path("/dev/null"), tmp_path):
+        before = out.read_bytes() if out.is_file() else None
+        with pytest.raises(ScenarioError) as exc:
+            run_scenario(scenario, out)
+        assert exc.value.key == "out" and str(out) in exc.value.problem
+        assert before is None or out.read_bytes() == before
+    assert Path("/dev/null").is_char_device()
+    log = tmp_path / "run.mcap"
+    for _ in range(2):                                      # the second replaces the first
+        assert run_scenario(scenario, log).status == "completed"
+    assert read_log(log).complete
+
+
 def test_run_never_replaces_a_killed_runs_unfinished_log(tmp_path, capsys):
     """A killed run's partial (its header, chunks, no footer: the flight is in no other file
     until recover copies it) at --out is refused (exit 2), byte for byte as it was; once
