@@ -118,8 +118,23 @@ class VtolTask(control.Task):
         return specs.BoundedArray((4,), float, lo, hi, name="wrench")
 
     def before_step(self, action: np.ndarray, physics: QuadrotorPhysics) -> None:
-        """Hold ``action`` for the control period (the physics writes the disturbances)."""
-        action = np.asarray(action, dtype=float)
+        """Hold ``action`` for the control period (the physics writes the disturbances).
+
+        Raises:
+            ScenarioError: the action is not four numbers (shape (4,), or anything numpy
+                reads as that); a non-finite value ends the episode as a divergence.
+        """
+        try:
+            action = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            action = None
+        if action is None or action.shape != (4,):
+            what = ("f1..f4, N" if self.action_kind == "rotor_forces"
+                    else "T (N), tau_1..3 (N m, body)")
+            found = "values numpy cannot read as numbers" if action is None \
+                else f"shape {action.shape}"
+            raise ScenarioError("env.step", "action", f"expected 4 numbers ({what}), found "
+                                f"{found}")
         if self.action_kind == "wrench":
             action, _ = physics.flight.mixer.forces(tuple(action.tolist()))
         physics.hold(self.steps, np.asarray(action, dtype=float))

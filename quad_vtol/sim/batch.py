@@ -18,12 +18,11 @@ from typing import Any
 from quad_vtol.control.groups import ControllerGroups
 from quad_vtol.control.registry import batchable
 from quad_vtol.control.stacking import stack_fields, stack_values
-from quad_vtol.scenario.checks import control_periods
 from quad_vtol.scenario.params import Scenario
 from quad_vtol.sim.batch_plant import BatchPlant
 from quad_vtol.sim.disturbances import batch_key as disturbance_key
 from quad_vtol.sim.disturbances import stack_disturbances
-from quad_vtol.sim.flight import Flight
+from quad_vtol.sim.flight import Flight, periods_in
 from quad_vtol.sim.forcing import Forcing
 from quad_vtol.sim.loop import RowMemory, RunResult, check_row_memory, fly
 from quad_vtol.sim.wind import batch_key as wind_key
@@ -105,7 +104,7 @@ def fly_group(flights: Sequence[Flight], duration: float | None = None,
     flights = [flights[i] for i in order]
     first = flights[0]
     duration = first.scenario.sim.duration if duration is None else duration
-    n_periods = control_periods(duration, first.period)
+    n_periods = periods_in(duration, first.period)
     check_row_memory(n_periods, duration, runs=len(flights))
     plant = BatchPlant([f.plant for f in flights], stack_forcing(flights))
     if len(stacked) == 1:

@@ -9,6 +9,8 @@ through the one closed loop (:func:`quad_vtol.sim.loop.fly`). ``quad-vtol run``,
 from __future__ import annotations
 
 import functools
+import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -161,6 +163,20 @@ def make_forcing(scenario: Scenario, vehicle: Vehicle, disturbance: Combined) ->
                    inertia=None if sim.gyroscopic else tuple(vehicle.inertia.tolist()))
 
 
+def periods_in(duration: float, period: float) -> int:
+    """Whole control periods of ``period`` s in a flight of ``duration`` s.
+
+    Raises:
+        ScenarioError: ``duration`` (key "duration") is not a finite number of seconds
+            holding at least one control period.
+    """
+    number = isinstance(duration, numbers.Real) and not isinstance(duration, bool)
+    if not number or not math.isfinite(duration) or control_periods(duration, period) < 1:
+        raise ScenarioError("", "duration", "expected a finite number of seconds holding at "
+                            f"least one control period ({period:g} s), found {duration!r}")
+    return control_periods(duration, period)
+
+
 @dataclass
 class Flight:
     """One scenario ready to fly.
@@ -226,7 +242,7 @@ class Flight:
         """Control periods in ``duration`` s (default sim.duration); ScenarioError if their
         rows would not fit in memory."""
         duration = self.scenario.sim.duration if duration is None else duration
-        n_periods = control_periods(duration, self.period)
+        n_periods = periods_in(duration, self.period)
         check_row_memory(n_periods, duration)
         return n_periods
 
@@ -242,7 +258,16 @@ class Flight:
 
     def run(self, writer: Any = None, progress: Progress | None = None,
             duration: float | None = None) -> RunResult:
-        """Fly from the plant's current (initial) state; see :func:`quad_vtol.sim.loop.fly`."""
+        """Fly from the plant's current state (see :func:`quad_vtol.sim.loop.fly`): its
+        initial state for a new flight. A second ``run`` continues from where the first
+        left the vehicle, with the time and the reference from 0 again; to fly the same
+        flight again from its start, call ``flight.plant.reset()`` first (the rerun is then
+        bit-identical) or build a new Flight.
+
+        Raises:
+            ScenarioError: ``duration`` holds no control period (:func:`periods_in`), or the
+                run's rows would not fit in memory.
+        """
         n_periods = self.periods(duration)
         return fly(self.plant, self.controller, self.mixer, self.reference, n_periods,
                    sensors=self.sensors(n_periods), writer=writer, progress=progress)[0]

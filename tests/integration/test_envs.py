@@ -549,3 +549,22 @@ def test_variant_takes_numpy_values():
     assert params.mass == 2.0 and params.arm == 0.3
     assert params.inertia == pytest.approx((0.08, 0.08, 0.14))
     assert variant(VehicleParams(), mass=np.int64(2)).mass == 2.0
+
+
+@pytest.mark.parametrize("action_kind", ["rotor_forces", "wrench"])
+def test_an_action_that_is_not_four_numbers_is_a_typed_error(action_kind):
+    """A wrong length, a scalar, None, a matrix or text: ScenarioError naming the action and
+    what it must be (they were numpy's broadcast errors, an unpack error, a 0-d iteration
+    TypeError; a one-element array was applied to all four rotors)."""
+    env = load(_scenario(CASE2, "sim.duration=0.1"), action=action_kind)
+    env.reset()
+    for bad, found in ((np.ones(3), "shape (3,)"), (np.ones(5), "shape (5,)"),
+                       (np.array([3.7]), "shape (1,)"), (3.7, "shape ()"),
+                       (np.ones((2, 2)), "shape (2, 2)"), ("abcd", "cannot read"),
+                       (None, "shape ()")):
+        with pytest.raises(ScenarioError) as exc:
+            env.step(bad)
+        assert exc.value.key == "action" and "expected 4 numbers" in exc.value.problem
+        assert found in exc.value.problem, (bad, exc.value.problem)
+    assert env.step(np.full(4, 3.7) if action_kind == "rotor_forces"
+                    else np.array([14.7, 0.0, 0.0, 0.0])).reward is not None

@@ -254,3 +254,24 @@ def test_an_empty_out_is_refused_as_such(capsys):
     """--out "" is no path (Path("") would be the current folder, '.')."""
     assert main(["run", str(BASE), "--duration", "0.1", "--out", ""]) == 2
     assert "--out: expected a file path, found an empty string" in capsys.readouterr().err
+
+
+def test_a_library_flight_duration_that_holds_no_period_is_a_typed_error():
+    """Flight.run and fly_batch with a duration that is negative, zero, under one control
+    period, NaN, text or a bool: ScenarioError naming duration (they were numpy's negative
+    dimensions, a memoryview cast, a NaN-to-integer ValueError, an operand TypeError); a
+    numpy number of seconds flies."""
+    import numpy as np
+
+    from quad_vtol.errors import ScenarioError
+    from quad_vtol.sim.batch import fly_batch
+    from quad_vtol.sim.flight import Flight
+
+    scenario = load_scenario(BASE, ["sim.duration=0.05"])
+    for bad in (-1, 0, 0.0005, float("nan"), float("inf"), "1", True):
+        for fly in (lambda d: Flight.mujoco(scenario).run(duration=d),
+                    lambda d: fly_batch([scenario], duration=d)):
+            with pytest.raises(ScenarioError) as exc:
+                fly(bad)
+            assert exc.value.key == "duration" and "at least one control period" in str(exc)
+    assert Flight.mujoco(scenario).run(duration=np.float32(0.0125)).trajectory.n == 12
