@@ -50,3 +50,20 @@ def test_with_fewer_batches_than_workers_the_largest_batches_are_cut(tmp_path):
     work, _ = batches(tasks, Path(spec.base), workers=3, memory=10**12)
     # 2 batches < 3 workers: the group of 6 is cut in two (3 + 3), not the group of 3
     assert sorted(len(b) for b in work) == [3, 3, 3]
+
+
+def test_an_executor_that_only_returns_its_rows_still_gives_them(tmp_path, monkeypatch):
+    """docs/sweeps.md's executor contract: rows go to progress(row) as members end; an
+    executor that returns its rows without reporting them (as the contract's signature
+    suggests) still gives a full sweep (it gave one of none)."""
+    from quad_vtol.studies.sweep import EXECUTORS, run_task
+
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'base = "{scenarios_dir() / "case2_vtol.toml"}"\n[set]\nsim.duration = 0.05\n'
+                     '[vary]\n"vehicle.mass" = [1.4, 1.6]\n')
+    monkeypatch.setitem(EXECUTORS, "serial", lambda tasks, base, workers, logs, progress: [
+        run_task(base, task, logs) for task in tasks])
+    result = run_sweep(load_sweep(sweep), tmp_path / "out", executor="serial", workers=1,
+                       plots=False)
+    assert [row["index"] for row in result.rows] == [0, 1]
+    assert result.summary["finished"] == 2

@@ -22,6 +22,9 @@ from quad_vtol.studies.sweep.members import (
 from quad_vtol.studies.sweep.spec import Task
 
 Progress = Callable[[dict[str, Any]], None]
+#: ``execute(tasks, base_path, workers, log_dir, progress) -> rows``: every row also goes to
+#: ``progress(row)`` as its member ends, where run_sweep journals it (docs/sweeps.md,
+#: "Executors"; rows returned and not reported are taken at the end).
 Executor = Callable[[Sequence[Task], Path, int, Path | None, Progress | None],
                     list[dict[str, Any]]]
 

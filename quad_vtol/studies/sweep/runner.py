@@ -109,7 +109,11 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
 
     wall0 = time.perf_counter()
     try:
-        run(tasks, spec.base, n, log_dir, on_row)
+        returned = run(tasks, spec.base, n, log_dir, on_row)
+        reported = {row["index"] for row in finished}
+        for row in returned or ():          # an executor that returns rows it did not report
+            if row["index"] not in reported:
+                on_row(row)
     except KeyboardInterrupt:
         with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
             write_outputs(spec, finished, time.perf_counter() - wall0, made,
