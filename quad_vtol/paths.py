@@ -204,8 +204,10 @@ def check_output_file(path: str | os.PathLike[str], *, option: str = "--out",
     problem = path_problem(path)
     if problem is not None:
         raise ScenarioError("", option, f"cannot write {text!r}: {problem}")
-    if text.endswith(os.sep) or (os.altsep is not None and text.endswith(os.altsep)):
-        raise ScenarioError("", option, f"{text!r} ends in {text[-1]!r}, so it names a folder; "
+    last = os.path.basename(text)      # "" after a trailing separator
+    if last in ("", ".", ".."):
+        end = last or text[-1]
+        raise ScenarioError("", option, f"{text!r} ends in {end!r}, so it names a folder; "
                             "expected a file path")
     p = Path(path)
     try:

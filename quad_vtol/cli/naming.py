@@ -29,15 +29,27 @@ def overrides_of(overrides: Sequence[str], duration: float | None) -> list[str]:
 def overrides_digest(overrides: Sequence[str]) -> str:
     """8 hex digits of a SHA-256 of the overrides' effect: the last value of each key, keys
     sorted, values as parsed TOML (so spacing and order do not matter)."""
-    values = {key: _as_float(value) for key, value in map(parse_override, overrides)}
+    values = {key: value if _in_free_table(key) else _as_float(value)
+              for key, value in map(parse_override, overrides)}
     canonical = json.dumps(sorted(values.items()), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()[:8]
+
+
+#: Keys below which values are a user's own (``controller.params``: a user controller may
+#: tell 2 from 2.0), so they are hashed as they are given.
+FREE_TABLES = ("controller.params",)
+
+
+def _in_free_table(key: str) -> bool:
+    """Whether dotted ``key`` is a free table of :data:`FREE_TABLES` or a key in one."""
+    return any(key == table or key.startswith(table + ".") for table in FREE_TABLES)
 
 
 def _as_float(value: object) -> object:
     """``value`` with every integer (not a bool) of at most 2**53 in size as a float, in
     lists and tables too: 1 and 1.0 are one value to the scenario's number keys (an integer
-    key refuses 1.0 when the run loads, so no two valid runs share a name by this)."""
+    key refuses 1.0 when the run loads, so no two valid runs share a name by this; the free
+    tables' values, which may be either, are not passed here)."""
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) <= 2**53:
         return float(value)
     if isinstance(value, list):

@@ -16,6 +16,7 @@ from typing import Any
 from quad_vtol.errors import ScenarioError
 from quad_vtol.scenario.checks import (
     MAX_INPUT_BYTES,
+    FreeTable,
     _conditions,
 )
 from quad_vtol.scenario.conversion import (
@@ -128,7 +129,7 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
         try:
             apply_override(data, key, value, override_label(text))
         except ScenarioError as exc:          # a value where the key needs a table: whose?
-            if override_source(exc.key, given) is None:       # the file's, not a --set's
+            if override_source(exc.key, given) is None and _schema_table(exc.key):  # file's
                 found = _subtable(data, exc.key.rpartition(".")[0])[exc.key.split(".")[-1]]
                 raise ScenarioError(source, exc.key, "expected a table, found "
                                     f"{_found(found)}") from None
@@ -251,6 +252,18 @@ def _table_class(dotted: str) -> type | None:
             return None
         cls = hint
     return cls
+
+
+def _schema_table(dotted: str) -> bool:
+    """Whether the schema has a table at dotted path ``dotted`` (one of its sections, or a
+    free-form table such as ``controller.params``)."""
+    table, _, name = dotted.rpartition(".")
+    cls = _table_class(table)
+    if cls is None:
+        return False
+    hint = type_hints(cls).get(name)
+    return dataclasses.is_dataclass(hint) or (isinstance(hint, type)
+                                              and issubclass(hint, FreeTable))
 
 
 def _subtable(data: dict[str, Any], dotted: str) -> Any:

@@ -167,11 +167,13 @@ def test_a_file_output_ending_in_a_slash_is_refused(tmp_path, capsys, monkeypatc
     made (until 2026-12-25 the slash was dropped and a file newdir written)."""
     monkeypatch.chdir(tmp_path)
     log = tmp_path / "in.mcap"
-    argv = writing_to(command, Path("newdir/"), log)
-    argv[argv.index("newdir")] = "newdir/"                   # Path() drops the slash
-    assert main(argv) == 2
-    one_line_error(capsys, "--out", "'newdir/' ends in '/'", "expected a file path")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.mcap"]
+    for out, end in (("newdir/", "/"), ("newdir/.", "."), ("nd/..", "..")):
+        argv = writing_to(command, Path("newdir"), log)
+        argv[argv.index("newdir")] = out                     # Path() would drop the end
+        assert main(argv) == 2
+        one_line_error(capsys, "--out", f"{out!r} ends in {end!r}", "expected a file path")
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["in.mcap"]
+    assert not [p for p in tmp_path.parent.iterdir() if p.name.endswith(".partial")]
 
 
 @pytest.mark.parametrize("command", ["compare", "plot", "reproduce", "sweep", "benchmark"])

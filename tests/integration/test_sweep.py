@@ -477,6 +477,36 @@ def test_a_forced_sweep_with_logs_replaces_the_earlier_logs_only_when_it_has_flo
     capsys.readouterr()
 
 
+def test_a_signal_while_a_forced_sweep_is_moved_into_place_leaves_it_finished(
+        write_sweep, tmp_path, monkeypatch):
+    """Ctrl-C that lands while the finished sweep replaces the earlier one (deferred until
+    the move is done) ends the call with KeyboardInterrupt and the new sweep in place,
+    marked finished (until 2026-12-25 the handler wrote into the emptied staging folder:
+    FileNotFoundError)."""
+    import os
+    import signal
+
+    import quad_vtol.studies.sweep.runner as runner
+    from quad_vtol.studies.sweep import load_sweep, run_sweep
+
+    out = tmp_path / "out"
+    first = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.4]\n', name="first.toml")
+    second = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.6, 1.7]\n', name="second.toml")
+    run_sweep(load_sweep(first), out, workers=1)
+    adopt = runner._adopt
+
+    def signalled(*args):
+        os.kill(os.getpid(), signal.SIGINT)
+        return adopt(*args)
+
+    monkeypatch.setattr(runner, "_adopt", signalled)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_sweep(second), out, workers=1, force=True)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["finished"] == 2 and "interrupted" not in summary
+    assert sorted(p.name for p in out.iterdir()) == ["plots", "runs.csv", "summary.json"]
+
+
 def test_drop_plots_removes_only_a_sweeps_own_figures(tmp_path):
     """Named METRIC_vs_KEY.png with a scenario key, and a PNG figure quad_vtol drew: a
     user's figure with another name, a user's image (a PNG without quad_vtol's stamp) with a

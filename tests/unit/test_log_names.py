@@ -29,3 +29,12 @@ def test_a_plain_run_is_named_by_its_scenario_alone():
     assert default_log_path("case2_vtol", []) == Path("runs/case2_vtol.mcap")
     name = default_log_path("case2_vtol", ["sim.duration=1"]).name
     assert name == f"case2_vtol-{overrides_digest(['sim.duration=1'])}.mcap" and len(name) == 24
+
+
+def test_a_user_controllers_own_values_are_named_as_given():
+    """controller.params may hold 2 or 2.0 and the user's class may tell them apart: two
+    runs, two names (the whole-number rule would have sent both to one log)."""
+    assert overrides_digest(["controller.params.kp=2"]) != overrides_digest(
+        ["controller.params.kp=2.0"])
+    assert overrides_digest(["controller.params={ kp = 2 }"]) != overrides_digest(
+        ["controller.params={ kp = 2.0 }"])

@@ -47,3 +47,10 @@ def test_a_value_where_an_override_needs_a_table_blames_whoever_set_it(tmp_path)
     with pytest.raises(ScenarioError) as exc:
         load_scenario(case2, ["sim=5", "sim.duration=1.0"])
     assert (exc.value.source, exc.value.key) == ("--set sim.duration=1.0", "sim")
+    with pytest.raises(ScenarioError) as exc:          # the file's number is right there:
+        load_scenario(case2, ["sim.duration.x=1"])     # the --set wants a table of it
+    assert (exc.value.source, exc.value.key) == ("--set sim.duration.x=1", "sim.duration")
+    path.write_text('[controller]\nkind = "python"\nparams = 5\n')   # a free table's too
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario(path, ["controller.params.kp=2"])
+    assert (exc.value.source, exc.value.key) == (str(path), "controller.params")

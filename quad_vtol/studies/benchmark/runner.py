@@ -138,6 +138,7 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
     # Over a previous benchmark the new one is made in a fresh folder inside ``out`` and
     # replaces the previous files only once its report is written too.
     made = staging_folder(out, ".new-") if earlier else out
+    complete = False      # set, inside a deferral, once every output is in place
     try:
         with signals_deferred():  # the tables are written whole before a signal counts
             result = _write(suite, finished, {**base, "interrupted": False}, wall0, made,
@@ -157,7 +158,10 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                 result.files = _adopt(made, out, result.files)
             if not report:
                 _drop_stale_report(out)  # --no-report: no page of other rows beside these
+            complete = True
     except KeyboardInterrupt:  # after the runs: every row is there, the report is not
+        if complete:              # it came as the benchmark ended: nothing is missing
+            raise
         with signals_deferred():
             if result is not None:
                 result.summary["interrupted"] = "report"
@@ -168,7 +172,7 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                 _drop_stale_report(out)
         raise
     except BaseException:
-        if earlier:
+        if earlier and not complete:
             keep_unless_empty(made, out)
         raise
     return result

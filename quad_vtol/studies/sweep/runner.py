@@ -133,6 +133,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         raise
     wall = time.perf_counter() - wall0
     result = None
+    complete = False      # set, inside a deferral, once every output is in place
     try:
         with signals_deferred():  # the tables are written whole before a signal counts
             result = write_outputs(spec, finished, wall, made, extra=extra)
@@ -140,10 +141,13 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
             drop_plots(made / PLOTS_DIR)
         if plots:
             result.files += plot_sweep(spec, result.rows, made / PLOTS_DIR)
-        if earlier:
-            with signals_deferred():
+        with signals_deferred():
+            if earlier:
                 result.files = _adopt(made, out, result.files)
+            complete = True
     except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
+        if complete:              # it came as the sweep ended: nothing is missing
+            raise
         with signals_deferred():
             if result is not None:
                 result.summary["interrupted"] = "plots"
@@ -152,7 +156,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
                 keep_beside(made, out)
         raise
     except BaseException:
-        if earlier:
+        if earlier and not complete:
             keep_unless_empty(made, out)
         raise
     return result

@@ -60,13 +60,16 @@ def _glfw_errors() -> Iterator[list[str]]:
     any other warning is shown as it would have been."""
     errors: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        yield errors
-    for w in caught:
-        if type(w.message).__name__ == "GLFWError":
-            errors.append(str(w.message))
-        else:
-            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+        warnings.filterwarnings("always", module="glfw")   # the others as the filters say
+        try:
+            yield errors
+        finally:
+            for w in caught:
+                if type(w.message).__name__ == "GLFWError":
+                    errors.append(str(w.message))
+    for w in caught:                  # the rest shown, or raised, as they would have been
+        if type(w.message).__name__ != "GLFWError":
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 # ``import mujoco`` itself loads the MUJOCO_GL backend and fails on a bad value or a missing
