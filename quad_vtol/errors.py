@@ -48,3 +48,13 @@ class SimulationDivergedError(QuadVtolError):
         self.reason = reason
         self.time_s = time_s
         super().__init__(f"diverged at t = {time_s:.4f} s: {reason}")
+
+
+class KeptInterrupt(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM ended a study (a sweep, a benchmark) after it had kept what it had:
+    ``path`` is the folder holding that (the output folder, or ``DIR/interrupted`` beside
+    an earlier result, which stays as it was)."""
+
+    def __init__(self, path: object) -> None:
+        super().__init__(f"interrupted; what was made is in {path}")
+        self.path = path

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from quad_vtol.errors import QuadVtolError, ScenarioError
+from quad_vtol.errors import KeptInterrupt, QuadVtolError, ScenarioError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -315,6 +315,9 @@ def main(argv: list[str] | None = None) -> int:
         if _received and code == EXIT_OK:   # the signal was swallowed where it landed
             raise KeyboardInterrupt
         return code
+    except KeptInterrupt as exc:
+        print(f"quad-vtol: interrupted; what was made is in {exc.path}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except KeyboardInterrupt:
         print("quad-vtol: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -381,6 +381,7 @@ def test_an_interrupt_keeps_the_earlier_benchmark_and_one_in_the_report_says_so(
     with monkeypatch.context() as m:
         m.setattr(cli, "_run_counter", interrupt_at_once)
         assert main(args) == 130
+    assert f"interrupted; what was made is in {out / 'interrupted'}" in capsys.readouterr().err
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
     kept = json.loads((out / "interrupted" / "benchmark.json").read_text())
     assert kept["interrupted"] is True and (out / "interrupted" / "runs.csv").is_file()

@@ -428,6 +428,7 @@ def test_a_forced_sweep_leaves_no_plot_of_the_sweep_before(write_sweep, tmp_path
             monkeypatch.setitem(runner.EXECUTORS, "batch", interrupted)
         assert main(["sweep", str(second), "--out", str(out), "--workers", "1", "--force"]) == 130
         monkeypatch.undo()
+        assert f"what was made is in {out / kept}" in capsys.readouterr().err
         assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()
                 and not p.relative_to(out).parts[0].startswith("interrupted")} == earlier, cut
         summary = json.loads((out / kept / "summary.json").read_text())

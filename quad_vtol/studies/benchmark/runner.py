@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from quad_vtol.errors import KeptInterrupt
 from quad_vtol.paths import (
     keep_beside,
     keep_unless_empty,
@@ -128,7 +129,7 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             journal.close()
             if not earlier:
                 _drop_stale_report(out)
-        raise
+        raise KeptInterrupt(kept) from None
     except BaseException:
         if created and not finished:          # e.g. no scheduler: nothing is left behind
             with contextlib.suppress(OSError):
@@ -166,11 +167,12 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             if result is not None:
                 result.summary["interrupted"] = "report"
                 write_text_whole(made / MARKER, summary_json(result.summary))
+            kept = out
             if earlier:                  # kept beside the previous one, which stays whole
-                keep_unless_empty(made, out)
+                kept = keep_beside(made, out)
             else:
                 _drop_stale_report(out)
-        raise
+        raise KeptInterrupt(kept) from None
     except BaseException:
         if earlier and not complete:
             keep_unless_empty(made, out)

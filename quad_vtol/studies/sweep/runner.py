@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from quad_vtol.errors import QuadVtolError
+from quad_vtol.errors import KeptInterrupt, QuadVtolError
 from quad_vtol.paths import keep_beside, keep_unless_empty, staging_folder
 from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executor, execute_dask
@@ -119,11 +119,12 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
             write_outputs(spec, finished, time.perf_counter() - wall0, made,
                           extra={**extra, "interrupted": True})
             journal.close()
+            kept = out
             if earlier:           # beside the earlier sweep, which stays as it was
-                keep_beside(made, out)
+                kept = keep_beside(made, out)
             else:
                 drop_plots(out / PLOTS_DIR)   # an earlier sweep's: not of these rows
-        raise
+        raise KeptInterrupt(kept) from None
     except BaseException:
         if earlier:
             keep_unless_empty(made, out)
@@ -152,9 +153,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
             if result is not None:
                 result.summary["interrupted"] = "plots"
                 write_summary(made, result.summary)
-            if earlier:
-                keep_beside(made, out)
-        raise
+            kept = keep_beside(made, out) if earlier else out
+        raise KeptInterrupt(kept) from None
     except BaseException:
         if earlier and not complete:
             keep_unless_empty(made, out)
