@@ -735,3 +735,24 @@ def test_after_a_worker_dies_only_the_units_it_had_begun_fly_alone():
     assert all(by_index[i]["status"] == "completed" for i in range(1, 12))
     pids = {by_index[i]["pid"] for i in range(1, 12)}
     assert len(pids) < 11          # not one process per unit: the queued ones were batched
+
+
+def test_a_failing_report_of_a_batch_row_is_raised_not_taken_for_a_batch_failure(tmp_path):
+    """run_batch_members' report callback raising (the journal on a full disk) propagates
+    at once: the batch is not flown again member by member as if it had failed."""
+    import errno
+
+    from quad_vtol.studies.sweep.members import run_batch_members
+    from quad_vtol.studies.sweep.spec import Task
+
+    calls = []
+
+    def full_disk(row):
+        calls.append(row["index"])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    members = [(BASE, Task(index=i, seed=i, overrides=("sim.duration=0.05",), values={}))
+               for i in range(2)]
+    with pytest.raises(OSError, match="No space left"):
+        run_batch_members(members, report=full_disk)
+    assert calls == [0]

@@ -114,6 +114,10 @@ def release_row_memory() -> None:
     _ROW_MEMORY.clear()
 
 
+class _ReportFailedError(Exception):
+    """run_batch_members' ``report`` raised (its cause): the batch itself did not fail."""
+
+
 def run_batch_members(members: Sequence[tuple[str | Path, Task]],
                       report: Callable[[dict[str, Any]], None] | None = None
                       ) -> list[dict[str, Any]]:
@@ -131,12 +135,17 @@ def run_batch_members(members: Sequence[tuple[str | Path, Task]],
     def row(i: int, result: Any) -> dict[str, Any]:   # while its trajectory is valid
         rows[i] = result_row(members[i][1], result, steps_per_period(scenarios[i]))
         if report is not None:
-            report(rows[i])
+            try:
+                report(rows[i])
+            except Exception as exc:                  # the caller's failure, not the batch's
+                raise _ReportFailedError from exc
         return rows[i]
 
     try:
         scenarios = [load_scenario(base, task.overrides) for base, task in members]
         return fly_batch(scenarios, memory=_row_memory(), finish=row)
+    except _ReportFailedError as failed:    # e.g. the journal's disk is full: not re-flown
+        raise failed.__cause__ from None
     except (Exception, SystemExit):           # a user's sys.exit while the batch is built
         for i, (base, task) in enumerate(members):
             if i not in rows:

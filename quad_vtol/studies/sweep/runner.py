@@ -87,8 +87,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     earlier = force and (out / "summary.json").is_file()    # a sweep's: checked just above
     created = not out.exists()
     prepare_out_dir(out, force)
-    # Over an earlier sweep (--force) the logs are made in a fresh folder inside ``out``
-    # and the earlier sweep's files replaced only once every member has flown.
+    # Over an earlier sweep (--force) the tables, plots and logs are made in a fresh folder
+    # inside ``out`` and replace the earlier sweep's only once this one has finished.
     made = staging_folder(out, ".new-") if earlier else out
     n = min(workers or os.cpu_count() or 1, len(tasks))
     log_dir = made / LOGS_DIR if logs else None
