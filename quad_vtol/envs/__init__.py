@@ -10,6 +10,7 @@ plant), :mod:`.task` (observations, actions, reward, termination),
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -54,6 +55,10 @@ def load(scenario: str | Path | Scenario, *, seed: int | None = None,
     else:
         raise ScenarioError("quad_vtol.envs.load", "scenario",
                             f"expected a TOML path or a Scenario, found {type(scenario).__name__}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)
+                             or seed < 0):
+        raise ScenarioError("quad_vtol.envs.load", "seed",
+                            f"expected a whole number >= 0, found {seed!r}")
     randomization = Randomization(scenario.vehicle, dict(randomize)) if randomize else None
     rng = np.random.default_rng(scenario.sim.seed if seed is None else seed)
     flight = Flight.mujoco(scenario)

@@ -568,3 +568,14 @@ def test_an_action_that_is_not_four_numbers_is_a_typed_error(action_kind):
         assert found in exc.value.problem, (bad, exc.value.problem)
     assert env.step(np.full(4, 3.7) if action_kind == "rotor_forces"
                     else np.array([14.7, 0.0, 0.0, 0.0])).reward is not None
+
+
+def test_a_seed_that_is_not_a_whole_number_is_a_typed_error():
+    """envs.load(seed=...): text, a fraction, a bool or a negative number is a ScenarioError
+    naming seed (numpy's SeedSequence TypeError and ValueError before); numpy integers do."""
+    scenario = _scenario(CASE2, "sim.duration=0.05")
+    for bad in ("a", 1.5, True, -1):
+        with pytest.raises(ScenarioError) as exc:
+            load(scenario, seed=bad)
+        assert exc.value.key == "seed" and "whole number >= 0" in exc.value.problem
+    assert load(scenario, seed=np.int64(3)).reset().first()
