@@ -127,7 +127,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from quad_vtol.cli.progress import ProgressBar
     from quad_vtol.log.files import MCAP_OUTPUT
     from quad_vtol.paths import check_output_file
-    from quad_vtol.scenario.loading import sourced
+    from quad_vtol.scenario.loading import parse_override, sourced
     from quad_vtol.sim.flight import load_flight_scenario
     from quad_vtol.sim.logged_run import run_scenario
 
@@ -148,7 +148,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.no_log and scenario.log.enabled:
         named = (args.out if args.out is not None else scenario.log.path
                  or default_log_path(scenario.name, given))
-        set_path = any(o.partition("=")[0].strip() == "log.path" for o in given)
+        set_path = any(parse_override(o)[0] == "log.path" for o in given)   # all valid
         option = ("--out" if args.out is not None else "--set log.path" if set_path
                   else f"{args.scenario}: log.path" if scenario.log.path
                   else f"{args.scenario}: name")

@@ -171,10 +171,11 @@ def periods_in(duration: float, period: float) -> int:
             holding at least one control period.
     """
     number = isinstance(duration, numbers.Real) and not isinstance(duration, bool)
-    if not number or not math.isfinite(duration) or control_periods(duration, period) < 1:
+    n = control_periods(duration, period) if number and math.isfinite(duration) else 0
+    if n < 1:
         raise ScenarioError("", "duration", "expected a finite number of seconds holding at "
                             f"least one control period ({period:g} s), found {duration!r}")
-    return control_periods(duration, period)
+    return n
 
 
 @dataclass

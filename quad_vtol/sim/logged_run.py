@@ -143,6 +143,7 @@ def run_with_log(runner: Flight, out: str | Path, *,
             long for memory.
     """
     check_output_file(out, option="out", replaces=MCAP_OUTPUT)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
     scenario = runner.scenario
     runner.periods(duration)
     with _TerminateAsInterrupt():
@@ -200,6 +201,4 @@ def run_scenario(scenario: Scenario, out: str | Path | None, *, duration: float 
     runner = Flight.mujoco(scenario)
     if out is None:
         return runner.run(progress=progress)
-    check_output_file(out, option="out", replaces=MCAP_OUTPUT)   # before its folder is made
-    Path(out).parent.mkdir(parents=True, exist_ok=True)   # not before: a bad controller
-    return run_with_log(runner, out, progress=progress, overrides=overrides)  # writes nothing
+    return run_with_log(runner, out, progress=progress, overrides=overrides)  # checks out

@@ -237,12 +237,18 @@ def _task(name: str, value: Any, path: Path, seeds: int) -> BenchmarkTask:
     if both:
         raise ScenarioError(source, f"{where}.vary.{both[0]}", "is also in set; keep it in one")
     random = {key: _draw(vary[key], source, f"{where}.vary.{key}") for key in sorted(vary)}
+    description = _description(table, source, where)
+    return BenchmarkTask(name=name, scenario=scenario_path, seeds=count, fixed=fixed,
+                         random=random, description=description)
+
+
+def _description(table: dict[str, Any], source: str, where: str) -> str:
+    """A task's or controller's ``description`` ("" when absent); ScenarioError unless text."""
     description = table.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(source, f"{where}.description", "expected a string, found "
                             f"{description!r}")
-    return BenchmarkTask(name=name, scenario=scenario_path, seeds=count, fixed=fixed,
-                         random=random, description=description)
+    return description
 
 
 def _draw(value: Any, source: str, where: str) -> Draw:
@@ -297,10 +303,7 @@ def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
         if key in ("kind", "path"):
             raise ScenarioError(source, f"{where}.gains.{key}", f"set {key} beside gains")
         check_setting(f"controller.{key}", gains[key], source, f"{where}.gains.{key}")
-    description = table.get("description", "")
-    if not isinstance(description, str):
-        raise ScenarioError(source, f"{where}.description", "expected a string, found "
-                            f"{description!r}")
+    description = _description(table, source, where)
     return BenchmarkController(name=name, kind=kind, path=user, gains=gains,
                                description=description)
 
