@@ -11,6 +11,8 @@ import math
 import sys
 import types
 import typing
+import weakref
+from collections.abc import Mapping
 from typing import Any, Literal
 
 from quad_vtol.errors import ScenarioError
@@ -258,6 +260,33 @@ def _shown(value: Any) -> str:
     return f"'{value}'" if isinstance(value, str) else _found(value)
 
 
+def to_dict(obj: Any) -> dict[str, Any]:
+    """The scenario (or one of its tables) as plain nested dicts and lists (``None`` entries
+    and keys that do not apply dropped), for TOML and :func:`from_mapping`; a sequence or
+    array set in Python becomes a list."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is None or not applies(obj, f.name):
+            continue
+        if dataclasses.is_dataclass(value):
+            out[f.name] = to_dict(value)
+        elif isinstance(value, Mapping):    # a free-form table ([controller.params])
+            out[f.name] = {k: _plain(v) for k, v in value.items()}
+        else:
+            out[f.name] = _plain(value)
+    return out
+
+
+def _plain(value: Any) -> Any:
+    """A value as TOML holds it: tuples, and arrays (``tolist``), as lists, nested too."""
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        value = value.tolist()           # a numpy array or number
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value
+
+
 def applies(params: Any, name: str) -> bool:
     """Whether key ``name`` of a table (a dataclass instance) applies at the values of the
     fields it depends on (its ``kind``, ``rotor``, ...; :func:`_conditions`)."""
@@ -270,8 +299,38 @@ def discriminators(cls: type) -> set[str]:
     return {n for f in dataclasses.fields(cls) for n in _conditions(f)}
 
 
+# ----------------------------------------------------------------------------- validation
+_VALID: weakref.WeakSet[Scenario] = weakref.WeakSet()   # scenarios checked whole, by value
+
+
+def remember_valid(scenario: Scenario) -> Scenario:
+    """``scenario``, remembered as checked whole (every key and the rules across keys), so that
+    :func:`validate` of it, or of a scenario equal to it, costs a lookup (~16 us, against
+    ~1.4 ms for the checks)."""
+    _VALID.add(scenario)
+    return scenario
+
+
 def validate(scenario: Scenario, source: str) -> Scenario:
-    """Checks that join several keys (eq. 25, rates, reference tables)."""
+    """``scenario`` checked whole, as a scenario file is: every key's type and range (through
+    :func:`to_dict` and :func:`from_mapping`, so a value set in Python, e.g. by
+    ``dataclasses.replace``, is held to the file's rules) and the rules across keys
+    (:func:`check_across_keys`). Returns the checked scenario (lists as tuples, integers
+    where numbers are expected as floats); ScenarioError names ``source`` and the key."""
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(source, "", f"expected a Scenario, found {type(scenario).__name__}")
+    try:
+        if scenario in _VALID:
+            return scenario
+    except TypeError:        # a list or an array set in Python: unhashable, checked below
+        pass
+    checked = from_mapping(Scenario, to_dict(scenario), source)
+    return remember_valid(check_across_keys(checked, source))
+
+
+def check_across_keys(scenario: Scenario, source: str) -> Scenario:
+    """Checks that join several keys (eq. 25, rates, reference tables), on a scenario whose
+    keys are each valid (:func:`from_mapping`)."""
     c = scenario.controller
     if c.kind == "python" and not c.path:
         raise ScenarioError(source, "controller.path", "controller.kind = 'python' needs the "

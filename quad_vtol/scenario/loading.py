@@ -9,7 +9,6 @@ import os
 import stat
 import tomllib
 import typing
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -21,11 +20,11 @@ from quad_vtol.scenario.checks import (
 )
 from quad_vtol.scenario.conversion import (
     _found,
-    applies,
+    check_across_keys,
     discriminators,
     from_mapping,
+    remember_valid,
     type_hints,
-    validate,
 )
 from quad_vtol.scenario.schema import (
     Scenario,
@@ -293,24 +292,7 @@ def override_label(text: str) -> str:
 
 def scenario_from_dict(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
     """Validate a scenario given as nested dicts (the parsed TOML)."""
-    return validate(from_mapping(Scenario, data, source), source)
+    return remember_valid(check_across_keys(from_mapping(Scenario, data, source), source))
 
-
-def to_dict(obj: Any) -> dict[str, Any]:
-    """The scenario as plain nested dicts and lists (``None`` entries dropped), for TOML."""
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if value is None or not applies(obj, f.name):
-            continue
-        if dataclasses.is_dataclass(value):
-            out[f.name] = to_dict(value)
-        elif isinstance(value, tuple):
-            out[f.name] = [list(v) if isinstance(v, tuple) else v for v in value]
-        elif isinstance(value, Mapping):    # a free-form table ([controller.params])
-            out[f.name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
-        else:
-            out[f.name] = value
-    return out
 
 

@@ -47,10 +47,13 @@ from quad_vtol.scenario.conversion import (  # noqa: F401
     _type_name,
     _validate_reference,
     applies,
+    check_across_keys,
     check_physics_steps,
     did_you_mean,
     discriminators,
     from_mapping,
+    remember_valid,
+    to_dict,
     validate,
 )
 from quad_vtol.scenario.keytable import (  # noqa: F401
@@ -71,7 +74,6 @@ from quad_vtol.scenario.loading import (  # noqa: F401
     parse_override,
     read_toml,
     scenario_from_dict,
-    to_dict,
 )
 from quad_vtol.scenario.schema import (  # noqa: F401
     AIR_VELOCITY_WINDS,

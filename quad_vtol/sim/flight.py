@@ -30,6 +30,7 @@ from quad_vtol.scenario.params import (
     SimParams,
     VehicleParams,
     load_scenario,
+    validate,
 )
 from quad_vtol.sim.aero import make_aero
 from quad_vtol.sim.analytic import AnalyticPlant
@@ -178,6 +179,12 @@ def periods_in(duration: float, period: float) -> int:
     return n
 
 
+def _source(scenario: Any) -> str:
+    """What a problem of a scenario given in Python names as its source: its name."""
+    name = getattr(scenario, "name", None)
+    return f"scenario {name!r}" if isinstance(name, str) else "scenario"
+
+
 @dataclass
 class Flight:
     """One scenario ready to fly.
@@ -199,7 +206,9 @@ class Flight:
 
     @classmethod
     def mujoco(cls, scenario: Scenario) -> Flight:
-        """The scenario on the MJCF vehicle stepped by MuJoCo."""
+        """The scenario on the MJCF vehicle stepped by MuJoCo (checked whole first,
+        :func:`~quad_vtol.scenario.params.validate`: ScenarioError names the key)."""
+        scenario = validate(scenario, _source(scenario))
         # the seed and the duration do not enter the model: flights differing in them share it
         model, vehicle, handles = compiled(
             scenario.vehicle, replace(scenario.sim, seed=0, duration=1.0))
@@ -215,7 +224,8 @@ class Flight:
     @classmethod
     def analytic(cls, scenario: Scenario) -> Flight:
         """The scenario on the paper's ideal eq. 1-2 (the MJCF's numbers, no ground: it
-        starts where MuJoCo's vehicle stands)."""
+        starts where MuJoCo's vehicle stands; checked whole first, as :meth:`mujoco`)."""
+        scenario = validate(scenario, _source(scenario))
         model, vehicle, handles = build(scenario.vehicle, scenario.sim)
         attitude = scenario.initial.attitude
         start = initial_com_position(model, handles, scenario.initial.position, attitude)
