@@ -183,28 +183,35 @@ def from_mapping(cls: type, data: Any, source: str, prefix: str = "") -> Any:
         if tp is FreeTable:
             kwargs[name] = _free_table(value, source, key)
             continue
-        try:
-            converted = _convert(_broadcast_vec3(value, tp), tp)
-        except _MismatchError:
-            finite_float = isinstance(value, float) and math.isfinite(value)
-            if _int_type(tp) and finite_float and value.is_integer() and abs(value) < 2**63:
-                raise ScenarioError(source, key, f"{value!r} is not an integer; write "
-                                    f"{int(value)}") from None
-            whole = isinstance(value, int) and not isinstance(value, bool)
-            out_of_range = (isinstance(value, float) and not math.isfinite(value)) or (
-                whole and abs(value) > sys.float_info.max)    # nan, inf, 1e400 as an integer
-            extra = " (finite numbers only)" if out_of_range else ""
-            raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
-                                f"found {_found(value)}") from None
-        check = fields[name].metadata.get("check")
-        problem = within_magnitude(converted)
-        if not problem and check is not None and converted is not None:
-            problem = check(converted)
-        if problem:
-            raise ScenarioError(source, key, f"{problem}, found {_found(value)}")
-        kwargs[name] = converted
+        kwargs[name] = checked_value(fields[name], tp, value, source, key)
     _check_kind_keys(fields, kwargs, source, prefix)  # on the values checked above
     return cls(**kwargs)
+
+
+def checked_value(f: dataclasses.Field, tp: Any, value: Any, source: str, key: str) -> Any:
+    """TOML ``value`` of field ``f`` (annotated ``tp``, not a table) converted to its type
+    and checked against its range (its metadata's ``check``, :func:`within_magnitude`);
+    ScenarioError naming ``source`` and the dotted ``key`` otherwise."""
+    try:
+        converted = _convert(_broadcast_vec3(value, tp), tp)
+    except _MismatchError:
+        finite_float = isinstance(value, float) and math.isfinite(value)
+        if _int_type(tp) and finite_float and value.is_integer() and abs(value) < 2**63:
+            raise ScenarioError(source, key, f"{value!r} is not an integer; write "
+                                f"{int(value)}") from None
+        whole = isinstance(value, int) and not isinstance(value, bool)
+        out_of_range = (isinstance(value, float) and not math.isfinite(value)) or (
+            whole and abs(value) > sys.float_info.max)    # nan, inf, 1e400 as an integer
+        extra = " (finite numbers only)" if out_of_range else ""
+        raise ScenarioError(source, key, f"expected {_type_name(tp)}{extra}, "
+                            f"found {_found(value)}") from None
+    check = f.metadata.get("check")
+    problem = within_magnitude(converted)
+    if not problem and check is not None and converted is not None:
+        problem = check(converted)
+    if problem:
+        raise ScenarioError(source, key, f"{problem}, found {_found(value)}")
+    return converted
 
 
 def _free_table(data: Any, source: str, key: str) -> FreeTable:

@@ -21,6 +21,7 @@ from quad_vtol.scenario.checks import (
 from quad_vtol.scenario.conversion import (
     _found,
     check_across_keys,
+    checked_value,
     discriminators,
     from_mapping,
     remember_valid,
@@ -119,6 +120,7 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
     source = str(path)
     data = read_toml(path)
     given: list[tuple[str, str]] = []
+    values: list[Any] = []
     for text in overrides:
         key, value = parse_override(text)
         table, _, name = key.rpartition(".")
@@ -134,13 +136,14 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
                                     f"{_found(found)}") from None
             raise
         given.append((key, text))
+        values.append(value)
     data.setdefault("name", Path(path).stem)
     _resolve_controller_path(data.get("controller"), Path(path).parent)
     _resolve_controller_path(data.get("reference"), Path(path).parent)  # a user reference
     _resolve_file(_subtable(data, "disturbance.wind"), "path", Path(path).parent)  # csv wind
     _resolve_model(_subtable(data, "vehicle"), Path(path).parent)
     try:
-        return scenario_from_dict(data, source)
+        scenario = scenario_from_dict(data, source)
     except ScenarioError as exc:
         culprit = override_source(exc.key, given)
         table, _, name = exc.key.rpartition(".")
@@ -151,6 +154,27 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
         if culprit is None:
             raise
         raise ScenarioError(culprit, exc.key, exc.problem) from None
+    for i, (key, text) in enumerate(given):   # a problem of what is flown is named first
+        if any(later == key for later, _ in given[i + 1:]):
+            _check_shadowed(key, values[i], override_label(text))
+    return scenario
+
+
+def _check_shadowed(key: str, value: Any, label: str) -> None:
+    """An override given again later is never flown, but a bad value in it is still a
+    mistake of the command line: ``value`` checked against the type and range of ``key``
+    (ScenarioError from ``label``, ``--set KEY=VALUE``). A key that is not a plain key of a
+    schema table (unknown, a table, in ``controller.params``) is left to the check of the
+    last value, which sees the same key."""
+    table, _, name = key.rpartition(".")
+    cls = _table_class(table)
+    f = {f.name: f for f in dataclasses.fields(cls)}.get(name) if cls is not None else None
+    if f is None:
+        return
+    tp = type_hints(cls)[name]
+    if dataclasses.is_dataclass(tp) or tp is FreeTable:
+        return
+    checked_value(f, tp, value, label, key)
 
 
 def first_failing_override(path: str | Path, overrides: typing.Sequence[str],

@@ -54,3 +54,29 @@ def test_a_value_where_an_override_needs_a_table_blames_whoever_set_it(tmp_path)
     with pytest.raises(ScenarioError) as exc:
         load_scenario(path, ["controller.params.kp=2"])
     assert (exc.value.source, exc.value.key) == (str(path), "controller.params")
+
+
+@pytest.mark.parametrize(("first", "problem"), [
+    ("sim.duration=abc", "expected a number, found 'abc'"),
+    ("sim.duration=-1", "expected a positive value, found -1"),
+    ("vehicle.rotor='fast'", "expected one of 'ideal', "),
+    ("controller.p=4", "expected a positive odd integer"),
+])
+def test_a_bad_value_given_again_later_is_still_an_error(first, problem):
+    """``--set sim.duration=abc --duration 0.2``: the later value is flown, but the earlier
+    one is a mistake of the command line all the same, named at its own override (until
+    2026-12-25 it was accepted unseen)."""
+    key = first.split("=")[0]
+    good = {"sim.duration": "0.2", "vehicle.rotor": "'ideal'", "controller.p": "5"}[key]
+    path = scenarios_dir() / "case2_vtol.toml"
+    assert load_scenario(path, [f"{key}={good}"])      # the later value alone is fine
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path, [first, "controller.rate=1000", f"{key}={good}"])
+    assert info.value.source == f"--set {first}" and info.value.key == key
+    assert problem in info.value.problem
+
+
+def test_a_value_given_twice_that_is_right_both_times_loads_the_last():
+    scenario = load_scenario(scenarios_dir() / "case2_vtol.toml",
+                             ["sim.duration=3", "sim.duration=0.5"])
+    assert scenario.sim.duration == 0.5
