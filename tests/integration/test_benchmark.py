@@ -99,6 +99,9 @@ def test_a_suite_parses_in_file_order_with_paths_relative_to_it(write_suite, tmp
     assert suite.controllers[1].overrides() == ("controller.kind=\"pid\"",
                                                 "controller.pos_kp=[2.0, 2.0, 2.5]")
     assert suite.runs == (2 + 1) * 3
+    assert suite.subject == "" and suite.subject_name == "intsm"      # the first controller
+    named = load_suite(write_suite(TINY.replace("seed = 7", 'seed = 7\nsubject = "pid"', 1)))
+    assert named.subject_name == "pid"
     quick = suite.quick()
     assert [t.seeds for t in quick.tasks] == [2, 1]
     assert quick.tasks[0].fixed["sim.duration"] == 1.2      # capped
@@ -117,6 +120,9 @@ def test_a_suite_parses_in_file_order_with_paths_relative_to_it(write_suite, tmp
     (('"vehicle.mass" = {', '"sim.seed" = {'), "sim.seed is drawn for every seed"),
     (("[1.4, 1.6]", "[-1.6, -1.4]"), "tasks.gust: controller intsm, seed 0:"),
     (("seed = 7", "seed = 7\nrepeats = 3"), "repeats: unknown key"),
+    (("seed = 7", 'seed = 7\nsubject = "intms"'), "subject: expected the name of one of "
+     "[controllers] (intsm, pid, mine) (did you mean 'intsm'?), found 'intms'"),
+    (("seed = 7", "seed = 7\nsubject = 1"), "subject: expected the name of one of"),
     (('"vehicle.mass" = {', 'vehicle.mass = { uniform = [1.5, 1.6] }\n"vehicle.mass" = {'),
      "tasks.gust.vary.vehicle.mass: is given twice"),
     # on the ground tilted 0.8 rad a rotor starts in it: refused before anything flies
@@ -213,7 +219,8 @@ def test_quick_suite_end_to_end(quick_run):
     code, _, out, wall = quick_run
     assert code == 0
     assert wall < 30, f"--quick on the tiny suite took {wall:.1f} s"
-    for name in ("runs.csv", "scorecard.csv", "scorecard.md", "report.html", "benchmark.json"):
+    for name in ("runs.csv", "scorecard.csv", "paired.csv", "scorecard.md", "report.html",
+                 "benchmark.json"):
         assert (out / name).is_file(), name
     rows = read_csv(out / "runs.csv")
     assert len(rows) == 3 * 2 + 3 * 1
@@ -238,6 +245,31 @@ def test_quick_suite_end_to_end(quick_run):
         summary["physics_steps"] / summary["wall_s"], rel=1e-12)
     md = (out / "scorecard.md").read_text()
     assert "## gust" in md and "## tilt" in md and "| intsm |" in md
+    assert md.count("Paired with intsm:") == 2
+
+
+def test_paired_csv_is_runs_csv_seed_by_seed(quick_run):
+    """paired.csv from runs.csv by hand: the subject (the first controller, intsm) against
+    each other one; on gust both fly both seeds (2 pairs, too few for a verdict), on tilt
+    every run fails (no pair, one seed where both failed)."""
+    _, _, out, _ = quick_run
+    runs = read_csv(out / "runs.csv")
+    pairs = read_csv(out / "paired.csv")
+    assert [(r["task"], r["subject"], r["controller"]) for r in pairs] == [
+        (t, "intsm", c) for t in ("gust", "tilt") for c in ("pid", "mine")]
+    for row in pairs:
+        if row["task"] == "tilt":
+            assert (row["pairs"], row["both_failed"], row["verdict"]) == ("0", "1",
+                                                                        "too few pairs")
+            continue
+        rmse = {(r["controller"], r["replicate"]): float(r["rms_position_error_m"])
+                for r in runs if r["task"] == "gust"}
+        d = [rmse[(row["controller"], k)] - rmse[("intsm", k)] for k in ("0", "1")]
+        assert row["pairs"] == "2" and row["verdict"] == "too few pairs"
+        assert float(row["diff_m"]) == pytest.approx((d[0] + d[1]) / 2, rel=1e-12)
+        assert float(row["diff_low_m"]) >= min(d) - 1e-15
+        assert float(row["diff_high_m"]) <= max(d) + 1e-15
+        assert int(row["subject_wins"]) == sum(x > 0 for x in d)
 
 
 def test_a_member_equals_the_single_run_with_its_values(quick_run, tmp_path):
@@ -318,7 +350,8 @@ def test_the_page_is_self_contained(quick_run):
     _, _, out, _ = quick_run
     page = (out / "report.html").read_text()
     assert "http://" not in page and "https://" not in page and "<script" not in page
-    assert page.count("<table") == 2 and page.count('src="data:image/png;base64,') == 5
+    assert page.count("<table") == 2 * 2      # per task: its scorecard and its paired table
+    assert page.count('src="data:image/png;base64,') == 5
     assert page.count('src="data:video/mp4;base64,') == 3 or "no clip:" in page
 
 
@@ -484,7 +517,7 @@ def test_the_page_renders_in_headless_chromium(quick_run, tmp_path):
     assert dom.returncode == 0, dom.stderr[-2000:]
     assert not console_lines(dom.stderr), console_lines(dom.stderr)
     html = dom.stdout
-    assert html.count("<table") == 2 and html.count("<tr") >= 2 * (1 + 3)
+    assert html.count("<table") == 2 * 2 and html.count("<tr") >= 2 * (1 + 3) + 2 * (1 + 2)
     assert html.count('<img src="data:image/png;base64,') == 5
     assert html.count('<video') == 3
     shot = tmp_path / "shot.png"

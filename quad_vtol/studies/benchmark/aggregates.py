@@ -18,6 +18,13 @@ Definitions (``docs/benchmark.md`` has them with examples):
   fly one flight n times; the Wilson interval then counts n trials where there is one.
 - rank (:func:`ranks`): controllers without failures first, by mean RMSE; then those with
   failures, by failure rate, then mean RMSE; equal keys share the best rank (1, 1, 3).
+- paired comparison (:func:`paired`): the suite's subject (the paper's controller) against
+  each other controller seed by seed. Common random numbers make seed i of a task the same
+  draws for both, so the difference d_i = RMSE_other,i - RMSE_subject,i (over the seeds
+  where neither failed) carries no seed-to-seed spread; its mean with a 95 % percentile
+  bootstrap interval (:func:`bootstrap_mean_interval`), how many seeds the subject won, and
+  the seeds where only one of the two failed; a verdict (better, worse, no clear
+  difference) from at least :data:`MIN_PAIRS` pairs.
 """
 
 from __future__ import annotations
@@ -40,6 +47,11 @@ CVAR_ALPHA = 0.95
 
 #: The loss the scorecard ranks by (sim.metrics: sqrt(mean |p - p_d|^2), m).
 LOSS = "rms_position_error_m"
+
+#: Resamples and seed of the paired comparison's bootstrap (fixed: the same rows give the
+#: same interval).
+BOOTSTRAP_RESAMPLES = 10_000
+BOOTSTRAP_SEED = 0
 
 #: Per-run metrics whose mean over the runs that did not fail is in the scorecard.
 MEAN_METRICS = ("max_position_error_m", "rms_attitude_error_rad", "recovery_max_s",
@@ -186,3 +198,95 @@ def ranks(block: Sequence[Mapping[str, Any]]) -> list[int]:
 
     keys = [key(row) for row in block]
     return [1 + sum(other < mine for other in keys) for mine in keys]
+
+
+def bootstrap_mean_interval(values: Sequence[float], level: float = 0.95,
+                            resamples: int = BOOTSTRAP_RESAMPLES,
+                            seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+    """The percentile bootstrap interval of the mean of ``values`` (Efron & Tibshirani, *An
+    Introduction to the Bootstrap*, 1993, ch. 13): the ``(1 - level) / 2`` and ``(1 + level)
+    / 2`` quantiles (``numpy.quantile``, linear) of the means of ``resamples`` samples of n
+    drawn with replacement (``numpy.random.default_rng(seed)``). For large n it approaches
+    mean +- z s / sqrt(n); for small n it is too narrow (it cannot see past the sample's
+    range). (NaN, NaN) for no values.
+
+    Returns:
+        (low, high), in the values' unit.
+    """
+    x = np.asarray(values, float)
+    if len(x) == 0:
+        return math.nan, math.nan
+    draws = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
+    means = x[draws].mean(axis=1)
+    low, high = np.quantile(means, [(1.0 - level) / 2.0, (1.0 + level) / 2.0])
+    return float(low), float(high)
+
+
+#: The verdicts of :func:`paired`, from the subject's side.
+BETTER, WORSE, UNCLEAR, TOO_FEW = "better", "worse", "no clear difference", "too few pairs"
+
+#: Fewest pairs for a verdict. The percentile interval of a mean under-covers for small n:
+#: measured on normal samples (400 each, docs/benchmark.md) it held the true mean 74 % of the
+#: time at n = 3, 84 % at 5, 89 % at 10, 94.5 % at 20 and 95 % at 32.
+MIN_PAIRS = 20
+
+
+def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
+           controllers: Sequence[str], subject: str) -> list[dict[str, Any]]:
+    """``subject`` against each other controller, seed by seed (module docstring): one row
+    per (task, other controller), in the given order.
+
+    Args:
+        rows: runs.csv rows with task, controller, replicate (the seed's index, the same
+            draws for every controller), status and LOSS.
+        tasks, controllers: names in scorecard order. subject: one of ``controllers``.
+
+    Returns:
+        Rows with task, subject, controller, pairs (seeds where both flew to the end),
+        subject_rmse_m and controller_rmse_m (their mean RMSE over those seeds), diff_m
+        (mean of RMSE_controller - RMSE_subject: positive where the subject tracks better),
+        diff_low_m and diff_high_m (its 95 % bootstrap interval), diff_pct (diff_m over the
+        subject's mean, %), subject_wins (seeds where the subject's RMSE is lower), both_failed,
+        only_subject_failed, only_controller_failed (seeds), and verdict: 'better' or 'worse'
+        (the subject's, where the interval excludes 0), 'no clear difference', or 'too few
+        pairs' (under :data:`MIN_PAIRS`: the interval would be too narrow to judge by).
+    """
+    def by_seed(task: str, controller: str) -> dict[Any, Mapping[str, Any]]:
+        return {r["replicate"]: r for r in rows if r["task"] == task
+                and r["controller"] == controller and r["status"] not in EXCLUDED_STATUSES}
+
+    out = []
+    for task in tasks:
+        mine = by_seed(task, subject)
+        for controller in controllers:
+            if controller == subject:
+                continue
+            theirs = by_seed(task, controller)
+            counts = {"both_failed": 0, "only_subject_failed": 0, "only_controller_failed": 0}
+            ours, others = [], []
+            for seed in sorted(set(mine) & set(theirs), key=str):
+                a, b = mine[seed], theirs[seed]
+                a_failed, b_failed = (a["status"] in FAILED_STATUSES,
+                                      b["status"] in FAILED_STATUSES)
+                if a_failed or b_failed:
+                    key = ("both_failed" if a_failed and b_failed else
+                           "only_subject_failed" if a_failed else "only_controller_failed")
+                    counts[key] += 1
+                    continue
+                ours.append(float(a[LOSS]))
+                others.append(float(b[LOSS]))
+            mine_x, theirs_x = np.array(ours), np.array(others)
+            d = theirs_x - mine_x
+            low, high = bootstrap_mean_interval(d)
+            mean_subject = float(np.mean(mine_x)) if len(d) else math.nan
+            diff = float(np.mean(d)) if len(d) else math.nan
+            verdict = (TOO_FEW if len(d) < MIN_PAIRS else BETTER if low > 0.0 else
+                       WORSE if high < 0.0 else UNCLEAR)
+            out.append({
+                "task": task, "subject": subject, "controller": controller, "pairs": len(d),
+                "subject_rmse_m": mean_subject,
+                "controller_rmse_m": float(np.mean(theirs_x)) if len(d) else math.nan,
+                "diff_m": diff, "diff_low_m": low, "diff_high_m": high,
+                "diff_pct": 100.0 * diff / mean_subject if len(d) and mean_subject else math.nan,
+                "subject_wins": int(np.sum(d > 0.0)), **counts, "verdict": verdict})
+    return out

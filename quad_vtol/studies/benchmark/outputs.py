@@ -1,5 +1,5 @@
-"""Benchmark outputs: the output folder's check, runs.csv, scorecard.csv, scorecard.md and
-benchmark.json (the marker that a folder holds a benchmark's output)."""
+"""Benchmark outputs: the output folder's check, runs.csv, scorecard.csv, paired.csv,
+scorecard.md and benchmark.json (the marker that a folder holds a benchmark's output)."""
 
 from __future__ import annotations
 
@@ -12,18 +12,22 @@ from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.paths import Replaceable, check_output_file, write_text_whole, write_whole
+from quad_vtol.studies.benchmark.aggregates import MIN_PAIRS
 from quad_vtol.studies.benchmark.suite import MEMBER_KEYS, Suite
 from quad_vtol.studies.sweep.outputs import BOOKKEEPING, _cell, journals_only
 
 #: Files a benchmark writes into its folder; ``benchmark.json`` marks the folder as one.
 MARKER = "benchmark.json"
-OUTPUT_FILES = ("runs.csv", "scorecard.csv", "scorecard.md", "report.html", MARKER)
+OUTPUT_FILES = ("runs.csv", "scorecard.csv", "paired.csv", "scorecard.md", "report.html",
+                MARKER)
 
 #: The kind of file each output may replace: a benchmark's own (by its fixed first bytes).
 OUTPUT_KINDS: dict[str, Replaceable] = {
     "runs.csv": Replaceable("a benchmark's runs.csv", lambda head: head.startswith(b"index,task,")),
     "scorecard.csv": Replaceable("a benchmark scorecard", lambda head: head.startswith(
         (b"task,controller,", b"task\r\n"))),
+    "paired.csv": Replaceable("a benchmark's paired comparison", lambda head: head.startswith(
+        (b"task,subject,controller,", b"task\r\n"))),
     "scorecard.md": Replaceable("a benchmark scorecard", lambda head: head.startswith(
         b"# Benchmark scorecard: ")),
     "report.html": Replaceable("a benchmark report", lambda head: head.startswith(
@@ -103,9 +107,40 @@ def cell_text(row: Mapping[str, Any], key: str, fmt: str | None) -> str:
     return fmt.format(value) if fmt else str(value)
 
 
+#: The paired comparison's columns in scorecard.md and report.html: (header, cell).
+PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
+    ("controller", lambda r: r["controller"]),
+    ("pairs", lambda r: f"{r['pairs']}"),
+    ("RMSE minus the subject's (m) [95 % CI]", lambda r: "-" if not r["pairs"] else
+     f"{r['diff_m']:+.3g} [{r['diff_low_m']:+.3g}, {r['diff_high_m']:+.3g}]"),
+    ("of the subject's", lambda r: "-" if math.isnan(r["diff_pct"]) else
+     f"{r['diff_pct']:+.3g} %"),
+    ("subject lower", lambda r: f"{r['subject_wins']}/{r['pairs']}"),
+    ("failed: only subject / only it / both", lambda r: f"{r['only_subject_failed']} / "
+     f"{r['only_controller_failed']} / {r['both_failed']}"),
+    ("subject is", lambda r: r["verdict"]),
+)
+
+#: What the paired tables say, in scorecard.md and report.html.
+PAIRED_NOTE = ("Seed by seed: the subject against each controller on the same draws "
+               "(common random numbers), over the seeds where neither failed; the mean "
+               "difference of position RMSE (positive: the subject tracks better) with its 95 % "
+               "percentile bootstrap interval; 'better' or 'worse' where the interval excludes "
+               "0, from at least {min_pairs} pairs (docs/benchmark.md).")
+
+
+def paired_markdown(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """One task's paired comparison (:func:`~.aggregates.paired` rows) as a Markdown table."""
+    lines = ["| " + " | ".join(h for h, _ in PAIRED_COLUMNS) + " |",
+             "|" + "|".join("---" for _ in PAIRED_COLUMNS) + "|"]
+    return lines + ["| " + " | ".join(cell(r) for _, cell in PAIRED_COLUMNS) + " |"
+                    for r in rows]
+
+
 def scorecard_markdown(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
-                       note: str = "") -> str:
-    """scorecard.md: one table per task, controllers by rank."""
+                       note: str = "", pairs: Sequence[Mapping[str, Any]] = ()) -> str:
+    """scorecard.md: one table per task, controllers by rank, and below it the subject
+    against each other controller (``pairs``, :func:`~.aggregates.paired`)."""
     lines = [f"# Benchmark scorecard: {suite.path.name}", ""]
     if note:
         lines += [note, ""]
@@ -115,6 +150,8 @@ def scorecard_markdown(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
               "interval then counting n trials where there are k); "
               "rank: no failures first by mean RMSE, then by failure rate (docs/benchmark.md).",
               ""]
+    if pairs:
+        lines += [PAIRED_NOTE.format(min_pairs=MIN_PAIRS), ""]
     for task in suite.tasks:
         rows = sorted((r for r in scorecard if r["task"] == task.name),
                       key=lambda r: (r["rank"], r["controller"]))
@@ -126,21 +163,28 @@ def scorecard_markdown(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
         lines += ["| " + " | ".join(cell_text(r, k, f) for k, _, f in MD_COLUMNS) + " |"
                   for r in rows]
         lines.append("")
+        task_pairs = [r for r in pairs if r["task"] == task.name]
+        if task_pairs:
+            lines += [f"Paired with {task_pairs[0]['subject']}:", "", *paired_markdown(task_pairs),
+                      ""]
     return "\n".join(lines)
 
 
 def write_outputs(suite: Suite, rows: Sequence[Mapping[str, Any]],
                   scorecard: Sequence[Mapping[str, Any]], summary: Mapping[str, Any],
-                  out: Path) -> list[Path]:
-    """runs.csv (sorted by index), scorecard.csv, scorecard.md and benchmark.json."""
+                  out: Path, pairs: Sequence[Mapping[str, Any]] = ()) -> list[Path]:
+    """runs.csv (sorted by index), scorecard.csv, paired.csv (``pairs``,
+    :func:`~.aggregates.paired`), scorecard.md and benchmark.json."""
     rows = sorted(rows, key=lambda r: r["index"])
     write_table(out / "runs.csv", run_columns(suite, rows), rows)
     write_table(out / "scorecard.csv", list(scorecard[0]) if scorecard else ["task"], scorecard)
+    write_table(out / "paired.csv", list(pairs[0]) if pairs else ["task"], pairs)
     note = "Interrupted: only the runs that finished are counted." \
         if summary.get("interrupted") else ""
-    write_text_whole(out / "scorecard.md", scorecard_markdown(suite, scorecard, note))
+    write_text_whole(out / "scorecard.md", scorecard_markdown(suite, scorecard, note, pairs))
     write_text_whole(out / MARKER, summary_json(summary))
-    return [out / name for name in ("runs.csv", "scorecard.csv", "scorecard.md", MARKER)]
+    return [out / name for name in ("runs.csv", "scorecard.csv", "paired.csv", "scorecard.md",
+                                    MARKER)]
 
 
 def summary_json(summary: Mapping[str, Any]) -> str:

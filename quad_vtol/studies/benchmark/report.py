@@ -8,7 +8,8 @@ import html
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from quad_vtol.studies.benchmark.outputs import MD_COLUMNS, cell_text
+from quad_vtol.studies.benchmark.aggregates import MIN_PAIRS
+from quad_vtol.studies.benchmark.outputs import MD_COLUMNS, PAIRED_COLUMNS, PAIRED_NOTE, cell_text
 from quad_vtol.studies.benchmark.suite import Suite
 
 CSS = """
@@ -52,18 +53,29 @@ def table(rows: Sequence[Mapping[str, Any]]) -> str:
     return f'<table><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody></table>'
 
 
+def paired_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A task's paired comparison (the columns of scorecard.md's)."""
+    esc = html.escape
+    head = "".join(f"<th>{esc(h)}</th>" for h, _ in PAIRED_COLUMNS)
+    body = "".join("<tr>" + "".join(
+        f'<td class="name">{esc(cell(r))}</td>' if i == 0 else f"<td>{esc(cell(r))}</td>"
+        for i, (_, cell) in enumerate(PAIRED_COLUMNS)) + "</tr>" for r in rows)
+    return f'<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
 def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
                 summary: Mapping[str, Any], boxes: Mapping[str, bytes],
                 overlays: Mapping[str, bytes], failures: bytes | None,
-                clips: Mapping[str, bytes | str], worst: Mapping[str, Mapping[str, Any]]
-                ) -> str:
+                clips: Mapping[str, bytes | str], worst: Mapping[str, Mapping[str, Any]],
+                pairs: Sequence[Mapping[str, Any]] = ()) -> str:
     """The page's HTML.
 
     Args:
         suite: the suite flown. scorecard: the aggregate rows. summary: benchmark.json.
         boxes, overlays: PNG bytes per task name. failures: the failure-bar PNG.
         clips: per controller with a failure, MP4 bytes or a note. worst: per controller,
-            the runs.csv row of its worst failure.
+            the runs.csv row of its worst failure. pairs: the paired comparison
+            (:func:`~.aggregates.paired`), shown under each task's table.
     """
     esc = html.escape
     parts = [f"<h1>Robust-control benchmark: {esc(suite.path.name)}</h1>",
@@ -80,6 +92,8 @@ def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
              "different flights were flown: the interval then counts n trials where there "
              "are k); rank: controllers without failures first by "
              "mean RMSE, then by failure rate (docs/benchmark.md).</p>"]
+    if pairs:
+        parts.append(f'<p class="note">{esc(PAIRED_NOTE.format(min_pairs=MIN_PAIRS))}</p>')
     if failures is not None:
         parts += ["<h2>Failure rates</h2>", image(failures, "failure rate per task")]
     for task in suite.tasks:
@@ -91,6 +105,10 @@ def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
                      + (f"; drawn per seed: {esc(', '.join(task.random))}" if task.random
                         else "") + "</p>")
         parts.append(table([r for r in scorecard if r["task"] == task.name]))
+        task_pairs = [r for r in pairs if r["task"] == task.name]
+        if task_pairs:
+            parts.append(f"<h3>Paired with {esc(str(task_pairs[0]['subject']))}</h3>")
+            parts.append(paired_table(task_pairs))
         if task.name in boxes:
             parts.append(image(boxes[task.name], f"{task.name}: RMSE box plot"))
         if task.name in overlays:

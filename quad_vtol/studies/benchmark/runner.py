@@ -20,7 +20,7 @@ from quad_vtol.paths import (
     write_text_whole,
 )
 from quad_vtol.signals import signals_deferred
-from quad_vtol.studies.benchmark.aggregates import aggregate
+from quad_vtol.studies.benchmark.aggregates import aggregate, paired
 from quad_vtol.studies.benchmark.outputs import (
     MARKER,
     OUTPUT_KINDS,
@@ -46,14 +46,16 @@ from quad_vtol.studies.sweep.outputs import RowJournal
 @dataclass
 class BenchmarkResult:
     """A finished benchmark: the runs (sorted by index), the scorecard, benchmark.json's
-    summary, the files written and the tracks the runs kept (seed 0 of each controller of
-    each task, for the overlays; in the order they finished)."""
+    summary, the files written, the tracks the runs kept (seed 0 of each controller of
+    each task, for the overlays; in the order they finished) and the paired comparison
+    (:func:`~.aggregates.paired`)."""
 
     rows: list[dict[str, Any]]
     scorecard: list[dict[str, Any]]
     summary: dict[str, Any]
     files: list[Path]
     tracks: list[Track] = field(default_factory=list)
+    pairs: list[dict[str, Any]] = field(default_factory=list)
 
 
 def prepare(suite: Suite, *, quick: bool = False) -> tuple[Suite, Expanded]:
@@ -208,8 +210,10 @@ def _write(suite: Suite, rows: list[dict[str, Any]], base: Mapping[str, Any], wa
     summary = {**base, "runs_finished": finished, "wall_s": wall, "physics_steps": steps,
                "quad_steps_per_s": steps / wall if wall > 0 else 0.0}
     scorecard = aggregate(rows, tasks, controllers)
-    files = write_outputs(suite, rows, scorecard, summary, out)
-    return BenchmarkResult(rows=rows, scorecard=scorecard, summary=summary, files=files)
+    pairs = paired(rows, tasks, controllers, suite.subject_name)
+    files = write_outputs(suite, rows, scorecard, summary, out, pairs)
+    return BenchmarkResult(rows=rows, scorecard=scorecard, summary=summary, files=files,
+                           pairs=pairs)
 
 
 def write_report(suite: Suite, expanded: Expanded, result: BenchmarkResult, out: Path,
@@ -233,7 +237,7 @@ def write_report(suite: Suite, expanded: Expanded, result: BenchmarkResult, out:
     worst = worst_failures(result.rows, controllers)
     clips = failure_clips(expanded, worst, make_clip)
     page = render_page(suite, result.scorecard, result.summary, boxes, overlays, failures,
-                       clips, worst)
+                       clips, worst, result.pairs)
     path = out / "report.html"
     write_text_whole(path, page)
     return path

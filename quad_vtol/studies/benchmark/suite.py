@@ -47,7 +47,7 @@ from quad_vtol.studies.sweep.spec import (
 )
 
 #: Keys of a suite file, of a task and of a controller.
-SUITE_KEYS = ("seed", "seeds", "quick", "tasks", "controllers")
+SUITE_KEYS = ("seed", "seeds", "quick", "subject", "tasks", "controllers")
 TASK_KEYS = ("scenario", "seeds", "set", "vary", "description")
 CONTROLLER_KEYS = ("kind", "path", "gains", "description")
 QUICK_KEYS = ("seeds", "duration")
@@ -106,7 +106,8 @@ class BenchmarkController:
 @dataclass(frozen=True)
 class Suite:
     """A parsed suite: ``path``, ``seed`` (>= 0), ``tasks`` and ``controllers`` in file
-    order, and the ``--quick`` settings ``quick_seeds``, ``quick_duration`` (s)."""
+    order, the ``--quick`` settings ``quick_seeds``, ``quick_duration`` (s), and ``subject``:
+    the controller the others are compared with seed by seed ("": the first)."""
 
     path: Path
     seed: int
@@ -114,6 +115,12 @@ class Suite:
     controllers: tuple[BenchmarkController, ...]
     quick_seeds: int = QUICK_SEEDS
     quick_duration: float = QUICK_DURATION_S
+    subject: str = ""
+
+    @property
+    def subject_name(self) -> str:
+        """The controller of the paired comparison: ``subject``, else the first one."""
+        return self.subject or self.controllers[0].name
 
     @property
     def runs(self) -> int:
@@ -175,8 +182,15 @@ def load_suite(path: str | Path) -> Suite:
     tasks = tuple(_task(name, value, path, seeds) for name, value in tasks_table.items())
     controllers = tuple(_controller(name, value, path)
                         for name, value in controllers_table.items())
+    subject = data.get("subject", "")
+    names = [c.name for c in controllers]
+    if not isinstance(subject, str) or (subject and subject not in names):
+        raise ScenarioError(source, "subject", "expected the name of one of [controllers] ("
+                            f"{', '.join(names)}){did_you_mean(str(subject), names)}, found "
+                            f"{subject!r}")
     suite = Suite(path=path, seed=seed, tasks=tasks, controllers=controllers,
-                  quick_seeds=quick_seeds, quick_duration=float(quick_duration))
+                  quick_seeds=quick_seeds, quick_duration=float(quick_duration),
+                  subject=subject)
     if suite.runs > MAX_RUNS:
         raise ScenarioError(source, "seeds", f"{suite.runs} runs; a suite has at most "
                             f"{MAX_RUNS} (split it)")
