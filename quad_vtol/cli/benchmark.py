@@ -19,8 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     bench = sub.add_parser("benchmark", help="controllers x tasks x seeds: scorecard and report")
     bench.add_argument("suite", help="suite TOML file (docs/benchmark.md)")
     bench.add_argument("--out", required=True, help="output folder (runs.csv, scorecard.csv, "
-                       "scorecard.md, report.html, benchmark.json); new, empty or a previous "
-                       "benchmark's")
+                       "paired.csv, scorecard.md, report.html, benchmark.json); new, empty or "
+                       "a previous benchmark's")
     bench.add_argument("--executor", choices=sorted(EXECUTORS), default="batch",
                        help="as quad-vtol sweep: batch (default), local or dask")
     bench.add_argument("--workers", type=int, help="parallel processes (default: CPU count)")
