@@ -6,6 +6,7 @@ Thin: parse, call :mod:`quad_vtol.viz.render`, print. Options and defaults: ``do
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from quad_vtol.cli.main import (
@@ -47,6 +48,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     check_output_file(args.out, inputs=[args.input],     # the video writer creates folders
                       replaces=render.MP4_OUTPUT)
+    existed = os.path.lexists(args.out)     # an earlier video there, kept if interrupted
     options = render.VideoOptions(width=args.width, height=args.height, fps=args.fps,
                                   camera=args.camera, duration=args.duration,
                                   quality=args.quality)
@@ -73,8 +75,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     except render.RenderInterruptedError as exc:
         kept = (f"{exc.frames} frames kept in {exc.path}" if exc.path is not None
                 else "no frame written")
-        print(f"quad-vtol: render interrupted: {kept}; {args.out} is untouched",
-              file=sys.stderr)
+        before = f"{args.out} is untouched" if existed else f"nothing written at {args.out}"
+        print(f"quad-vtol: render interrupted: {kept}; {before}", file=sys.stderr)
         return EXIT_INTERRUPTED
     note = "" if source.status == "completed" else f" (run {source.status})"
     print(f"{source.name}{note}: {stats.frames} frames, {stats.duration_s:.2f} s at "

@@ -470,7 +470,8 @@ class RunLogWriter:
             self._mcap.finish()
             kept = _commit_output(self._file, self.partial, self._target,
                                   beside=summary.get("status") == "interrupted")
-            self.kept_at = self.path if kept == self._target else kept
+            # beside the target (a.interrupted.mcap), named as the caller named the target
+            self.kept_at = self.path if kept == self._target else self.path.parent / kept.name
         except OSError as exc:
             raise self._error("finish", exc) from exc
         finally:

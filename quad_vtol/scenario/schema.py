@@ -599,7 +599,8 @@ class Scenario:
     """A whole scenario: one flight of one vehicle."""
 
     name: str = field(default="scenario", metadata=_doc(
-        "run name, a file name (no '/', at most 200 bytes): the default log is runs/<name>.mcap",
+        "run name, a file name (no '/', at most 200 bytes): the default log is runs/<name>.mcap; "
+        "a file without it takes the file's stem (the default is a Scenario built in Python's)",
         file_stem))
     description: str = field(default="", metadata=_doc("free text"))
     vehicle: VehicleParams = field(default_factory=VehicleParams)

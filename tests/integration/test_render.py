@@ -192,3 +192,28 @@ def test_a_display_backend_without_a_display_is_one_line_naming_glfws_error(tmp_
     assert len(lines) == 1 and f"no OpenGL context with MUJOCO_GL={backend}" in lines[0], \
         proc.stderr
     assert "needs a display" in lines[0] and not out.exists()
+
+
+@pytest.mark.parametrize("earlier", [False, True])
+def test_an_interrupted_render_says_what_became_of_out(tmp_path, capsys, monkeypatch, earlier):
+    """Ctrl-C before the first frame: exit 130; an earlier video at --out is said to be
+    untouched (and is, byte for byte), and where there was none nothing is said to be
+    untouched (until 2026-12-25 it said so of a file that never existed)."""
+    from quad_vtol.paths import Replaceable
+    from quad_vtol.viz import render
+
+    def interrupted(*_args, **_kwargs):
+        raise render.RenderInterruptedError(None, 0)
+
+    monkeypatch.setattr(render, "render_video", interrupted)
+    out = tmp_path / "v.mp4"
+    if earlier:     # stands for an earlier video of ours: any bytes may be replaced here
+        monkeypatch.setattr(render, "MP4_OUTPUT", Replaceable("a test video", lambda head: True))
+        out.write_bytes(b"an earlier video")
+    assert main(["render", CASE2, "--out", str(out), "--duration", "0.05"]) == 130
+    err = capsys.readouterr().err
+    assert "render interrupted: no frame written; " in err
+    if earlier:
+        assert f"{out} is untouched" in err and out.read_bytes() == b"an earlier video"
+    else:
+        assert f"nothing written at {out}" in err and not out.exists()

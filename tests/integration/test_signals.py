@@ -79,11 +79,11 @@ def test_a_signal_while_the_console_script_imports_the_cli_exits_130_in_one_line
     assert scripts["quad-vtol"] == "quad_vtol.console:main"
 
 
-def _signal_a_long_run(out: Path, signum: int) -> tuple[str, str]:
-    """Start a 300 s Case 2 run logging to ``out``, send ``signum`` 1.5 s in; it must exit
-    130. Returns its (stdout, stderr)."""
+def _signal_a_long_run(out: Path, signum: int, cwd: Path = ROOT) -> tuple[str, str]:
+    """Start a 300 s Case 2 run logging to ``out`` (from ``cwd``), send ``signum`` 1.5 s in;
+    it must exit 130. Returns its (stdout, stderr)."""
     proc = launch("run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "300",
-                  "--out", str(out))
+                  "--out", str(out), cwd=cwd)
     time.sleep(1.5)
     proc.send_signal(signum)
     stdout, err = proc.communicate(timeout=30)
@@ -112,11 +112,12 @@ def test_an_interrupted_run_keeps_an_earlier_log_at_its_path(tmp_path):
     assert main(["run", str(SCENARIOS / "case2_vtol.toml"), "--duration", "0.2",
                  "--out", str(out)]) == 0
     before = out.read_bytes()
-    stdout, _ = _signal_a_long_run(out, signal.SIGINT)
+    stdout, _ = _signal_a_long_run(Path("s.mcap"), signal.SIGINT, cwd=tmp_path)
     kept = tmp_path / "s.interrupted.mcap"
     assert out.read_bytes() == before
     assert read_log(kept).complete and read_log(kept).summary["status"] == "interrupted"
-    assert f"log: {kept}" in stdout and f"{out} kept as it was" in stdout
+    # named as the user named --out (relative here), not as an absolute path
+    assert "log: s.interrupted.mcap (s.mcap kept as it was)" in stdout, stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.interrupted.mcap", "s.mcap"]
 
 
