@@ -118,3 +118,17 @@ def test_no_pair_is_a_row_of_dashes():
     assert math.isnan(row["diff_m"]) and math.isnan(row["diff_pct"])
     line = paired_markdown([row])[-1]
     assert line == "| B | 0 | - | - | 0/0 | 1 / 0 / 0 | too few pairs |"
+
+
+def test_paired_compares_the_metric_it_is_given():
+    """metric=: the same seed-by-seed comparison on another per-run loss (attitude RMSE),
+    while the default stays the position RMSE."""
+    rows = []
+    for k in range(MIN_PAIRS):
+        for name, pos, att in (("A", 0.1, 0.02), ("B", 0.1 + 0.01 * (-1) ** k, 0.01)):
+            rows.append({**_row("t", name, k, pos), "rms_attitude_error_rad": att})
+    (position,) = paired(rows, ["t"], ["A", "B"], "A")
+    (attitude,) = paired(rows, ["t"], ["A", "B"], "A", metric="rms_attitude_error_rad")
+    assert position["verdict"] == UNCLEAR
+    assert attitude["diff_m"] == pytest.approx(-0.01) and attitude["verdict"] == WORSE
+    assert attitude["subject_rmse_m"] == pytest.approx(0.02)

@@ -232,14 +232,17 @@ MIN_PAIRS = 20
 
 
 def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
-           controllers: Sequence[str], subject: str) -> list[dict[str, Any]]:
+           controllers: Sequence[str], subject: str, metric: str = LOSS
+           ) -> list[dict[str, Any]]:
     """``subject`` against each other controller, seed by seed (module docstring): one row
     per (task, other controller), in the given order.
 
     Args:
         rows: runs.csv rows with task, controller, replicate (the seed's index, the same
-            draws for every controller), status and LOSS.
+            draws for every controller), status and ``metric``.
         tasks, controllers: names in scorecard order. subject: one of ``controllers``.
+        metric: the per-run loss compared (default LOSS, the position RMSE; the ``_rmse_m``
+            and ``diff`` keys then hold that metric, in its unit).
 
     Returns:
         Rows with task, subject, controller, pairs (seeds where both flew to the end),
@@ -273,8 +276,8 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
                            "only_subject_failed" if a_failed else "only_controller_failed")
                     counts[key] += 1
                     continue
-                ours.append(float(a[LOSS]))
-                others.append(float(b[LOSS]))
+                ours.append(float(a[metric]))
+                others.append(float(b[metric]))
             mine_x, theirs_x = np.array(ours), np.array(others)
             d = theirs_x - mine_x
             low, high = bootstrap_mean_interval(d)
