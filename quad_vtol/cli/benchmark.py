@@ -45,8 +45,10 @@ def _clip_maker(enabled: bool) -> Any:
     return failure_clip
 
 
-def format_scorecard(scorecard: list[dict[str, Any]]) -> str:
-    """The scorecard as aligned text: per task, controllers by rank."""
+def format_scorecard(scorecard: list[dict[str, Any]],
+                     pairs: list[dict[str, Any]] | None = None) -> str:
+    """The scorecard as aligned text: per task, controllers by rank, then the subject's
+    paired verdict against each (``pairs``: :func:`~quad_vtol.studies.benchmark.paired`)."""
     lines = []
     for task in dict.fromkeys(r["task"] for r in scorecard):
         lines.append(f"  {task}")
@@ -54,6 +56,12 @@ def format_scorecard(scorecard: list[dict[str, Any]]) -> str:
             lines.append(f"    {r['rank']:>2}  {r['controller']:<12}  RMSE mean "
                          f"{r['rmse_mean_m']:.4g} m  p95 {r['rmse_p95_m']:.4g}  CVaR95 "
                          f"{r['rmse_cvar95_m']:.4g}  failed {r['failures']}/{r['runs']}")
+        verdicts = [f"{r['controller']} {r['verdict']}" + (
+            "" if r["pairs"] == 0 else f" ({r['diff_pct']:+.3g} %)")
+            for r in pairs or () if r["task"] == task]
+        if verdicts:
+            subject = next(r["subject"] for r in pairs or () if r["task"] == task)
+            lines.append(f"        {subject}, seed by seed, against: " + ", ".join(verdicts))
     return "\n".join(lines)
 
 
@@ -79,7 +87,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     print(f"{suite.path}: {s['runs']} runs ({len(suite.tasks)} tasks x "
           f"{len(suite.controllers)} controllers), {s['wall_s']:.4g} s"
           + (f" + report {s['report_s']:.3g} s" if "report_s" in s else ""))
-    print(format_scorecard(result.scorecard))
+    print(format_scorecard(result.scorecard, result.pairs))
     print("results: " + ", ".join(str(p) for p in result.files))
     # a run that diverged is a result (a row of the scorecard), not a failure of the command
     return EXIT_OK

@@ -132,3 +132,21 @@ def test_paired_compares_the_metric_it_is_given():
     assert position["verdict"] == UNCLEAR
     assert attitude["diff_m"] == pytest.approx(-0.01) and attitude["verdict"] == WORSE
     assert attitude["subject_rmse_m"] == pytest.approx(0.02)
+
+
+def test_the_terminal_summary_gives_each_tasks_verdicts():
+    """quad-vtol benchmark prints, under each task's ranks, the subject's verdict against each
+    controller with the difference as a share of the subject's RMSE."""
+    from quad_vtol.cli.benchmark import format_scorecard
+
+    rows = []
+    for k in range(MIN_PAIRS):
+        rows += [_row("t", "A", k, 0.1), _row("t", "B", k, 0.12 + 0.001 * (-1) ** k),
+                 _row("t", "C", k, 0.1, "diverged")]
+    pairs = paired(rows, ["t"], ["A", "B", "C"], "A")
+    card = [{"task": "t", "controller": c, "rank": i + 1, "rmse_mean_m": 0.1,
+             "rmse_p95_m": 0.1, "rmse_cvar95_m": 0.1, "failures": 0, "runs": MIN_PAIRS}
+            for i, c in enumerate("ABC")]
+    text = format_scorecard(card, pairs)
+    assert text.splitlines()[-1] == ("        A, seed by seed, against: B better (+20 %), "
+                                     "C too few pairs")
