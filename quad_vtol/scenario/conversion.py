@@ -8,6 +8,7 @@ import dataclasses
 import difflib
 import functools
 import math
+import os
 import sys
 import types
 import typing
@@ -267,17 +268,28 @@ def _shown(value: Any) -> str:
     return f"'{value}'" if isinstance(value, str) else _found(value)
 
 
-def to_dict(obj: Any) -> dict[str, Any]:
-    """The scenario (or one of its tables) as plain nested dicts and lists (``None`` entries
-    and keys that do not apply dropped), for TOML and :func:`from_mapping`; a sequence or
-    array set in Python becomes a list."""
+def to_dict(obj: Any, *, nulls: bool = False) -> dict[str, Any]:
+    """The scenario (or one of its tables) as plain nested dicts and lists, for TOML and
+    :func:`from_mapping`: keys that do not apply dropped, a sequence or array set in Python
+    as a list, a path as text. ``None`` entries are dropped (TOML has no null), unless
+    ``nulls`` (to check a scenario built in Python, :func:`validate`): then an unset optional
+    key is written ``false``, TOML's "unset", and a ``None`` where the key takes no ``None``
+    is kept, for :func:`from_mapping` to refuse."""
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        if value is None or not applies(obj, f.name):
+        if not applies(obj, f.name):
+            continue
+        if value is None:
+            tp = type_hints(type(obj))[f.name]
+            optional = type(None) in typing.get_args(tp)
+            if nulls and not optional:
+                out[f.name] = None
+            elif nulls and _unsettable(tp):
+                out[f.name] = False
             continue
         if dataclasses.is_dataclass(value):
-            out[f.name] = to_dict(value)
+            out[f.name] = to_dict(value, nulls=nulls)
         elif isinstance(value, Mapping):    # a free-form table ([controller.params])
             out[f.name] = {k: _plain(v) for k, v in value.items()}
         else:
@@ -286,7 +298,10 @@ def to_dict(obj: Any) -> dict[str, Any]:
 
 
 def _plain(value: Any) -> Any:
-    """A value as TOML holds it: tuples, and arrays (``tolist``), as lists, nested too."""
+    """A value as TOML holds it: tuples, and arrays (``tolist``), as lists, nested too; a
+    path (``os.PathLike``) as its text."""
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
     if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
         value = value.tolist()           # a numpy array or number
     if isinstance(value, (tuple, list)):
@@ -307,31 +322,44 @@ def discriminators(cls: type) -> set[str]:
 
 
 # ----------------------------------------------------------------------------- validation
-_VALID: weakref.WeakSet[Scenario] = weakref.WeakSet()   # scenarios checked whole, by value
+#: Scenarios checked whole, by identity (id -> weak reference): equality would not do, since
+#: 5.0 == 5 and True == 1.0 (a float where an integer is expected would pass as checked).
+_VALID: dict[int, weakref.ref] = {}
 
 
 def remember_valid(scenario: Scenario) -> Scenario:
     """``scenario``, remembered as checked whole (every key and the rules across keys), so that
-    :func:`validate` of it, or of a scenario equal to it, costs a lookup (~16 us, against
-    ~1.4 ms for the checks)."""
-    _VALID.add(scenario)
+    :func:`validate` of this same object costs a lookup (under a microsecond, against ~1.4 ms
+    for the checks); forgotten when it is garbage-collected."""
+    key = id(scenario)
+
+    def forget(ref: weakref.ref, key: int = key) -> None:
+        if _VALID.get(key) is ref:
+            del _VALID[key]
+
+    _VALID[key] = weakref.ref(scenario, forget)
     return scenario
+
+
+def is_remembered(scenario: Any) -> bool:
+    """Whether this very object was checked whole (:func:`remember_valid`)."""
+    ref = _VALID.get(id(scenario))
+    return ref is not None and ref() is scenario
 
 
 def validate(scenario: Scenario, source: str) -> Scenario:
     """``scenario`` checked whole, as a scenario file is: every key's type and range (through
     :func:`to_dict` and :func:`from_mapping`, so a value set in Python, e.g. by
-    ``dataclasses.replace``, is held to the file's rules) and the rules across keys
-    (:func:`check_across_keys`). Returns the checked scenario (lists as tuples, integers
-    where numbers are expected as floats); ScenarioError names ``source`` and the key."""
+    ``dataclasses.replace``, is held to the file's rules, ``None`` included) and the rules
+    across keys (:func:`check_across_keys`). Returns the checked scenario (lists as tuples,
+    integers where numbers are expected as floats, numpy numbers as Python's); a scenario
+    already checked (the loader's) is returned as it is. ScenarioError names ``source`` and
+    the key."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError(source, "", f"expected a Scenario, found {type(scenario).__name__}")
-    try:
-        if scenario in _VALID:
-            return scenario
-    except TypeError:        # a list or an array set in Python: unhashable, checked below
-        pass
-    checked = from_mapping(Scenario, to_dict(scenario), source)
+    if is_remembered(scenario):
+        return scenario
+    checked = from_mapping(Scenario, to_dict(scenario, nulls=True), source)
     return remember_valid(check_across_keys(checked, source))
 
 

@@ -4,6 +4,7 @@ keys a changed kind drops), path resolution, loading and writing back as plain d
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 import stat
@@ -123,6 +124,7 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
     values: list[Any] = []
     for text in overrides:
         key, value = parse_override(text)
+        values.append(copy.deepcopy(value))     # as given: a later override may change a table
         table, _, name = key.rpartition(".")
         below = f"{table}." if table else ""    # the table's keys given before, nested too
         kept = {k[len(below):].split(".")[0] for k, _ in given if k.startswith(below)}
@@ -136,7 +138,6 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
                                     f"{_found(found)}") from None
             raise
         given.append((key, text))
-        values.append(value)
     data.setdefault("name", Path(path).stem)
     _resolve_controller_path(data.get("controller"), Path(path).parent)
     _resolve_controller_path(data.get("reference"), Path(path).parent)  # a user reference
@@ -155,17 +156,29 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
             raise
         raise ScenarioError(culprit, exc.key, exc.problem) from None
     for i, (key, text) in enumerate(given):   # a problem of what is flown is named first
-        if any(later == key for later, _ in given[i + 1:]):
-            _check_shadowed(key, values[i], override_label(text))
+        later = [k for k, _ in given[i + 1:]]
+        for leaf, value in _leaves(key, values[i]):    # a table given whole: each of its keys
+            if any(leaf == k or leaf.startswith(k + ".") for k in later):
+                _check_shadowed(leaf, value, override_label(text))
     return scenario
 
 
+def _leaves(key: str, value: Any) -> typing.Iterator[tuple[str, Any]]:
+    """The dotted keys and values an override sets: ``key`` itself, or for a table
+    (``sim={duration=1}``) each key in it (``sim.duration``), nested too."""
+    if isinstance(value, dict):
+        for name, inner in value.items():
+            yield from _leaves(f"{key}.{name}", inner)
+    else:
+        yield key, value
+
+
 def _check_shadowed(key: str, value: Any, label: str) -> None:
-    """An override given again later is never flown, but a bad value in it is still a
-    mistake of the command line: ``value`` checked against the type and range of ``key``
-    (ScenarioError from ``label``, ``--set KEY=VALUE``). A key that is not a plain key of a
-    schema table (unknown, a table, in ``controller.params``) is left to the check of the
-    last value, which sees the same key."""
+    """An override given again later (the same key, or a table holding it) is never flown, but
+    a bad value in it is still a mistake of the command line: ``value`` checked against the
+    type and range of ``key`` (ScenarioError from ``label``, ``--set KEY=VALUE``). A key that
+    is not a plain key of a schema table (unknown, a table, in ``controller.params``) is left
+    to the check of the last value, which sees the same key."""
     table, _, name = key.rpartition(".")
     cls = _table_class(table)
     f = {f.name: f for f in dataclasses.fields(cls)}.get(name) if cls is not None else None

@@ -80,3 +80,17 @@ def test_a_value_given_twice_that_is_right_both_times_loads_the_last():
     scenario = load_scenario(scenarios_dir() / "case2_vtol.toml",
                              ["sim.duration=3", "sim.duration=0.5"])
     assert scenario.sim.duration == 0.5
+
+
+@pytest.mark.parametrize("overrides", [
+    ["sim.duration=abc", "sim={duration=0.2}"],            # the key, then its table whole
+    ['sim={duration="abc"}', "sim.duration=0.2"],          # the table whole, then the key
+])
+def test_a_bad_value_shadowed_through_its_table_is_still_an_error(overrides):
+    """A table given whole sets each of its keys: a bad value given before or inside it is
+    checked as if given alone (the table's dict is kept as given: the later key would have
+    changed it in place; found by a review)."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(scenarios_dir() / "case2_vtol.toml", overrides)
+    assert info.value.source == f"--set {overrides[0]}" and info.value.key == "sim.duration"
+    assert info.value.problem == "expected a number, found 'abc'"

@@ -8,7 +8,6 @@ value is a ScenarioError naming its key, not a math domain error from deep in th
 from __future__ import annotations
 
 import dataclasses
-import weakref
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,7 @@ CASE2 = ROOT / "scenarios" / "case2_vtol.toml"
 @pytest.fixture
 def fresh_memo(monkeypatch: pytest.MonkeyPatch) -> None:
     """No scenario remembered as checked: every validate() call runs the checks."""
-    monkeypatch.setattr(conversion, "_VALID", weakref.WeakSet())
+    monkeypatch.setattr(conversion, "_VALID", {})
 
 
 def _with_vehicle(scenario, **changes):
@@ -79,8 +78,8 @@ def test_every_shipped_scenario_checks_whole_to_itself(fresh_memo: None) -> None
     assert files
     for path in files:
         s = load_scenario(path)
-        conversion._VALID.discard(s)
-        assert s not in conversion._VALID
+        conversion._VALID.pop(id(s))
+        assert not conversion.is_remembered(s)
         assert validate(s, str(path)) == s, path
 
 
@@ -88,13 +87,60 @@ def test_a_checked_scenario_is_remembered_and_a_bad_one_is_not(fresh_memo: None)
     """A loaded scenario (or one equal to it) is not checked again; a bad one never passes
     on a second try."""
     s = load_scenario(CASE2)
-    assert s in conversion._VALID            # the loader checked it whole
+    assert conversion.is_remembered(s)             # the loader checked it whole
     assert validate(s, "here") is s
     bad = _with_vehicle(s, arm=0.0)
     for _ in range(2):
         with pytest.raises(ScenarioError, match=r"vehicle\.arm"):
             validate(bad, "here")
-    assert bad not in conversion._VALID
+    assert not conversion.is_remembered(bad)
+
+
+def test_an_equal_scenario_is_checked_all_the_same(fresh_memo: None) -> None:
+    """The memo is by identity: sim.seed = 0.0 equals 0 (and hashes alike), but a float is
+    no seed; with the valid scenario alive beside it, the copy is still refused (it reached
+    numpy's SeedSequence when the memo compared by value: found by a review)."""
+    s = dataclasses.replace(load_scenario(CASE2), sim=dataclasses.replace(
+        load_scenario(CASE2).sim, seed=0))
+    validate(s, "here")
+    float_seed = dataclasses.replace(s, sim=dataclasses.replace(s.sim, seed=0.0))
+    assert float_seed == s and hash(float_seed) == hash(s)
+    with pytest.raises(ScenarioError, match=r"sim\.seed: 0\.0 is not an integer; write 0"):
+        Flight.mujoco(float_seed)
+    assert validate(dataclasses.replace(s), "here") == s     # an equal valid copy passes
+
+
+@pytest.mark.parametrize(("table", "key", "expected"), [
+    ("sim", "duration", "expected a number"),
+    ("controller", "kind", "expected one of 'intsm'"),
+    (None, "name", "expected a string"),
+])
+def test_none_where_a_key_takes_none_is_refused_not_defaulted(table, key, expected) -> None:
+    """None set in Python for a key that has no unset state: refused, where dropping it
+    (TOML has no null) flew the default (a 30 s run for sim.duration = None)."""
+    s = load_scenario(CASE2)
+    bad = (dataclasses.replace(s, **{key: None}) if table is None else dataclasses.replace(
+        s, **{table: dataclasses.replace(getattr(s, table), **{key: None})}))
+    dotted = key if table is None else f"{table}.{key}"
+    with pytest.raises(ScenarioError) as info:
+        validate(bad, "here")
+    assert info.value.key == dotted and expected in info.value.problem
+    assert info.value.problem.endswith("found None")
+
+
+def test_none_for_an_optional_key_is_its_unset_state(fresh_memo: None) -> None:
+    """vehicle.arm = None is "not set" (Table I's value), as false is in a file."""
+    s = load_scenario(CASE2)
+    assert s.vehicle.arm is None
+    assert validate(_with_vehicle(s, arm=None), "here") == s
+
+
+def test_a_path_object_is_taken_as_its_text(tmp_path: Path) -> None:
+    """A pathlib.Path for a file key (vehicle.model) is the text a file would hold."""
+    s = load_scenario(CASE2)
+    model = ROOT / "models" / "quadrotor.xml"
+    checked = validate(_with_vehicle(s, model=model), "here")
+    assert checked.vehicle.model == str(model)
 
 
 def test_not_a_scenario_is_refused() -> None:
