@@ -252,6 +252,8 @@ def test_paired_csv_is_runs_csv_seed_by_seed(quick_run):
     """paired.csv from runs.csv by hand: the subject (the first controller, intsm) against
     each other one; on gust both fly both seeds (2 pairs, too few for a verdict), on tilt
     every run fails (no pair, one seed where both failed)."""
+    from quad_vtol.studies.benchmark.aggregates import mean_interval
+
     _, _, out, _ = quick_run
     runs = read_csv(out / "runs.csv")
     pairs = read_csv(out / "paired.csv")
@@ -267,8 +269,9 @@ def test_paired_csv_is_runs_csv_seed_by_seed(quick_run):
         d = [rmse[(row["controller"], k)] - rmse[("intsm", k)] for k in ("0", "1")]
         assert row["pairs"] == "2" and row["verdict"] == "too few pairs"
         assert float(row["diff_m"]) == pytest.approx((d[0] + d[1]) / 2, rel=1e-12)
-        assert float(row["diff_low_m"]) >= min(d) - 1e-15
-        assert float(row["diff_high_m"]) <= max(d) + 1e-15
+        low, high = mean_interval(d)
+        assert float(row["diff_low_m"]) == pytest.approx(low, rel=1e-12)
+        assert float(row["diff_high_m"]) == pytest.approx(high, rel=1e-12)
         assert int(row["subject_wins"]) == sum(x > 0 for x in d)
 
 

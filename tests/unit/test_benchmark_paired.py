@@ -1,6 +1,6 @@
-"""The paired comparison (aggregates.paired, bootstrap_mean_interval) on hand-made values: the
-bootstrap interval's closed-form limits, its coverage (why MIN_PAIRS), and a synthetic runs
-table compared seed by seed."""
+"""The paired comparison (aggregates.paired, mean_interval, t_quantile) on hand-made values:
+Student's t quantile against its closed forms and tables, the interval's coverage on normal
+and skewed samples (why MIN_PAIRS), and a synthetic runs table compared seed by seed."""
 
 from __future__ import annotations
 
@@ -15,59 +15,82 @@ from quad_vtol.studies.benchmark.aggregates import (
     TOO_FEW,
     UNCLEAR,
     WORSE,
-    bootstrap_mean_interval,
+    mean_interval,
     paired,
+    t_quantile,
+    t_two_sided_probability,
 )
 from quad_vtol.studies.benchmark.outputs import paired_markdown
 
 
-def test_a_constant_sample_has_a_zero_width_interval():
-    assert bootstrap_mean_interval([0.25] * 7) == (0.25, 0.25)
-    assert all(math.isnan(v) for v in bootstrap_mean_interval([]))
+def test_t_quantile_meets_its_closed_forms_and_the_tables():
+    """dof 1 is Cauchy: t = tan(pi level / 2); dof 2: P = t / sqrt(t^2 + 2), so t = level
+    sqrt(2 / (1 - level^2)); the 97.5 % points of the tables (Abramowitz & Stegun Table 26.10:
+    3.182 at 3, 2.262 at 9, 2.093 at 19, 2.042 at 30); and for large dof the normal's 1.95996
+    plus A&S 26.7.5's first correction (z^3 + z) / (4 dof)."""
+    assert t_quantile(0.95, 1) == pytest.approx(math.tan(0.475 * math.pi), rel=1e-12)
+    assert t_quantile(0.95, 2) == pytest.approx(0.95 * math.sqrt(2 / (1 - 0.95 ** 2)), rel=1e-12)
+    for dof, table in ((3, 3.182), (9, 2.262), (19, 2.093), (30, 2.042)):
+        assert t_quantile(0.95, dof) == pytest.approx(table, abs=5e-4)
+    z = 1.959963985                  # the normal's 97.5 % point, with A&S 26.7.5's first term
+    assert t_quantile(0.95, 20_000) == pytest.approx(z + (z ** 3 + z) / (4 * 20_000), abs=1e-7)
+    assert t_quantile(0.5, 7) < t_quantile(0.9, 7) < t_quantile(0.99, 7)
 
 
-def test_the_interval_of_the_negated_sample_is_the_negated_interval():
-    """Same resamples: each mean of -x is minus a mean of x, and the 2.5 % quantile of -m is
-    minus the 97.5 % quantile of m."""
-    x = np.random.default_rng(3).standard_normal(25)
-    low, high = bootstrap_mean_interval(x)
-    n_low, n_high = bootstrap_mean_interval(-x)
-    assert n_low == pytest.approx(-high, rel=1e-12) and n_high == pytest.approx(-low, rel=1e-12)
-    assert low < float(np.mean(x)) < high
+def test_the_two_sided_probability_is_the_t_density_integrated():
+    """A&S 26.7.3-4 against the density f(x) = G((v+1)/2) / (sqrt(v pi) G(v/2)) (1 + x^2/v)^
+    (-(v+1)/2) integrated from -t to t (trapezoids on 200 001 points), odd and even dof."""
+    for dof in (1, 2, 5, 8, 31):
+        t = 1.7
+        x = np.linspace(-t, t, 200_001)
+        c = math.exp(math.lgamma((dof + 1) / 2) - math.lgamma(dof / 2)) / math.sqrt(dof * math.pi)
+        density = c * (1 + x * x / dof) ** (-(dof + 1) / 2)
+        integral = float(np.sum((density[1:] + density[:-1]) / 2 * np.diff(x)))
+        assert t_two_sided_probability(t, dof) == pytest.approx(integral, abs=1e-9)
 
 
-def test_for_a_large_sample_the_interval_is_the_normal_one():
-    """n = 400: the bootstrap means are nearly normal with sd s sqrt((n-1)/n) / sqrt(n), so the
-    interval is mean +- 1.96 of that, within the resampling noise (~2 % of the half-width at
-    10 000 resamples)."""
-    x = np.random.default_rng(5).exponential(1.0, 400)        # skewed: the CLT does the work
-    low, high = bootstrap_mean_interval(x)
-    half = 1.96 * x.std(ddof=0) / math.sqrt(len(x))
-    assert (high - low) / 2 == pytest.approx(half, rel=0.05)
-    assert (low + high) / 2 == pytest.approx(float(np.mean(x)), abs=0.1 * half)
+def test_the_interval_by_hand():
+    """[1, 2, 3, 4]: mean 2.5, s = sqrt(5/3), half-width t(0.95, 3) s / 2; a constant sample
+    has zero width; fewer than two values have none."""
+    low, high = mean_interval([1.0, 2.0, 3.0, 4.0])
+    half = t_quantile(0.95, 3) * math.sqrt(5 / 3) / 2
+    assert (low, high) == pytest.approx((2.5 - half, 2.5 + half), rel=1e-12)
+    assert mean_interval([0.25] * 7) == (0.25, 0.25)
+    assert all(math.isnan(v) for v in mean_interval([0.3]))
 
 
-def _coverage(n: int, trials: int = 400) -> float:
-    """How often the interval of n standard normal values holds the true mean 0."""
+def _coverage(draw, n: int, trials: int = 4000) -> float:
+    """How often the interval of n values from ``draw`` (mean 0) holds the mean."""
     rng = np.random.default_rng(1)
     hits = 0
-    for i in range(trials):
-        low, high = bootstrap_mean_interval(rng.standard_normal(n), resamples=2000, seed=i)
+    for _ in range(trials):
+        low, high = mean_interval(draw(rng, n))
         hits += low <= 0.0 <= high
     return hits / trials
 
 
-def test_min_pairs_is_where_the_interval_reaches_its_level():
-    """The percentile interval under-covers for small n (it cannot reach past the sample):
-    at n = 5 it holds the mean well under 95 % of the time, from MIN_PAIRS on within ~2
-    binomial standard errors (1.1 % at 400 trials) of it."""
-    assert _coverage(5) < 0.90
-    assert _coverage(MIN_PAIRS) > 0.95 - 2.5 * math.sqrt(0.95 * 0.05 / 400)
+def test_the_interval_holds_its_level_for_normal_pairs_and_less_for_skewed_ones():
+    """Normal differences: 95 % at any n (4000 trials: +- 0.7 % a standard error); skewed ones
+    (an exponential less its mean) under-cover, the less the more pairs: the reason a verdict
+    waits for MIN_PAIRS."""
+    se = math.sqrt(0.95 * 0.05 / 4000)
+
+    def normal(rng, n):
+        return rng.standard_normal(n)
+
+    def skewed(rng, n):
+        return rng.exponential(1.0, n) - 1.0
+
+    for n in (3, MIN_PAIRS):
+        assert abs(_coverage(normal, n) - 0.95) < 3 * se
+    few, enough = _coverage(skewed, 5), _coverage(skewed, MIN_PAIRS)
+    assert few < enough < 0.95 and enough > 0.90
 
 
 def _row(task: str, controller: str, seed: int, rmse: float, status: str = "completed"):
+    """A run of ``seed``: a flight of its own (its final error differs from other seeds')."""
     return {"task": task, "controller": controller, "replicate": seed, "status": status,
-            "rms_position_error_m": rmse}
+            "rms_position_error_m": rmse, "final_error_m": 1e-3 * seed}
 
 
 def test_paired_rows_by_hand():
@@ -91,6 +114,8 @@ def test_paired_rows_by_hand():
     assert b["subject_rmse_m"] == pytest.approx(np.mean([0.1 + 0.001 * k for k in kept]))
     assert b["diff_pct"] == pytest.approx(100 * b["diff_m"] / b["subject_rmse_m"])
     assert b["subject_wins"] == 21 and b["verdict"] == BETTER
+    d = [0.01 + 0.001 * (-1) ** k for k in kept]
+    assert (b["diff_low_m"], b["diff_high_m"]) == pytest.approx(mean_interval(d), rel=1e-9)
     assert 0.009 <= b["diff_low_m"] < b["diff_m"] < b["diff_high_m"] <= 0.011
     assert c["pairs"] == 21 and c["only_subject_failed"] == 2       # seeds 1 and 2; 23 left out
     assert c["diff_m"] == pytest.approx(-0.005, rel=1e-9) and c["verdict"] == WORSE
@@ -150,3 +175,30 @@ def test_the_terminal_summary_gives_each_tasks_verdicts():
     text = format_scorecard(card, pairs)
     assert text.splitlines()[-1] == ("        A, seed by seed, against: B better (+20 %), "
                                      "C too few pairs")
+
+
+def test_one_flight_flown_twenty_times_is_one_pair_and_no_verdict():
+    """A task with nothing drawn per seed flies the same flight on every seed: 20 equal
+    differences give a zero-width interval, but they are one pair of flights, too few for a
+    verdict (it said 'worse' from one flight: found by a review); the table says so."""
+    rows = []
+    for k in range(MIN_PAIRS):
+        rows += [{**_row("t", "A", k, 0.1), "final_error_m": 0.0},
+                 {**_row("t", "B", k, 0.1 - 2e-5), "final_error_m": 0.0}]
+    (row,) = paired(rows, ["t"], ["A", "B"], "A")
+    assert (row["pairs"], row["distinct_pairs"], row["verdict"]) == (MIN_PAIRS, 1, TOO_FEW)
+    assert row["diff_low_m"] == row["diff_high_m"] == pytest.approx(-2e-5)
+    assert paired_markdown([row])[-1].startswith(f"| B | {MIN_PAIRS} (1 distinct) | ")
+
+
+def test_a_run_without_a_finite_rmse_is_left_out_as_the_scorecard_leaves_it():
+    """A completed row whose RMSE is NaN or missing is no pair (aggregate's _finite rule): the
+    other 21 pairs still give their interval instead of NaN everywhere."""
+    rows = []
+    for k in range(MIN_PAIRS + 2):
+        rows += [_row("t", "A", k, 0.1 + 0.001 * k), _row("t", "B", k, 0.2 + 0.001 * k)]
+    rows[0]["rms_position_error_m"] = math.nan
+    del rows[3]["rms_position_error_m"]
+    (row,) = paired(rows, ["t"], ["A", "B"], "A")
+    assert row["pairs"] == MIN_PAIRS and row["diff_m"] == pytest.approx(0.1)
+    assert row["verdict"] == BETTER

@@ -20,11 +20,11 @@ Definitions (``docs/benchmark.md`` has them with examples):
   failures, by failure rate, then mean RMSE; equal keys share the best rank (1, 1, 3).
 - paired comparison (:func:`paired`): the suite's subject (the paper's controller) against
   each other controller seed by seed. Common random numbers make seed i of a task the same
-  draws for both, so the difference d_i = RMSE_other,i - RMSE_subject,i (over the seeds
-  where neither failed) carries no seed-to-seed spread; its mean with a 95 % percentile
-  bootstrap interval (:func:`bootstrap_mean_interval`), how many seeds the subject won, and
-  the seeds where only one of the two failed; a verdict (better, worse, no clear
-  difference) from at least :data:`MIN_PAIRS` pairs.
+  draws for both, so in the difference d_i = RMSE_other,i - RMSE_subject,i (over the seeds
+  where neither failed and both RMSEs are finite) the spread the two share cancels; its mean
+  with its 95 % paired Student t interval (:func:`mean_interval`), how many seeds the
+  subject won, and the seeds where only one of the two failed; a verdict (better, worse, no
+  clear difference) from at least :data:`MIN_PAIRS` distinct pairs of flights.
 """
 
 from __future__ import annotations
@@ -47,11 +47,6 @@ CVAR_ALPHA = 0.95
 
 #: The loss the scorecard ranks by (sim.metrics: sqrt(mean |p - p_d|^2), m).
 LOSS = "rms_position_error_m"
-
-#: Resamples and seed of the paired comparison's bootstrap (fixed: the same rows give the
-#: same interval).
-BOOTSTRAP_RESAMPLES = 10_000
-BOOTSTRAP_SEED = 0
 
 #: Per-run metrics whose mean over the runs that did not fail is in the scorecard.
 MEAN_METRICS = ("max_position_error_m", "rms_attitude_error_rad", "recovery_max_s",
@@ -200,34 +195,74 @@ def ranks(block: Sequence[Mapping[str, Any]]) -> list[int]:
     return [1 + sum(other < mine for other in keys) for mine in keys]
 
 
-def bootstrap_mean_interval(values: Sequence[float], level: float = 0.95,
-                            resamples: int = BOOTSTRAP_RESAMPLES,
-                            seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
-    """The percentile bootstrap interval of the mean of ``values`` (Efron & Tibshirani, *An
-    Introduction to the Bootstrap*, 1993, ch. 13): the ``(1 - level) / 2`` and ``(1 + level)
-    / 2`` quantiles (``numpy.quantile``, linear) of the means of ``resamples`` samples of n
-    drawn with replacement (``numpy.random.default_rng(seed)``). For large n it approaches
-    mean +- z s / sqrt(n); for small n it is too narrow (it cannot see past the sample's
-    range). (NaN, NaN) for no values.
+def t_two_sided_probability(t: float, dof: int) -> float:
+    """P(-t < T < t) for Student's T with ``dof`` >= 1 degrees of freedom, t >= 0, by the
+    finite sums of Abramowitz & Stegun 26.7.3 (odd dof) and 26.7.4 (even dof), with
+    theta = arctan(t / sqrt(dof)):
+
+    - odd: (2 / pi) (theta + sin(theta) [cos(theta) + (2/3) cos^3(theta) + ... +
+      (2 4 ... (dof-3)) / (1 3 ... (dof-2)) cos^(dof-2)(theta)]) (dof = 1: 2 theta / pi);
+    - even: sin(theta) [1 + (1/2) cos^2(theta) + (1 3)/(2 4) cos^4(theta) + ... +
+      (1 3 ... (dof-3)) / (2 4 ... (dof-2)) cos^(dof-2)(theta)].
+    """
+    theta = math.atan(t / math.sqrt(dof))
+    sin, cos = math.sin(theta), math.cos(theta)
+    if dof % 2:
+        term = total = cos if dof > 1 else 0.0
+        for k in range(1, (dof - 1) // 2):
+            term *= (2 * k) / (2 * k + 1) * cos * cos
+            total += term
+        return 2.0 / math.pi * (theta + sin * total)
+    term = total = 1.0
+    for k in range(1, dof // 2):
+        term *= (2 * k - 1) / (2 * k) * cos * cos
+        total += term
+    return sin * total
+
+
+def t_quantile(level: float, dof: int) -> float:
+    """The two-sided ``level`` quantile of Student's t with ``dof`` degrees of freedom: the t
+    with P(-t < T < t) = level (:func:`t_two_sided_probability`, which grows with t), by
+    bisection to the last bit (1.96... as dof grows; 12.706 at dof = 1, 4.303 at 2 for 95 %)."""
+    low, high = 0.0, 1.0
+    while t_two_sided_probability(high, dof) < level:
+        high *= 2.0
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        if mid in (low, high):
+            break
+        if t_two_sided_probability(mid, dof) < level:
+            low = mid
+        else:
+            high = mid
+    return high
+
+
+def mean_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:
+    """The Student t interval of the mean of ``values``: mean +- t s / sqrt(n), s the sample
+    standard deviation (n - 1 in its denominator), t = :func:`t_quantile` (level, n - 1).
+    Exact when the values are normal; for skewed ones it rests on the central limit theorem
+    (docs/benchmark.md has its measured coverage). (NaN, NaN) for fewer than two values.
 
     Returns:
         (low, high), in the values' unit.
     """
     x = np.asarray(values, float)
-    if len(x) == 0:
+    n = len(x)
+    if n < 2:
         return math.nan, math.nan
-    draws = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
-    means = x[draws].mean(axis=1)
-    low, high = np.quantile(means, [(1.0 - level) / 2.0, (1.0 + level) / 2.0])
-    return float(low), float(high)
+    mean = float(np.mean(x))
+    half = t_quantile(level, n - 1) * float(np.std(x, ddof=1)) / math.sqrt(n)
+    return mean - half, mean + half
 
 
 #: The verdicts of :func:`paired`, from the subject's side.
 BETTER, WORSE, UNCLEAR, TOO_FEW = "better", "worse", "no clear difference", "too few pairs"
 
-#: Fewest pairs for a verdict. The percentile interval of a mean under-covers for small n:
-#: measured on normal samples (400 each, docs/benchmark.md) it held the true mean 74 % of the
-#: time at n = 3, 84 % at 5, 89 % at 10, 94.5 % at 20 and 95 % at 32.
+#: Fewest distinct pairs of flights for a verdict. The t interval is exact for normal
+#: differences at any n; skewed ones it under-covers the less the more pairs there are
+#: (measured, docs/benchmark.md: exponential differences 88 % at n = 5, 92 % at 20), and
+#: twenty seeds that fly one flight are one pair, not twenty.
 MIN_PAIRS = 20
 
 
@@ -245,15 +280,20 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
             and ``diff`` keys then hold that metric, in its unit).
 
     Returns:
-        Rows with task, subject, controller, pairs (seeds where both flew to the end),
-        subject_rmse_m and controller_rmse_m (their mean RMSE over those seeds), diff_m
-        (mean of RMSE_controller - RMSE_subject: positive where the subject tracks better),
-        diff_low_m and diff_high_m (its 95 % bootstrap interval), diff_pct (diff_m over the
-        subject's mean, %), subject_wins (seeds where the subject's RMSE is lower), both_failed,
+        Rows with task, subject, controller, pairs (seeds where both flew to the end with a
+        finite RMSE), distinct_pairs (of those, the different pairs of flights:
+        :data:`OUTCOME_KEYS`, as :func:`distinct_outcomes`), subject_rmse_m and
+        controller_rmse_m (their mean RMSE over the pairs), diff_m (mean of RMSE_controller -
+        RMSE_subject: positive where the subject tracks better), diff_low_m and diff_high_m
+        (its 95 % t interval, :func:`mean_interval`), diff_pct (diff_m over the subject's
+        mean, %), subject_wins (seeds where the subject's RMSE is lower), both_failed,
         only_subject_failed, only_controller_failed (seeds), and verdict: 'better' or 'worse'
         (the subject's, where the interval excludes 0), 'no clear difference', or 'too few
-        pairs' (under :data:`MIN_PAIRS`: the interval would be too narrow to judge by).
+        pairs' (under :data:`MIN_PAIRS` distinct pairs).
     """
+    def outcome(run: Mapping[str, Any]) -> tuple[str, ...]:
+        return tuple(repr(run.get(key)) for key in OUTCOME_KEYS)
+
     def by_seed(task: str, controller: str) -> dict[Any, Mapping[str, Any]]:
         return {r["replicate"]: r for r in rows if r["task"] == task
                 and r["controller"] == controller and r["status"] not in EXCLUDED_STATUSES}
@@ -266,7 +306,7 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
                 continue
             theirs = by_seed(task, controller)
             counts = {"both_failed": 0, "only_subject_failed": 0, "only_controller_failed": 0}
-            ours, others = [], []
+            ours, others, flights = [], [], set()
             for seed in sorted(set(mine) & set(theirs), key=str):
                 a, b = mine[seed], theirs[seed]
                 a_failed, b_failed = (a["status"] in FAILED_STATUSES,
@@ -276,18 +316,22 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
                            "only_subject_failed" if a_failed else "only_controller_failed")
                     counts[key] += 1
                     continue
-                ours.append(float(a[metric]))
-                others.append(float(b[metric]))
+                loss_a, loss_b = _finite([a.get(metric)]), _finite([b.get(metric)])
+                if not (len(loss_a) and len(loss_b)):     # no loss to compare, as aggregate
+                    continue
+                ours.append(float(loss_a[0]))
+                others.append(float(loss_b[0]))
+                flights.add((outcome(a), outcome(b)))
             mine_x, theirs_x = np.array(ours), np.array(others)
             d = theirs_x - mine_x
-            low, high = bootstrap_mean_interval(d)
+            low, high = mean_interval(d)
             mean_subject = float(np.mean(mine_x)) if len(d) else math.nan
             diff = float(np.mean(d)) if len(d) else math.nan
-            verdict = (TOO_FEW if len(d) < MIN_PAIRS else BETTER if low > 0.0 else
+            verdict = (TOO_FEW if len(flights) < MIN_PAIRS else BETTER if low > 0.0 else
                        WORSE if high < 0.0 else UNCLEAR)
             out.append({
                 "task": task, "subject": subject, "controller": controller, "pairs": len(d),
-                "subject_rmse_m": mean_subject,
+                "distinct_pairs": len(flights), "subject_rmse_m": mean_subject,
                 "controller_rmse_m": float(np.mean(theirs_x)) if len(d) else math.nan,
                 "diff_m": diff, "diff_low_m": low, "diff_high_m": high,
                 "diff_pct": 100.0 * diff / mean_subject if len(d) and mean_subject else math.nan,

@@ -110,7 +110,8 @@ def cell_text(row: Mapping[str, Any], key: str, fmt: str | None) -> str:
 #: The paired comparison's columns in scorecard.md and report.html: (header, cell).
 PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
     ("controller", lambda r: r["controller"]),
-    ("pairs", lambda r: f"{r['pairs']}"),
+    ("pairs", lambda r: f"{r['pairs']}" + (f" ({r['distinct_pairs']} distinct)"
+                                           if r["distinct_pairs"] < r["pairs"] else "")),
     ("RMSE minus the subject's (m) [95 % CI]", lambda r: "-" if not r["pairs"] else
      f"{r['diff_m']:+.3g} [{r['diff_low_m']:+.3g}, {r['diff_high_m']:+.3g}]"),
     ("of the subject's", lambda r: "-" if math.isnan(r["diff_pct"]) else
@@ -122,11 +123,11 @@ PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
 )
 
 #: What the paired tables say, in scorecard.md and report.html.
-PAIRED_NOTE = ("Seed by seed: the subject against each controller on the same draws "
+PAIRED_NOTE = ("Seed by seed: the subject against each other controller on the same draws "
                "(common random numbers), over the seeds where neither failed; the mean "
                "difference of position RMSE (positive: the subject tracks better) with its 95 % "
-               "percentile bootstrap interval; 'better' or 'worse' where the interval excludes "
-               "0, from at least {min_pairs} pairs (docs/benchmark.md).")
+               "paired t interval; 'better' or 'worse' where the interval excludes 0, from at "
+               "least {min_pairs} distinct pairs of flights (docs/benchmark.md).")
 
 
 def paired_markdown(rows: Sequence[Mapping[str, Any]]) -> list[str]:

@@ -73,8 +73,8 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                   progress: Callable[[dict[str, Any]], None] | None = None,
                   report: bool = True, make_clip: ClipMaker | None = None,
                   on_phase: Callable[[str], None] | None = None) -> BenchmarkResult:
-    """Fly the suite and write runs.csv, scorecard.csv, scorecard.md, benchmark.json and,
-    with ``report``, report.html into ``out``.
+    """Fly the suite and write runs.csv, scorecard.csv, paired.csv, scorecard.md,
+    benchmark.json and, with ``report``, report.html into ``out``.
 
     Args:
         suite: the parsed suite. out: the output folder (new, empty, or a previous
