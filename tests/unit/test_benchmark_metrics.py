@@ -37,6 +37,32 @@ def test_gust_windows_are_the_runs_of_nonzero_force_that_ended():
     assert gust_windows(f) == [(0, 1)]
 
 
+def test_a_gust_is_a_norm_strictly_above_the_tolerance():
+    """gust_windows counts the rows whose norm exceeds tol: with tol = 1, a row of norm 1.5
+    (0.9, 1.2, 0) is a gust, one of norm exactly 1 (0.6, 0.8, 0) or 0.5 is not."""
+    f = np.zeros((10, 3))
+    f[2] = (0.9, 1.2, 0.0)
+    f[5] = (0.6, 0.8, 0.0)
+    f[7] = (0.0, 0.0, 0.5)
+    assert np.linalg.norm(f[5]) == 1.0
+    assert gust_windows(f, tol=1.0) == [(2, 3)]
+    assert gust_windows(f) == [(2, 3), (5, 6), (7, 8)]
+
+
+def test_an_error_of_exactly_the_radius_is_not_yet_recovered():
+    """Recovered means the error stays below the radius: an error equal to it (0.25 m, radius
+    0.25 m) at row 22 is still outside, so after a gust on rows [10, 20) (0.1 s rows) the
+    vehicle recovers at row 23, 0.3 s after the gust's end."""
+    n = 40
+    t = np.arange(n) * 0.1
+    f = np.zeros((n, 3))
+    f[10:20, 0] = 1.0
+    d = np.full(n, 0.01)
+    d[22] = 0.25
+    out = gust_recovery(t, d, f, radius=0.25)
+    assert out["recovery_max_s"] == pytest.approx(0.3, abs=1e-12)
+
+
 def test_recovery_is_the_last_exit_from_the_radius_before_the_next_gust():
     """Gust 1 on rows [10, 20) (t 1.0-2.0 s at 0.1 s); error 0.2 m until row 25, 0.01 m after
     but for one excursion at row 30 -> recovered at row 31: 1.1 s after t_e = 2.0 s. Gust 2

@@ -111,6 +111,45 @@ def test_forcing_writes_the_body_torque_in_world_axes_and_the_paper_switches_by_
     np.testing.assert_allclose(gyro, np.cross(omega, np.array(inertia) * omega), atol=1e-16)
 
 
+def test_forcing_moves_with_the_state_when_any_motion_term_is_on():
+    """moving: the forcing depends on the velocity or body rates when the drag, the
+    Euler-rate damping or the gyroscopic cancellation (omega x I omega) is on, each alone;
+    a disturbance alone is a function of time only."""
+    from quad_vtol.sim.forcing import Forcing
+
+    def still(t):
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+
+    assert not Forcing(disturbance=still).moving
+    assert Forcing(disturbance=still, inertia=(0.075, 0.075, 0.13)).moving
+    assert Forcing(disturbance=still, euler_damping=(0.004, 0.004, 0.012)).moving
+    assert Forcing(disturbance=still, aero=object()).moving
+
+
+def test_start_forces_are_mujocos_actuator_model_by_hand():
+    """force = gain * u, u the command clipped to ctrlrange, through the first-order lag's
+    activation one step on: a + (u - a)(1 - e^(-h / tau)) for filterexact, a + (u - a) h / tau
+    for filter; then clipped to forcerange. A lag alone (no limits) is not ideal."""
+    from quad_vtol.sim.forcing import RotorModel, start_forces
+
+    gain, tau, h = (2.0, 2.0, 2.0, 2.0), 0.02, 0.001
+    ctrl, act = (1.0, 3.0, -1.0, 10.0), (0.5, 0.5, 0.5, 4.0)
+    exact = RotorModel(gain, None, None, tau=tau, timestep=h)
+    assert not exact.ideal
+    share = 1.0 - math.exp(-h / tau)
+    assert start_forces(exact, ctrl, act) == pytest.approx(
+        [2.0 * (a + (u - a) * share) for u, a in zip(ctrl, act, strict=True)], rel=1e-14)
+    euler = RotorModel(gain, None, None, tau=tau, timestep=h, exact_lag=False)
+    assert start_forces(euler, ctrl, act) == pytest.approx(
+        [2.0 * (a + (u - a) * h / tau) for u, a in zip(ctrl, act, strict=True)], rel=1e-14)
+    clipped = RotorModel(gain, (0.0, 5.0), None, tau=None, timestep=h)
+    assert start_forces(clipped, ctrl, None) == pytest.approx((2.0, 6.0, 0.0, 10.0), abs=0)
+    limited = RotorModel(gain, None, (0.0, 5.0), tau=None, timestep=h)
+    assert start_forces(limited, ctrl, None) == pytest.approx((2.0, 5.0, 0.0, 5.0), abs=0)
+    ideal = RotorModel(gain, None, None, tau=None, timestep=h)
+    assert ideal.ideal and start_forces(ideal, ctrl, None) == (2.0, 6.0, -2.0, 20.0)
+
+
 def test_the_scheduled_force_on_row_times_is_what_the_loop_applied_bit_for_bit():
     """force_at evaluates the disturbances on an array of row times: each row must hold the
     force the loop's float evaluation gave at that time (gusts, a constant force and Table

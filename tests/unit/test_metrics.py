@@ -12,8 +12,9 @@ import math
 import numpy as np
 import pytest
 
+from quad_vtol.log.fields import STATE_FIELDS
 from quad_vtol.sim.metrics import compute_metrics
-from quad_vtol.sim.table import BLOCKS, Trajectory
+from quad_vtol.sim.table import BLOCKS, Trajectory, period_values, row_width
 
 H = 0.001                     # control period, s
 
@@ -143,6 +144,31 @@ def test_chattering_of_a_square_wave_and_a_ramp_adds_in_quadrature():
     assert m["chattering_Nm_per_s"] == pytest.approx(math.hypot(slope, 2 * b / H), rel=1e-9)
 
 
+def test_chattering_of_one_torque_step_is_spread_over_every_difference():
+    """tau_phi steps by b once, between rows 0 and 1, then holds: of the n - 1 differences
+    only the first is b / h, so the RMS rate is (b / h) / sqrt(n - 1); with two rows (one
+    difference) it is b / h itself."""
+    n, b = 101, 0.02
+    step = np.where(np.arange(n) >= 1, b, 0.0)
+    m = compute_metrics(table(n, control__tau_phi=step), H)
+    assert m["chattering_Nm_per_s"] == pytest.approx(b / H / math.sqrt(n - 1), rel=1e-12)
+    two = compute_metrics(table(2, control__tau_psi=np.array([0.0, -b])), H)
+    assert two["chattering_Nm_per_s"] == pytest.approx(b / H, rel=1e-12)
+
+
+def test_estimator_gap_is_a_magnitude_and_a_short_run_averages_all_its_rows():
+    """dhat_gap = max |mean D-hat - mean d| per axis: D-hat_theta = 0.01 N m under a true
+    d_y = 0.03 N m is a gap of 0.02 (not -0.02, nor the 0 of the other axes). A run shorter
+    than the 1 s window averages every row: D-hat_phi = (4, 0, 0, 0) has mean 1."""
+    n = 4
+    traj = table(n, internals__dhat_theta=0.01, disturbance__ty=0.03,
+                 internals__dhat_phi=np.array([4.0, 0.0, 0.0, 0.0]), disturbance__tx=1.0)
+    m = compute_metrics(traj, H)
+    assert m["dhat_final_phi_Nm"] == pytest.approx(1.0, rel=1e-15)
+    assert m["dhat_final_theta_Nm"] == pytest.approx(0.01, rel=1e-15)
+    assert m["dhat_gap_Nm"] == pytest.approx(0.02, rel=1e-12)
+
+
 def test_estimator_gap_over_the_last_second():
     """Over the last 1 s (1000 periods of 1 ms) D-hat_phi = 0.03 N m against a true
     d_x = 0.02 + 0.05 sin(2 pi t) (mean 0.02 over whole periods): gap 0.01 N m. Earlier
@@ -168,3 +194,67 @@ def test_empty_run_has_only_its_sample_count():
     one = compute_metrics(table(1, state__x=0.5), H)
     assert one["samples"] == 1.0 and one["final_error_m"] == 0.5
     assert "chattering_Nm_per_s" not in one
+
+
+# ----------------------------------------------------------------------------- the run table
+def test_readers_see_only_the_recorded_rows():
+    """A table of capacity 5 with n = 3 rows recorded: column, columns and block return the
+    3 recorded rows (the module docstring's (n,) and (n, width)), never the unwritten ones."""
+    traj = table(5, state__z=7.0)
+    traj.n = 3
+    assert traj.column("state", "z").shape == (3,)
+    assert traj.columns("state", "x", "y", "z").shape == (3, 3)
+    assert traj.columns("state", "z", "x").shape == (3, 2)      # not adjacent: a copy
+    assert traj.block("reference").shape == (3, len(BLOCKS["reference"]))
+    assert traj.block("internals").shape == (3, len(INTERNALS))
+    assert traj.time.shape == traj.saturated.shape == (3,)
+
+
+def test_a_table_of_another_width_is_refused():
+    """Trajectory wraps only a (rows, row_width) array: one column too many or too few is a
+    ValueError naming the width, as is a 1-D array."""
+    width = row_width(INTERNALS)
+    assert width == sum(len(names) for names in BLOCKS.values()) + len(INTERNALS)
+    Trajectory(0, table=np.zeros((4, width)), internals=INTERNALS)
+    for bad in (np.zeros((4, width + 1)), np.zeros((4, width - 1)), np.zeros(width)):
+        with pytest.raises(ValueError, match=f"{width} columns"):
+            Trajectory(0, table=bad, internals=INTERNALS)
+
+
+def test_the_measured_block_exists_only_when_measured():
+    """Without [sensors] a run has no measured columns (has() is False, the block is empty);
+    with it the block is STATE_FIELDS, after the internals."""
+    plain, seen = Trajectory(2, internals=INTERNALS), Trajectory(2, internals=INTERNALS,
+                                                               measured=True)
+    plain.n = seen.n = 2
+    assert not plain.has("measured", "x") and plain.block("measured").shape == (2, 0)
+    assert seen.has("measured", "x")
+    assert seen.block("measured").shape == (2, len(STATE_FIELDS))
+    assert not plain.has("internals", "nope") and plain.has("internals", "dhat_psi")
+
+
+def test_period_values_put_nan_for_a_missing_internal_and_the_flag_as_zero_or_one():
+    """period_values: an internal the controller did not give is NaN (documented), the given
+    one its value; the saturated column is 1.0 where the mixer saturated and 0.0 where not;
+    the measured block is t then the sensors' position, velocity, Euler angles, body rates."""
+    from types import SimpleNamespace
+
+    from quad_vtol.control.signals import ReferenceSample
+
+    ref = ReferenceSample((1.0, 2.0, 3.0), (0.1, 0.2, 0.3), (0.0, 0.0, -0.5), 0.25)
+    seen = SimpleNamespace(observation=SimpleNamespace(position=(11.0, 12.0, 13.0),
+                                                       velocity=(14.0, 15.0, 16.0),
+                                                       euler=(17.0, 18.0, 19.0)),
+                           body_rate=(20.0, 21.0, 22.0))
+    traj = Trajectory(2, internals=INTERNALS, measured=True)
+    for k, flag in enumerate((False, True)):
+        traj.table[k] = period_values(
+            0.5 * k, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (1.0, 0.0, 0.0, 0.0), ref,
+            (14.7, 0.0, 0.0, 0.0), (0.0,) * 3, (3.0,) * 4, (3.0,) * 4, flag, (0.0,) * 9,
+            {"dhat_phi": 0.125}, INTERNALS, seen)
+    traj.n = 2
+    assert list(traj.saturated) == [0.0, 1.0]
+    assert list(traj.column("internals", "dhat_phi")) == [0.125, 0.125]
+    assert np.isnan(traj.column("internals", "s_phi")).all()
+    assert traj.column("reference", "psi")[0] == 0.25
+    np.testing.assert_array_equal(traj.block("measured")[1], [0.5, *range(11, 23)])

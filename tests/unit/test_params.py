@@ -202,3 +202,82 @@ def test_false_unsets_an_optional_key_so_a_files_protection_can_be_switched_off(
     assert off.controller.estimator_bound is None and off.controller.max_tilt is None
     with pytest.raises(ScenarioError, match=r"expected a list of 3 numbers \(false: unset\)"):
         load_scenario(realistic, ["controller.estimator_bound=true"])
+
+
+# ----------------------------------------------------------------------------- the value checks
+def test_control_periods_counts_a_whole_period_lost_to_rounding():
+    """0.3 / 0.1 is 2.9999999999999996 in floats, yet 0.3 s holds 3 whole periods of 0.1 s;
+    0.29 s holds 2 and 1 s of 1 ms periods 1000."""
+    from quad_vtol.scenario.checks import control_periods
+
+    assert 0.3 / 0.1 < 3.0
+    assert control_periods(0.3, 0.1) == 3
+    assert control_periods(0.29, 0.1) == 2
+    assert control_periods(1.0, 0.001) == 1000
+
+
+def test_principal_inertia_allows_a_flat_body_and_names_the_axis_that_breaks_the_triangle():
+    """I_a + I_b - I_c = 2 int c^2 dm >= 0: a lamina in the x-y plane (c = z = 0 throughout)
+    has I_z = I_x + I_y exactly, which is allowed; (1, 1, 3) breaks it on z, where
+    I_x + I_y = 2 < 3, and triangle_breach returns that axis and that sum."""
+    from quad_vtol.scenario.checks import principal_inertia, triangle_breach
+
+    assert principal_inertia((1.0, 2.0, 3.0)) is None
+    assert triangle_breach((1.0, 2.0, 3.0), (1.0, 2.0, 3.0)) is None
+    assert triangle_breach((1.0, 1.0, 3.0), (1.0, 1.0, 3.0)) == (2, 2.0)
+    assert triangle_breach((5.0, 1.0, 1.0), (1.0, 1.5, 2.5)) == (0, 4.0)
+    assert "I_z > I_x + I_y" in principal_inertia((1.0, 1.0, 3.0))
+
+
+def test_range_checks_include_their_documented_bounds():
+    """tilt_angle allows (0, pi], physics_step a step of at least MIN_TIMESTEP and
+    within_magnitude |x| <= MAX_MAGNITUDE: each bound itself passes, the next float beyond it
+    does not."""
+    import math
+
+    from quad_vtol.scenario.checks import (
+        MAX_MAGNITUDE,
+        MIN_TIMESTEP,
+        physics_step,
+        tilt_angle,
+        within_magnitude,
+    )
+
+    assert tilt_angle(math.pi) is None
+    assert tilt_angle(math.nextafter(math.pi, 4.0)) is not None
+    assert physics_step(MIN_TIMESTEP) is None
+    assert physics_step(math.nextafter(MIN_TIMESTEP, 0.0)) is not None
+    assert within_magnitude(MAX_MAGNITUDE) is None
+    assert within_magnitude((0.0, -MAX_MAGNITUDE)) is None
+    assert within_magnitude(math.nextafter(MAX_MAGNITUDE, math.inf)) is not None
+    assert within_magnitude(((1.0, -math.nextafter(MAX_MAGNITUDE, math.inf)),)) is not None
+
+
+@pytest.mark.parametrize("name, ok", [
+    (".", False), ("..", False), ("a/b", False), ("a\\b", False), ("", False), ("a\x00b", False),
+    ("a" * 200, True), ("a" * 201, False), ("\u00e9" * 100, True), ("\u00e9" * 100 + "a", False),
+    ("...", True), ("run.v2", True)])
+def test_file_stem_is_one_file_name_of_at_most_200_bytes(name, ok):
+    """A run name becomes one file name: not empty, not '.' or '..' (the folder itself or its
+    parent), no '/' or '\\' separator and no control character, at most NAME_MAX_BYTES = 200
+    bytes of UTF-8 (e-acute is 2 bytes: 100 of them are 200)."""
+    from quad_vtol.scenario.checks import NAME_MAX_BYTES, file_stem
+
+    assert NAME_MAX_BYTES == 200
+    assert (file_stem(name) is None) == ok
+
+
+def test_a_free_table_is_a_read_only_snapshot_equal_and_hashed_whatever_its_order():
+    """FreeTable compares like a mapping, order-free, so equal tables must hash alike (the
+    dataclasses around it are hashed); it copies its items, so changing the dict it was made
+    from later changes nothing."""
+    from quad_vtol.scenario.checks import FreeTable
+
+    source = {"k_p": 2.0, "name": "x", "gains": (1.0, 2.0)}
+    table = FreeTable(source)
+    other = FreeTable({"gains": (1.0, 2.0), "name": "x", "k_p": 2.0})
+    assert table == other and hash(table) == hash(other)
+    assert table == dict(source) and table != FreeTable({"k_p": 2.0})
+    source["k_p"] = 99.0
+    source["extra"] = 1
+    assert table["k_p"] == 2.0 and len(table) == 3 and "extra" not in table

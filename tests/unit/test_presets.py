@@ -190,6 +190,18 @@ def test_weight_scales():
     assert torque_weight_scale(cf) == pytest.approx(0.027 * 9.81 * cf.arm / 4.85595, rel=1e-12)
 
 
+def test_weight_scales_use_the_vehicles_own_gravity():
+    """weight_scale is m g with the simulated vehicle's g (the scene's gravity, not the
+    presets' 9.81): 2 kg under the Moon's 1.62 m/s^2 weigh 3.24 N; the torque factor is
+    m g l over the paper vehicle's 1.5 * 9.81 * 0.33 N m."""
+    from types import SimpleNamespace
+
+    moon = SimpleNamespace(mass=2.0, gravity=1.62, arm=0.2)
+    assert weight_scale(moon) == pytest.approx(3.24, rel=1e-15)
+    assert torque_weight_scale(moon) == pytest.approx(2.0 * 1.62 * 0.2 / (1.5 * 9.81 * 0.33),
+                                                      rel=1e-15)
+
+
 def test_scenario_keys_pick_the_preset_and_real_is_lagged():
     case2 = ROOT / "scenarios" / "case2_vtol.toml"
     s = load_scenario(case2, ["vehicle.preset='x500'", "vehicle.rotor='real'"])

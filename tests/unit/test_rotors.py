@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from quad_vtol.scenario.params import VehicleParams
+from quad_vtol.sim.motors import MotorState
 from quad_vtol.vehicle.model import build
 from quad_vtol.vehicle.presets import X500
 from quad_vtol.vehicle.rotors import RotorSpeedModel
@@ -105,7 +106,7 @@ def test_arrays_equal_floats_bit_for_bit():
     assert {MOTOR.step(omega, command, h)[i] > omega[i] for i in range(n)} == {True, False}
 
 
-@pytest.mark.parametrize("bad", [dict(kf=0.0), dict(km=-1e-8), dict(spin_up=-0.01),
+@pytest.mark.parametrize("bad", [dict(kf=0.0), dict(km=-1e-8), dict(km=0.0), dict(spin_up=-0.01),
                                  dict(omega_min=1000.0), dict(esc_delay=-1)])
 def test_bad_numbers_are_refused(bad):
     with pytest.raises(ValueError):
@@ -135,3 +136,42 @@ def test_speed_rotors_are_ideal_force_actuators_with_c_km_over_kf():
     assert torque[2] == pytest.approx(float(spin @ speed.yaw_moment(omega)), rel=1e-12)
     # other rotors carry no rotor-speed model
     assert build(VehicleParams(preset="x500", rotor="lagged"))[1].rotor_speed is None
+
+
+# ----------------------------------------------------------------------------- the plants' state
+def test_an_esc_delay_of_d_periods_hands_the_motors_the_command_of_d_periods_ago():
+    """MotorState.order: with esc_delay = 2, after the order of period k the motors' command
+    is that of period k - 2 (omega_c = sqrt(f / kf)), first-in first-out; before two periods
+    have passed it is the idle omega_min. Distinct forces each period tell the orders apart."""
+    motor = RotorSpeedModel(**{**MOTOR.__dict__, "esc_delay": 2})
+    state = MotorState(motor)
+    forces = [0.5, 2.0, 4.5, 1.0, 3.0, 6.0]             # N, all within the speed limits
+    for k, f in enumerate(forces):
+        state.order((f, f, f, f))
+        expected = math.sqrt(forces[k - 2] / motor.kf) if k >= 2 else motor.omega_min
+        assert state.command == pytest.approx([expected] * 4, rel=1e-15), k
+
+
+def test_a_batch_that_drops_members_keeps_their_speeds_commands_and_pending_orders():
+    """MotorState.keep(live) leaves the live members only in the speeds, the current commands
+    and the orders still on their way (esc_delay = 2): member 1 of 3 dropped after the first
+    order, the two left idle at omega_min until that order lands two periods on, then take
+    their own omega_c = sqrt(f / kf) of it."""
+    motor = RotorSpeedModel(**{**MOTOR.__dict__, "esc_delay": 2})
+    state = MotorState(motor, members=3)
+    state.keep(np.array([0, 1, 2]))                      # before any command: the idle one
+    first = np.array([1.0, 2.0, 3.0])
+    state.order([first] * 4)
+    live = np.array([0, 2])
+    state.keep(live)
+    assert state.members == 2
+    state.advance(H)                                     # still the idle command
+    for w in state.omega:
+        np.testing.assert_array_equal(w, [motor.omega_min] * 2)
+    state.order([np.array([4.0, 6.0])] * 4)
+    state.order([np.array([7.0, 9.0])] * 4)              # ``first`` reaches the motors
+    for c in state.command:
+        np.testing.assert_allclose(c, np.sqrt(first[live] / motor.kf), rtol=1e-15)
+    state.advance(H)
+    assert all(w.shape == (2,) for w in state.omega)
+    assert all(f.shape == (2,) for f in state.forces())

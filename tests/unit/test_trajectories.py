@@ -14,9 +14,16 @@ from numpy.polynomial import Polynomial
 
 from quad_vtol.cli import main
 from quad_vtol.errors import ScenarioError
+from quad_vtol.scenario.checks import MAX_MAGNITUDE
 from quad_vtol.scenario.params import ReferenceParams, load_scenario
 from quad_vtol.sim.references import CIRCLE_SPEED, LEMNISCATE_PERIOD, make_reference
-from quad_vtol.sim.trajectories import MinimumSnap, RampedAngle, smoothstep
+from quad_vtol.sim.trajectories import (
+    MinimumSnap,
+    RampedAngle,
+    UserReference,
+    lemniscate_heading,
+    smoothstep,
+)
 
 from ..conftest import ROOT, SCENARIOS
 
@@ -181,6 +188,34 @@ def test_lemniscate_tangent_yaw_faces_the_travel_and_is_periodic(direction):
             assert ref(t + 6.0).psi == pytest.approx(s.psi, abs=1e-9)
 
 
+def test_clockwise_circle_tangent_yaw_faces_the_travel():
+    """Clockwise, theta falls: v = R theta' (-sin, cos) with theta' < 0 points along the angle
+    theta - pi / 2, so psi_d = theta_0 + theta - pi / 2 (mod 2 pi) is the direction of v,
+    during the ramp (0 < theta' < rate) and after it."""
+    params = ReferenceParams(kind="circle", radius=1.5, period=5.0, direction="cw",
+                             yaw="tangent", ramp_time=1.0)
+    ref = make_reference(params, ORIGIN)
+    for t in np.linspace(0.05, 11.0, 300):
+        s = ref(t)
+        heading = math.atan2(s.velocity[1], s.velocity[0])
+        assert math.remainder(s.psi - heading, 2 * math.pi) == pytest.approx(0.0, abs=1e-9), t
+
+
+def test_lemniscate_heading_is_continuous_where_the_tangent_turns_to_minus_x():
+    """Where cos theta = 0 (theta = pi/2, 3 pi/2) the tangent (a cos theta, 2 b cos 2 theta)
+    is (0, -2 b): heading -pi/2 from both sides, no 2 pi jump between the +x and -x branches;
+    over a whole lap of fine steps the heading never moves by more than a small turn."""
+    a, b = 1.3, 0.7
+    for corner in (math.pi / 2, 3 * math.pi / 2):
+        for side in (-1e-7, 1e-7):
+            assert lemniscate_heading(corner + side, a, b) == pytest.approx(-math.pi / 2,
+                                                                            abs=1e-6)
+    thetas = np.linspace(0.0, 2 * math.pi, 20001)
+    headings = np.array([lemniscate_heading(th, a, b) for th in thetas])
+    assert np.max(np.abs(np.diff(headings))) < 0.01
+    assert headings[-1] == pytest.approx(headings[0], abs=1e-9)     # 2 pi periodic
+
+
 # ----------------------------------------------------------------------------- minimum snap
 def snap_ref() -> MinimumSnap:
     return make_reference(SMOOTH["polynomial"], ORIGIN)
@@ -322,6 +357,21 @@ def test_a_user_function_by_path_is_the_reference():
         assert s.velocity == pytest.approx(v, abs=0) and s.acceleration == pytest.approx(a, abs=0)
         assert s.psi == psi and s.attitude is None
         assert derivative(lambda u: ref(u).position, t) == pytest.approx(s.velocity, abs=1e-8)
+
+
+def test_a_user_value_of_exactly_the_largest_magnitude_is_accepted():
+    """Every scenario number may be as large as +-MAX_MAGNITUDE (within_magnitude refuses
+    only |x| > it); a user reference's values share that bound, the bound itself included,
+    and the next float above it is refused."""
+    big = MAX_MAGNITUDE
+    edge = UserReference((0.0, 0.0, 0.0), lambda t: ((big, 0, 0), (0, -big, 0), (0, 0, 0), 0.0),
+                         "edge.py:f")
+    assert edge(0.0).position == (big, 0.0, 0.0) and edge(0.0).velocity == (0.0, -big, 0.0)
+    above = math.nextafter(big, math.inf)
+    over = UserReference((0.0, 0.0, 0.0), lambda t: ((above, 0, 0), (0, 0, 0), (0, 0, 0), 0.0),
+                         "over.py:f")
+    with pytest.raises(ScenarioError, match="not finite within"):
+        over(0.0)
 
 
 def test_a_user_reference_relative_to_the_scenario_folder_flies(tmp_path, capsys):
