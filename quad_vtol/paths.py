@@ -357,13 +357,19 @@ def keep_beside(folder: Path, out_dir: Path, name: str = "interrupted") -> Path:
     return rename_no_clobber(folder, out_dir / name)
 
 
-def keep_unless_empty(folder: Path, out_dir: Path) -> None:
-    """After a failure: a staging ``folder`` that holds anything is kept beside
-    (:func:`keep_beside`: what was made is not lost), an empty one removed."""
-    if any(folder.iterdir()):
-        keep_beside(folder, out_dir)
-    else:
+def keep_unless_empty(folder: Path, out_dir: Path, failure: BaseException | None = None
+                      ) -> Path | None:
+    """After a failure (not an interrupt): a staging ``folder`` that holds anything is kept
+    beside as ``out_dir/unfinished`` (:func:`keep_beside`: what was made is not lost), and
+    ``failure`` gets a note saying where (the CLI prints it on the error's line); an empty
+    one is removed. Returns where it was kept, or None."""
+    if not any(folder.iterdir()):
         folder.rmdir()
+        return None
+    kept = keep_beside(folder, out_dir, "unfinished")
+    if failure is not None:
+        failure.add_note(f"what was made is kept in {kept}")
+    return kept
 
 
 def rename_no_clobber(source: Path, target: Path) -> Path:

@@ -345,14 +345,16 @@ def _report_error(exc: Exception, debug: bool) -> int:
     if debug:
         traceback.print_exception(exc)
     failure = environment_failure(exc)
+    # the notes (keep_unless_empty's "what was made is kept in ..."), on the same one line
+    kept = "".join(f"; {' '.join(str(note).split())}" for note in getattr(exc, "__notes__", ()))
     if isinstance(exc, QuadVtolError) and failure is None:
-        print(f"quad-vtol: error: {exc}", file=sys.stderr)
+        print(f"quad-vtol: error: {exc}{kept}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if failure is not None or isinstance(exc, OSError):
-        print(f"quad-vtol: error: {exc}", file=sys.stderr)
+        print(f"quad-vtol: error: {exc}{kept}", file=sys.stderr)
     else:
         print(f"quad-vtol: internal error: {type(exc).__name__}: {exc} (--debug shows the "
-              "traceback)", file=sys.stderr)
+              f"traceback){kept}", file=sys.stderr)
     return EXIT_FAILED
 
 

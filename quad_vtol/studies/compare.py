@@ -236,9 +236,9 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
             _write_report({**report, "interrupted": True}, work)
             kept = out_dir if work == out_dir else keep_beside(work, out_dir)
         raise CompareInterruptedError(kept) from None
-    except BaseException:      # bad input found as a flight is built, or a full disk
+    except BaseException as exc:  # bad input found as a flight is built, or a full disk
         if work != out_dir:    # what was flown is kept; nothing flown, nothing kept
-            keep_unless_empty(work, out_dir)
+            keep_unless_empty(work, out_dir, exc)
         raise
     with signals_deferred():                      # the report, and the earlier plots gone
         _write_report(report, work)

@@ -424,9 +424,9 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
         if work != out_dir:
             keep_beside(work, out_dir)
         raise
-    except BaseException:
+    except BaseException as exc:
         if work != out_dir:
-            keep_unless_empty(work, out_dir)
+            keep_unless_empty(work, out_dir, exc)
         raise
     if work != out_dir:
         with signals_deferred():                 # the finished sweeps over the earlier ones

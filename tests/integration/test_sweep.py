@@ -756,3 +756,30 @@ def test_a_failing_report_of_a_batch_row_is_raised_not_taken_for_a_batch_failure
     with pytest.raises(OSError, match="No space left"):
         run_batch_members(members, report=full_disk)
     assert calls == [0]
+
+
+def test_a_forced_sweep_that_crashes_after_its_runs_says_where_it_kept_them(
+        write_sweep, tmp_path, monkeypatch, capsys):
+    """--force over an earlier sweep, the plots failing (a full disk, say) once every member
+    has flown: exit 1 with one line that says where the new rows are (out/unfinished: not an
+    interrupt), and the earlier sweep byte for byte."""
+    import quad_vtol.studies.sweep.runner as runner
+
+    out = tmp_path / "out"
+    first = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.4, 1.6]\n', name="first.toml")
+    assert main(["sweep", str(first), "--out", str(out), "--workers", "1"]) == 0
+    earlier = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+
+    def full_disk(*_args, **_kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(runner, "plot_sweep", full_disk)
+    capsys.readouterr()
+    assert main(["sweep", str(first), "--out", str(out), "--workers", "1", "--force"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err, err
+    assert err.rstrip().endswith(f"; what was made is kept in {out / 'unfinished'}"), err
+    now = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()
+           and p.relative_to(out).parts[0] != "unfinished"}
+    assert now == earlier
+    assert (out / "unfinished" / "runs.csv").is_file()

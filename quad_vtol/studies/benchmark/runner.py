@@ -175,9 +175,9 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             else:
                 _drop_stale_report(out)
         raise KeptInterrupt(kept) from None
-    except BaseException:
+    except BaseException as exc:
         if earlier and not complete:
-            keep_unless_empty(made, out)
+            keep_unless_empty(made, out, exc)
         raise
     return result
 

@@ -125,9 +125,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
             else:
                 drop_plots(out / PLOTS_DIR)   # an earlier sweep's: not of these rows
         raise KeptInterrupt(kept) from None
-    except BaseException:
+    except BaseException as exc:
         if earlier:
-            keep_unless_empty(made, out)
+            keep_unless_empty(made, out, exc)
         if created and not finished:         # e.g. no scheduler: nothing is left behind
             with contextlib.suppress(OSError):
                 out.rmdir()
@@ -155,8 +155,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
                 write_summary(made, result.summary)
             kept = keep_beside(made, out) if earlier else out
         raise KeptInterrupt(kept) from None
-    except BaseException:
+    except BaseException as exc:
         if earlier and not complete:
-            keep_unless_empty(made, out)
+            keep_unless_empty(made, out, exc)
         raise
     return result
