@@ -330,6 +330,3 @@ def override_label(text: str) -> str:
 def scenario_from_dict(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
     """Validate a scenario given as nested dicts (the parsed TOML)."""
     return remember_valid(check_across_keys(from_mapping(Scenario, data, source), source))
-
-
-

@@ -600,7 +600,8 @@ class Scenario:
 
     name: str = field(default="scenario", metadata=_doc(
         "run name, a file name (no '/', at most 200 bytes): the default log is runs/<name>.mcap; "
-        "a file without it takes the file's stem (the default is a Scenario built in Python's)",
+        "a file without it is named after its stem (\"scenario\" is the name of a Scenario "
+        "built in Python without one)",
         file_stem))
     description: str = field(default="", metadata=_doc("free text"))
     vehicle: VehicleParams = field(default_factory=VehicleParams)
