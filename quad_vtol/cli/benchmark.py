@@ -46,9 +46,14 @@ def _clip_maker(enabled: bool) -> Any:
 
 
 def format_scorecard(scorecard: list[dict[str, Any]],
-                     pairs: list[dict[str, Any]] | None = None) -> str:
+                     pairs: list[dict[str, Any]] | None = None,
+                     rows: list[dict[str, Any]] | None = None) -> str:
     """The scorecard as aligned text: per task, controllers by rank, then the subject's
-    paired verdict against each (``pairs``: :func:`~quad_vtol.studies.benchmark.paired`)."""
+    paired verdict against each (``pairs``: :func:`~quad_vtol.studies.benchmark.paired`);
+    last, each controller whose runs ended in an error, with the first error (``rows``, the
+    runs: an error is the user's code or input, not a divergence)."""
+    from quad_vtol.studies.benchmark.runs import error_runs
+
     lines = []
     for task in dict.fromkeys(r["task"] for r in scorecard):
         lines.append(f"  {task}")
@@ -62,6 +67,10 @@ def format_scorecard(scorecard: list[dict[str, Any]],
         if verdicts:
             subject = next(r["subject"] for r in pairs or () if r["task"] == task)
             lines.append(f"        {subject}, seed by seed, against: " + ", ".join(verdicts))
+    names = list(dict.fromkeys(r["controller"] for r in scorecard))
+    for controller, (count, row) in error_runs(rows or (), names).items():
+        lines.append(f"  {controller}: {count} run{'s' * (count != 1)} ended in an error, the "
+                     f"first ({row['task']}, seed {row['replicate']}): {row.get('reason', '')}")
     return "\n".join(lines)
 
 
@@ -87,7 +96,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     print(f"{suite.path}: {s['runs']} runs ({len(suite.tasks)} tasks x "
           f"{len(suite.controllers)} controllers), {s['wall_s']:.4g} s"
           + (f" + report {s['report_s']:.3g} s" if "report_s" in s else ""))
-    print(format_scorecard(result.scorecard, result.pairs))
+    print(format_scorecard(result.scorecard, result.pairs, result.rows))
     print("results: " + ", ".join(str(p) for p in result.files))
     # a run that diverged is a result (a row of the scorecard), not a failure of the command
     return EXIT_OK

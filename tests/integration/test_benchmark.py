@@ -251,7 +251,7 @@ def test_quick_suite_end_to_end(quick_run):
 def test_paired_csv_is_runs_csv_seed_by_seed(quick_run):
     """paired.csv from runs.csv by hand: the subject (the first controller, intsm) against
     each other one; on gust both fly both seeds (2 pairs, too few for a verdict), on tilt
-    every run fails (no pair, one seed where both failed)."""
+    every run fails (no pairs, one seed where both failed)."""
     from quad_vtol.studies.benchmark.aggregates import mean_interval
 
     _, _, out, _ = quick_run
@@ -261,8 +261,7 @@ def test_paired_csv_is_runs_csv_seed_by_seed(quick_run):
         (t, "intsm", c) for t in ("gust", "tilt") for c in ("pid", "mine")]
     for row in pairs:
         if row["task"] == "tilt":
-            assert (row["pairs"], row["both_failed"], row["verdict"]) == ("0", "1",
-                                                                        "too few pairs")
+            assert (row["pairs"], row["both_failed"], row["verdict"]) == ("0", "1", "no pairs")
             continue
         rmse = {(r["controller"], r["replicate"]): float(r["rms_position_error_m"])
                 for r in runs if r["task"] == "gust"}

@@ -12,6 +12,7 @@ import pytest
 from quad_vtol.studies.benchmark.aggregates import (
     BETTER,
     MIN_PAIRS,
+    NO_PAIRS,
     TOO_FEW,
     UNCLEAR,
     WORSE,
@@ -136,13 +137,15 @@ def test_a_difference_that_changes_sign_is_no_clear_difference_and_few_pairs_no_
     assert u["pairs"] == MIN_PAIRS - 1 and u["diff_low_m"] > 0 and u["verdict"] == TOO_FEW
 
 
-def test_no_pair_is_a_row_of_dashes():
+def test_no_pair_is_a_row_of_dashes_and_says_no_pairs_not_too_few():
+    """The subject failed the one seed: no pair flew, which more seeds would not mend (the
+    failure columns say who failed; 'too few pairs' read as if they would)."""
     rows = [_row("t", "A", 0, 0.1, "diverged"), _row("t", "B", 0, 0.1)]
     (row,) = paired(rows, ["t"], ["A", "B"], "A")
-    assert row["pairs"] == 0 and row["only_subject_failed"] == 1 and row["verdict"] == TOO_FEW
+    assert row["pairs"] == 0 and row["only_subject_failed"] == 1 and row["verdict"] == NO_PAIRS
     assert math.isnan(row["diff_m"]) and math.isnan(row["diff_pct"])
     line = paired_markdown([row])[-1]
-    assert line == "| B | 0 | - | - | 0/0 | 1 / 0 / 0 | too few pairs |"
+    assert line == "| B | 0 | - | - | 0/0 | 1 / 0 / 0 | no pairs |"
 
 
 def test_paired_compares_the_metric_it_is_given():
@@ -174,7 +177,7 @@ def test_the_terminal_summary_gives_each_tasks_verdicts():
             for i, c in enumerate("ABC")]
     text = format_scorecard(card, pairs)
     assert text.splitlines()[-1] == ("        A, seed by seed, against: B better (+20 %), "
-                                     "C too few pairs")
+                                     "C no pairs")
 
 
 def test_one_flight_flown_twenty_times_is_one_pair_and_no_verdict():
@@ -188,7 +191,7 @@ def test_one_flight_flown_twenty_times_is_one_pair_and_no_verdict():
     (row,) = paired(rows, ["t"], ["A", "B"], "A")
     assert (row["pairs"], row["distinct_pairs"], row["verdict"]) == (MIN_PAIRS, 1, TOO_FEW)
     assert row["diff_low_m"] == row["diff_high_m"] == pytest.approx(-2e-5)
-    assert paired_markdown([row])[-1].startswith(f"| B | {MIN_PAIRS} (1 distinct) | ")
+    assert paired_markdown([row])[-1].startswith(f"| B | {MIN_PAIRS} (1 distinct) | -2e-05 | ")
 
 
 def test_a_run_without_a_finite_rmse_is_left_out_as_the_scorecard_leaves_it():
@@ -202,3 +205,49 @@ def test_a_run_without_a_finite_rmse_is_left_out_as_the_scorecard_leaves_it():
     (row,) = paired(rows, ["t"], ["A", "B"], "A")
     assert row["pairs"] == MIN_PAIRS and row["diff_m"] == pytest.approx(0.1)
     assert row["verdict"] == BETTER
+
+
+def test_the_terminal_summary_names_a_controller_whose_runs_raised():
+    """A user controller whose code raises fails every run with status error: the summary
+    says so with the first reason (it showed only 'RMSE mean nan ... failed 3/3', read as
+    instability: found by a user test)."""
+    from quad_vtol.cli.benchmark import format_scorecard
+
+    card = [{"task": "t", "controller": c, "rank": 1, "rmse_mean_m": math.nan,
+             "rmse_p95_m": math.nan, "rmse_cvar95_m": math.nan, "failures": 2, "runs": 2}
+            for c in ("A", "mine")]
+    rows = [{**_row("t", "mine", k, math.nan, "error"), "index": 4 - k,
+             "reason": f"AttributeError: no mass_kg ({k})"} for k in range(2)]
+    last = format_scorecard(card, [], rows).splitlines()[-1]
+    assert last == "  mine: 2 runs ended in an error, the first (t, seed 1): AttributeError: " \
+                   "no mass_kg (1)"
+
+
+def test_the_report_says_error_runs_are_no_divergence_and_not_no_failure():
+    """Runs that ended in an error are failures with no clip: the page names them with the
+    first reason and says "No run diverged", never "No run failed" (it did: a user test)."""
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from quad_vtol.studies.benchmark.report import render_page
+
+    suite = SimpleNamespace(path=Path("s.toml"), tasks=(), controllers=())
+    errors = {"mine": (3, {"task": "t1", "replicate": 0, "reason": "AttributeError: <x>"})}
+    page = render_page(suite, [], {}, {}, {}, None, {}, {}, (), errors)
+    assert ("<b>mine</b>: 3 runs ended in an error (no clip: nothing diverged), the first t1, "
+            "seed 0: AttributeError: &lt;x&gt;") in page
+    assert "No run diverged." in page and "No run failed." not in page
+    assert "No run failed." in render_page(suite, [], {}, {}, {}, None, {}, {}, (), {})
+
+
+def test_a_recovery_mean_says_how_many_runs_never_recovered():
+    """The recovery mean is over the runs that came back within 5 cm: the cell says how many
+    of the runs that did not fail never did (0.43 s looked fastest where 15 of 20 never
+    recovered: a user test)."""
+    from quad_vtol.studies.benchmark.outputs import cell_text
+
+    row = {"mean_recovery_max_s": 0.43, "not_recovered": 15, "runs": 22, "failures": 2}
+    assert cell_text(row, "mean_recovery_max_s", "{:.2f}") == "0.43 (15 of 20 never)"
+    assert cell_text({**row, "not_recovered": 0}, "mean_recovery_max_s", "{:.2f}") == "0.43"
+    none = {**row, "mean_recovery_max_s": math.nan, "not_recovered": 20}
+    assert cell_text(none, "mean_recovery_max_s", "{:.2f}") == "- (20 of 20 never)"

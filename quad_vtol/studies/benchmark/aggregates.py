@@ -258,6 +258,7 @@ def mean_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, 
 
 #: The verdicts of :func:`paired`, from the subject's side.
 BETTER, WORSE, UNCLEAR, TOO_FEW = "better", "worse", "no clear difference", "too few pairs"
+NO_PAIRS = "no pairs"     # no seed where both flew to the end: the failure counts say why
 
 #: Fewest distinct pairs of flights for a verdict. The t interval is exact for normal
 #: differences at any n; skewed ones it under-covers the less the more pairs there are
@@ -288,8 +289,9 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
         (its 95 % t interval, :func:`mean_interval`), diff_pct (diff_m over the subject's
         mean, %), subject_wins (seeds where the subject's RMSE is lower), both_failed,
         only_subject_failed, only_controller_failed (seeds), and verdict: 'better' or 'worse'
-        (the subject's, where the interval excludes 0), 'no clear difference', or 'too few
-        pairs' (under :data:`MIN_PAIRS` distinct pairs).
+        (the subject's, where the interval excludes 0), 'no clear difference', 'too few
+        pairs' (under :data:`MIN_PAIRS` distinct pairs) or 'no pairs' (no seed where both flew
+        to the end: the failure counts say who failed).
     """
     def outcome(run: Mapping[str, Any]) -> tuple[str, ...]:
         return tuple(repr(run.get(key)) for key in OUTCOME_KEYS)
@@ -327,8 +329,8 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
             low, high = mean_interval(d)
             mean_subject = float(np.mean(mine_x)) if len(d) else math.nan
             diff = float(np.mean(d)) if len(d) else math.nan
-            verdict = (TOO_FEW if len(flights) < MIN_PAIRS else BETTER if low > 0.0 else
-                       WORSE if high < 0.0 else UNCLEAR)
+            verdict = (NO_PAIRS if not len(d) else TOO_FEW if len(flights) < MIN_PAIRS else
+                       BETTER if low > 0.0 else WORSE if high < 0.0 else UNCLEAR)
             out.append({
                 "task": task, "subject": subject, "controller": controller, "pairs": len(d),
                 "distinct_pairs": len(flights), "subject_rmse_m": mean_subject,

@@ -101,6 +101,10 @@ def cell_text(row: Mapping[str, Any], key: str, fmt: str | None) -> str:
                 f"[{row['failure_low']:.0%}, {row['failure_high']:.0%}]")
     if key == "runs" and row.get("distinct_outcomes", row["runs"]) < row["runs"]:
         return f"{row['runs']} ({row['distinct_outcomes']} distinct)"
+    never = row.get("not_recovered", 0)
+    if key == "mean_recovery_max_s" and never:      # the mean is over the runs that came back
+        shown = "-" if math.isnan(row[key]) else fmt.format(row[key])
+        return f"{shown} ({never} of {row['runs'] - row['failures']} never)"
     value = row[key]
     if isinstance(value, float) and math.isnan(value):
         return "-"
@@ -113,7 +117,8 @@ PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
     ("pairs", lambda r: f"{r['pairs']}" + (f" ({r['distinct_pairs']} distinct)"
                                            if r["distinct_pairs"] < r["pairs"] else "")),
     ("RMSE minus the subject's (m) [95 % CI]", lambda r: "-" if not r["pairs"] else
-     f"{r['diff_m']:+.3g} [{r['diff_low_m']:+.3g}, {r['diff_high_m']:+.3g}]"),
+     f"{r['diff_m']:+.3g}" + ("" if r["distinct_pairs"] < 2 else     # one flight: no interval
+                              f" [{r['diff_low_m']:+.3g}, {r['diff_high_m']:+.3g}]")),
     ("of the subject's", lambda r: "-" if math.isnan(r["diff_pct"]) else
      f"{r['diff_pct']:+.3g} %"),
     ("subject lower", lambda r: f"{r['subject_wins']}/{r['pairs']}"),

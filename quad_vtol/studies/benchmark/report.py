@@ -63,11 +63,19 @@ def paired_table(rows: Sequence[Mapping[str, Any]]) -> str:
     return f'<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
 
+def _seeds(suite: Suite) -> str:
+    """The seeds per task, as the page's header says them ("32 seeds", or "seeds" where the
+    tasks have different counts)."""
+    counts = {task.seeds for task in suite.tasks}
+    return f"{counts.pop()} seeds" if len(counts) == 1 else "seeds"
+
+
 def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
                 summary: Mapping[str, Any], boxes: Mapping[str, bytes],
                 overlays: Mapping[str, bytes], failures: bytes | None,
                 clips: Mapping[str, bytes | str], worst: Mapping[str, Mapping[str, Any]],
-                pairs: Sequence[Mapping[str, Any]] = ()) -> str:
+                pairs: Sequence[Mapping[str, Any]] = (),
+                errors: Mapping[str, tuple[int, Mapping[str, Any]]] | None = None) -> str:
     """The page's HTML.
 
     Args:
@@ -75,12 +83,15 @@ def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
         boxes, overlays: PNG bytes per task name. failures: the failure-bar PNG.
         clips: per controller with a failure, MP4 bytes or a note. worst: per controller,
             the runs.csv row of its worst failure. pairs: the paired comparison
-            (:func:`~.aggregates.paired`), shown under each task's table.
+            (:func:`~.aggregates.paired`), shown under each task's table. errors: per
+            controller whose runs ended in an error, how many and the first
+            (:func:`~.runs.error_runs`).
     """
     esc = html.escape
     parts = [f"<h1>Robust-control benchmark: {esc(suite.path.name)}</h1>",
              f'<p class="note">{summary.get("runs_finished", 0)} of {summary.get("runs", 0)} '
-             f"runs ({len(suite.tasks)} tasks x {len(suite.controllers)} controllers x seeds"
+             f"runs ({len(suite.tasks)} tasks x {len(suite.controllers)} controllers x "
+             f"{_seeds(suite)}"
              f"{', --quick' if summary.get('quick') else ''}), executor "
              f"<code>{esc(str(summary.get('executor', '')))}</code>, "
              f"{summary.get('wall_s', 0.0):.1f} s wall."
@@ -114,8 +125,13 @@ def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
         if task.name in overlays:
             parts.append(image(overlays[task.name], f"{task.name}: trajectories, seed 0"))
     parts.append("<h2>Worst failures</h2>")
+    for controller, (count, row) in (errors or {}).items():
+        parts.append(f'<p><b>{esc(controller)}</b>: {count} run{"s" * (count != 1)} ended in '
+                     f"an error (no clip: nothing diverged), the first {esc(str(row['task']))}, "
+                     f"seed {row['replicate']}: {esc(str(row.get('reason', '')))}</p>")
     if not worst:
-        parts.append('<p class="note">No run failed.</p>')
+        parts.append('<p class="note">No run diverged.</p>' if errors else
+                     '<p class="note">No run failed.</p>')
     else:
         parts.append('<p class="note">Per controller, the failed run that failed earliest '
                      "(the last seconds before the failure).</p><div class=\"clips\">")

@@ -33,6 +33,7 @@ from quad_vtol.studies.benchmark.runs import (
     Expanded,
     Track,
     default_workers,
+    error_runs,
     failure_clips,
     run_members,
     take_track,
@@ -237,7 +238,7 @@ def write_report(suite: Suite, expanded: Expanded, result: BenchmarkResult, out:
     worst = worst_failures(result.rows, controllers)
     clips = failure_clips(expanded, worst, make_clip)
     page = render_page(suite, result.scorecard, result.summary, boxes, overlays, failures,
-                       clips, worst, result.pairs)
+                       clips, worst, result.pairs, error_runs(result.rows, controllers))
     path = out / "report.html"
     write_text_whole(path, page)
     return path

@@ -93,6 +93,19 @@ def worst_failures(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str]
     return out
 
 
+def error_runs(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str]
+               ) -> dict[str, tuple[int, Mapping[str, Any]]]:
+    """Each controller's runs that ended in an error (status ``error``: its code raised, or
+    its run could not be built; not a divergence, so no clip): how many, and the first of
+    them by index, whose ``reason`` is the error. Controllers without one are absent."""
+    out = {}
+    for controller in controllers:
+        errors = [r for r in rows if r["controller"] == controller and r["status"] == "error"]
+        if errors:
+            out[controller] = (len(errors), min(errors, key=lambda r: r["index"]))
+    return out
+
+
 def _number(value: Any, default: float) -> float:
     return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else default
 
