@@ -123,6 +123,17 @@ def test_a_suite_parses_in_file_order_with_paths_relative_to_it(write_suite, tmp
     (("seed = 7", 'seed = 7\nsubject = "intms"'), "subject: expected the name of one of "
      "[controllers] (intsm, pid, mine) (did you mean 'intsm'?), found 'intms'"),
     (("seed = 7", "seed = 7\nsubject = 1"), "subject: expected the name of one of"),
+    # a gain of another kind is the controller's mistake, not the task's or a seed's
+    (('path = "my_controller.py:MyController"',
+      'path = "my_controller.py:MyController"\ngains = { pos_kp = 1.0 }'),
+     "controllers.mine.gains.pos_kp: belongs to controller.kind = 'pid', not to this "
+     "controller.kind = 'python'"),
+    (("pos_kp = [2.0, 2.0, 2.5]", "k1 = 1.0"), "controllers.pid.gains.k1: belongs to "
+     "controller.kind = 'intsm' or 'ntsm' or 'smc'"),
+    (('path = "my_controller.py:MyController"',
+      'path = "my_controller.py:MyController"\ngains = { kp = 9.0 }'),
+     "controllers.mine.gains.kp: is not a [controller] key; a user controller's own values "
+     "go in its params: gains = { params = { kp = ... } }"),
     (('"vehicle.mass" = {', 'vehicle.mass = { uniform = [1.5, 1.6] }\n"vehicle.mass" = {'),
      "tasks.gust.vary.vehicle.mass: is given twice"),
     # on the ground tilted 0.8 rad a rotor starts in it: refused before anything flies

@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import zlib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +27,7 @@ from quad_vtol.errors import ScenarioError
 from quad_vtol.paths import missing_input
 from quad_vtol.scenario.params import (
     CONTROLLER_KINDS,
+    ControllerParams,
     did_you_mean,
     load_scenario,
     read_toml,
@@ -316,7 +317,15 @@ def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
     for key in gains:
         if key in ("kind", "path"):
             raise ScenarioError(source, f"{where}.gains.{key}", f"set {key} beside gains")
-        check_setting(f"controller.{key}", gains[key], source, f"{where}.gains.{key}")
+        try:
+            check_setting(f"controller.{key}", gains[key], source, f"{where}.gains.{key}")
+        except ScenarioError:
+            top = key.split(".")[0]
+            if kind == "python" and top not in {f.name for f in fields(ControllerParams)}:
+                raise ScenarioError(source, f"{where}.gains.{key}", "is not a [controller] "
+                                    "key; a user controller's own values go in its params: "
+                                    f"gains = {{ params = {{ {top} = ... }} }}") from None
+            raise
     description = _description(table, source, where)
     return BenchmarkController(name=name, kind=kind, path=user, gains=gains,
                                description=description)
@@ -393,15 +402,31 @@ def validate_members(suite: Suite, expanded: Sequence[tuple[BenchmarkTask, list[
             try:
                 load_flight_scenario(task.scenario, member.overrides)
             except ScenarioError as exc:
+                name = member.values["controller"]
                 if exc.key == "controller.path" and exc.source.startswith("--set "):
-                    raise ScenarioError(str(suite.path), f"controllers."
-                                        f"{member.values['controller']}.path",
+                    raise ScenarioError(str(suite.path), f"controllers.{name}.path",
                                         exc.problem) from None   # the suite's, not a --set
+                gain = _gain_at_fault(suite, name, exc)
+                if gain is not None:        # a gain of another kind: the controller's, not
+                    raise ScenarioError(str(suite.path),     # the task's or the seed's
+                                        f"controllers.{name}.gains.{gain}",
+                                        exc.problem) from None
                 where = f"tasks.{task.name}"
                 raise ScenarioError(str(suite.path), where, f"controller "
                                     f"{member.values['controller']}, seed "
                                     f"{member.values['replicate']}: {member_problem(exc)}"
                                     ) from None
+
+
+def _gain_at_fault(suite: Suite, name: str, exc: ScenarioError) -> str | None:
+    """The gain of controller ``name`` whose ``--set controller.KEY=...`` raised ``exc`` (a
+    problem at ``controller.KEY`` or below it), or None."""
+    if not (exc.source.startswith("--set controller.") and exc.key.startswith("controller.")):
+        return None
+    controller = next(c for c in suite.controllers if c.name == name)
+    wrong = exc.key[len("controller."):]
+    return next((key for key in controller.gains
+                 if key == wrong or key.startswith(wrong + ".")), None)
 
 
 def member_problem(exc: ScenarioError) -> str:
