@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,11 @@ def _clip_maker(enabled: bool) -> Any:
     return failure_clip
 
 
+def _g(value: float) -> str:
+    """A scorecard number to 4 digits, '-' where there is none (NaN: every run failed)."""
+    return "-" if math.isnan(value) else f"{value:.4g}"
+
+
 def format_scorecard(scorecard: list[dict[str, Any]],
                      pairs: list[dict[str, Any]] | None = None,
                      rows: list[dict[str, Any]] | None = None) -> str:
@@ -59,8 +65,8 @@ def format_scorecard(scorecard: list[dict[str, Any]],
         lines.append(f"  {task}")
         for r in sorted((r for r in scorecard if r["task"] == task), key=lambda r: r["rank"]):
             lines.append(f"    {r['rank']:>2}  {r['controller']:<12}  RMSE mean "
-                         f"{r['rmse_mean_m']:.4g} m  p95 {r['rmse_p95_m']:.4g}  CVaR95 "
-                         f"{r['rmse_cvar95_m']:.4g}  failed {r['failures']}/{r['runs']}")
+                         f"{_g(r['rmse_mean_m'])} m  p95 {_g(r['rmse_p95_m'])}  CVaR95 "
+                         f"{_g(r['rmse_cvar95_m'])}  failed {r['failures']}/{r['runs']}")
         verdicts = [f"{r['controller']} {r['verdict']}" + (
             "" if r["pairs"] == 0 else f" ({r['diff_pct']:+.3g} %)")
             for r in pairs or () if r["task"] == task]

@@ -57,7 +57,8 @@ def load_object(path: str, key: str, what: str = "name") -> Any:
     try:
         if file is not None:
             if not file.is_file():
-                raise ScenarioError("", key, f"{file}: {missing_input(file)}")
+                raise ScenarioError("", key, f"{file}: {missing_input(file)} (a relative "
+                                    "path is taken from the scenario file's folder)")
             unique = hashlib.sha1(str(file.resolve()).encode()).hexdigest()[:8]
             module_id = f"quad_vtol_user_{unique}"
             if module_id in sys.modules:               # imported before in this process

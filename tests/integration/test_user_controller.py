@@ -117,7 +117,8 @@ def test_a_module_path_that_is_not_importable_says_where_it_is_looked_for(capsys
 
 
 @pytest.mark.parametrize(("path", "message"), [
-    ("missing.py:X", "missing.py: no such file"),
+    ("missing.py:X", "missing.py: no such file (a relative path is taken from the scenario "
+                     "file's folder)"),
     (f"{FIXTURES}/broken_import.py:X", "cannot import: ModuleNotFoundError"),
     (f"{FIXTURES}/my_controller.py:Nope", "has no class 'Nope'"),
     (f"{FIXTURES}/bad_controllers.py:WrongSignature", "step must take (t, state, obs, ref)"),

@@ -218,7 +218,9 @@ def test_the_terminal_summary_names_a_controller_whose_runs_raised():
             for c in ("A", "mine")]
     rows = [{**_row("t", "mine", k, math.nan, "error"), "index": 4 - k,
              "reason": f"AttributeError: no mass_kg ({k})"} for k in range(2)]
-    last = format_scorecard(card, [], rows).splitlines()[-1]
+    text = format_scorecard(card, [], rows)
+    assert "    1  mine          RMSE mean - m  p95 -  CVaR95 -  failed 2/2" in text
+    last = text.splitlines()[-1]
     assert last == "  mine: 2 runs ended in an error, the first (t, seed 1): AttributeError: " \
                    "no mass_kg (1)"
 
