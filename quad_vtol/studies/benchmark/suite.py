@@ -407,10 +407,10 @@ def validate_members(suite: Suite, expanded: Sequence[tuple[BenchmarkTask, list[
                     raise ScenarioError(str(suite.path), f"controllers.{name}.path",
                                         exc.problem) from None   # the suite's, not a --set
                 gain = _gain_at_fault(suite, name, exc)
-                if gain is not None:        # a gain of another kind: the controller's, not
-                    raise ScenarioError(str(suite.path),     # the task's or the seed's
-                                        f"controllers.{name}.gains.{gain}",
-                                        exc.problem) from None
+                if gain is not None:        # the controller's gain, met on this member
+                    raise ScenarioError(str(suite.path), f"controllers.{name}.gains.{gain}",
+                                        f"{exc.problem} (task {task.name}, seed "
+                                        f"{member.values['replicate']})") from None
                 where = f"tasks.{task.name}"
                 raise ScenarioError(str(suite.path), where, f"controller "
                                     f"{member.values['controller']}, seed "
