@@ -357,6 +357,26 @@ def keep_beside(folder: Path, out_dir: Path, name: str = "interrupted") -> Path:
     return rename_no_clobber(folder, out_dir / name)
 
 
+def adopt_staged(made: Path, out_dir: Path, files: Iterable[Path], last: Iterable[str] = ()
+                 ) -> list[Path]:
+    """A result finished in the staging folder ``made`` (:func:`staging_folder`) moved into
+    ``out_dir``: each file over its namesake at the same place (each an earlier result's own
+    output, checked before the work began), subfolders' files first, then the top level's,
+    the names in ``last`` (the result's marker) at the very end; ``made`` and its emptied
+    subfolders removed. Returns the new paths of ``files`` (paths inside ``made``)."""
+    names = list(last)
+    for sub in sorted(entry for entry in made.iterdir() if entry.is_dir()):
+        (out_dir / sub.name).mkdir(exist_ok=True)
+        for path in sub.iterdir():
+            os.replace(path, out_dir / sub.name / path.name)
+        sub.rmdir()
+    first = sorted(path for path in made.iterdir() if path.name not in names)
+    for path in first + [made / name for name in names if (made / name).exists()]:
+        os.replace(path, out_dir / path.name)
+    made.rmdir()
+    return [out_dir / path.relative_to(made) for path in files]
+
+
 def keep_unless_empty(folder: Path, out_dir: Path, failure: BaseException | None = None
                       ) -> Path | None:
     """After a failure (not an interrupt): a staging ``folder`` that holds anything is kept

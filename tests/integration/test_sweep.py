@@ -494,13 +494,13 @@ def test_a_signal_while_a_forced_sweep_is_moved_into_place_leaves_it_finished(
     first = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.4]\n', name="first.toml")
     second = write_sweep(SHORT + '[vary]\n"vehicle.mass" = [1.6, 1.7]\n', name="second.toml")
     run_sweep(load_sweep(first), out, workers=1)
-    adopt = runner._adopt
+    adopt = runner.adopt_staged
 
-    def signalled(*args):
+    def signalled(*args, **kwargs):
         os.kill(os.getpid(), signal.SIGINT)
-        return adopt(*args)
+        return adopt(*args, **kwargs)
 
-    monkeypatch.setattr(runner, "_adopt", signalled)
+    monkeypatch.setattr(runner, "adopt_staged", signalled)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(load_sweep(second), out, workers=1, force=True)
     summary = json.loads((out / "summary.json").read_text())

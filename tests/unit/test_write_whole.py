@@ -61,3 +61,37 @@ def test_an_oserror_without_an_errno_keeps_its_message(tmp_path):
         write_whole(tmp_path / "x.jpg", lambda fh: (_ for _ in ()).throw(
             OSError("cannot write mode RGBA as JPEG")), binary=True)
     assert os.listdir(tmp_path) == []
+
+
+def test_a_staged_result_is_moved_over_its_namesakes_with_its_marker_last(tmp_path, monkeypatch):
+    """adopt_staged: every file of the staging folder replaces its namesake at the same place
+    (subfolders' first), a file of the user's beside them stays, the marker is moved last
+    (so a result whose marker is new is whole), and the staging folder is gone."""
+    import os
+
+    from quad_vtol.paths import adopt_staged, staging_folder
+
+    out = tmp_path / "out"
+    (out / "plots").mkdir(parents=True)
+    for name, text in (("runs.csv", "old"), ("summary.json", "old"), ("notes.txt", "mine"),
+                       ("plots/a.png", "old")):
+        (out / name).write_text(text)
+    made = staging_folder(out, ".new-")
+    (made / "plots").mkdir()
+    for name in ("runs.csv", "summary.json", "plots/a.png", "plots/b.png"):
+        (made / name).write_text("new")
+    moved: list[str] = []
+    replace = os.replace
+
+    def recording(src, dst):
+        moved.append(os.path.relpath(dst, out))
+        replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", recording)
+    files = adopt_staged(made, out, [made / "runs.csv", made / "plots" / "b.png"],
+                         last=("summary.json",))
+    assert files == [out / "runs.csv", out / "plots" / "b.png"]
+    assert moved[-1] == "summary.json" and set(moved[:2]) == {"plots/a.png", "plots/b.png"}
+    assert not made.exists() and (out / "notes.txt").read_text() == "mine"
+    assert all((out / name).read_text() == "new"
+               for name in ("runs.csv", "summary.json", "plots/a.png", "plots/b.png"))

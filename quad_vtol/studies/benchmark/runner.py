@@ -4,7 +4,6 @@ executors, aggregate, write the tables, then the report page."""
 from __future__ import annotations
 
 import contextlib
-import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -13,6 +12,7 @@ from typing import Any
 
 from quad_vtol.errors import KeptInterrupt
 from quad_vtol.paths import (
+    adopt_staged,
     keep_beside,
     keep_unless_empty,
     remove_earlier_output,
@@ -159,7 +159,7 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                 write_text_whole(made / MARKER, summary_json(result.summary))
         with signals_deferred():
             if earlier:
-                result.files = _adopt(made, out, result.files)
+                result.files = adopt_staged(made, out, result.files, last=(MARKER,))
             if not report:
                 _drop_stale_report(out)  # --no-report: no page of other rows beside these
             complete = True
@@ -181,18 +181,6 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             keep_unless_empty(made, out, exc)
         raise
     return result
-
-
-def _adopt(made: Path, out: Path, files: Sequence[Path]) -> list[Path]:
-    """Move each file of the finished benchmark in ``made`` over its namesake in ``out``
-    (each an earlier benchmark's own output, checked before the runs), then remove the
-    emptied ``made``. Returns the files' new paths."""
-    moved = []
-    for path in files:
-        os.replace(path, out / path.name)
-        moved.append(out / path.name)
-    made.rmdir()
-    return moved
 
 
 def _drop_stale_report(out: Path) -> None:

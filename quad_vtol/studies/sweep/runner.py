@@ -10,12 +10,11 @@ from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import KeptInterrupt, QuadVtolError
-from quad_vtol.paths import keep_beside, keep_unless_empty, staging_folder
+from quad_vtol.paths import adopt_staged, keep_beside, keep_unless_empty, staging_folder
 from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executor, execute_dask
 from quad_vtol.studies.sweep.outputs import (
     LOGS_DIR,
-    OUTPUT_FILES,
     PLOTS_DIR,
     RowJournal,
     SweepResult,
@@ -42,24 +41,6 @@ def prepare_out_dir(out: Path, force: bool) -> None:
                             "(overwrites runs.csv, summary.json, plots/ and logs/run_*.mcap "
                             "only)")
     out.mkdir(parents=True, exist_ok=True)
-
-
-def _adopt(made: Path, out: Path, files: list[Path]) -> list[Path]:
-    """A sweep over an earlier one (``--force``), finished in ``made``: the earlier sweep's
-    plots removed (``drop_plots``), then each of this sweep's tables, plots and logs moved
-    over its namesake in ``out`` (each an earlier sweep's, checked before the runs) and
-    ``made`` removed. Returns the new paths of ``files``."""
-    drop_plots(out / PLOTS_DIR)
-    for sub in (PLOTS_DIR, LOGS_DIR):
-        if (made / sub).is_dir():
-            (out / sub).mkdir(exist_ok=True)
-            for path in (made / sub).iterdir():
-                os.replace(path, out / sub / path.name)
-            (made / sub).rmdir()
-    for name in OUTPUT_FILES:
-        os.replace(made / name, out / name)
-    made.rmdir()
-    return [out / path.relative_to(made) for path in files]
 
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
@@ -143,8 +124,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         if plots:
             result.files += plot_sweep(spec, result.rows, made / PLOTS_DIR)
         with signals_deferred():
-            if earlier:
-                result.files = _adopt(made, out, result.files)
+            if earlier:      # the earlier sweep's plots go first: none of these rows
+                drop_plots(out / PLOTS_DIR)
+                result.files = adopt_staged(made, out, result.files, last=("summary.json",))
             complete = True
     except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
         if complete:              # it came as the sweep ended: nothing is missing
