@@ -58,6 +58,7 @@ def format_scorecard(scorecard: list[dict[str, Any]],
     paired verdict against each (``pairs``: :func:`~quad_vtol.studies.benchmark.paired`);
     last, each controller whose runs ended in an error, with the first error (``rows``, the
     runs: an error is the user's code or input, not a divergence)."""
+    from quad_vtol.studies.benchmark.outputs import p_text
     from quad_vtol.studies.benchmark.runs import error_runs
 
     lines = []
@@ -68,7 +69,8 @@ def format_scorecard(scorecard: list[dict[str, Any]],
                          f"{_g(r['rmse_mean_m'])} m  p95 {_g(r['rmse_p95_m'])}  CVaR95 "
                          f"{_g(r['rmse_cvar95_m'])}  failed {r['failures']}/{r['runs']}")
         verdicts = [f"{r['controller']} {r['verdict']}" + (
-            "" if r["pairs"] == 0 else f" ({r['diff_pct']:+.3g} %)")
+            "" if r["pairs"] == 0 else f" ({r['diff_pct']:+.3g} %" + (
+                "" if math.isnan(r["p_holm"]) else f", Holm p {p_text(r['p_holm'])}") + ")")
             for r in pairs or () if r["task"] == task]
         if verdicts:
             subject = next(r["subject"] for r in pairs or () if r["task"] == task)

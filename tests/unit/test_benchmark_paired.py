@@ -16,9 +16,11 @@ from quad_vtol.studies.benchmark.aggregates import (
     TOO_FEW,
     UNCLEAR,
     WORSE,
+    holm,
     mean_interval,
     paired,
     t_quantile,
+    t_test_p,
     t_two_sided_probability,
 )
 from quad_vtol.studies.benchmark.outputs import paired_markdown
@@ -115,6 +117,7 @@ def test_paired_rows_by_hand():
     assert b["subject_rmse_m"] == pytest.approx(np.mean([0.1 + 0.001 * k for k in kept]))
     assert b["diff_pct"] == pytest.approx(100 * b["diff_m"] / b["subject_rmse_m"])
     assert b["subject_wins"] == 21 and b["verdict"] == BETTER
+    assert paired_markdown([b])[-1].endswith("| better | < 0.001 [< 0.001] | holds |")
     d = [0.01 + 0.001 * (-1) ** k for k in kept]
     assert (b["diff_low_m"], b["diff_high_m"]) == pytest.approx(mean_interval(d), rel=1e-9)
     assert 0.009 <= b["diff_low_m"] < b["diff_m"] < b["diff_high_m"] <= 0.011
@@ -145,7 +148,8 @@ def test_no_pair_is_a_row_of_dashes_and_says_no_pairs_not_too_few():
     assert row["pairs"] == 0 and row["only_subject_failed"] == 1 and row["verdict"] == NO_PAIRS
     assert math.isnan(row["diff_m"]) and math.isnan(row["diff_pct"])
     line = paired_markdown([row])[-1]
-    assert line == "| B | 0 | - | - | 0/0 | 1 / 0 / 0 | no pairs |"
+    assert line == "| B | 0 | - | - | 0/0 | 1 / 0 / 0 | no pairs | - | - |"
+    assert math.isnan(row["p_value"]) and math.isnan(row["p_holm"])
 
 
 def test_paired_compares_the_metric_it_is_given():
@@ -176,8 +180,8 @@ def test_the_terminal_summary_gives_each_tasks_verdicts():
              "rmse_p95_m": 0.1, "rmse_cvar95_m": 0.1, "failures": 0, "runs": MIN_PAIRS}
             for i, c in enumerate("ABC")]
     text = format_scorecard(card, pairs)
-    assert text.splitlines()[-1] == ("        A, seed by seed, against: B better (+20 %), "
-                                     "C no pairs")
+    assert text.splitlines()[-1] == ("        A, seed by seed, against: B better (+20 %, "
+                                     "Holm p < 0.001), C no pairs")
 
 
 def test_one_flight_flown_twenty_times_is_one_pair_and_no_verdict():
@@ -253,3 +257,81 @@ def test_a_recovery_mean_says_how_many_runs_never_recovered():
     assert cell_text({**row, "not_recovered": 0}, "mean_recovery_max_s", "{:.2f}") == "0.43"
     none = {**row, "mean_recovery_max_s": math.nan, "not_recovered": 20}
     assert cell_text(none, "mean_recovery_max_s", "{:.2f}") == "- (20 of 20 never)"
+
+
+def test_the_t_tests_p_by_hand():
+    """Two values a, b: one degree of freedom, t = |a + b| / |a - b| (mean (a + b) / 2,
+    s = |a - b| / sqrt 2), and the Cauchy tail p = 1 - (2 / pi) arctan t. [1, 2, 3, 4]:
+    t = 2.5 / (sqrt(5/3) / 2) at 3 degrees, where A&S 26.7.3 is (2 / pi)(theta + sin theta
+    cos theta), theta = arctan(t / sqrt 3). A constant sample: 0 off zero, 1 at it."""
+    assert t_test_p([0.3, 0.1]) == pytest.approx(1 - 2 / math.pi * math.atan(2.0), rel=1e-12)
+    t = 2.5 / (math.sqrt(5 / 3) / 2)
+    theta = math.atan(t / math.sqrt(3))
+    by_hand = 1 - 2 / math.pi * (theta + math.sin(theta) * math.cos(theta))
+    assert t_test_p([1.0, 2.0, 3.0, 4.0]) == pytest.approx(by_hand, rel=1e-12)
+    assert t_test_p([-1.0, -2.0, -3.0, -4.0]) == pytest.approx(by_hand, rel=1e-12)
+    assert (t_test_p([0.2] * 5), t_test_p([0.0] * 5)) == (0.0, 1.0)
+    assert math.isnan(t_test_p([0.5]))
+
+
+def test_p_under_five_percent_exactly_where_the_interval_excludes_zero():
+    """The paired verdict and its p are one test: on 3000 samples of 2 to 40 values with a
+    mean from none to large, p < 0.05 where and only where the 95 % interval misses 0."""
+    rng = np.random.default_rng(7)
+    agree = 0
+    for _ in range(3000):
+        n = int(rng.integers(2, 41))
+        x = rng.standard_normal(n) + rng.uniform(0.0, 1.0)
+        low, high = mean_interval(x)
+        agree += (t_test_p(x) < 0.05) == (low > 0.0 or high < 0.0)
+    assert agree == 3000
+
+
+def test_holm_by_hand():
+    """p = 0.01, 0.04, 0.03, 0.005 (m = 4), in order 0.005, 0.01, 0.03, 0.04: 4 x 0.005 =
+    0.02, 3 x 0.01 = 0.03, 2 x 0.03 = 0.06, max(0.06, 1 x 0.04) = 0.06, back in the given
+    order; NaN is no test and does not count in m; the product is capped at 1."""
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    adjusted = holm([math.nan, 0.02, 0.5])
+    assert math.isnan(adjusted[0]) and adjusted[1:] == pytest.approx([0.04, 0.5])
+    assert holm([0.6, 0.7]) == [1.0, 1.0] and holm([]) == []
+
+
+def test_holm_keeps_the_chance_of_any_false_verdict_under_five_percent():
+    """Ten comparisons with no difference (normal differences of mean 0, 20 pairs each), 2000
+    times: uncorrected, some verdict is 'better' or 'worse' by chance in 1 - 0.95^10 = 40 % of
+    the families; Holm's, in at most 5 % (+- 3 standard errors of 2000 trials)."""
+    rng = np.random.default_rng(3)
+    trials, m = 2000, 10
+    raw = adjusted = 0
+    for _ in range(trials):
+        p = [t_test_p(rng.standard_normal(MIN_PAIRS)) for _ in range(m)]
+        raw += min(p) < 0.05
+        adjusted += min(holm(p)) < 0.05
+    assert raw / trials == pytest.approx(1 - 0.95 ** m, abs=0.04)
+    assert adjusted / trials < 0.05 + 3 * math.sqrt(0.05 * 0.95 / trials)
+
+
+def test_paired_adjusts_over_every_verdict_of_the_benchmark_and_no_other_row():
+    """Two tasks: on t, B's RMSE is A's + 0.002 +- 0.004 on 20 seeds (t = 0.002 / (0.004
+    sqrt(20/19) / sqrt 20) = 2.18 at 19 degrees, p 0.042: 'better'), C has too few pairs; on
+    u, B differs by +-0.01 (p 1: no clear difference). Holm's family is those two verdicts,
+    over both tasks: t's p doubled, 0.084, so its 'better' does not hold over them; the
+    too-few and no-pairs rows have no p."""
+    rows = []
+    for k in range(MIN_PAIRS):
+        rows += [_row("t", "A", k, 0.1), _row("t", "B", k, 0.102 + 0.004 * (-1) ** k),
+                 _row("u", "A", k, 0.5), _row("u", "B", k, 0.5 + 0.01 * (-1) ** k)]
+        if k < 3:
+            rows.append(_row("t", "C", k, 0.3))
+    tb, tc, ub, uc = paired(rows, ["t", "u"], ["A", "B", "C"], "A")
+    t = 0.002 / (0.004 * math.sqrt(20 / 19) / math.sqrt(20))
+    assert tb["p_value"] == pytest.approx(1 - t_two_sided_probability(t, 19), rel=1e-6)
+    assert 0.04 < tb["p_value"] < 0.045 and tb["verdict"] == BETTER
+    assert ub["verdict"] == UNCLEAR and ub["p_value"] == pytest.approx(1.0)
+    assert tc["verdict"] == TOO_FEW and uc["verdict"] == NO_PAIRS
+    assert all(math.isnan(r[k]) for r in (tc, uc) for k in ("p_value", "p_holm"))
+    assert tb["p_holm"] == pytest.approx(2 * tb["p_value"]) and ub["p_holm"] == 1.0
+    cells = paired_markdown([tb, tc])
+    assert cells[-2].endswith("| better | 0.042 [0.084] | does not hold |")
+    assert cells[-1].endswith("| too few pairs | - | - |")

@@ -256,6 +256,39 @@ def mean_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, 
     return mean - half, mean + half
 
 
+def t_test_p(values: Sequence[float]) -> float:
+    """The two-sided p of Student's one-sample t test of mean 0 (the paired test of
+    :func:`paired`'s differences): t = mean / (s / sqrt(n)), p = 1 - P(-|t| < T < |t|) at
+    n - 1 degrees of freedom (:func:`t_two_sided_probability`). p < 1 - level exactly where
+    :func:`mean_interval` at that level excludes 0. A constant sample: 0 if it is not 0, else
+    1; NaN for fewer than two values."""
+    x = np.asarray(values, float)
+    n = len(x)
+    if n < 2:
+        return math.nan
+    mean, s = float(np.mean(x)), float(np.std(x, ddof=1))
+    if s == 0.0:
+        return 1.0 if mean == 0.0 else 0.0
+    return max(0.0, 1.0 - t_two_sided_probability(abs(mean) / (s / math.sqrt(n)), n - 1))
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p values (Holm 1979, "A simple sequentially rejective
+    multiple test procedure", Scand. J. Statist. 6: 65-70), for the family of the finite
+    ones: with p_(1) <= ... <= p_(m), the adjusted p_(i) = max over j <= i of
+    min(1, (m - j + 1) p_(j)). Rejecting where the adjusted p is under alpha keeps the chance
+    of any false rejection in the family at most alpha, whatever the tests' dependence. NaN
+    entries (no test) stay NaN and do not count in m. In the given order."""
+    tested = sorted((p, i) for i, p in enumerate(p_values) if not math.isnan(p))
+    m = len(tested)
+    out = [math.nan] * len(p_values)
+    running = 0.0
+    for j, (p, i) in enumerate(tested):
+        running = max(running, min(1.0, (m - j) * p))
+        out[i] = running
+    return out
+
+
 #: The verdicts of :func:`paired`, from the subject's side.
 BETTER, WORSE, UNCLEAR, TOO_FEW = "better", "worse", "no clear difference", "too few pairs"
 NO_PAIRS = "no pairs"     # no seed where both flew to the end: the failure counts say why
@@ -291,7 +324,11 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
         only_subject_failed, only_controller_failed (seeds), and verdict: 'better' or 'worse'
         (the subject's, where the interval excludes 0), 'no clear difference', 'too few
         pairs' (under :data:`MIN_PAIRS` distinct pairs) or 'no pairs' (no seed where both flew
-        to the end: the failure counts say who failed).
+        to the end: the failure counts say who failed); p_value, the paired t test's two-sided
+        p (:func:`t_test_p`: under 0.05 exactly where the verdict is 'better' or 'worse'), and
+        p_holm, Holm's adjustment of it over every row of the result with a verdict
+        (:func:`holm`: the verdicts whose p_holm is under 0.05 hold with a chance of at most
+        5 % that any of them is there by chance); both NaN where there is no verdict.
     """
     def outcome(run: Mapping[str, Any]) -> tuple[str, ...]:
         return tuple(repr(run.get(key)) for key in OUTCOME_KEYS)
@@ -337,5 +374,8 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
                 "controller_rmse_m": float(np.mean(theirs_x)) if len(d) else math.nan,
                 "diff_m": diff, "diff_low_m": low, "diff_high_m": high,
                 "diff_pct": 100.0 * diff / mean_subject if len(d) and mean_subject else math.nan,
-                "subject_wins": int(np.sum(d > 0.0)), **counts, "verdict": verdict})
+                "subject_wins": int(np.sum(d > 0.0)), **counts, "verdict": verdict,
+                "p_value": t_test_p(d) if verdict in (BETTER, WORSE, UNCLEAR) else math.nan})
+    for row, adjusted in zip(out, holm([row["p_value"] for row in out]), strict=True):
+        row["p_holm"] = adjusted
     return out

@@ -12,7 +12,7 @@ from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.paths import Replaceable, check_output_file, write_text_whole, write_whole
-from quad_vtol.studies.benchmark.aggregates import MIN_PAIRS
+from quad_vtol.studies.benchmark.aggregates import BETTER, MIN_PAIRS, WORSE
 from quad_vtol.studies.benchmark.suite import MEMBER_KEYS, Suite
 from quad_vtol.studies.sweep.outputs import BOOKKEEPING, _cell, journals_only
 
@@ -111,6 +111,12 @@ def cell_text(row: Mapping[str, Any], key: str, fmt: str | None) -> str:
     return fmt.format(value) if fmt else str(value)
 
 
+def p_text(p: float) -> str:
+    """A p value as the tables print it: two digits, or '< 0.001' below that (1 - P of
+    :func:`~.aggregates.t_test_p` has no digits to show there)."""
+    return "< 0.001" if p < 0.001 else f"{p:.2g}"
+
+
 #: The paired comparison's columns in scorecard.md and report.html: (header, cell).
 PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
     ("controller", lambda r: r["controller"]),
@@ -125,6 +131,10 @@ PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
     ("failed: only subject / only it / both", lambda r: f"{r['only_subject_failed']} / "
      f"{r['only_controller_failed']} / {r['both_failed']}"),
     ("subject is", lambda r: r["verdict"]),
+    ("p [Holm]", lambda r: "-" if math.isnan(r["p_value"]) else
+     f"{p_text(r['p_value'])} [{p_text(r['p_holm'])}]"),
+    ("over all verdicts", lambda r: "-" if math.isnan(r["p_holm"]) or r["verdict"] not in (
+        BETTER, WORSE) else "holds" if r["p_holm"] < 0.05 else "does not hold"),
 )
 
 #: What the paired tables say, in scorecard.md and report.html.
@@ -132,7 +142,16 @@ PAIRED_NOTE = ("Seed by seed: the subject against each other controller on the s
                "(common random numbers), over the seeds where neither failed; the mean "
                "difference of position RMSE (positive: the subject tracks better) with its 95 % "
                "paired t interval; 'better' or 'worse' where the interval excludes 0, from at "
-               "least {min_pairs} distinct pairs of flights (docs/benchmark.md).")
+               "least {min_pairs} distinct pairs of flights; p: the paired t test's, under "
+               "0.05 exactly there; Holm: that p adjusted for all {family} verdicts of the "
+               "benchmark, which 'holds' where it is under 0.05, so that the chance that any "
+               "verdict that holds is there by chance is at most 5 % (docs/benchmark.md).")
+
+
+def paired_note(pairs: Sequence[Mapping[str, Any]]) -> str:
+    """What the paired tables say, with the number of verdicts Holm's adjustment is over."""
+    family = sum(not math.isnan(r["p_value"]) for r in pairs)
+    return PAIRED_NOTE.format(min_pairs=MIN_PAIRS, family=family)
 
 
 def paired_markdown(rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -157,7 +176,7 @@ def scorecard_markdown(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
               "rank: no failures first by mean RMSE, then by failure rate (docs/benchmark.md).",
               ""]
     if pairs:
-        lines += [PAIRED_NOTE.format(min_pairs=MIN_PAIRS), ""]
+        lines += [paired_note(pairs), ""]
     for task in suite.tasks:
         rows = sorted((r for r in scorecard if r["task"] == task.name),
                       key=lambda r: (r["rank"], r["controller"]))

@@ -8,8 +8,12 @@ import html
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from quad_vtol.studies.benchmark.aggregates import MIN_PAIRS
-from quad_vtol.studies.benchmark.outputs import MD_COLUMNS, PAIRED_COLUMNS, PAIRED_NOTE, cell_text
+from quad_vtol.studies.benchmark.outputs import (
+    MD_COLUMNS,
+    PAIRED_COLUMNS,
+    cell_text,
+    paired_note,
+)
 from quad_vtol.studies.benchmark.suite import Suite
 
 CSS = """
@@ -104,7 +108,7 @@ def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
              "are k); rank: controllers without failures first by "
              "mean RMSE, then by failure rate (docs/benchmark.md).</p>"]
     if pairs:
-        parts.append(f'<p class="note">{esc(PAIRED_NOTE.format(min_pairs=MIN_PAIRS))}</p>')
+        parts.append(f'<p class="note">{esc(paired_note(pairs))}</p>')
     if failures is not None:
         parts += ["<h2>Failure rates</h2>", image(failures, "failure rate per task")]
     for task in suite.tasks:
