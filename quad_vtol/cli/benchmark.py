@@ -85,11 +85,18 @@ def format_scorecard(scorecard: list[dict[str, Any]],
 def cmd_benchmark(args: argparse.Namespace) -> int:
     from quad_vtol.cli.main import EXIT_OK
     from quad_vtol.paths import check_output_dir
-    from quad_vtol.studies.benchmark import expand, load_suite, run_benchmark
+    from quad_vtol.studies.benchmark import expand, load_suite, run_benchmark, unvaried_tasks
 
     suite = load_suite(args.suite)
     check_output_dir(args.out)            # a folder that cannot be made: exit 2, one line
-    total = sum(len(m) for _, m in expand(suite.quick() if args.quick else suite))
+    flown = suite.quick() if args.quick else suite
+    for task in unvaried_tasks(flown):
+        print(f"{suite.path}: warning: tasks.{task.name} draws nothing per seed (no random "
+              f"key, and its scenario has no Dryden turbulence or sensor noise): its "
+              f"{task.seeds} seeds fly one flight per controller, so its failure interval "
+              "counts one flight as many and its paired comparison has too few pairs",
+              file=sys.stderr)
+    total = sum(len(m) for _, m in expand(flown))
     with ProgressBar(total, "run") as bar:
         def phase(name: str) -> None:
             bar.close()

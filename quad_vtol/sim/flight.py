@@ -164,6 +164,27 @@ def make_forcing(scenario: Scenario, vehicle: Vehicle, disturbance: Combined) ->
                    inertia=None if sim.gyroscopic else tuple(vehicle.inertia.tolist()))
 
 
+#: The [sensors] keys whose values scale draws from ``sim.seed`` (quad_vtol.sim.sensors).
+SEEDED_SENSOR_KEYS = ("position_noise", "velocity_noise", "attitude_noise", "rate_noise",
+                      "position_bias_walk", "velocity_bias_walk", "attitude_bias_walk",
+                      "rate_bias_walk")
+
+
+def seed_sources(scenario: Scenario) -> tuple[str, ...]:
+    """The tables of ``scenario`` whose flight depends on ``sim.seed``: "disturbance.wind"
+    (Dryden turbulence: its noise, :func:`~quad_vtol.sim.wind.make_wind`) and "sensors" (on,
+    with a noise or a bias random walk, :mod:`quad_vtol.sim.sensors`). Empty: every seed flies
+    the same flight. Controllers see no seed (the protocol's ``step`` is pure)."""
+    out = []
+    if scenario.disturbance.wind.kind == "dryden" and scenario.disturbance.wind.scale != 0.0:
+        out.append("disturbance.wind")
+    sensors = scenario.sensors
+    if sensors.enabled and any(any(v != 0.0 for v in getattr(sensors, key))
+                               for key in SEEDED_SENSOR_KEYS):
+        out.append("sensors")
+    return tuple(out)
+
+
 def periods_in(duration: float, period: float) -> int:
     """Whole control periods of ``period`` s in a flight of ``duration`` s.
 

@@ -30,6 +30,7 @@ from quad_vtol.studies.benchmark.suite import (
     draw_values,
     expand,
     load_suite,
+    unvaried_tasks,
     validate_members,
 )
 
@@ -37,5 +38,5 @@ __all__ = [
     "CVAR_ALPHA", "LOSS", "MARKER", "OUTPUT_FILES", "QUICK_DURATION_S", "QUICK_SEEDS",
     "BenchmarkController", "BenchmarkResult", "BenchmarkTask", "Suite", "aggregate", "cvar",
     "distinct_outcomes", "draw_values", "expand", "failure_kind", "load_suite", "prepare",
-    "prepare_out_dir", "ranks", "run_benchmark", "validate_members", "wilson",
+    "prepare_out_dir", "ranks", "run_benchmark", "unvaried_tasks", "validate_members", "wilson",
 ]

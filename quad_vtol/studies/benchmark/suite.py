@@ -391,6 +391,27 @@ def expand(suite: Suite) -> list[tuple[BenchmarkTask, list[Task]]]:
     return out
 
 
+def unvaried_tasks(suite: Suite) -> list[BenchmarkTask]:
+    """The tasks whose seeds all fly one flight per controller: more than one seed, no
+    random key, and a scenario (with the task's ``set``) that draws nothing from
+    ``sim.seed`` (:func:`~quad_vtol.sim.flight.seed_sources`). Their failure rates count one
+    flight as many trials and their paired comparison has one distinct pair; a task whose
+    scenario does not load is left to :func:`validate_members`."""
+    from quad_vtol.sim.flight import seed_sources
+
+    out = []
+    for task in suite.tasks:
+        if task.seeds < 2 or task.random:
+            continue
+        try:
+            scenario = load_scenario(task.scenario, fixed_overrides(task))
+        except ScenarioError:
+            continue
+        if not seed_sources(scenario):
+            out.append(task)
+    return out
+
+
 def validate_members(suite: Suite, expanded: Sequence[tuple[BenchmarkTask, list[Task]]]
                      ) -> None:
     """Load every member's scenario (nothing is run): a bad value fails before anything
