@@ -58,7 +58,7 @@ def format_scorecard(scorecard: list[dict[str, Any]],
     paired verdict against each (``pairs``: :func:`~quad_vtol.studies.benchmark.paired`);
     last, each controller whose runs ended in an error, with the first error (``rows``, the
     runs: an error is the user's code or input, not a divergence)."""
-    from quad_vtol.studies.benchmark.outputs import p_text
+    from quad_vtol.studies.benchmark.aggregates import PAIRED_METRICS
     from quad_vtol.studies.benchmark.runs import error_runs
 
     lines = []
@@ -68,18 +68,26 @@ def format_scorecard(scorecard: list[dict[str, Any]],
             lines.append(f"    {r['rank']:>2}  {r['controller']:<12}  RMSE mean "
                          f"{_g(r['rmse_mean_m'])} m  p95 {_g(r['rmse_p95_m'])}  CVaR95 "
                          f"{_g(r['rmse_cvar95_m'])}  failed {r['failures']}/{r['runs']}")
-        verdicts = [f"{r['controller']} {r['verdict']}" + (
-            "" if r["pairs"] == 0 else f" ({r['diff_pct']:+.3g} %" + (
-                "" if math.isnan(r["p_holm"]) else f", Holm p {p_text(r['p_holm'])}") + ")")
-            for r in pairs or () if r["task"] == task]
-        if verdicts:
-            subject = next(r["subject"] for r in pairs or () if r["task"] == task)
-            lines.append(f"        {subject}, seed by seed, against: " + ", ".join(verdicts))
+        for metric, (label, _) in PAIRED_METRICS.items():
+            compared = [r for r in pairs or () if r["task"] == task and r["metric"] == metric]
+            if compared:
+                lines.append(f"        {compared[0]['subject']} seed by seed, {label}: "
+                             + ", ".join(_verdict(r) for r in compared))
     names = list(dict.fromkeys(r["controller"] for r in scorecard))
     for controller, (count, row) in error_runs(rows or (), names).items():
         lines.append(f"  {controller}: {count} run{'s' * (count != 1)} ended in an error, the "
                      f"first ({row['task']}, seed {row['replicate']}): {row.get('reason', '')}")
     return "\n".join(lines)
+
+
+def _verdict(pair: dict[str, Any]) -> str:
+    """One paired row as the summary says it: "smc worse (-2.94 %, Holm p < 0.001)"."""
+    from quad_vtol.studies.benchmark.outputs import p_text
+
+    if pair["pairs"] == 0:
+        return f"{pair['controller']} {pair['verdict']}"
+    holm = "" if math.isnan(pair["p_holm"]) else f", Holm p {p_text(pair['p_holm'])}"
+    return f"{pair['controller']} {pair['verdict']} ({pair['diff_pct']:+.3g} %{holm})"
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:

@@ -256,32 +256,35 @@ def test_quick_suite_end_to_end(quick_run):
         summary["physics_steps"] / summary["wall_s"], rel=1e-12)
     md = (out / "scorecard.md").read_text()
     assert "## gust" in md and "## tilt" in md and "| intsm |" in md
-    assert md.count("Paired with intsm:") == 2
+    assert md.count("Position RMSE (m), paired with intsm:") == 2
+    assert md.count("Attitude RMSE (rad), paired with intsm:") == 2
 
 
 def test_paired_csv_is_runs_csv_seed_by_seed(quick_run):
     """paired.csv from runs.csv by hand: the subject (the first controller, intsm) against
-    each other one; on gust both fly both seeds (2 pairs, too few for a verdict), on tilt
-    every run fails (no pairs, one seed where both failed)."""
+    each other one, on the position RMSE, then on the attitude RMSE; on gust both fly both
+    seeds (2 pairs, too few for a verdict), on tilt every run fails (no pairs, one seed where
+    both failed)."""
     from quad_vtol.studies.benchmark.aggregates import mean_interval
 
     _, _, out, _ = quick_run
     runs = read_csv(out / "runs.csv")
     pairs = read_csv(out / "paired.csv")
-    assert [(r["task"], r["subject"], r["controller"]) for r in pairs] == [
-        (t, "intsm", c) for t in ("gust", "tilt") for c in ("pid", "mine")]
+    assert [(r["task"], r["subject"], r["controller"], r["metric"]) for r in pairs] == [
+        (t, "intsm", c, m) for m in ("rms_position_error_m", "rms_attitude_error_rad")
+        for t in ("gust", "tilt") for c in ("pid", "mine")]
     for row in pairs:
         if row["task"] == "tilt":
             assert (row["pairs"], row["both_failed"], row["verdict"]) == ("0", "1", "no pairs")
             continue
-        rmse = {(r["controller"], r["replicate"]): float(r["rms_position_error_m"])
+        rmse = {(r["controller"], r["replicate"]): float(r[row["metric"]])
                 for r in runs if r["task"] == "gust"}
         d = [rmse[(row["controller"], k)] - rmse[("intsm", k)] for k in ("0", "1")]
         assert row["pairs"] == "2" and row["verdict"] == "too few pairs"
-        assert float(row["diff_m"]) == pytest.approx((d[0] + d[1]) / 2, rel=1e-12)
+        assert float(row["diff"]) == pytest.approx((d[0] + d[1]) / 2, rel=1e-12)
         low, high = mean_interval(d)
-        assert float(row["diff_low_m"]) == pytest.approx(low, rel=1e-12)
-        assert float(row["diff_high_m"]) == pytest.approx(high, rel=1e-12)
+        assert float(row["diff_low"]) == pytest.approx(low, rel=1e-12)
+        assert float(row["diff_high"]) == pytest.approx(high, rel=1e-12)
         assert int(row["subject_wins"]) == sum(x > 0 for x in d)
 
 
@@ -363,7 +366,7 @@ def test_the_page_is_self_contained(quick_run):
     _, _, out, _ = quick_run
     page = (out / "report.html").read_text()
     assert "http://" not in page and "https://" not in page and "<script" not in page
-    assert page.count("<table") == 2 * 2      # per task: its scorecard and its paired table
+    assert page.count("<table") == 2 * 3      # per task: its scorecard and two paired tables
     assert page.count('src="data:image/png;base64,') == 5
     assert page.count('src="data:video/mp4;base64,') == 3 or "no clip:" in page
 
@@ -530,7 +533,7 @@ def test_the_page_renders_in_headless_chromium(quick_run, tmp_path):
     assert dom.returncode == 0, dom.stderr[-2000:]
     assert not console_lines(dom.stderr), console_lines(dom.stderr)
     html = dom.stdout
-    assert html.count("<table") == 2 * 2 and html.count("<tr") >= 2 * (1 + 3) + 2 * (1 + 2)
+    assert html.count("<table") == 2 * 3 and html.count("<tr") >= 2 * (1 + 3) + 4 * (1 + 2)
     assert html.count('<img src="data:image/png;base64,') == 5
     assert html.count('<video') == 3
     shot = tmp_path / "shot.png"

@@ -112,17 +112,17 @@ def test_paired_rows_by_hand():
     assert (b["pairs"], b["only_subject_failed"], b["only_controller_failed"],
             b["both_failed"]) == (21, 1, 1, 1)
     kept = [k for k in range(24) if k not in (0, 1, 2)]
-    assert b["diff_m"] == pytest.approx(np.mean([0.01 + 0.001 * (-1) ** k for k in kept]),
+    assert b["diff"] == pytest.approx(np.mean([0.01 + 0.001 * (-1) ** k for k in kept]),
                                         rel=1e-9)
-    assert b["subject_rmse_m"] == pytest.approx(np.mean([0.1 + 0.001 * k for k in kept]))
-    assert b["diff_pct"] == pytest.approx(100 * b["diff_m"] / b["subject_rmse_m"])
+    assert b["subject_mean"] == pytest.approx(np.mean([0.1 + 0.001 * k for k in kept]))
+    assert b["diff_pct"] == pytest.approx(100 * b["diff"] / b["subject_mean"])
     assert b["subject_wins"] == 21 and b["verdict"] == BETTER
     assert paired_markdown([b])[-1].endswith("| better | < 0.001 [< 0.001] | holds |")
     d = [0.01 + 0.001 * (-1) ** k for k in kept]
-    assert (b["diff_low_m"], b["diff_high_m"]) == pytest.approx(mean_interval(d), rel=1e-9)
-    assert 0.009 <= b["diff_low_m"] < b["diff_m"] < b["diff_high_m"] <= 0.011
+    assert (b["diff_low"], b["diff_high"]) == pytest.approx(mean_interval(d), rel=1e-9)
+    assert 0.009 <= b["diff_low"] < b["diff"] < b["diff_high"] <= 0.011
     assert c["pairs"] == 21 and c["only_subject_failed"] == 2       # seeds 1 and 2; 23 left out
-    assert c["diff_m"] == pytest.approx(-0.005, rel=1e-9) and c["verdict"] == WORSE
+    assert c["diff"] == pytest.approx(-0.005, rel=1e-9) and c["verdict"] == WORSE
     assert c["subject_wins"] == 0
 
 
@@ -135,9 +135,9 @@ def test_a_difference_that_changes_sign_is_no_clear_difference_and_few_pairs_no_
                  _row("u", "A", k, 0.5), _row("u", "B", k, 0.6)]
     few = [r for r in rows if r["task"] == "u" and r["replicate"] < MIN_PAIRS - 1]
     (t,) = paired(rows, ["t"], ["A", "B"], "A")
-    assert t["diff_low_m"] < 0.0 < t["diff_high_m"] and t["verdict"] == UNCLEAR
+    assert t["diff_low"] < 0.0 < t["diff_high"] and t["verdict"] == UNCLEAR
     (u,) = paired(few, ["u"], ["A", "B"], "A")
-    assert u["pairs"] == MIN_PAIRS - 1 and u["diff_low_m"] > 0 and u["verdict"] == TOO_FEW
+    assert u["pairs"] == MIN_PAIRS - 1 and u["diff_low"] > 0 and u["verdict"] == TOO_FEW
 
 
 def test_no_pair_is_a_row_of_dashes_and_says_no_pairs_not_too_few():
@@ -146,7 +146,7 @@ def test_no_pair_is_a_row_of_dashes_and_says_no_pairs_not_too_few():
     rows = [_row("t", "A", 0, 0.1, "diverged"), _row("t", "B", 0, 0.1)]
     (row,) = paired(rows, ["t"], ["A", "B"], "A")
     assert row["pairs"] == 0 and row["only_subject_failed"] == 1 and row["verdict"] == NO_PAIRS
-    assert math.isnan(row["diff_m"]) and math.isnan(row["diff_pct"])
+    assert math.isnan(row["diff"]) and math.isnan(row["diff_pct"])
     line = paired_markdown([row])[-1]
     assert line == "| B | 0 | - | - | 0/0 | 1 / 0 / 0 | no pairs | - | - |"
     assert math.isnan(row["p_value"]) and math.isnan(row["p_holm"])
@@ -162,8 +162,8 @@ def test_paired_compares_the_metric_it_is_given():
     (position,) = paired(rows, ["t"], ["A", "B"], "A")
     (attitude,) = paired(rows, ["t"], ["A", "B"], "A", metric="rms_attitude_error_rad")
     assert position["verdict"] == UNCLEAR
-    assert attitude["diff_m"] == pytest.approx(-0.01) and attitude["verdict"] == WORSE
-    assert attitude["subject_rmse_m"] == pytest.approx(0.02)
+    assert attitude["diff"] == pytest.approx(-0.01) and attitude["verdict"] == WORSE
+    assert attitude["subject_mean"] == pytest.approx(0.02)
 
 
 def test_the_terminal_summary_gives_each_tasks_verdicts():
@@ -180,8 +180,14 @@ def test_the_terminal_summary_gives_each_tasks_verdicts():
              "rmse_p95_m": 0.1, "rmse_cvar95_m": 0.1, "failures": 0, "runs": MIN_PAIRS}
             for i, c in enumerate("ABC")]
     text = format_scorecard(card, pairs)
-    assert text.splitlines()[-1] == ("        A, seed by seed, against: B better (+20 %, "
+    assert text.splitlines()[-1] == ("        A seed by seed, position RMSE: B better (+20 %, "
                                      "Holm p < 0.001), C no pairs")
+    for r in rows:                 # B's attitude error half of A's: A worse by 50 %
+        r["rms_attitude_error_rad"] = 0.02 if r["controller"] == "A" else 0.01
+    both = pairs + paired(rows, ["t"], ["A", "B", "C"], "A", "rms_attitude_error_rad")
+    assert format_scorecard(card, both).splitlines()[-2:] == [
+        "        A seed by seed, position RMSE: B better (+20 %, Holm p < 0.001), C no pairs",
+        "        A seed by seed, attitude RMSE: B worse (-50 %, Holm p < 0.001), C no pairs"]
 
 
 def test_one_flight_flown_twenty_times_is_one_pair_and_no_verdict():
@@ -194,7 +200,7 @@ def test_one_flight_flown_twenty_times_is_one_pair_and_no_verdict():
                  {**_row("t", "B", k, 0.1 - 2e-5), "final_error_m": 0.0}]
     (row,) = paired(rows, ["t"], ["A", "B"], "A")
     assert (row["pairs"], row["distinct_pairs"], row["verdict"]) == (MIN_PAIRS, 1, TOO_FEW)
-    assert row["diff_low_m"] == row["diff_high_m"] == pytest.approx(-2e-5)
+    assert row["diff_low"] == row["diff_high"] == pytest.approx(-2e-5)
     assert paired_markdown([row])[-1].startswith(f"| B | {MIN_PAIRS} (1 distinct) | -2e-05 | ")
 
 
@@ -207,7 +213,7 @@ def test_a_run_without_a_finite_rmse_is_left_out_as_the_scorecard_leaves_it():
     rows[0]["rms_position_error_m"] = math.nan
     del rows[3]["rms_position_error_m"]
     (row,) = paired(rows, ["t"], ["A", "B"], "A")
-    assert row["pairs"] == MIN_PAIRS and row["diff_m"] == pytest.approx(0.1)
+    assert row["pairs"] == MIN_PAIRS and row["diff"] == pytest.approx(0.1)
     assert row["verdict"] == BETTER
 
 

@@ -289,6 +289,11 @@ def holm(p_values: Sequence[float]) -> list[float]:
     return out
 
 
+#: The per-run losses a benchmark compares seed by seed (:func:`paired`), each its own family
+#: of verdicts for Holm's adjustment: metric -> (what it is, its unit).
+PAIRED_METRICS = {LOSS: ("position RMSE", "m"), "rms_attitude_error_rad": ("attitude RMSE", "rad")}
+
+
 #: The verdicts of :func:`paired`, from the subject's side.
 BETTER, WORSE, UNCLEAR, TOO_FEW = "better", "worse", "no clear difference", "too few pairs"
 NO_PAIRS = "no pairs"     # no seed where both flew to the end: the failure counts say why
@@ -310,16 +315,17 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
         rows: runs.csv rows with task, controller, replicate (the seed's index, the same
             draws for every controller), status and ``metric``.
         tasks, controllers: names in scorecard order. subject: one of ``controllers``.
-        metric: the per-run loss compared (default LOSS, the position RMSE; the ``_rmse_m``
-            and ``diff`` keys then hold that metric, in its unit).
+        metric: the per-run loss compared (default LOSS, the position RMSE; any runs.csv
+            metric where lower is better, e.g. the attitude RMSE: :data:`PAIRED_METRICS`).
 
     Returns:
-        Rows with task, subject, controller, pairs (seeds where both flew to the end with a
-        finite RMSE), distinct_pairs (of those, the different pairs of flights:
-        :data:`OUTCOME_KEYS`, as :func:`distinct_outcomes`), subject_rmse_m and
-        controller_rmse_m (their mean RMSE over the pairs), diff_m (mean of RMSE_controller -
-        RMSE_subject: positive where the subject tracks better), diff_low_m and diff_high_m
-        (its 95 % t interval, :func:`mean_interval`), diff_pct (diff_m over the subject's
+        Rows with task, subject, controller, metric, pairs (seeds where both flew to the end
+        with a finite ``metric``), distinct_pairs (of those, the different pairs of flights:
+        :data:`OUTCOME_KEYS`, as :func:`distinct_outcomes`), subject_mean and
+        controller_mean (their mean ``metric`` over the pairs, in its unit), diff (mean of
+        RMSE_controller - RMSE_subject: positive where the subject tracks better), diff_low
+        and diff_high
+        (its 95 % t interval, :func:`mean_interval`), diff_pct (diff over the subject's
         mean, %), subject_wins (seeds where the subject's RMSE is lower), both_failed,
         only_subject_failed, only_controller_failed (seeds), and verdict: 'better' or 'worse'
         (the subject's, where the interval excludes 0), 'no clear difference', 'too few
@@ -369,10 +375,11 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
             verdict = (NO_PAIRS if not len(d) else TOO_FEW if len(flights) < MIN_PAIRS else
                        BETTER if low > 0.0 else WORSE if high < 0.0 else UNCLEAR)
             out.append({
-                "task": task, "subject": subject, "controller": controller, "pairs": len(d),
-                "distinct_pairs": len(flights), "subject_rmse_m": mean_subject,
-                "controller_rmse_m": float(np.mean(theirs_x)) if len(d) else math.nan,
-                "diff_m": diff, "diff_low_m": low, "diff_high_m": high,
+                "task": task, "subject": subject, "controller": controller, "metric": metric,
+                "pairs": len(d),
+                "distinct_pairs": len(flights), "subject_mean": mean_subject,
+                "controller_mean": float(np.mean(theirs_x)) if len(d) else math.nan,
+                "diff": diff, "diff_low": low, "diff_high": high,
                 "diff_pct": 100.0 * diff / mean_subject if len(d) and mean_subject else math.nan,
                 "subject_wins": int(np.sum(d > 0.0)), **counts, "verdict": verdict,
                 "p_value": t_test_p(d) if verdict in (BETTER, WORSE, UNCLEAR) else math.nan})

@@ -12,7 +12,7 @@ from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.paths import Replaceable, check_output_file, write_text_whole, write_whole
-from quad_vtol.studies.benchmark.aggregates import BETTER, MIN_PAIRS, WORSE
+from quad_vtol.studies.benchmark.aggregates import BETTER, MIN_PAIRS, PAIRED_METRICS, WORSE
 from quad_vtol.studies.benchmark.suite import MEMBER_KEYS, Suite
 from quad_vtol.studies.sweep.outputs import BOOKKEEPING, _cell, journals_only
 
@@ -122,9 +122,9 @@ PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
     ("controller", lambda r: r["controller"]),
     ("pairs", lambda r: f"{r['pairs']}" + (f" ({r['distinct_pairs']} distinct)"
                                            if r["distinct_pairs"] < r["pairs"] else "")),
-    ("RMSE minus the subject's (m) [95 % CI]", lambda r: "-" if not r["pairs"] else
-     f"{r['diff_m']:+.3g}" + ("" if r["distinct_pairs"] < 2 else     # one flight: no interval
-                              f" [{r['diff_low_m']:+.3g}, {r['diff_high_m']:+.3g}]")),
+    ("minus the subject's [95 % CI]", lambda r: "-" if not r["pairs"] else
+     f"{r['diff']:+.3g}" + ("" if r["distinct_pairs"] < 2 else     # one flight: no interval
+                              f" [{r['diff_low']:+.3g}, {r['diff_high']:+.3g}]")),
     ("of the subject's", lambda r: "-" if math.isnan(r["diff_pct"]) else
      f"{r['diff_pct']:+.3g} %"),
     ("subject lower", lambda r: f"{r['subject_wins']}/{r['pairs']}"),
@@ -140,18 +140,35 @@ PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
 #: What the paired tables say, in scorecard.md and report.html.
 PAIRED_NOTE = ("Seed by seed: the subject against each other controller on the same draws "
                "(common random numbers), over the seeds where neither failed; the mean "
-               "difference of position RMSE (positive: the subject tracks better) with its 95 % "
-               "paired t interval; 'better' or 'worse' where the interval excludes 0, from at "
-               "least {min_pairs} distinct pairs of flights; p: the paired t test's, under "
-               "0.05 exactly there; Holm: that p adjusted for all {family} verdicts of the "
-               "benchmark, which 'holds' where it is under 0.05, so that the chance that any "
-               "verdict that holds is there by chance is at most 5 % (docs/benchmark.md).")
+               "difference of the position RMSE, then of the attitude RMSE (positive: the "
+               "subject tracks better) with its 95 % paired t interval; 'better' or 'worse' "
+               "where the interval excludes 0, from at least {min_pairs} distinct pairs of "
+               "flights; p: the paired t test's, under 0.05 exactly there; Holm: that p "
+               "adjusted for all the verdicts on the same RMSE ({families}), which 'holds' "
+               "where it is under 0.05, so that the chance that any of them that holds is there "
+               "by chance is at most 5 % (docs/benchmark.md).")
 
 
 def paired_note(pairs: Sequence[Mapping[str, Any]]) -> str:
-    """What the paired tables say, with the number of verdicts Holm's adjustment is over."""
-    family = sum(not math.isnan(r["p_value"]) for r in pairs)
-    return PAIRED_NOTE.format(min_pairs=MIN_PAIRS, family=family)
+    """What the paired tables say, with the number of verdicts each Holm adjustment is over."""
+    families = ", ".join(
+        f"{sum(r['metric'] == metric and not math.isnan(r['p_value']) for r in pairs)} on the "
+        f"{label}" for metric, (label, _) in PAIRED_METRICS.items()
+        if any(r["metric"] == metric for r in pairs))
+    return PAIRED_NOTE.format(min_pairs=MIN_PAIRS, families=families)
+
+
+def paired_tables(rows: Sequence[Mapping[str, Any]]
+                  ) -> list[tuple[str, list[Mapping[str, Any]]]]:
+    """One task's paired rows as (caption, rows) per compared loss, in PAIRED_METRICS order:
+    "Position RMSE (m), paired with intsm:"."""
+    out = []
+    for metric, (label, unit) in PAIRED_METRICS.items():
+        mine = [r for r in rows if r["metric"] == metric]
+        if mine:
+            out.append((f"{label[0].upper()}{label[1:]} ({unit}), paired with "
+                        f"{mine[0]['subject']}:", mine))
+    return out
 
 
 def paired_markdown(rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -189,9 +206,8 @@ def scorecard_markdown(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
                   for r in rows]
         lines.append("")
         task_pairs = [r for r in pairs if r["task"] == task.name]
-        if task_pairs:
-            lines += [f"Paired with {task_pairs[0]['subject']}:", "", *paired_markdown(task_pairs),
-                      ""]
+        for caption, table in paired_tables(task_pairs):
+            lines += [caption, "", *paired_markdown(table), ""]
     return "\n".join(lines)
 
 

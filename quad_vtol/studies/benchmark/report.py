@@ -13,6 +13,7 @@ from quad_vtol.studies.benchmark.outputs import (
     PAIRED_COLUMNS,
     cell_text,
     paired_note,
+    paired_tables,
 )
 from quad_vtol.studies.benchmark.suite import Suite
 
@@ -121,9 +122,9 @@ def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
                         else "") + "</p>")
         parts.append(table([r for r in scorecard if r["task"] == task.name]))
         task_pairs = [r for r in pairs if r["task"] == task.name]
-        if task_pairs:
-            parts.append(f"<h3>Paired with {esc(str(task_pairs[0]['subject']))}</h3>")
-            parts.append(paired_table(task_pairs))
+        for caption, compared in paired_tables(task_pairs):
+            parts.append(f"<h3>{esc(caption.rstrip(':'))}</h3>")
+            parts.append(paired_table(compared))
         if task.name in boxes:
             parts.append(image(boxes[task.name], f"{task.name}: RMSE box plot"))
         if task.name in overlays:

@@ -20,7 +20,7 @@ from quad_vtol.paths import (
     write_text_whole,
 )
 from quad_vtol.signals import signals_deferred
-from quad_vtol.studies.benchmark.aggregates import aggregate, paired
+from quad_vtol.studies.benchmark.aggregates import PAIRED_METRICS, aggregate, paired
 from quad_vtol.studies.benchmark.outputs import (
     MARKER,
     OUTPUT_KINDS,
@@ -49,7 +49,7 @@ class BenchmarkResult:
     """A finished benchmark: the runs (sorted by index), the scorecard, benchmark.json's
     summary, the files written, the tracks the runs kept (seed 0 of each controller of
     each task, for the overlays; in the order they finished) and the paired comparison
-    (:func:`~.aggregates.paired`)."""
+    (:func:`~.aggregates.paired`: the rows of each of PAIRED_METRICS, position first)."""
 
     rows: list[dict[str, Any]]
     scorecard: list[dict[str, Any]]
@@ -199,7 +199,8 @@ def _write(suite: Suite, rows: list[dict[str, Any]], base: Mapping[str, Any], wa
     summary = {**base, "runs_finished": finished, "wall_s": wall, "physics_steps": steps,
                "quad_steps_per_s": steps / wall if wall > 0 else 0.0}
     scorecard = aggregate(rows, tasks, controllers)
-    pairs = paired(rows, tasks, controllers, suite.subject_name)
+    pairs = [pair for metric in PAIRED_METRICS
+             for pair in paired(rows, tasks, controllers, suite.subject_name, metric)]
     files = write_outputs(suite, rows, scorecard, summary, out, pairs)
     return BenchmarkResult(rows=rows, scorecard=scorecard, summary=summary, files=files,
                            pairs=pairs)
