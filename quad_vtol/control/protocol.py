@@ -49,8 +49,10 @@ def checked_step_result(result: Any, kind: str, names: Sequence[str] = ()
     Raises:
         ControllerOutputError: naming ``kind`` and what it returned.
     """
-    if not (isinstance(result, tuple) and len(result) == 2):
-        got = (f"a {len(result)}-tuple" if isinstance(result, tuple)
+    if isinstance(result, ControlOutput) or not (isinstance(result, tuple)
+                                                 and len(result) == 2):
+        got = ("a ControlOutput alone" if isinstance(result, ControlOutput)   # a 3-field tuple
+               else f"a {len(result)}-tuple" if isinstance(result, tuple)
                else f"a {type(result).__name__}")
         raise ControllerOutputError(f"{kind}.step returned {got}; expected {STEP_RESULT}")
     out = result[0]

@@ -43,7 +43,6 @@ REQUIRED = {"initial_state": ("obs", "ref"), "step": ("t", "state", "obs", "ref"
 #: scorecard's rows.
 KIND_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
-_POSITIONAL = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
 
 
 def _fail(problem: str) -> ScenarioError:
@@ -69,6 +68,27 @@ def _check_declarations(cls: type, path: str) -> None:
         raise _fail(f"{path}: {name}.internal_names must be a tuple of names, found {names!r}")
 
 
+def _signature(fn: Any) -> inspect.Signature | None:
+    """``fn``'s signature, or None where Python cannot tell (a builtin): then unchecked."""
+    try:
+        return inspect.signature(fn)
+    except (TypeError, ValueError):
+        return None
+
+
+def _takes(signature: inspect.Signature, cls: type, method: str, n: int) -> bool:
+    """Whether ``cls``'s ``method`` of that signature (as looked up on the class) can be
+    called on an instance with ``n`` arguments by position, as the loop calls it: a plain
+    function is given the instance first; a staticmethod, a classmethod or a callable object
+    is not. Defaults, ``*args`` and ``**kwargs`` are fine (a wrapping decorator)."""
+    needs_self = inspect.isfunction(inspect.getattr_static(cls, method, None))
+    try:
+        signature.bind(*range(n + needs_self))
+    except TypeError:
+        return False
+    return True
+
+
 def load_class(path: str) -> type:
     """The class named by ``"file.py:Class"`` or ``"package.module:Class"``; ScenarioError
     (one line, naming controller.path) for a missing file, an import error or a missing
@@ -82,9 +102,8 @@ def load_class(path: str) -> type:
         fn = getattr(cls, method, None)
         if not callable(fn):
             raise _fail(f"{path}: {class_name} has no method {method}{args}")
-        signature = inspect.signature(fn)
-        params = list(signature.parameters.values())[1:]
-        if len(params) != len(args) or any(p.kind not in _POSITIONAL for p in params):
+        signature = _signature(fn)
+        if signature is not None and not _takes(signature, cls, method, len(args)):
             raise _fail(f"{path}: {class_name}.{method} must take ({', '.join(args)}) by "
                         f"position, its signature is {signature}")
     _check_declarations(cls, path)

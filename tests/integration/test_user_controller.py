@@ -116,6 +116,18 @@ def test_a_module_path_that_is_not_importable_says_where_it_is_looked_for(capsys
     assert "No module named 'my_own_pkg'" in err and "set PYTHONPATH" in err
 
 
+@pytest.mark.parametrize("name", ["ExtraDefault", "Wrapped", "VarArgs", "Static"])
+def test_a_step_the_loop_can_call_by_position_is_accepted(name):
+    """A default after the four, a wrapper of (*a, **k), *args, a staticmethod: each can be
+    called as step(t, state, obs, ref), so each is taken and flies (they were refused for not
+    having exactly four positional parameters after the first: found by a user test)."""
+    code = main(["run", CASE2, "--no-log", "--duration", "0.05",
+                 *user(f"{FIXTURES}/callable_steps.py:{name}")])
+    assert code == 0
+
+
+
+
 @pytest.mark.parametrize(("path", "message"), [
     ("missing.py:X", "missing.py: no such file (a relative path is taken from the scenario "
                      "file's folder)"),
@@ -124,6 +136,8 @@ def test_a_module_path_that_is_not_importable_says_where_it_is_looked_for(capsys
     (f"{FIXTURES}/bad_controllers.py:WrongSignature", "step must take (t, state, obs, ref)"),
     ("no_colon_here", 'expected "file.py:Class"'),
     (f"{FIXTURES}/bad_controllers.py:KeywordOnlyStep", "(self, t, state, *, obs, ref)"),
+    (f"{FIXTURES}/bad_controllers.py:StaticTooFew", "step must take (t, state, obs, ref) by "
+                                                    "position, its signature is (t, obs, ref)"),
     (f"{FIXTURES}/bad_controllers.py:SpacedKind", "SpacedKind.kind must be a name"),
     (f"{FIXTURES}/bad_controllers.py:ClashingInternals", "'e' and 'e' clash"),
     (f"{FIXTURES}/bad_controllers.py:ReservedInternal", "'log_time_ns' is reserved"),
@@ -167,7 +181,7 @@ def test_a_controller_that_changes_the_folder_still_gets_its_log_finished(tmp_pa
 @pytest.mark.parametrize(("name", "problem"), [
     ("ThreeValueWrench", "short_wrench.step: its wrench is not 4 numbers"),
     ("PlainTupleOutput", "plain_tuple.step: its output is a tuple, not a ControlOutput"),
-    ("OutputWithoutState", "no_state.step returned a 3-tuple"),
+    ("OutputWithoutState", "no_state.step returned a ControlOutput alone; expected ("),
     ("TextInternal", "text_internal.step: its internal 'mode' is not a number"),
 ])
 def test_a_step_that_returns_the_wrong_shape_says_what_was_expected(tmp_path, capsys, name,
