@@ -120,6 +120,7 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
     check across keys (:func:`first_failing_override`)."""
     source = str(path)
     data = read_toml(path)
+    in_file = list(_leaves("", data)) if overrides else []    # before any override
     given: list[tuple[str, str]] = []
     values: list[Any] = []
     for text in overrides:
@@ -160,15 +161,28 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
         for leaf, value in _leaves(key, values[i]):    # a table given whole: each of its keys
             if any(leaf == k or leaf.startswith(k + ".") for k in later):
                 _check_shadowed(leaf, value, override_label(text))
+    for leaf, value in in_file:      # the file's values an override replaced or dropped
+        if _value_at(data, leaf) is not value:
+            _check_shadowed(leaf, value, source)
     return scenario
+
+
+def _value_at(data: dict[str, Any], dotted: str) -> Any:
+    """The value at a dotted key of nested tables, or None where there is none."""
+    for name in dotted.split("."):
+        if not isinstance(data, dict) or name not in data:
+            return None
+        data = data[name]
+    return data
 
 
 def _leaves(key: str, value: Any) -> typing.Iterator[tuple[str, Any]]:
     """The dotted keys and values an override sets: ``key`` itself, or for a table
-    (``sim={duration=1}``) each key in it (``sim.duration``), nested too."""
+    (``sim={duration=1}``) each key in it (``sim.duration``), nested too; ``key`` "": the
+    keys of a whole file's tables."""
     if isinstance(value, dict):
         for name, inner in value.items():
-            yield from _leaves(f"{key}.{name}", inner)
+            yield from _leaves(f"{key}.{name}" if key else name, inner)
     else:
         yield key, value
 

@@ -94,3 +94,42 @@ def test_a_bad_value_shadowed_through_its_table_is_still_an_error(overrides):
         load_scenario(scenarios_dir() / "case2_vtol.toml", overrides)
     assert info.value.source == f"--set {overrides[0]}" and info.value.key == "sim.duration"
     assert info.value.problem == "expected a number, found 'abc'"
+
+
+def _file_with(tmp_path, base: str, key_line: str, value: str):
+    """A copy of a shipped scenario with the line ``key_line = ...`` set to ``value``."""
+    lines = (scenarios_dir() / base).read_text().splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith(f"{key_line} ="))
+    lines[at] = f"{key_line} = {value}"
+    path = tmp_path / base
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(("base", "key", "value", "overrides", "problem"), [
+    ("case2_vtol.toml", "sim.duration", '"ten"', ["sim.duration=1"],
+     "expected a number, found 'ten'"),
+    ("case2_vtol.toml", "sim.duration", "-5.0", ["sim={duration=1.0}"],
+     "expected a positive value, found -5.0"),
+    ("case2_vtol_realistic.toml", "controller.ks", '"abc"', ["controller.kind='pid'"],
+     "expected a list of 3 numbers, found 'abc'"),     # dropped as another kind's key
+])
+def test_a_bad_value_in_the_file_is_an_error_even_where_an_override_replaces_it(
+        tmp_path, base, key, value, overrides, problem):
+    """The file's own mistake, named at the file: a short run with --duration 1 passed where
+    the real run (or a colleague's, without the override) then failed (found by a user
+    test); the file alone fails with the same line."""
+    path = _file_with(tmp_path, base, key.split(".")[-1], value)
+    for given in ([], overrides):
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(path, given)
+        assert (info.value.source, info.value.key) == (str(path), key)
+        assert problem in info.value.problem
+
+
+def test_the_files_values_an_override_replaces_with_good_ones_load():
+    """Every shipped value replaced, dropped by a change of kind, or whole tables replaced:
+    the shipped files' own values are right, so these load."""
+    path = scenarios_dir() / "case2_vtol_realistic.toml"
+    assert load_scenario(path, ["controller.kind='pid'", "sim={duration=0.5}",
+                                "vehicle.mass=1.2"]).controller.kind == "pid"
