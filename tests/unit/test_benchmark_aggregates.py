@@ -123,3 +123,36 @@ def test_ranks_share_ties_and_order_failures_by_rate_then_rmse():
     # 0.1 and 0.1 tie for 1st; 0.2 3rd; the failures: 1/10 (0.3) 4th, 2/10 5th, 10/10 6th,
     # no finished run at all last
     assert ranks(block) == [3, 1, 1, 5, 4, 7, 6]
+
+
+def test_the_wilson_interval_holds_the_rate_and_stays_within_0_and_1():
+    """The interval is of a fraction: 0 <= low <= high <= 1 for every count, and it holds the
+    rate. At p = 0 the closed form's low is 0 exactly (centre = half = z^2/2n / (1 + z^2/n))
+    and at p = 1 its high is 1, which floating point misses by an ulp either way (over at
+    n = 5, 19, 23 ..., under at n = 6, 11 ...: found by a mutation probe): both exact."""
+    for n in range(1, 1001):
+        for failures in range(n + 1):
+            low, high = wilson(failures, n)
+            assert 0.0 <= low <= failures / n <= high <= 1.0, (failures, n)
+        assert wilson(0, n)[0] == 0.0 and wilson(n, n)[1] == 1.0, n
+    assert wilson(5, 5)[1] == 1.0 and wilson(0, 11)[0] == 0.0 and wilson(6, 6)[1] == 1.0
+
+
+def test_distinct_outcomes_take_nans_read_from_a_table_as_one_value():
+    """A runs table read back gives each NaN as its own float object (NaN != NaN): runs that
+    differ only in which NaN object they hold are one flight (compared as text)."""
+    runs = [row("a", 0.1, physics_steps=10, final_error_m=float("nan"), max_tilt_rad=float("nan"))
+            for _ in range(3)]
+    assert len({id(r["final_error_m"]) for r in runs}) == 3        # three NaN objects
+    assert distinct_outcomes(runs) == 1
+
+
+def test_ranks_put_a_nan_mean_after_any_finite_one_at_equal_failures():
+    """Runs that did not fail but have no finite RMSE (mean NaN) rank after a controller
+    with a finite mean and the same failure key (NaN last), not level with it."""
+    def cell(mean, failures=0):
+        return {"rmse_mean_m": mean, "failures": failures, "runs": 10,
+                "failure_rate": failures / 10}
+
+    assert ranks([cell(math.nan), cell(0.1)]) == [2, 1]
+    assert ranks([cell(math.nan, 1), cell(0.1, 1), cell(0.2)]) == [3, 2, 1]

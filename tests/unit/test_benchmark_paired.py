@@ -341,3 +341,50 @@ def test_paired_adjusts_over_every_verdict_of_the_benchmark_and_no_other_row():
     cells = paired_markdown([tb, tc])
     assert cells[-2].endswith("| better | 0.042 [0.084] | does not hold |")
     assert cells[-1].endswith("| too few pairs | - | - |")
+
+
+def test_two_controllers_that_fly_alike_are_no_clear_difference_and_no_wins():
+    """The same RMSE on every seed (two names for one controller): d = 0 on 20 distinct
+    pairs, a zero-width interval [0, 0] that does not exclude 0 (no verdict of 'better'),
+    and a tie on a seed is no win."""
+    rows = []
+    for k in range(MIN_PAIRS):
+        rows += [_row("t", "A", k, 0.1 + 0.001 * k), _row("t", "B", k, 0.1 + 0.001 * k)]
+    (row,) = paired(rows, ["t"], ["A", "B"], "A")
+    assert (row["pairs"], row["distinct_pairs"]) == (MIN_PAIRS, MIN_PAIRS)
+    assert (row["diff_low"], row["diff"], row["diff_high"]) == (0.0, 0.0, 0.0)
+    assert row["verdict"] == UNCLEAR and row["subject_wins"] == 0
+
+
+def test_a_subject_whose_mean_is_zero_has_no_percentage():
+    """A loss the subject never incurs (its saturated time is 0 s on every seed): the
+    difference is still compared, but diff_pct, a share of 0, is NaN (not a division by
+    zero)."""
+    rows = []
+    for k in range(MIN_PAIRS):
+        for name, saturated in (("A", 0.0), ("B", 0.2)):
+            rows.append({**_row("t", name, k, 0.1), "saturated_time_s": saturated})
+    (row,) = paired(rows, ["t"], ["A", "B"], "A", metric="saturated_time_s")
+    assert row["subject_mean"] == 0.0 and row["diff"] == pytest.approx(0.2)
+    assert math.isnan(row["diff_pct"]) and row["verdict"] == BETTER
+
+
+def test_a_pair_is_distinct_when_either_of_its_flights_is():
+    """The subject flies one flight on every seed (nothing drawn reaches it) while the other
+    controller's flights differ seed by seed: 20 different pairs of flights, enough for a
+    verdict (distinct_pairs counts pairs, not the subject's flights)."""
+    rows = []
+    for k in range(MIN_PAIRS):
+        rows += [{**_row("t", "A", k, 0.1), "final_error_m": 0.0},
+                 _row("t", "B", k, 0.12 + 0.001 * (-1) ** k)]
+    (row,) = paired(rows, ["t"], ["A", "B"], "A")
+    assert (row["pairs"], row["distinct_pairs"], row["verdict"]) == (MIN_PAIRS, MIN_PAIRS, BETTER)
+
+
+def test_a_single_pair_is_too_few_not_no_pairs():
+    """One seed where both flew to the end: a pair (its difference is the mean), no interval
+    (one value), and 'too few pairs', which more seeds would mend, not 'no pairs'."""
+    (row,) = paired([_row("t", "A", 0, 0.1), _row("t", "B", 0, 0.15)], ["t"], ["A", "B"], "A")
+    assert row["pairs"] == 1 and row["diff"] == pytest.approx(0.05)
+    assert math.isnan(row["diff_low"]) and math.isnan(row["diff_high"])
+    assert row["verdict"] == TOO_FEW and row["subject_wins"] == 1

@@ -13,7 +13,12 @@ import numpy as np
 from quad_vtol.shipped import scenarios_dir
 from quad_vtol.studies.benchmark import load_suite
 from quad_vtol.studies.benchmark.outputs import cell_text
-from quad_vtol.studies.benchmark.runs import default_workers, worst_failures
+from quad_vtol.studies.benchmark.runs import (
+    default_workers,
+    error_runs,
+    failure_clips,
+    worst_failures,
+)
 from quad_vtol.studies.benchmark.suite import (
     BenchmarkController,
     BenchmarkTask,
@@ -108,3 +113,35 @@ def test_the_runs_cell_names_distinct_outcomes_only_when_there_are_fewer():
     assert cell_text({"runs": 5, "distinct_outcomes": 5}, "runs", "{:d}") == "5"
     assert cell_text({"runs": 5}, "runs", "{:d}") == "5"
     assert cell_text({"runs": 5, "distinct_outcomes": 3}, "runs", "{:d}") == "5 (3 distinct)"
+
+
+def test_error_runs_count_each_controllers_errors_and_take_the_first_by_index():
+    """Only status error counts (a divergence is no error), each controller's own runs only,
+    the first by index (not by row order); controllers without one are absent."""
+    rows = [_row(5, "a", "error"), _row(3, "a", "error"), _row(4, "a", "diverged", 1.0),
+            _row(6, "a", "completed"), _row(1, "b", "diverged", 2.0), _row(9, "c", "error"),
+            _row(2, "c", "completed")]
+    errors = error_runs(rows, ["a", "b", "c", "d"])
+    assert {k: (count, r["index"]) for k, (count, r) in errors.items()} == {
+        "a": (2, 3), "c": (1, 9)}
+
+
+def test_failure_clips_say_why_there_is_no_clip():
+    """Without a renderer each failure gets the note that rendering is unavailable; a clip
+    maker that raises gives its error on one line; one that works gives its bytes, made
+    from the failed member's scenario and overrides up to its failure time."""
+    from types import SimpleNamespace
+
+    member = SimpleNamespace(index=7, overrides=("sim.seed=3",))
+    expanded = [(SimpleNamespace(scenario=Path("s.toml")), [member])]
+    worst = {"a": {"index": 7, "diverged_at_s": 1.5}}
+    assert failure_clips(expanded, worst, None) == {"a": "no clip: rendering is unavailable"}
+
+    def no_egl(scenario, overrides, at):
+        raise RuntimeError("no EGL")
+
+    assert failure_clips(expanded, worst, no_egl) == {"a": "no clip: RuntimeError: no EGL"}
+    calls = []
+    assert failure_clips(expanded, worst, lambda *args: calls.append(args) or b"mp4") == {
+        "a": b"mp4"}
+    assert calls == [(Path("s.toml"), ("sim.seed=3",), 1.5)]

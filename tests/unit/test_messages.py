@@ -55,6 +55,20 @@ def test_a_whole_float_for_an_integer_says_what_to_write(write_scenario):
     # not a whole number, or not finite: no "write"
     assert str(_problem(["controller.p=5.5"])).endswith("expected an integer, found 5.5")
     assert "finite numbers only" in str(_problem(["controller.p=inf"]))
+    # "write N" only for an N a TOML integer (64-bit, signed) can hold: 2^62 yes, 2^63 no
+    assert str(_problem(["sim.seed=4.611686018427387904e18"])).endswith(
+        "is not an integer; write 4611686018427387904")
+    assert str(_problem(["sim.seed=9.223372036854775808e18"])).endswith(
+        "expected an integer, found 9.223372036854776e+18")
+
+
+def test_finite_numbers_only_is_said_of_numbers_beyond_a_float_only():
+    """An integer too large for a float where a number is expected: "(finite numbers only)";
+    a large integer where a string is expected is just the wrong type."""
+    problem = str(_problem([f"sim.duration={10 ** 309}"]))
+    assert "sim.duration: expected a number (finite numbers only), found 1000" in problem
+    assert str(_problem([f"name={2 ** 64}"])).endswith(
+        f"name: expected a string, found {2 ** 64}")
 
 
 @pytest.mark.parametrize("body, hint", [

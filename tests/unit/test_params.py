@@ -253,6 +253,15 @@ def test_range_checks_include_their_documented_bounds():
     assert within_magnitude(((1.0, -math.nextafter(MAX_MAGNITUDE, math.inf)),)) is not None
 
 
+def test_positive_odd_refuses_negative_odd_integers():
+    """eq. 25's p and q are positive odd integers: -3 is odd (-3 % 2 == 1 in Python) but not
+    positive; 0 and even numbers are refused too."""
+    from quad_vtol.scenario.checks import positive_odd
+
+    assert [positive_odd(v) is None for v in (1, 3, 5, 7)] == [True] * 4
+    assert [positive_odd(v) is None for v in (-3, -1, 0, 2, 4)] == [False] * 5
+
+
 @pytest.mark.parametrize("name, ok", [
     (".", False), ("..", False), ("a/b", False), ("a\\b", False), ("", False), ("a\x00b", False),
     ("a" * 200, True), ("a" * 201, False), ("\u00e9" * 100, True), ("\u00e9" * 100 + "a", False),

@@ -133,3 +133,20 @@ def test_the_files_values_an_override_replaces_with_good_ones_load():
     path = scenarios_dir() / "case2_vtol_realistic.toml"
     assert load_scenario(path, ["controller.kind='pid'", "sim={duration=0.5}",
                                 "vehicle.mass=1.2"]).controller.kind == "pid"
+
+
+@pytest.mark.parametrize("overrides", [
+    ["sim=5", "sim={duration=0.5}"],
+    ["controller.kind='python'", "controller.path='mine.py:Mine'", "controller.params=5",
+     "controller.params={kp=2.0}"],
+])
+def test_a_table_value_given_again_later_is_left_to_the_last_one(overrides):
+    """A value given again later for a whole table (a schema table, or the free-form
+    controller.params) is not checked as a plain key (_check_shadowed leaves it to the check
+    of the last value): the last one, a valid table, loads; it must not reach the per-key
+    conversion (a TypeError, 'unsupported annotation', was the result)."""
+    scenario = load_scenario(scenarios_dir() / "case2_vtol.toml", overrides)
+    if overrides[0] == "sim=5":
+        assert scenario.sim.duration == 0.5
+    else:
+        assert dict(scenario.controller.params) == {"kp": 2.0}

@@ -95,3 +95,86 @@ def test_a_staged_result_is_moved_over_its_namesakes_with_its_marker_last(tmp_pa
     assert not made.exists() and (out / "notes.txt").read_text() == "mine"
     assert all((out / name).read_text() == "new"
                for name in ("runs.csv", "summary.json", "plots/a.png", "plots/b.png"))
+
+
+def test_the_marker_is_moved_last_whatever_its_name_sorts_to(tmp_path, monkeypatch):
+    """The benchmark's marker, benchmark.json, sorts before its other files (report.html,
+    runs.csv): it is still moved after them all; a marker the result does not hold is
+    skipped (the rest still moved)."""
+    from quad_vtol.paths import adopt_staged, staging_folder
+
+    out = tmp_path / "out"
+    out.mkdir()
+    made = staging_folder(out, ".new-")
+    for name in ("benchmark.json", "report.html", "runs.csv"):
+        (made / name).write_text("new")
+    moved: list[str] = []
+    replace = os.replace
+
+    def recording(src, dst):
+        moved.append(os.path.basename(dst))
+        replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", recording)
+    adopt_staged(made, out, [], last=("benchmark.json",))
+    assert moved == ["report.html", "runs.csv", "benchmark.json"]
+    made = staging_folder(out, ".new-")
+    (made / "runs.csv").write_text("newer")
+    assert adopt_staged(made, out, [made / "runs.csv"], last=("summary.json",)) == [
+        out / "runs.csv"]
+    assert (out / "runs.csv").read_text() == "newer" and not made.exists()
+
+
+def test_a_staging_folder_has_the_mode_of_a_plain_mkdir(tmp_path):
+    """0777 less the umask (what is kept beside, interrupted or unfinished, is readable as
+    any folder the user makes), not mkdtemp's 0700; hidden, inside the output folder."""
+    from quad_vtol.paths import staging_folder
+
+    umask = os.umask(0o022)
+    try:
+        folder = staging_folder(tmp_path, ".sweep-")
+    finally:
+        os.umask(umask)
+    assert folder.parent == tmp_path and folder.name.startswith(".sweep-")
+    assert folder.is_dir() and folder.stat().st_mode & 0o777 == 0o755
+
+
+def test_a_failed_staging_folder_is_kept_as_unfinished_unless_empty(tmp_path):
+    """keep_unless_empty: an empty staging folder is removed (nothing left behind); one that
+    holds anything becomes out/unfinished, then unfinished-1 (never over the earlier), and
+    the failure's note says where."""
+    from quad_vtol.paths import keep_unless_empty, staging_folder
+
+    empty = staging_folder(tmp_path, ".x-")
+    assert keep_unless_empty(empty, tmp_path, RuntimeError("full")) is None
+    assert os.listdir(tmp_path) == []
+    for expected in ("unfinished", "unfinished-1"):
+        made = staging_folder(tmp_path, ".x-")
+        (made / "runs.csv").write_text("rows")
+        failure = RuntimeError("disk full")
+        kept = keep_unless_empty(made, tmp_path, failure)
+        assert kept == tmp_path / expected and (kept / "runs.csv").read_text() == "rows"
+        assert failure.__notes__ == [f"what was made is kept in {kept}"]
+        assert not made.exists()
+    assert sorted(os.listdir(tmp_path)) == ["unfinished", "unfinished-1"]
+
+
+def test_rename_no_clobber_without_hard_links_never_replaces_a_file(tmp_path, monkeypatch):
+    """On a file system without hard links (os.link refused) the rename falls back to
+    os.rename, which would replace an existing file: the existing name is skipped all the
+    same (-1), and the earlier file stays whole."""
+    import errno
+
+    from quad_vtol.paths import rename_no_clobber
+
+    def no_links(src, dst):
+        raise OSError(errno.EPERM, os.strerror(errno.EPERM))
+
+    monkeypatch.setattr(os, "link", no_links)
+    target = tmp_path / "case2.interrupted.mp4"
+    target.write_bytes(b"earlier")
+    source = tmp_path / "partial"
+    source.write_bytes(b"new")
+    kept = rename_no_clobber(source, target)
+    assert kept == tmp_path / "case2.interrupted-1.mp4" and kept.read_bytes() == b"new"
+    assert target.read_bytes() == b"earlier" and not source.exists()

@@ -97,7 +97,9 @@ def wilson(failures: int, n: int, z: float = Z95) -> tuple[float, float]:
     """The Wilson score interval of a rate ``failures / n``.
 
     ``centre = (p + z^2 / 2n) / (1 + z^2 / n)``, ``half = z / (1 + z^2 / n) sqrt(p (1 - p) / n
-    + z^2 / 4n^2)``; (NaN, NaN) for n = 0.
+    + z^2 / 4n^2)``; (NaN, NaN) for n = 0. At p = 0 the low end is 0 exactly and at p = 1
+    the high end 1 (centre = half there), which floating point misses by an ulp at many n:
+    those ends are set, the others clamped to [0, 1].
 
     Returns:
         (low, high), fractions in [0, 1].
@@ -108,7 +110,9 @@ def wilson(failures: int, n: int, z: float = Z95) -> tuple[float, float]:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    low = 0.0 if failures == 0 else max(0.0, centre - half)
+    high = 1.0 if failures == n else min(1.0, centre + half)
+    return low, high
 
 
 #: What makes two runs one flight: their status, reason and length and the metrics of the
