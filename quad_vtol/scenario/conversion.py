@@ -197,8 +197,10 @@ def checked_value(f: dataclasses.Field, tp: Any, value: Any, source: str, key: s
         converted = _convert(_broadcast_vec3(value, tp), tp)
     except _MismatchError:
         finite_float = isinstance(value, float) and math.isfinite(value)
-        if _int_type(tp) and finite_float and value.is_integer() and abs(value) < 2**63:
-            raise ScenarioError(source, key, f"{value!r} is not an integer; write "
+        if _int_type(tp) and finite_float and value.is_integer():
+            too_large = within_magnitude(value)         # its integer would be refused too
+            raise ScenarioError(source, key, f"{too_large}, found {_found(value)}"
+                                if too_large else f"{value!r} is not an integer; write "
                                 f"{int(value)}") from None
         whole = isinstance(value, int) and not isinstance(value, bool)
         out_of_range = (isinstance(value, float) and not math.isfinite(value)) or (

@@ -55,11 +55,13 @@ def test_a_whole_float_for_an_integer_says_what_to_write(write_scenario):
     # not a whole number, or not finite: no "write"
     assert str(_problem(["controller.p=5.5"])).endswith("expected an integer, found 5.5")
     assert "finite numbers only" in str(_problem(["controller.p=inf"]))
-    # "write N" only for an N a TOML integer (64-bit, signed) can hold: 2^62 yes, 2^63 no
-    assert str(_problem(["sim.seed=4.611686018427387904e18"])).endswith(
-        "is not an integer; write 4611686018427387904")
-    assert str(_problem(["sim.seed=9.223372036854775808e18"])).endswith(
-        "expected an integer, found 9.223372036854776e+18")
+    # "write N" only for an N that would be taken: within MAX_MAGNITUDE (1e12) it is; beyond,
+    # the integer would be refused as too large, which is said instead (it suggested writing
+    # 4611686018427387904, then refused that: found by a mutation probe)
+    assert str(_problem(["sim.seed=1e12"])).endswith("is not an integer; write 1000000000000")
+    for big in ("1.000000000001e12", "4.611686018427387904e18", "9.223372036854775808e18"):
+        assert "expected a number within +-1e+12" in str(_problem([f"sim.seed={big}"]))
+        assert "write" not in str(_problem([f"sim.seed={big}"]))
 
 
 def test_finite_numbers_only_is_said_of_numbers_beyond_a_float_only():
