@@ -65,6 +65,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     flown = (report["status"]["mujoco"], report["status"]["analytic"])
     code = EXIT_OK if flown == ("completed", "completed") else EXIT_FAILED  # compared anyway
     args.exit_code = code          # a reader of stdout that goes away (| head) keeps it
+    args.finished = f"{out} holds the new comparison, whole"
     print(f"{scenario.name}: MuJoCo {report['status']['mujoco']}, analytic "
           f"{report['status']['analytic']}")
     print(f"  max position deviation  {report['max_position_deviation_m']:.4g} m")
@@ -117,5 +118,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     results = reproduce(check_output_dir(args.out), args.only or tuple(STUDIES),
                         notify=_say if sys.stderr.isatty() else None)
+    args.finished = f"{args.out} holds the new reproduction, whole"
     print(markdown(results))
     return EXIT_OK

@@ -115,6 +115,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
                                scheduler=args.scheduler, progress=_run_counter(bar),
                                report=not args.no_report,
                                make_clip=_clip_maker(not args.no_clips), on_phase=phase)
+    args.finished = f"{args.out} holds the new benchmark, whole"
     s = result.summary
     print(f"{suite.path}: {s['runs']} runs ({len(suite.tasks)} tasks x "
           f"{len(suite.controllers)} controllers), {s['wall_s']:.4g} s"

@@ -165,6 +165,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(result.status,
                                                                       EXIT_FAILED))
     args.exit_code = code        # the run's own: a reader of stdout that goes away keeps it
+    if out is not None and result.status == "completed" and result.log_path in (None, out):
+        args.finished = f"the log {out} is complete"
     print(f"{scenario.name}: {result.status}" + (f" ({result.reason})" if result.reason else ""))
     print(format_metrics(result.metrics))
     if out is not None:
@@ -319,7 +321,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"quad-vtol: interrupted; what was made is in {exc.path}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except KeyboardInterrupt:
-        print("quad-vtol: interrupted", file=sys.stderr)
+        done = getattr(args, "finished", "")   # a signal as the summary printed: all is made
+        print("quad-vtol: interrupted" + (f" after its work was done: {done}" if done else ""),
+              file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader of stdout went away (| head): the work's own code
         _stdout_gone()

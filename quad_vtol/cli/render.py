@@ -78,6 +78,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         before = f"{args.out} is untouched" if existed else f"nothing written at {args.out}"
         print(f"quad-vtol: render interrupted: {kept}; {before}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    args.finished = f"the video {stats.path} is complete"
     note = "" if source.status == "completed" else f" (run {source.status})"
     print(f"{source.name}{note}: {stats.frames} frames, {stats.duration_s:.2f} s at "
           f"{options.fps} frames/s, {stats.width}x{stats.height} {options.camera}, "

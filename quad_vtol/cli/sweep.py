@@ -84,6 +84,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         result = run_sweep(spec, Path(args.out), executor=args.executor, workers=args.workers,
                            logs=args.logs, force=args.force, scheduler=args.scheduler,
                            progress=_run_counter(bar), plots=not args.no_plots)
+    args.finished = f"{args.out} holds the new sweep, whole"
     print(f"{spec.path}: {spec.runs} runs of {spec.base}")
     print(format_summary(result.summary))
     print(f"results: {Path(args.out) / 'runs.csv'}, {Path(args.out) / 'summary.json'}")

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from quad_vtol.control import intsm
-from quad_vtol.errors import ScenarioError
+from quad_vtol.errors import KeptInterrupt, ScenarioError
 from quad_vtol.paths import (
     HEAD_BYTES,
     Replaceable,
@@ -420,10 +420,10 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
         run_studies(names, work, notify, results)
     except KeyboardInterrupt:
         stopped = next((name for name in names if name not in results), "")
-        _write(work, results, {"interrupted": stopped}, drop_robustness=False)
-        if work != out_dir:
-            keep_beside(work, out_dir)
-        raise
+        with signals_deferred():        # a second Ctrl-C does not cut the reports short
+            _write(work, results, {"interrupted": stopped}, drop_robustness=False)
+            kept = keep_beside(work, out_dir) if work != out_dir else out_dir
+        raise KeptInterrupt(kept) from None      # the reports' folder, not a study's inside
     except BaseException as exc:
         if work != out_dir:
             keep_unless_empty(work, out_dir, exc)

@@ -371,6 +371,31 @@ def test_the_page_is_self_contained(quick_run):
     assert page.count('src="data:video/mp4;base64,') == 3 or "no clip:" in page
 
 
+def test_a_signal_as_the_summary_prints_says_the_new_benchmark_is_whole(write_suite, tmp_path,
+                                                                       monkeypatch, capsys):
+    """Over a previous benchmark, a signal after the new one is in place (as the command
+    prints its scorecard): exit 130, but the message says the folder holds the new benchmark,
+    whole (it said only 'interrupted', and docs/benchmark.md that 130 leaves the previous
+    one as it was: found by a user test)."""
+    import quad_vtol.cli.benchmark as cli
+
+    out = tmp_path / "out"
+    args = ["benchmark", str(write_suite()), "--out", str(out), "--quick", "--no-report",
+            "--executor", "local", "--workers", "1"]
+    assert main(args) == 0
+    capsys.readouterr()
+
+    def signal_while_printing(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "format_scorecard", signal_while_printing)
+    assert main(args) == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
+        f"quad-vtol: interrupted after its work was done: {out} holds the new benchmark, whole")
+    assert json.loads((out / "benchmark.json").read_text())["interrupted"] is False
+    assert not (out / "interrupted").exists()
+
+
 def test_ctrl_c_keeps_the_finished_rows_and_exits_130(write_suite, tmp_path, monkeypatch,
                                                       capsys):
     """A KeyboardInterrupt after the third finished run (as Ctrl-C in the executor): exit

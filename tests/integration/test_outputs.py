@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 
 from quad_vtol.cli.main import main
+from quad_vtol.errors import KeptInterrupt
 from quad_vtol.log import RunLogWriter, read_log
 from quad_vtol.log.recover import recover_log
 from quad_vtol.log.writer import partial_files, partial_path
@@ -346,16 +347,19 @@ def test_an_interrupted_reproduce_keeps_the_earlier_one_and_its_own_beside_it(
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert any(p.name == "runs.csv" for p in before)
 
-    def stopped(*_args, **_kwargs):
-        raise KeyboardInterrupt
+    def stopped(*_args, **_kwargs):     # as a sweep inside the study stops: its own folder
+        raise KeptInterrupt(out / "robustness" / "ideal_inertia")
 
     monkeypatch.setitem(STUDIES, "robustness", lambda out_dir: (one_sweep(out_dir),
                                                                 stopped())[0])
+    capsys.readouterr()
     assert main(args) == 130
     now = {p.relative_to(out): p.read_bytes() for p in out.rglob("*")
            if p.is_file() and p.relative_to(out).parts[0] != "interrupted"}
     assert now == before
     kept = out / "interrupted"
+    # the reproduce's kept folder is named, not the sweep's inside it (found by a user test)
+    assert capsys.readouterr().err.strip() == f"quad-vtol: interrupted; what was made is in {kept}"
     assert b'"interrupted": "robustness"' in (kept / "reproduction.json").read_bytes()
     assert (kept / "robustness" / "ideal_mass" / "runs.csv").is_file()
     monkeypatch.setitem(STUDIES, "robustness", one_sweep)
