@@ -165,6 +165,10 @@ def main(argv: list[str] | None = None) -> None:
                                                        "scenario's)")
     args = parser.parse_args(argv)
     paths = args.scenario or [ROOT / "scenarios" / name for name in SCENARIOS]
+    for path in paths:      # a bad path is the script's usage error, not a traceback
+        if not path.is_file():
+            parser.error(f"--scenario {path}: no such file (a scenario's path, e.g. "
+                         "scenarios/case2_vtol.toml)")
     kinds = tuple(args.kind or KINDS)
     for path in paths:
         print(f"### {path.stem}\n", flush=True)

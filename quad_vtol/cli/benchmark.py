@@ -71,8 +71,9 @@ def format_scorecard(scorecard: list[dict[str, Any]],
         for metric, (label, _) in PAIRED_METRICS.items():
             compared = [r for r in pairs or () if r["task"] == task and r["metric"] == metric]
             if compared:
-                lines.append(f"        {compared[0]['subject']} seed by seed, {label}: "
-                             + ", ".join(_verdict(r) for r in compared))
+                subject = compared[0]["subject"]
+                lines.append(f"        {subject} seed by seed, {label} (+ %: {subject}'s is "
+                             "lower): " + ", ".join(_verdict(r) for r in compared))
     names = list(dict.fromkeys(r["controller"] for r in scorecard))
     for controller, (count, row) in error_runs(rows or (), names).items():
         lines.append(f"  {controller}: {count} run{'s' * (count != 1)} ended in an error, the "

@@ -10,9 +10,14 @@ vehicle, controller, mixer, reference, disturbances, divergence checks).
 
 from __future__ import annotations
 
+import warnings
+
 import mujoco
 import numpy as np
-from dm_control.mujoco import engine, wrapper
+
+with warnings.catch_warnings():   # dm_control's renderer search imports GLFW, which warns of
+    warnings.filterwarnings("ignore", module="glfw")    # a missing DISPLAY when headless
+    from dm_control.mujoco import engine, wrapper
 
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.mujoco_plant import MujocoPlant

@@ -112,6 +112,12 @@ def test_a_suite_parses_in_file_order_with_paths_relative_to_it(write_suite, tmp
     (('kind = "pid"', 'kind = "pdi"'), "controllers.pid.kind: unknown controller kind 'pdi' "
                                        "(did you mean 'pid'?)"),
     (('scenario = "sc/case2.toml"', 'scenario = "sc/nope.toml"'), "tasks.gust.scenario:"),
+    (('scenario = "sc/case2.toml"', 'scenario = "sc/nope.toml"'), "sc/nope.toml: no such "
+     "file (the path is relative to the suite file's folder)"),
+    (('scenario = "sc/case2.toml"', 'scenario = "/nowhere/nope.toml"'), "tasks.gust.scenario: "
+     "/nowhere/nope.toml: no such file\n"),         # absolute: no word of the suite's folder
+    (('path = "my_controller.py:MyController"', 'path = "/nowhere/c.py:C"'),
+     "controllers.mine.path: /nowhere/c.py: no such file\n"),
     (("seeds = 1", "seeds = 0"), "tasks.tilt.seeds: expected a positive number of seeds"),
     (('"vehicle.mass" =', '"vehicle.mas" ='), "'vehicle.mas' is not a scenario key "
                                                "(did you mean 'vehicle.mass'?)"),

@@ -579,3 +579,18 @@ def test_a_seed_that_is_not_a_whole_number_is_a_typed_error():
             load(scenario, seed=bad)
         assert exc.value.key == "seed" and "whole number >= 0" in exc.value.problem
     assert load(scenario, seed=np.int64(3)).reset().first()
+
+
+def test_importing_the_environment_on_a_headless_machine_prints_nothing():
+    """No DISPLAY and no MUJOCO_GL: dm_control's renderer search imports GLFW, whose warning
+    ('X11: The DISPLAY environment variable is missing') the README's snippet printed on a
+    headless machine (found by a user test); the import now says nothing."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "MUJOCO_GL",
+                                                            "WAYLAND_DISPLAY")}
+    done = subprocess.run([sys.executable, "-c", "import quad_vtol.envs"], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stderr == "", done.stderr

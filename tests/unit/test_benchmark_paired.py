@@ -180,14 +180,16 @@ def test_the_terminal_summary_gives_each_tasks_verdicts():
              "rmse_p95_m": 0.1, "rmse_cvar95_m": 0.1, "failures": 0, "runs": MIN_PAIRS}
             for i, c in enumerate("ABC")]
     text = format_scorecard(card, pairs)
-    assert text.splitlines()[-1] == ("        A seed by seed, position RMSE: B better (+20 %, "
-                                     "Holm p < 0.001), C no pairs")
+    assert text.splitlines()[-1] == ("        A seed by seed, position RMSE (+ %: A's is lower): "
+                                     "B better (+20 %, Holm p < 0.001), C no pairs")
     for r in rows:                 # B's attitude error half of A's: A worse by 50 %
         r["rms_attitude_error_rad"] = 0.02 if r["controller"] == "A" else 0.01
     both = pairs + paired(rows, ["t"], ["A", "B", "C"], "A", "rms_attitude_error_rad")
     assert format_scorecard(card, both).splitlines()[-2:] == [
-        "        A seed by seed, position RMSE: B better (+20 %, Holm p < 0.001), C no pairs",
-        "        A seed by seed, attitude RMSE: B worse (-50 %, Holm p < 0.001), C no pairs"]
+        "        A seed by seed, position RMSE (+ %: A's is lower): B better (+20 %, Holm p "
+        "< 0.001), C no pairs",
+        "        A seed by seed, attitude RMSE (+ %: A's is lower): B worse (-50 %, Holm p "
+        "< 0.001), C no pairs"]
 
 
 def test_one_flight_flown_twenty_times_is_one_pair_and_no_verdict():

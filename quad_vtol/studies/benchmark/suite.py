@@ -227,9 +227,10 @@ def _task(name: str, value: Any, path: Path, seeds: int) -> BenchmarkTask:
                             "string, relative to the suite file's folder)")
     scenario_path = Path(os.path.normpath(path.parent / scenario))
     if not scenario_path.is_file():
+        hint = "" if Path(scenario).is_absolute() else (
+            " (the path is relative to the suite file's folder)")
         raise ScenarioError(source, f"{where}.scenario", f"{scenario_path}: "
-                            f"{missing_input(scenario_path)} (the path is relative to the "
-                            "suite file's folder)")
+                            f"{missing_input(scenario_path)}{hint}")
     count = _seed_count(table.get("seeds", seeds), source, f"{where}.seeds")
     fixed = _flatten(_table(table.get("set", {}), source, f"{where}.set"), None, source,
                      f"{where}.set")
@@ -310,8 +311,10 @@ def _controller(name: str, value: Any, path: Path) -> BenchmarkController:
         if not Path(file).is_absolute():
             user = f"{os.path.abspath(path.parent / file)}:{cls}"
         if not Path(user.rpartition(":")[0]).is_file():
+            hint = "" if Path(file).is_absolute() else (
+                " (the path is relative to the suite file's folder)")
             raise ScenarioError(source, f"{where}.path", f"{user.rpartition(':')[0]}: no such "
-                                "file (the path is relative to the suite file's folder)")
+                                f"file{hint}")
     gains = _flatten(_table(table.get("gains", {}), source, f"{where}.gains"), None, source,
                      f"{where}.gains")
     for key in gains:
