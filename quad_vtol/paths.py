@@ -350,6 +350,25 @@ def staging_folder(out_dir: Path, prefix: str) -> Path:
     return folder
 
 
+#: The prefixes of :func:`staging_folder`'s folders (a benchmark's or sweep's new result, an
+#: interrupted benchmark's, a comparison's, a reproduction's).
+STAGING_PREFIXES = (".new-", ".interrupted-", ".compare-", ".reproduce-")
+
+
+def stale_staging(out_dir: str | os.PathLike[str]) -> list[Path]:
+    """The staging folders (:func:`staging_folder`) in ``out_dir``, by name: a command moves
+    or renames its own before it ends, so one found before a command starts was left by a run
+    that was killed (SIGKILL, a power cut) or is still running. Sorted; [] where ``out_dir``
+    is not a folder."""
+    try:
+        entries = list(os.scandir(out_dir))
+    except OSError:
+        return []
+    return sorted(Path(e.path) for e in entries
+                  if e.name.startswith(STAGING_PREFIXES) and e.is_dir(follow_symlinks=False)
+                  and len(e.name.split("-", 1)[1]) == 8)      # mkdtemp's 8 random characters
+
+
 def keep_beside(folder: Path, out_dir: Path, name: str = "interrupted") -> Path:
     """Rename ``folder`` to ``out_dir/<name>`` (or ``<name>-1``, ``-2`` ...:
     :func:`rename_no_clobber`, never over an existing name): where a command cut short keeps

@@ -41,6 +41,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         EXIT_OK,
         as_duration_error,
         check_duration,
+        warn_stale_staging,
         with_duration,
     )
     from quad_vtol.errors import ScenarioError
@@ -53,6 +54,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     try:
         scenario = load_flight_scenario(args.scenario, overrides)
         out = check_output_dir(args.out)
+        warn_stale_staging(out)
         result = compare(scenario, out, with_attribution=not args.no_attribution,
                          notify=_say if sys.stderr.isatty() else None, overrides=overrides)
     except ScenarioError as exc:
@@ -112,11 +114,13 @@ def register_reproduce(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from quad_vtol.cli.main import EXIT_OK
+    from quad_vtol.cli.main import EXIT_OK, warn_stale_staging
     from quad_vtol.paths import check_output_dir
     from quad_vtol.studies.reproduce import STUDIES, markdown, reproduce
 
-    results = reproduce(check_output_dir(args.out), args.only or tuple(STUDIES),
+    out = check_output_dir(args.out)
+    warn_stale_staging(out)
+    results = reproduce(out, args.only or tuple(STUDIES),
                         notify=_say if sys.stderr.isatty() else None)
     args.finished = f"{args.out} holds the new reproduction, whole"
     print(markdown(results))

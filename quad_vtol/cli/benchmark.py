@@ -92,12 +92,13 @@ def _verdict(pair: dict[str, Any]) -> str:
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
-    from quad_vtol.cli.main import EXIT_OK
+    from quad_vtol.cli.main import EXIT_OK, warn_stale_staging
     from quad_vtol.paths import check_output_dir
     from quad_vtol.studies.benchmark import expand, load_suite, run_benchmark, unvaried_tasks
 
     suite = load_suite(args.suite)
     check_output_dir(args.out)            # a folder that cannot be made: exit 2, one line
+    warn_stale_staging(args.out)
     flown = suite.quick() if args.quick else suite
     for task in unvaried_tasks(flown):
         print(f"{suite.path}: warning: tasks.{task.name} draws nothing per seed (no random "

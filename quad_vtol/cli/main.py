@@ -286,6 +286,18 @@ def environment_failure(exc: BaseException) -> OSError | None:
     return None
 
 
+def warn_stale_staging(out: str | os.PathLike[str]) -> None:
+    """A line on stderr for each staging folder an earlier run left in ``out``
+    (:func:`quad_vtol.paths.stale_staging`): hidden, it would stay unseen. Nothing is removed:
+    a run still writing into the same folder may own it."""
+    from quad_vtol.paths import stale_staging
+
+    for folder in stale_staging(out):
+        print(f"{out}: warning: {folder.name} is a result an earlier run was making here when "
+              "it was killed (or one still running is making); remove it (rm -r) once no "
+              f"other run writes into {out}", file=sys.stderr)
+
+
 def _stdout_gone() -> None:
     """After EPIPE (``quad-vtol inspect X | head``): send what is left of stdout to devnull,
     so that the interpreter's last flush does not fail again (Python docs, "Note on

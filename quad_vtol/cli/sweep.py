@@ -74,12 +74,13 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from quad_vtol.cli.main import EXIT_OK
+    from quad_vtol.cli.main import EXIT_OK, warn_stale_staging
     from quad_vtol.paths import check_output_dir
     from quad_vtol.studies.sweep import load_sweep, run_sweep
 
     spec = load_sweep(args.sweep)
     check_output_dir(args.out)            # a folder that cannot be made: exit 2, one line
+    warn_stale_staging(args.out)
     with ProgressBar(spec.runs, "run") as bar:
         result = run_sweep(spec, Path(args.out), executor=args.executor, workers=args.workers,
                            logs=args.logs, force=args.force, scheduler=args.scheduler,

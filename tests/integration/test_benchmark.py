@@ -402,6 +402,26 @@ def test_a_signal_as_the_summary_prints_says_the_new_benchmark_is_whole(write_su
     assert not (out / "interrupted").exists()
 
 
+def test_a_staging_folder_a_killed_run_left_is_named_and_left_alone(write_suite, tmp_path,
+                                                                    capsys):
+    """A benchmark killed (SIGKILL) while it made its new result over a previous one leaves
+    DIR/.new-XXXXXXXX, hidden: the next run names it on stderr and touches nothing in it."""
+    from quad_vtol.paths import staging_folder
+
+    out = tmp_path / "out"
+    args = ["benchmark", str(write_suite()), "--out", str(out), "--quick", "--no-report",
+            "--executor", "local", "--workers", "1"]
+    assert main(args) == 0
+    left = staging_folder(out, ".new-")
+    (left / "runs.csv").write_text("index,task\n")
+    capsys.readouterr()
+    assert main(args) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning:" in line]
+    assert len(warnings) == 1 and f"{left.name} is a result an earlier run was making" in (
+        warnings[0])
+    assert (left / "runs.csv").read_text() == "index,task\n"
+
+
 def test_ctrl_c_keeps_the_finished_rows_and_exits_130(write_suite, tmp_path, monkeypatch,
                                                       capsys):
     """A KeyboardInterrupt after the third finished run (as Ctrl-C in the executor): exit

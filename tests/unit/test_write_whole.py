@@ -178,3 +178,18 @@ def test_rename_no_clobber_without_hard_links_never_replaces_a_file(tmp_path, mo
     kept = rename_no_clobber(source, target)
     assert kept == tmp_path / "case2.interrupted-1.mp4" and kept.read_bytes() == b"new"
     assert target.read_bytes() == b"earlier" and not source.exists()
+
+
+def test_stale_staging_finds_the_folders_staging_folder_makes_and_nothing_else(tmp_path):
+    """Each prefix's folder as staging_folder makes it is found; a user's file or folder of a
+    like name, a staging name of another length, or a link to a folder is not."""
+    from quad_vtol.paths import STAGING_PREFIXES, staging_folder, stale_staging
+
+    made = [staging_folder(tmp_path, prefix) for prefix in STAGING_PREFIXES]
+    (tmp_path / ".new-notes").mkdir()                 # 5 characters after the dash
+    (tmp_path / ".newsletter").mkdir()
+    (tmp_path / ".new-abcdefgh.txt").write_text("mine")
+    (tmp_path / ".new-linkdir1").symlink_to(made[0])
+    (tmp_path / "new-abcdefgh").mkdir()               # not hidden: not a staging name
+    assert stale_staging(tmp_path) == sorted(made)
+    assert stale_staging(tmp_path / "missing") == []
