@@ -44,7 +44,6 @@ REQUIRED = {"initial_state": ("obs", "ref"), "step": ("t", "state", "obs", "ref"
 KIND_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
-
 def _fail(problem: str) -> ScenarioError:
     return ScenarioError("", "controller.path", problem)
 

@@ -24,7 +24,9 @@ Definitions (``docs/benchmark.md`` has them with examples):
   where neither failed and both RMSEs are finite) the spread the two share cancels; its mean
   with its 95 % paired Student t interval (:func:`mean_interval`), how many seeds the
   subject won, and the seeds where only one of the two failed; a verdict (better, worse, no
-  clear difference) from at least :data:`MIN_PAIRS` distinct pairs of flights.
+  clear difference) from at least :data:`MIN_PAIRS` distinct pairs of flights, with its
+  paired t test's p (:func:`t_test_p`) and that p adjusted by Holm's procedure (:func:`holm`)
+  over all the verdicts on the same metric (:data:`PAIRED_METRICS`: position, attitude RMSE).
 """
 
 from __future__ import annotations
@@ -328,9 +330,8 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
         :data:`OUTCOME_KEYS`, as :func:`distinct_outcomes`), subject_mean and
         controller_mean (their mean ``metric`` over the pairs, in its unit), diff (mean of
         RMSE_controller - RMSE_subject: positive where the subject tracks better), diff_low
-        and diff_high
-        (its 95 % t interval, :func:`mean_interval`), diff_pct (diff over the subject's
-        mean, %), subject_wins (seeds where the subject's RMSE is lower), both_failed,
+        and diff_high (its 95 % t interval, :func:`mean_interval`), diff_pct (diff over the
+        subject's mean, %), subject_wins (seeds where the subject's RMSE is lower), both_failed,
         only_subject_failed, only_controller_failed (seeds), and verdict: 'better' or 'worse'
         (the subject's, where the interval excludes 0), 'no clear difference', 'too few
         pairs' (under :data:`MIN_PAIRS` distinct pairs) or 'no pairs' (no seed where both flew
@@ -380,8 +381,7 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
                        BETTER if low > 0.0 else WORSE if high < 0.0 else UNCLEAR)
             out.append({
                 "task": task, "subject": subject, "controller": controller, "metric": metric,
-                "pairs": len(d),
-                "distinct_pairs": len(flights), "subject_mean": mean_subject,
+                "pairs": len(d), "distinct_pairs": len(flights), "subject_mean": mean_subject,
                 "controller_mean": float(np.mean(theirs_x)) if len(d) else math.nan,
                 "diff": diff, "diff_low": low, "diff_high": high,
                 "diff_pct": 100.0 * diff / mean_subject if len(d) and mean_subject else math.nan,
