@@ -34,3 +34,23 @@ def test_summary_quantiles_and_rates_are_those_of_the_completed_rows():
     assert summary["quad_steps_per_s"] == (101 * 10 + 3) / 2.0
     assert summary["statuses"] == {"completed": 101, "diverged": 1, "error": 1,
                                    "interrupted": 1}
+
+
+def test_a_metric_some_completed_runs_have_not_is_counted_not_hidden():
+    """Two completed runs, one that never recovered from its gust (recovery NaN), one of 0.3
+    s: the quantiles are those of the 0.3 (the finite values), and not_finite says one
+    completed run has none, where p100 = 0.3 alone read as if every run recovered (found by
+    an interfaces review). A diverged run's NaN does not count; a metric NaN on every
+    completed run has no quantiles but its count."""
+    spec = SweepSpec(path=Path("s.toml"), base=Path("b.toml"), runs=3, seed=0,
+                     grid={"vehicle.mass": (1.0, 2.0, 3.0)})
+    rows = [{"index": 0, "seed": 0, "vehicle.mass": 1.0, "status": "completed", "reason": "",
+             "physics_steps": 1, "recovery_max_s": float("nan"), "dhat_gap_Nm": float("nan")},
+            {"index": 1, "seed": 0, "vehicle.mass": 2.0, "status": "completed", "reason": "",
+             "physics_steps": 1, "recovery_max_s": 0.3, "dhat_gap_Nm": float("nan")},
+            {"index": 2, "seed": 0, "vehicle.mass": 3.0, "status": "diverged", "reason": "t",
+             "physics_steps": 1, "recovery_max_s": float("nan"), "dhat_gap_Nm": 1.0}]
+    summary = summarize(spec, rows, wall_s=1.0)
+    assert summary["quantiles"]["recovery_max_s"] == {f"p{q}": 0.3 for q in (0, 5, 50, 95, 100)}
+    assert summary["not_finite"] == {"recovery_max_s": 1, "dhat_gap_Nm": 2}
+    assert "dhat_gap_Nm" not in summary["quantiles"]

@@ -6,6 +6,7 @@ import contextlib
 import csv
 import io
 import json
+import math
 import os
 import re
 from collections.abc import Mapping, Sequence
@@ -80,7 +81,10 @@ def columns(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[str]:
 def summarize(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
               ) -> dict[str, Any]:
     """summary.json: counts, success rate (completed / runs), wall time (s), simulated
-    physics steps per wall second, and quantiles of every metric over completed runs."""
+    physics steps per wall second, quantiles of every metric over the completed runs where
+    it is a finite number, and per metric how many completed runs have it NaN or infinite
+    (``not_finite``: a recovery time of a run that never recovered is NaN, which the
+    quantiles alone would hide)."""
     completed = [row for row in rows if row["status"] == "completed"]
     statuses: dict[str, int] = {}
     for row in rows:
@@ -89,17 +93,22 @@ def summarize(spec: SweepSpec, rows: Sequence[dict[str, Any]], wall_s: float
     metric_keys = [c for c in columns(spec, rows) if c not in
                    (*LEADING_COLUMNS, *spec.varied, *STATUS_COLUMNS)]
     quantiles: dict[str, dict[str, float]] = {}
+    not_finite: dict[str, int] = {}
     for key in metric_keys:
         values = np.array([row[key] for row in completed if _is_number(row.get(key))], float)
         if len(values):
             quantiles[key] = {name: float(np.quantile(values, q)) for name, q in QUANTILES}
+        missing = sum(isinstance(row.get(key), float) and not math.isfinite(row[key])
+                      for row in completed)
+        if missing:
+            not_finite[key] = missing
     return {"sweep": str(spec.path), "base": str(spec.base), "runs": spec.runs,
             "finished": sum(row["status"] != "interrupted" for row in rows),
             "completed": len(completed),
             "success_rate": len(completed) / spec.runs, "statuses": statuses,
             "wall_s": wall_s, "physics_steps": steps,
             "quad_steps_per_s": steps / wall_s if wall_s > 0 else 0.0,
-            "varied": list(spec.varied), "quantiles": quantiles,
+            "varied": list(spec.varied), "quantiles": quantiles, "not_finite": not_finite,
             "flown_alone": sum(1 for row in rows if row.get("flown_alone")),
             **({"note": "members whose controller does not batch (no stacked/take) were flown "
                         "one by one"} if any(row.get("flown_alone") for row in rows) else {})}
