@@ -24,6 +24,7 @@ import numpy as np
 
 from .container import MESSAGE_FIXED_LENGTH
 from .schemas import (
+    SUMMARY_FAILURES,
     SUMMARY_STATUSES,
     TF_CHILD_FRAME,
     TF_PARENT_FRAME,
@@ -180,14 +181,15 @@ def normalize_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
 
     Args:
         summary: ``{"status": str, "metrics": {str: float|int|str|bool},
-            "reason": str | None}``; ``metrics`` and ``reason`` are optional.
-            Non-finite float metrics become ``None`` (JSON ``null``).
+            "reason": str | None, "failure": str}``; ``metrics``, ``reason`` and
+            ``failure`` (one of SUMMARY_FAILURES) are optional. Non-finite float metrics
+            become ``None`` (JSON ``null``).
 
     Raises:
-        ValueError: unknown key or status.
+        ValueError: unknown key, status or failure.
         TypeError: a metric of an unsupported type.
     """
-    unknown = set(summary) - {"status", "metrics", "reason"}
+    unknown = set(summary) - {"status", "metrics", "reason", "failure"}
     if unknown:
         raise ValueError(f"unknown summary keys: {sorted(unknown)}")
     status = summary.get("status")
@@ -203,6 +205,11 @@ def normalize_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
     }
     if reason is not None:
         out["reason"] = reason
+    if "failure" in summary:
+        if summary["failure"] not in SUMMARY_FAILURES:
+            raise ValueError(f"summary failure must be one of {SUMMARY_FAILURES}, got "
+                             f"{summary['failure']!r}")
+        out["failure"] = summary["failure"]
     return out
 
 

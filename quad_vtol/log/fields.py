@@ -85,3 +85,7 @@ def is_controller_topic(topic: str) -> bool:
 
 #: Allowed values of the ``status`` field of ``/run/summary``.
 SUMMARY_STATUSES: tuple[str, ...] = ("completed", "diverged", "interrupted", "error")
+
+#: Allowed values of the ``failure`` field of ``/run/summary``: '' (the run did not fail),
+#: then the kinds of :func:`quad_vtol.sim.plant.failure_kind`.
+SUMMARY_FAILURES: tuple[str, ...] = ("", "tilt_limit", "ground_strike", "diverged", "error")

@@ -175,7 +175,7 @@ class _Copier:
                                                  summary_schema_data())
             channel = self.writer.register_channel(SUMMARY_TOPIC, "json", schema)
         data = encode_summary({
-            "status": "interrupted", "reason": RECOVERED_REASON,
+            "status": "interrupted", "reason": RECOVERED_REASON, "failure": "",
             "metrics": {"samples": self.state_messages,
                         "last_log_time_s": self.last_time_ns / 1e9}})
         self.writer.add_message(channel, self.last_time_ns, data, self.last_time_ns)

@@ -53,6 +53,7 @@ from quad_vtol.log.fields import (  # noqa: F401  (re-exported: the tables live 
     SCENARIO_METADATA_NAME,
     STATE_FIELDS,
     STATE_TOPIC,
+    SUMMARY_FAILURES,
     SUMMARY_STATUSES,
     SUMMARY_TOPIC,
     TF_FIELDS,
@@ -362,6 +363,7 @@ SUMMARY_JSON_SCHEMA: Mapping[str, object] = MappingProxyType({
     "properties": {
         "status": {"type": "string", "enum": list(SUMMARY_STATUSES)},
         "reason": {"type": ["string", "null"]},
+        "failure": {"type": "string", "enum": list(SUMMARY_FAILURES)},
         "metrics": {"type": "object", "additionalProperties": _SCALAR_JSON},
     },
     "required": ["status", "metrics"],

@@ -25,6 +25,7 @@ from quad_vtol.scenario.params import Scenario, to_dict
 from quad_vtol.signals import signals_deferred
 from quad_vtol.sim.flight import Flight
 from quad_vtol.sim.loop import Progress, RunResult, internal_names
+from quad_vtol.sim.plant import failure_kind
 from quad_vtol.vehicle import presets
 from quad_vtol.vehicle.model import Vehicle
 
@@ -67,8 +68,12 @@ def log_metadata(scenario: Scenario, vehicle: Vehicle,
 
 
 def summary_record(result: RunResult) -> dict[str, Any]:
-    """The /run/summary message: status, reason and every metric (names carry units)."""
-    return {"status": result.status, "reason": result.reason, "metrics": dict(result.metrics)}
+    """The /run/summary message: status, reason, the failure's kind
+    (:func:`~quad_vtol.sim.plant.failure_kind`: '' where the run did not fail) and every
+    metric (names carry units)."""
+    return {"status": result.status, "reason": result.reason,
+            "failure": failure_kind(result.status, result.reason),
+            "metrics": dict(result.metrics)}
 
 
 class _LogFailureGuard:

@@ -104,6 +104,21 @@ def suspect(qpos: Sequence[Value], qvel: Sequence[Value], clock: Value, k: int, 
             | airframe.struck(qpos[2], qpos[3:7]) | (clock < (k + 0.5) * period))
 
 
+def failure_kind(status: str, reason: str) -> str:
+    """Why a run failed ('' if it did not): tilt_limit, ground_strike (from the reasons
+    :func:`diagnose` gives), diverged (any other: a non-finite state or command, a MuJoCo
+    warning or error) or error (the run raised: a user's code, the machine)."""
+    if status == "error":
+        return "error"
+    if status != "diverged":
+        return ""
+    if "tilt" in reason:
+        return "tilt_limit"
+    if "ground" in reason:
+        return "ground_strike"
+    return "diverged"
+
+
 def diagnose(qpos: Sequence[float], qvel: Sequence[float], clock: float, warnings: int,
              warnings0: int, warning_names: Sequence[str], k: int, period: float,
              tilt_limit: float, airframe: Airframe) -> SimulationDivergedError | None:

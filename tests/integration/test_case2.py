@@ -62,6 +62,7 @@ def _check_vtol_flight(log):
 def test_case2_flies_as_the_paper_says(case2):
     code, log = case2
     assert code == 0 and log.complete and log.summary["status"] == "completed"
+    assert log.summary["failure"] == ""                        # it did not fail
     _check_vtol_flight(log)
 
 

@@ -54,6 +54,7 @@ def test_a_vehicle_falling_with_no_ground_strikes_when_its_hull_reaches_the_plan
     log = _run(tmp_path, ["sim.contacts=false", *DEAD], 1.0)
     assert log.summary["status"] == "diverged"
     assert "ground strike: hull_collision" in log.summary["reason"]
+    assert log.summary["failure"] == "ground_strike"          # the kind, as runs.csv's
     state = log.topics["/quad/state"]
     qpos0 = [state["x"][0], state["y"][0], state["z"][0],
              *euler_to_quat(state["phi"][0], state["theta"][0], state["psi"][0])]

@@ -594,3 +594,22 @@ def test_message_indexes_point_at_their_messages(tmp_path: Path) -> None:
                     starts.remove(offset)
                     indexed += 1
     assert indexed == in_chunks == 5 * (N_STEPS + 3) + 1
+
+
+def test_a_summarys_failure_is_one_of_the_kinds_and_failure_kind_gives_only_those():
+    """/run/summary's failure (the issue's "failure with its reason", as runs.csv's column):
+    written and read back; a kind that is not one of SUMMARY_FAILURES is refused; and
+    failure_kind, which the run and the benchmark both use, gives only those kinds."""
+    from quad_vtol.log import SUMMARY_FAILURES
+    from quad_vtol.log.encoding import normalize_summary
+    from quad_vtol.sim.plant import failure_kind
+
+    kinds = {failure_kind(status, reason) for status in ("completed", "diverged", "error",
+                                                        "interrupted")
+             for reason in ("", "diverged at t = 1 s: tilt 1.5 rad beyond sim.tilt_limit",
+                            "ground strike: arm_1 reached z = -1e-3 m", "non-finite state")}
+    assert kinds == set(SUMMARY_FAILURES)
+    assert normalize_summary({"status": "diverged", "failure": "tilt_limit"})["failure"] == (
+        "tilt_limit")
+    with pytest.raises(ValueError, match="summary failure must be one of"):
+        normalize_summary({"status": "diverged", "failure": "tilt"})

@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from quad_vtol.sim.plant import failure_kind
+
 #: Statuses of runs that failed, and of runs left out of the statistics.
 FAILED_STATUSES = ("diverged", "error")
 EXCLUDED_STATUSES = ("interrupted",)
@@ -53,19 +55,6 @@ LOSS = "rms_position_error_m"
 #: Per-run metrics whose mean over the runs that did not fail is in the scorecard.
 MEAN_METRICS = ("max_position_error_m", "rms_attitude_error_rad", "recovery_max_s",
                 "saturated_time_s", "effort_Ns", "chattering_Nm_per_s", "dhat_gap_Nm")
-
-
-def failure_kind(status: str, reason: str) -> str:
-    """Why a run failed ('' if it did not): tilt_limit, ground_strike, diverged or error."""
-    if status == "error":
-        return "error"
-    if status != "diverged":
-        return ""
-    if "tilt" in reason:
-        return "tilt_limit"
-    if "ground" in reason:
-        return "ground_strike"
-    return "diverged"
 
 
 def cvar(values: Sequence[float], alpha: float = CVAR_ALPHA) -> float:
