@@ -98,14 +98,17 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
     suite = load_suite(args.suite)
     check_output_dir(args.out)            # a folder that cannot be made: exit 2, one line
-    warn_stale_staging(args.out)
     flown = suite.quick() if args.quick else suite
-    for task in unvaried_tasks(flown):
-        print(f"{suite.path}: warning: tasks.{task.name} draws nothing per seed (no random "
-              f"key, and its scenario has no Dryden turbulence or sensor noise): its "
-              f"{task.seeds} seeds fly one flight per controller, so its failure interval "
-              "counts one flight as many and its paired comparison has too few pairs",
-              file=sys.stderr)
+
+    def warn() -> None:                   # once the input is checked: bad input is one line
+        warn_stale_staging(args.out)
+        for task in unvaried_tasks(flown):
+            print(f"{suite.path}: warning: tasks.{task.name} draws nothing per seed (no "
+                  "random key, and its scenario has no Dryden turbulence or sensor noise): "
+                  f"its {task.seeds} seeds fly one flight per controller, so its failure "
+                  "interval counts one flight as many and its paired comparison has too few "
+                  "pairs", file=sys.stderr)
+
     total = sum(len(m) for _, m in expand(flown))
     with ProgressBar(total, "run") as bar:
         def phase(name: str) -> None:
@@ -116,7 +119,8 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
                                workers=args.workers, quick=args.quick,
                                scheduler=args.scheduler, progress=_run_counter(bar),
                                report=not args.no_report,
-                               make_clip=_clip_maker(not args.no_clips), on_phase=phase)
+                               make_clip=_clip_maker(not args.no_clips), on_phase=phase,
+                               on_start=warn)
     args.finished = f"{args.out} holds the new benchmark, whole"
     s = result.summary
     print(f"{suite.path}: {s['runs']} runs ({len(suite.tasks)} tasks x "

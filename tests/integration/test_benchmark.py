@@ -513,12 +513,19 @@ def test_an_interrupt_keeps_the_earlier_benchmark_and_one_in_the_report_says_so(
 
 
 def test_a_folder_that_is_not_a_benchmark_output_is_refused(write_suite, tmp_path, capsys):
+    """Refused with one line, even where the suite has a task that would be warned of (the
+    warnings come once the input is checked: a warning then the error were two lines, found
+    by an interfaces review) and the folder holds a stale staging folder."""
     out = tmp_path / "out"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
-    assert main(["benchmark", str(write_suite()), "--out", str(out), "--quick"]) == 2
-    assert "holds no previous benchmark output" in capsys.readouterr().err
-    assert (out / "notes.txt").read_text() == "mine" and len(list(out.iterdir())) == 1
+    (out / ".new-abcdefgh").mkdir()
+    unvaried = TINY.replace("seeds = 1\n[tasks.tilt.set]", "seeds = 2\n[tasks.tilt.set]")
+    assert "seeds = 2\n[tasks.tilt.set]" in unvaried            # tilt: 2 seeds, nothing drawn
+    assert main(["benchmark", str(write_suite(unvaried)), "--out", str(out), "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert "holds no previous benchmark output" in err and err.count("\n") == 1, err
+    assert (out / "notes.txt").read_text() == "mine" and len(list(out.iterdir())) == 2
 
 
 @pytest.mark.parametrize("name", ["benchmark.json", "scorecard.md", "report.html"])

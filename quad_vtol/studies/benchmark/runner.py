@@ -73,7 +73,8 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
                   scheduler: str | None = None,
                   progress: Callable[[dict[str, Any]], None] | None = None,
                   report: bool = True, make_clip: ClipMaker | None = None,
-                  on_phase: Callable[[str], None] | None = None) -> BenchmarkResult:
+                  on_phase: Callable[[str], None] | None = None,
+                  on_start: Callable[[], None] | None = None) -> BenchmarkResult:
     """Fly the suite and write runs.csv, scorecard.csv, paired.csv, scorecard.md,
     benchmark.json and, with ``report``, report.html into ``out``.
 
@@ -86,6 +87,9 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
             controller's worst failure re-flown when ``make_clip`` renders clips).
         make_clip: (scenario, overrides, failure time s) -> MP4 bytes; None: no clips.
         on_phase: told the name of each phase after the runs ("report").
+        on_start: called once the input is checked (the suite, every member's scenario, the
+            output folder), before the first run: where a caller's warnings go, so that bad
+            input stays one line.
 
     Raises:
         KeyboardInterrupt: Ctrl-C or SIGTERM: the workers are stopped, the tables of the
@@ -99,6 +103,8 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
     out = Path(out)
     created = not out.exists()
     prepare_out_dir(out)
+    if on_start is not None:
+        on_start()
     earlier = (out / MARKER).is_file()          # a previous benchmark's, checked as ours
     runs = sum(len(members) for _, members in expanded)
     n = default_workers(workers, runs)
