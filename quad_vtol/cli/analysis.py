@@ -54,7 +54,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
     try:
         scenario = load_flight_scenario(args.scenario, overrides)
         out = check_output_dir(args.out)
-        warn_stale_staging(out)
         result = compare(scenario, out, with_attribution=not args.no_attribution,
                          notify=_say if sys.stderr.isatty() else None, overrides=overrides)
     except ScenarioError as exc:
@@ -68,6 +67,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     code = EXIT_OK if flown == ("completed", "completed") else EXIT_FAILED  # compared anyway
     args.exit_code = code          # a reader of stdout that goes away (| head) keeps it
     args.finished = f"{out} holds the new comparison, whole"
+    warn_stale_staging(out)                # after: bad input stays one line
     print(f"{scenario.name}: MuJoCo {report['status']['mujoco']}, analytic "
           f"{report['status']['analytic']}")
     print(f"  max position deviation  {report['max_position_deviation_m']:.4g} m")
@@ -119,9 +119,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from quad_vtol.studies.reproduce import STUDIES, markdown, reproduce
 
     out = check_output_dir(args.out)
-    warn_stale_staging(out)
     results = reproduce(out, args.only or tuple(STUDIES),
                         notify=_say if sys.stderr.isatty() else None)
     args.finished = f"{args.out} holds the new reproduction, whole"
+    warn_stale_staging(out)                # after: bad input stays one line
     print(markdown(results))
     return EXIT_OK

@@ -80,12 +80,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     spec = load_sweep(args.sweep)
     check_output_dir(args.out)            # a folder that cannot be made: exit 2, one line
-    warn_stale_staging(args.out)
     with ProgressBar(spec.runs, "run") as bar:
         result = run_sweep(spec, Path(args.out), executor=args.executor, workers=args.workers,
                            logs=args.logs, force=args.force, scheduler=args.scheduler,
                            progress=_run_counter(bar), plots=not args.no_plots)
     args.finished = f"{args.out} holds the new sweep, whole"
+    warn_stale_staging(args.out)           # after: bad input stays one line
     print(f"{spec.path}: {spec.runs} runs of {spec.base}")
     print(format_summary(result.summary))
     print(f"results: {Path(args.out) / 'runs.csv'}, {Path(args.out) / 'summary.json'}")
