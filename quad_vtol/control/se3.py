@@ -139,7 +139,7 @@ class Se3Controller(NumericController):
     """
 
     kind = "se3"
-    internal_names = ("eR_x", "eR_y", "eR_z", "eOmega_x", "eOmega_y", "eOmega_z")
+    internal_names = ("e_R_x", "e_R_y", "e_R_z", "e_Omega_x", "e_Omega_y", "e_Omega_z")
 
     Settings = Se3Settings
     Gains = Se3Gains
@@ -178,8 +178,8 @@ class Se3Controller(NumericController):
         e_r, e_omega = attitude_errors(rot, rot_d, omega)
         torque = moment(e_r, e_omega, omega, g.kr, g.komega, m.inertia)
         angle_d = frames.matrix_euler(rot_d)
-        internals = {"eR_x": e_r[0], "eR_y": e_r[1], "eR_z": e_r[2],
-                     "eOmega_x": e_omega[0], "eOmega_y": e_omega[1], "eOmega_z": e_omega[2]}
+        internals = {"e_R_x": e_r[0], "e_R_y": e_r[1], "e_R_z": e_r[2],
+                     "e_Omega_x": e_omega[0], "e_Omega_y": e_omega[1], "e_Omega_z": e_omega[2]}
         attitude_d: Axes = np.array(angle_d) if isinstance(like, np.ndarray) else angle_d
         out = ControlOutput(wrench=(thrust, torque[0], torque[1], torque[2]),
                             attitude_d=attitude_d, internals=internals)

@@ -98,7 +98,7 @@ def test_thrust_is_the_projection_on_the_body_axis():
     out, _ = ctrl.step(0.0, Se3State(), obs, ref)
     assert out.thrust == pytest.approx(MASS * G * math.cos(phi) * math.cos(theta), rel=1e-13)
     assert out.torque[0] < 0.0 and out.torque[1] > 0.0
-    assert out.internals["eR_x"] > 0.0
+    assert out.internals["e_R_x"] > 0.0
 
 
 def _rotation(phi: float, theta: float, psi: float) -> np.ndarray:
