@@ -79,12 +79,6 @@ def transpose_times(a: Mat, b: Mat) -> Mat:
                        for j in range(3)) for i in range(3))  # type: ignore[return-value]
 
 
-def transpose_apply(a: Mat, v: Vec) -> Vec:
-    """A^T v."""
-    return tuple(a[0][i] * v[0] + a[1][i] * v[1] + a[2][i] * v[2]
-                 for i in range(3))  # type: ignore[return-value]
-
-
 def vee_antisymmetric(m: Mat) -> Vec:
     """vee(M - M^T) for any 3x3 M: (m32 - m23, m13 - m31, m21 - m12), the inverse of the hat
     map applied to the antisymmetric part times two."""

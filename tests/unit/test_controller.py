@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -203,6 +205,39 @@ def test_expm_against_closed_forms():
     expected = np.array([[np.cos(2 * t), np.sin(2 * t) / 2], [-2 * np.sin(2 * t), np.cos(2 * t)]])
     np.testing.assert_allclose(expm(a * t), expected, atol=1e-13)
 
+
+
+@pytest.mark.parametrize("zeta", [0.3, 0.7])
+def test_an_underdamped_command_filter_matches_its_closed_form_step_response(zeta):
+    """zeta < 1 (cascade's filter_damping): the exact ZOH step response of
+    y'' = w^2 (u - y) - 2 zeta w y' from rest is y = 1 - e^(-zeta w t) (cos w_d t +
+    zeta / sqrt(1 - zeta^2) sin w_d t), y' = w / sqrt(1 - zeta^2) e^(-zeta w t) sin w_d t,
+    w_d = w sqrt(1 - zeta^2); y'' from the ODE uses 2 zeta w (the critically damped test
+    cannot tell zeta from 1)."""
+    w, h = 40.0, 1e-3
+    filt = CommandFilter(w, zeta, h)
+    y, dy = filt.reset(0.0)
+    root = math.sqrt(1.0 - zeta * zeta)
+    wd = w * root
+    for k in range(1, 301):
+        _, y, dy = filt.step(y, dy, 1.0)
+        t = k * h
+        decay = math.exp(-zeta * w * t)
+        assert y == pytest.approx(1 - decay * (math.cos(wd * t) + zeta / root
+                                               * math.sin(wd * t)), abs=1e-12)
+        assert dy == pytest.approx(w / root * decay * math.sin(wd * t), abs=1e-10)
+    assert filt.step(y, dy, 1.0)[0] == pytest.approx(w * w * (1 - y) - 2 * zeta * w * dy,
+                                                     rel=1e-12, abs=1e-9)
+
+
+def test_expm_of_a_large_matrix_scales_and_squares():
+    """A norm far beyond the Taylor series' reach (harmonic oscillator w = 2 over 7 s: row
+    sum 28, where 20 terms of the series alone are off by ~1e4): scaling and squaring still
+    gives the closed form."""
+    a = np.array([[0.0, 1.0], [-4.0, 0.0]])
+    t = 7.0
+    expected = np.array([[np.cos(2 * t), np.sin(2 * t) / 2], [-2 * np.sin(2 * t), np.cos(2 * t)]])
+    np.testing.assert_allclose(expm(a * t), expected, atol=1e-11)
 
 def test_sliding_time_bound_eq31():
     # p = 5, q = 3, beta = 1: t <= 5/2 |e(0)|^(2/5); e(0) = 0.01 -> 2.5 * 0.01^0.4 = 0.39622

@@ -167,3 +167,20 @@ def test_the_scheduled_force_on_row_times_is_what_the_loop_applied_bit_for_bit()
     assert 0 < np.count_nonzero(got[:, 0]) < 1000
     calm = make_disturbances(load_scenario(CASE2, ["disturbance.wind.kind='none'"]).disturbance)
     np.testing.assert_array_equal(force_at(calm, t), np.zeros((1000, 3)))
+
+
+def test_a_torque_scaled_to_weight_is_table1s_times_the_weight_moment_ratio():
+    """torque.scale_to_weight: Table I's d(t) times m g l over the paper vehicle's
+    1.5 kg * 9.81 m/s^2 * 0.33 m, so the torque is the same share of every vehicle's roll
+    authority: a 0.5 kg vehicle with a 0.1 m arm at g = 9.81 gets 0.05 / 0.495 of it (not its
+    weight m g, the wind's factor), and the gust force is left in newtons."""
+    from types import SimpleNamespace
+
+    vehicle = SimpleNamespace(mass=0.5, gravity=9.81, arm=0.1)
+    params = load_scenario(CASE2, ["disturbance.torque.scale_to_weight=true"]).disturbance
+    d = make_disturbances(params, vehicle)
+    t = 5.5
+    force, torque = d(t)
+    table1 = 0.05 * math.sin(20 * t) + 0.05 * math.cos(10 * t) + 0.02
+    assert torque == pytest.approx((table1 * 0.05 / 0.495,) * 3, rel=1e-12)
+    assert force == (1.0, 1.0, 0.0)

@@ -207,3 +207,47 @@ def test_the_elementwise_forms_are_the_matrices_of_eq4():
     np.testing.assert_allclose(np.array(split(*wrench, L, C)),
                                inverse_allocation_matrix(L, C) @ wrench, rtol=1e-13,
                                atol=1e-13)
+
+
+def test_a_request_exactly_at_a_limit_is_not_saturated():
+    """f = (0, 7, 3.5, 2) N with limits [0, 7]: feasible, two rotors exactly on a limit.
+    With l = 1/4 and c = 1/2 the wrench M f = (12.5, -0.375, 2.125, 2.75) and its inverse
+    are exact in binary, so the plain inverse comes back bit for bit, not flagged (only a
+    force strictly outside [f_min, f_max] saturates)."""
+    mixer = Mixer(0.25, 0.5, 0.0, 7.0)
+    wrench = (12.5, -0.375, 2.125, 2.75)
+    assert tuple(mixer.wrench((0.0, 7.0, 3.5, 2.0))) == wrench
+    out, saturated = mixer.forces(wrench)
+    assert not saturated
+    assert tuple(out) == (0.0, 7.0, 3.5, 2.0)
+
+
+def test_a_lower_limit_alone_is_enforced():
+    """Rotors that cannot push backwards but have no stated maximum (f_min = 0, f_max = inf):
+    a roll request that asks rotors 1 and 2 for a negative force is saturated and brought to
+    f >= 0, the thrust kept (lambda = T/4 / (tau_1 / (4 l)) of the roll torque is left)."""
+    mixer = Mixer(L, C, 0.0)
+    thrust, tau_1 = 4.0, 4.0 * L * 2.0                 # plain inverse: (-1, -1, 3, 3) N
+    out, saturated = mixer.forces((thrust, tau_1, 0.0, 0.0))
+    out = np.asarray(out)
+    assert saturated
+    assert np.all(out >= 0.0)
+    np.testing.assert_allclose(mixer.wrench(out), [thrust, tau_1 / 2.0, 0.0, 0.0],
+                               atol=1e-12)
+
+
+def test_saturated_forces_lie_within_the_limits_exactly_not_to_rounding():
+    """Many seeded requests beyond the authority, as one batch: every rotor force lies in
+    [f_min, f_max] with no tolerance at all (the scales are found in floating point, so a sum
+    T/4 + lambda f_rp + kappa f_yaw may round a hair past a limit: the final clip is what
+    guarantees the rotors are never asked for -4e-16 N)."""
+    lo, hi = 0.0, 7.0
+    mixer = Mixer(L, C, lo, hi)
+    rng = np.random.default_rng(0)
+    n = 50000
+    wrench = (rng.uniform(-2.0, 40.0, n), rng.normal(0.0, 3.0, n), rng.normal(0.0, 3.0, n),
+              rng.normal(0.0, 0.3, n))
+    out, saturated = mixer.forces(wrench)
+    out = np.array(out)
+    assert saturated.mean() > 0.5
+    assert out.min() >= lo and out.max() <= hi

@@ -211,3 +211,68 @@ def test_batched_equals_floats_bit_for_bit_and_take():
     assert sub.model.mass.tolist() == [members[1].model.mass, members[4].model.mass]
     with pytest.raises(ValueError, match="batch_key"):
         PidController.stacked([members[0], make(gyroscopic_feedforward=False)])
+
+
+def test_the_yaw_error_is_wrapped_the_short_way_across_pi():
+    """Heading pi - 0.1, reference -pi + 0.1: the short way is +0.2 rad (through pi), not
+    -2 pi + 0.2. Level and at rest, the yaw-rate setpoint is att_kp_z 0.2 = 0.6 rad/s (within
+    rate_max), so tau_z = I_z K_pr,z 0.6 > 0; unwrapped it would be clipped to -rate_max."""
+    ctrl = make(rate_max=(10.0, 10.0, 10.0))
+    obs, ref = hover(psi=math.pi - 0.1)
+    ref = ref._replace(psi=-math.pi + 0.1)
+    out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    g = ctrl.gains
+    assert out.torque[2] == pytest.approx(INERTIA[2] * g.rate_kp[2] * g.att_kp[2] * 0.2,
+                                          rel=1e-9)
+
+
+def test_the_euler_rate_setpoint_is_turned_into_body_rates_at_the_tilted_attitude():
+    """Tilted (phi, theta) = (0.3, -0.2), at rest, an attitude reference off by
+    e = (0.05, -0.04, 0.1) rad: the Euler-rate setpoints d = att_kp e become body rates by the
+    ZYX kinematics written out, p = d_phi - s_theta d_psi, q = c_phi d_theta + s_phi c_theta
+    d_psi, r = -s_phi d_theta + c_phi c_theta d_psi, and with the rates at zero and no
+    integral yet tau_i = I_i K_pr,i (p, q, r)_i (at a tilt they differ from the Euler rates)."""
+    ctrl = make(rate_max=(50.0, 50.0, 50.0))
+    phi, theta = 0.3, -0.2
+    e = (0.05, -0.04, 0.1)
+    obs = Observation(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                      euler=(phi, theta, 0.0), euler_rate=(0.0, 0.0, 0.0))
+    ref = ReferenceSample(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                          acceleration=(0.0, 0.0, 0.0), psi=e[2],
+                          attitude=(phi + e[0], theta + e[1], e[2]))
+    out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    g = ctrl.gains
+    d_phi, d_theta, d_psi = (g.att_kp[i] * e[i] for i in range(3))
+    body = (d_phi - math.sin(theta) * d_psi,
+            math.cos(phi) * d_theta + math.sin(phi) * math.cos(theta) * d_psi,
+            -math.sin(phi) * d_theta + math.cos(phi) * math.cos(theta) * d_psi)
+    want = tuple(INERTIA[i] * g.rate_kp[i] * body[i] for i in range(3))
+    assert out.torque == pytest.approx(want, rel=1e-9)
+
+
+def test_an_attitude_reference_leaves_the_horizontal_velocity_integrators_alone():
+    """With an attitude reference only the z channel runs: a horizontal position error,
+    however large, must not wind up the x and y velocity integrators (nothing would ever
+    unwind them), while z integrates K_i e h as usual."""
+    ctrl = make()
+    obs = Observation(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                      euler=(0.0, 0.0, 0.0), euler_rate=(0.0, 0.0, 0.0))
+    ref = ReferenceSample(position=(3.0, -2.0, 1.5), velocity=(0.0, 0.0, 0.0),
+                          acceleration=(0.0, 0.0, 0.0), psi=0.0, attitude=(0.0, 0.0, 0.0))
+    state = ctrl.initial_state(obs, ref)
+    for _ in range(5):
+        _, state = ctrl.step(0.0, state, obs, ref)
+    assert state.vel_int[:2] == (0.0, 0.0)
+    g, h = ctrl.gains, ctrl.settings.period
+    assert state.vel_int[2] == pytest.approx(5 * g.vel_ki[2] * g.pos_kp[2] * 0.5 * h,
+                                             rel=1e-12)
+
+
+def test_the_collective_thrust_is_never_negative():
+    """A reference 100 m below asks for a downward acceleration far beyond g: rotors cannot
+    pull, so T = max(m (g + a_z) / b3_z, 0) = 0, not a negative thrust."""
+    ctrl = make()
+    obs, ref = hover(position=(0.0, 0.0, 1.0), psi=0.0)
+    ref = ref._replace(position=(0.0, 0.0, -99.0))
+    out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    assert out.thrust == 0.0

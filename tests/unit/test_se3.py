@@ -44,6 +44,16 @@ def test_euler_matrix_is_the_kinematics_one():
         assert frames.matrix_euler(mat(e.tolist())) == pytest.approx(tuple(e), abs=1e-12)
 
 
+def test_the_transpose_undoes_the_rotation():
+    """R orthonormal: R^T R = I (transpose_times), for attitudes whose matrices are not
+    symmetric (a transpose that swapped its indices would give R R = I only for those)."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        rot = mat(rng.uniform(-1.2, 1.2, 3).tolist())
+        np.testing.assert_allclose(frames.transpose_times(rot, rot), np.eye(3), atol=1e-15)
+        assert not np.allclose(np.array(rot) @ np.array(rot), np.eye(3), atol=1e-3)
+
+
 @pytest.mark.parametrize("a", [0.3, -1.0, 2.5])
 def test_attitude_error_of_a_known_pair_by_hand(a):
     """R = R_d Rx(a): R_d^T R - R^T R_d = Rx(a) - Rx(a)^T = 2 sin a hat(e1), so

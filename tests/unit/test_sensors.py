@@ -327,3 +327,23 @@ def test_a_sensor_key_without_the_sensor_model_is_refused_not_ignored(capsys):
     assert "sensors.position_noise: belongs to sensors.enabled = true" in err
     off = load_scenario(SCENARIOS / "sensor_noise_delay.toml", ["sensors.enabled=false"])
     assert off.sensors.latency_periods == 0 and off.sensors.position_noise == (0.0, 0.0, 0.0)
+
+
+def test_an_initial_bias_alone_offsets_its_channel_every_period():
+    """No noise and no walk, only initial biases: b_c(i) = b_c(0) for every period, so each
+    channel reads exactly truth + bias (attitude and rates too, and the Euler rates are the
+    biased body rates at the biased attitude). A bias is a perturbation: not passed by."""
+    bias = dict(position_bias=(0.5, -0.25, 1.0), velocity_bias=(0.125, 0.0, -0.5),
+                attitude_bias=(0.0625, -0.03125, 0.25), rate_bias=(0.5, 0.25, -0.125))
+    seq = truths(20)
+    model = SensorModel.build(on(**bias), seed=4, rate=RATE, n_periods=len(seq))
+    assert not model.ideal
+    for (obs, omega), measured in zip(seq, fly(model, seq), strict=True):
+        got = measured.observation
+        for truth, value, b in ((obs.position, got.position, bias["position_bias"]),
+                                (obs.velocity, got.velocity, bias["velocity_bias"]),
+                                (obs.euler, got.euler, bias["attitude_bias"]),
+                                (omega, measured.body_rate, bias["rate_bias"])):
+            assert value == tuple(x + c for x, c in zip(truth, b, strict=True))
+        assert got.euler_rate == pytest.approx(euler_rates(got.euler[0], got.euler[1],
+                                                           *measured.body_rate), abs=0)

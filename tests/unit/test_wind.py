@@ -373,3 +373,90 @@ def test_an_air_velocity_without_aero_is_refused_not_ignored(kind):
         scenario_from_dict({"disturbance": {"wind": table}})
     for force in ("gusts", "constant"):
         scenario_from_dict({"disturbance": {"wind": {"kind": force}}})
+
+
+# ----------------------------------------------------------------------------- exact laws
+class _Basis:
+    """A stand-in generator whose standard normals are the entries of ``flat`` in the order
+    they are asked for (dryden_turbulence's documented order)."""
+
+    def __init__(self, flat: np.ndarray) -> None:
+        self.flat, self.used = flat, 0
+
+    def standard_normal(self, shape: tuple[int, ...]) -> np.ndarray:
+        n = math.prod(shape)
+        out = self.flat[self.used:self.used + n].reshape(shape)
+        self.used += n
+        return out
+
+
+def test_dryden_autocovariance_is_the_closed_form_exactly():
+    """The samples are linear in the standard normals drawn (3 x 2 for the start, then 3 x 2
+    per step), so feeding each unit vector in turn gives the linear map G and the exact
+    covariance G G^T, no sampling error at all: it must be MIL-F-8785C's R(tau) at every lag,
+    from the first sample on (stationary start, exact discretisation):
+    R_u = sigma_u^2 e^(-x), R_v = sigma_v^2 e^(-x) (1 - x / 2), x = V tau / L (R_w as R_v)."""
+    sigma, length, airspeed, h, n = (1.0, 2.0, 0.5), (10.0, 5.0, 2.0), 10.0, 0.05, 9
+    size = 6 * n
+    columns = []
+    for d in range(size):
+        unit = np.zeros(size)
+        unit[d] = 1.0
+        rng = _Basis(unit)
+        columns.append(dryden_turbulence(sigma, length, airspeed, n, h, rng))
+        assert rng.used == size
+    gain = np.stack(columns, axis=-1)                                # (n, 3, draws)
+    lag = np.abs(np.arange(n)[:, None] - np.arange(n)[None, :]) * h
+    for axis in range(3):
+        cov = gain[:, axis] @ gain[:, axis].T
+        x = airspeed * lag / length[axis]
+        closed = sigma[axis] ** 2 * np.exp(-x) * (1.0 if axis == 0 else 1.0 - x / 2.0)
+        np.testing.assert_allclose(cov, closed, rtol=0, atol=1e-13 * sigma[axis] ** 2)
+
+
+def test_the_filter_step_covariance_is_accurate_to_rounding_for_small_a_h():
+    """Q11 = 1 - e^(-u), Q12 = (1 - e^(-u) (1 + u)) / 2, Q22 = (1 - e^(-u) (1 + u + u^2 / 2))
+    / 2 with u = 2 a h are tiny differences of numbers near 1 for u << 1 (Q22 ~ u^3 / 12):
+    written as e^(-u) times the tail sum_{k > n} u^k / k! (all terms positive) they are exact
+    to rounding, which 1 - e^(-u) (...) is not (a relative error ~1e-16 / Q22, 1e-6 at u =
+    1e-3)."""
+    for ah in (5e-4, 2e-3, 0.02, 0.2):
+        u = 2.0 * ah
+        tail = [math.exp(-u) * math.fsum(u ** k / math.factorial(k) for k in range(n + 1, 60))
+                for n in (0, 1, 2)]
+        q = FormingFilterStep.of(ah, 1.0).cov
+        assert (q[0][0], q[0][1], q[1][1]) == pytest.approx(
+            (tail[0], 0.5 * tail[1], 0.5 * tail[2]), rel=1e-13, abs=0), ah
+
+
+def test_make_wind_dryden_scales_mean_and_sigmas_and_keeps_a_given_airspeed():
+    """``scale`` multiplies the whole air velocity (mean and sigmas), and a given
+    ``airspeed`` sets the forming filters' V instead of the mean speed: the field equals
+    Dryden.generate with 2 x the speed and sigmas and V = 8 m/s, bit for bit (same seed)."""
+    d = _wind({"kind": "dryden", "speed": 3.0, "airspeed": 8.0, "scale": 2.0,
+               "intensity": "explicit", "sigma": [1.0, 0.5, 0.25],
+               "length_scale": [20.0, 20.0, 3.0], "direction": [1.0, 0.0, 0.0]},
+              duration=1.0, seed=5)
+    same = Dryden.generate(speed=6.0, direction=(1.0, 0.0, 0.0), sigma=(2.0, 1.0, 0.5),
+                           length_scale=(20.0, 20.0, 3.0), airspeed=8.0, seed=5,
+                           duration=1.0, timestep=0.001)
+    assert np.array_equal(d.velocity, same.velocity)
+
+
+def test_the_low_altitude_model_stops_at_1000_ft_itself():
+    """It holds for h < 1000 ft: 1000 ft (304.8 m) is outside it, just under is inside."""
+    with pytest.raises(ValueError, match="1000 ft"):
+        low_altitude_turbulence(1000.0 * FOOT, "light")
+    low_altitude_turbulence(1000.0 * FOOT - 1e-9, "light")
+
+
+def test_a_csv_sample_time_gives_that_samples_velocity_bit_for_bit(tmp_path):
+    """At each sample's own time (the last one included, where the interpolation weight is
+    1 and a + (b - a) 1 would round: 1.1 + (0.1 - 1.1) = 0.10000000000000009) the field
+    is the sample itself."""
+    path = tmp_path / "w.csv"
+    path.write_text("0, 0.7, 0.2, 1.1\n1, 1.1, 3.3, 0.7\n2, 0.1, -0.9, 0.1\n")
+    w = CsvWind.read(path)
+    assert w(0.0) == (0.7, 0.2, 1.1)
+    assert w(1.0) == (1.1, 3.3, 0.7)
+    assert w(2.0) == (0.1, -0.9, 0.1)
