@@ -171,11 +171,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(format_metrics(result.metrics))
     if out is not None:
         from quad_vtol.log import LogError
+        from quad_vtol.log.files import partial_path
 
         # the machine failed writing it (disk full): the reason above says what it holds
         kept = result.log_path or out    # beside it: an interrupted run kept an earlier log
-        print(f"log: {kept}" + (" (incomplete)" if isinstance(result.error, LogError) else "")
-              + (f" ({out} kept as it was)" if kept != out else ""))
+        if isinstance(result.error, LogError) and not kept.exists() and \
+                partial_path(kept).exists():   # never finished: what was flushed is there
+            print(f"log: {partial_path(kept)} (incomplete; `quad-vtol recover "
+                  f"{partial_path(kept)} --out FILE` makes a finished copy)")
+        else:
+            print(f"log: {kept}" + (" (incomplete)" if isinstance(result.error, LogError)
+                                    else "") + (f" ({out} kept as it was)" if kept != out
+                                                else ""))
     if result.error is not None and args.debug:
         traceback.print_exception(result.error)
     return code

@@ -447,8 +447,8 @@ class RunLogWriter:
 
         Args:
             summary: ``{"status": "completed"|"diverged"|"interrupted"|"error",
-                "metrics": {str: float|int|str|bool}, "reason": str}`` (metrics and
-                reason optional).
+                "metrics": {str: float|int|str|bool}, "reason": str, "failure": str}``
+                (metrics, reason and failure optional: :func:`~.encoding.normalize_summary`).
 
         Raises:
             ValueError: invalid summary (nothing is written then).

@@ -42,7 +42,7 @@ def compute_metrics(traj: Trajectory, control_period: float,
             nothing and is no gust.
     """
     n = traj.n
-    out: dict[str, float] = {"samples": float(n)}
+    out: dict[str, float] = {"samples": n}            # counts are ints (as recover writes)
     if n == 0:
         return out
     pos = traj.columns("state", "x", "y", "z")
@@ -138,7 +138,7 @@ def gust_recovery(t: np.ndarray, distance: np.ndarray, gust: np.ndarray,
         times.append(float(t[first] - t[end]) if first < stop else math.nan)
     if not times:
         return {}
-    return {"gusts": float(len(times)), "recovery_max_s": float(np.max(times)),
+    return {"gusts": len(times), "recovery_max_s": float(np.max(times)),
             "recovery_mean_s": float(np.mean(times))}   # NaN if any is NaN
 
 

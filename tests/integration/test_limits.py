@@ -198,10 +198,17 @@ def test_a_disk_full_also_for_the_summary_exits_1_with_the_metrics(tmp_path, cap
                                                                    monkeypatch):
     monkeypatch.setattr(RunLogWriter, "write_periods", _disk_full)
     monkeypatch.setattr(RunLogWriter, "finish", _disk_full)
-    assert main(["run", str(BASE), "--duration", "0.5", "--out", str(tmp_path / "x.mcap")]) == 1
+    out = tmp_path / "x.mcap"
+    assert main(["run", str(BASE), "--duration", "0.5", "--out", str(out)]) == 1
     captured = capsys.readouterr()
     assert "Traceback" not in captured.err
     assert "No space left" in captured.out and "max tilt" in captured.out
+    # never finished, so never renamed: the log line names the partial file that holds it
+    # and how to finish it (it named x.mcap, which does not exist: found by a review)
+    assert not out.exists() and (tmp_path / "x.mcap.partial").exists()
+    assert captured.out.splitlines()[-1] == (
+        f"log: {out}.partial (incomplete; `quad-vtol recover {out}.partial --out FILE` makes "
+        "a finished copy)")
 
 
 @pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None,
