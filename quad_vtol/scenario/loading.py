@@ -190,16 +190,18 @@ def _leaves(key: str, value: Any) -> typing.Iterator[tuple[str, Any]]:
 def _check_shadowed(key: str, value: Any, label: str) -> None:
     """An override given again later (the same key, or a table holding it) is never flown, but
     a bad value in it is still a mistake of the command line: ``value`` checked against the
-    type and range of ``key`` (ScenarioError from ``label``, ``--set KEY=VALUE``). A key that
-    is not a plain key of a schema table (unknown, a table, in ``controller.params``) is left
-    to the check of the last value, which sees the same key."""
+    type and range of ``key`` (ScenarioError from ``label``, ``--set KEY=VALUE``); a table's
+    key must be given a table. A key that is not a key of a schema table (unknown, in
+    ``controller.params``) is left to the check of the last value, which sees the same key."""
     table, _, name = key.rpartition(".")
     cls = _table_class(table)
     f = {f.name: f for f in dataclasses.fields(cls)}.get(name) if cls is not None else None
     if f is None:
         return
     tp = type_hints(cls)[name]
-    if dataclasses.is_dataclass(tp) or tp is FreeTable:
+    if dataclasses.is_dataclass(tp) or tp is FreeTable:     # a table: its keys are its own
+        if not isinstance(value, dict):
+            raise ScenarioError(label, key, f"expected a table, found {_found(value)}")
         return
     checked_value(f, tp, value, label, key)
 

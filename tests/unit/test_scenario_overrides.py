@@ -135,18 +135,25 @@ def test_the_files_values_an_override_replaces_with_good_ones_load():
                                 "vehicle.mass=1.2"]).controller.kind == "pid"
 
 
-@pytest.mark.parametrize("overrides", [
-    ["sim=5", "sim={duration=0.5}"],
-    ["controller.kind='python'", "controller.path='mine.py:Mine'", "controller.params=5",
-     "controller.params={kp=2.0}"],
+@pytest.mark.parametrize(("overrides", "key"), [
+    (["sim=5", "sim={duration=0.5}"], "sim"),
+    (["controller.kind='python'", "controller.path='mine.py:Mine'", "controller.params=5",
+      "controller.params={kp=2.0}"], "controller.params"),
 ])
-def test_a_table_value_given_again_later_is_left_to_the_last_one(overrides):
+def test_a_table_given_a_number_earlier_is_an_error_all_the_same(overrides, key):
     """A value given again later for a whole table (a schema table, or the free-form
-    controller.params) is not checked as a plain key (_check_shadowed leaves it to the check
-    of the last value): the last one, a valid table, loads; it must not reach the per-key
-    conversion (a TypeError, 'unsupported annotation', was the result)."""
-    scenario = load_scenario(scenarios_dir() / "case2_vtol.toml", overrides)
-    if overrides[0] == "sim=5":
+    controller.params): the earlier 5 where a table goes is the command line's mistake, as a
+    bad earlier value of a plain key is (it was accepted unseen: found by a mutation probe);
+    it must not reach the per-key conversion either (a TypeError, 'unsupported annotation',
+    was the result once)."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(scenarios_dir() / "case2_vtol.toml", overrides)
+    bad = next(o for o in overrides if o.endswith("=5"))
+    assert (info.value.source, info.value.key) == (f"--set {bad}", key)
+    assert info.value.problem == "expected a table, found 5"
+    good = [o for o in overrides if o != bad]
+    scenario = load_scenario(scenarios_dir() / "case2_vtol.toml", good)
+    if key == "sim":
         assert scenario.sim.duration == 0.5
     else:
         assert dict(scenario.controller.params) == {"kp": 2.0}
