@@ -156,3 +156,21 @@ def test_ranks_put_a_nan_mean_after_any_finite_one_at_equal_failures():
 
     assert ranks([cell(math.nan), cell(0.1)]) == [2, 1]
     assert ranks([cell(math.nan, 1), cell(0.1, 1), cell(0.2)]) == [3, 2, 1]
+
+
+def test_one_flight_flown_n_times_has_no_failure_interval():
+    """Three runs of one flight that tilts over (the failure comes before any draw acts):
+    its outcome is certain under the draws, not an estimate from 3 trials, so no Wilson
+    interval (it printed [44 %, 100 %], counting three trials where there is one: found by a
+    statistician's review); three different flights, one failing, keep theirs."""
+    same = [row("a", math.nan, "diverged", "diverged at t = 0.5 s: tilt 1.5 rad",
+                physics_steps=500) for _ in range(3)]
+    varied = [row("b", 0.1 * (k + 1), "diverged" if k == 0 else "completed",
+                  "tilt" if k == 0 else "", physics_steps=100 * (k + 1)) for k in range(3)]
+    a, b = aggregate(same + varied, ["T"], ["a", "b"])
+    assert a["distinct_outcomes"] == 1 and a["failure_rate"] == 1.0
+    assert math.isnan(a["failure_low"]) and math.isnan(a["failure_high"])
+    assert cell_text(a, "failure_rate", None) == "3/3 = 100% (one flight: no interval)"
+    assert b["distinct_outcomes"] == 3
+    assert (b["failure_low"], b["failure_high"]) == wilson(1, 3)
+    assert cell_text(b, "failure_rate", None).startswith("1/3 = 33% [")

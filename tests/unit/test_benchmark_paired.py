@@ -19,6 +19,7 @@ from quad_vtol.studies.benchmark.aggregates import (
     holm,
     mean_interval,
     paired,
+    sign_test_p,
     t_quantile,
     t_test_p,
     t_two_sided_probability,
@@ -117,7 +118,8 @@ def test_paired_rows_by_hand():
     assert b["subject_mean"] == pytest.approx(np.mean([0.1 + 0.001 * k for k in kept]))
     assert b["diff_pct"] == pytest.approx(100 * b["diff"] / b["subject_mean"])
     assert b["subject_wins"] == 21 and b["verdict"] == BETTER
-    assert paired_markdown([b])[-1].endswith("| better | < 0.001 [< 0.001] | holds |")
+    assert paired_markdown([b])[-1].endswith("| better | < 0.001 [< 0.001] | holds | "
+                                             "< 0.001 [< 0.001] |")
     d = [0.01 + 0.001 * (-1) ** k for k in kept]
     assert (b["diff_low"], b["diff_high"]) == pytest.approx(mean_interval(d), rel=1e-9)
     assert 0.009 <= b["diff_low"] < b["diff"] < b["diff_high"] <= 0.011
@@ -148,7 +150,7 @@ def test_no_pair_is_a_row_of_dashes_and_says_no_pairs_not_too_few():
     assert row["pairs"] == 0 and row["only_subject_failed"] == 1 and row["verdict"] == NO_PAIRS
     assert math.isnan(row["diff"]) and math.isnan(row["diff_pct"])
     line = paired_markdown([row])[-1]
-    assert line == "| B | 0 | - | - | 0/0 | 1 / 0 / 0 | no pairs | - | - |"
+    assert line == "| B | 0 | - | - | 0/0 | 1 / 0 / 0 | no pairs | - | - | - |"
     assert math.isnan(row["p_value"]) and math.isnan(row["p_holm"])
 
 
@@ -341,8 +343,10 @@ def test_paired_adjusts_over_every_verdict_of_the_benchmark_and_no_other_row():
     assert all(math.isnan(r[k]) for r in (tc, uc) for k in ("p_value", "p_holm"))
     assert tb["p_holm"] == pytest.approx(2 * tb["p_value"]) and ub["p_holm"] == 1.0
     cells = paired_markdown([tb, tc])
-    assert cells[-2].endswith("| better | 0.042 [0.084] | does not hold |")
-    assert cells[-1].endswith("| too few pairs | - | - |")
+    # the mean is up by 0.002, but on half the seeds the subject is higher: sign test p 1
+    assert cells[-2].endswith("| 10/20 | 0 / 0 / 0 | better | 0.042 [0.084] | does not hold "
+                              "| 1 [1] |")
+    assert cells[-1].endswith("| too few pairs | - | - | - |")
 
 
 def test_two_controllers_that_fly_alike_are_no_clear_difference_and_no_wins():
@@ -390,3 +394,32 @@ def test_a_single_pair_is_too_few_not_no_pairs():
     assert row["pairs"] == 1 and row["diff"] == pytest.approx(0.05)
     assert math.isnan(row["diff_low"]) and math.isnan(row["diff_high"])
     assert row["verdict"] == TOO_FEW and row["subject_wins"] == 1
+
+
+def test_the_sign_tests_p_by_hand():
+    """Exact binomial tails: 5 of 5 positive, p = 2 / 2^5 = 0.0625; 8 of 10, p = 2 (45 + 10 +
+    1) / 1024 = 0.109375; zeros are no sign (one +, one -: p = min(1, 2 x 3/4) = 1); no
+    nonzero value: NaN."""
+    assert sign_test_p([0.1, 0.2, 0.3, 0.4, 0.5]) == 0.0625
+    assert sign_test_p([1.0] * 8 + [-1.0] * 2) == 0.109375
+    assert sign_test_p([-1.0] * 8 + [1.0] * 2) == 0.109375          # symmetric
+    assert sign_test_p([0.0, 1.0, -1.0]) == 1.0
+    assert math.isnan(sign_test_p([0.0, 0.0])) and math.isnan(sign_test_p([]))
+
+
+def test_one_seed_far_off_carries_the_mean_but_not_the_sign_test():
+    """31 seeds where the other controller is lower by 1 mm and one (a gust both meet worst)
+    where it is 1 m higher: the mean difference is +30 mm and the t test sees no clear
+    difference, while the sign test (1 of 32 seeds positive) says the other is lower on most
+    seeds, p = 2 (1 + 32) / 2^32 (the review's seed 27 of hover_dryden_moderate)."""
+    d = [-0.001] * 31 + [1.0]
+    assert np.mean(d) > 0 and t_test_p(d) > 0.3
+    assert sign_test_p(d) == pytest.approx(2 * 33 / 2 ** 32, rel=1e-12)
+
+
+def test_the_sign_test_holds_its_level():
+    """Under the null (symmetric differences) the exact test rejects at most 5 % of the
+    time (it is conservative: its p takes discrete values), 4000 trials of 20 pairs."""
+    rng = np.random.default_rng(5)
+    rejected = sum(sign_test_p(rng.standard_normal(MIN_PAIRS)) < 0.05 for _ in range(4000))
+    assert rejected / 4000 <= 0.05 + 3 * math.sqrt(0.05 * 0.95 / 4000)

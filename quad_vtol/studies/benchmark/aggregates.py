@@ -137,7 +137,8 @@ def aggregate(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
     Returns:
         Rows with task, controller, runs (finished, not interrupted), distinct_outcomes
         (:func:`distinct_outcomes` of those runs), failures,
-        failure_rate, failure_low, failure_high (Wilson 95 %), each failure kind's count,
+        failure_rate, failure_low, failure_high (Wilson 95 %; NaN where the runs are one
+        flight flown n > 1 times: its outcome is no estimate), each failure kind's count,
         rmse_mean_m, rmse_p95_m, rmse_cvar95_m (over runs that did not fail), the mean of
         each of MEAN_METRICS (``mean_<metric>``), not_recovered (runs that did not fail but
         never came back within 5 cm after some gust), and rank.
@@ -150,11 +151,14 @@ def aggregate(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
                     and r["status"] not in EXCLUDED_STATUSES]
             ok = [r for r in runs if r["status"] not in FAILED_STATUSES]
             failures = len(runs) - len(ok)
-            low, high = wilson(failures, len(runs))
+            distinct = distinct_outcomes(runs)
+            # n runs of one flight are one outcome, certain under the draws: no interval
+            low, high = (wilson(failures, len(runs)) if distinct > 1 or len(runs) < 2
+                         else (math.nan, math.nan))
             loss = _finite([r.get(LOSS) for r in ok])
             row: dict[str, Any] = {
                 "task": task, "controller": controller, "runs": len(runs),
-                "distinct_outcomes": distinct_outcomes(runs),
+                "distinct_outcomes": distinct,
                 "failures": failures,
                 "failure_rate": failures / len(runs) if runs else math.nan,
                 "failure_low": low, "failure_high": high}
@@ -267,6 +271,23 @@ def t_test_p(values: Sequence[float]) -> float:
     return max(0.0, 1.0 - t_two_sided_probability(abs(mean) / (s / math.sqrt(n)), n - 1))
 
 
+def sign_test_p(values: Sequence[float]) -> float:
+    """The two-sided p of the exact sign test of median 0: of the n values that are not 0, k
+    are positive; under the null K ~ Binomial(n, 1/2), and p = min(1, 2 min(P(K <= k),
+    P(K >= k))) (Conover, *Practical Nonparametric Statistics*, 3rd ed., 1999, sec. 3.4).
+    It asks whether one controller is lower on most seeds, whatever the sizes, so one seed
+    far off (a gust both controllers meet worst) cannot carry it, as it can the t test's
+    mean; NaN where every value is 0 or there is none."""
+    x = np.asarray(values, float)
+    k, n = int(np.sum(x > 0.0)), int(np.sum(x != 0.0))
+    if n == 0:
+        return math.nan
+
+    def tail(j: int) -> float:           # P(K <= j), exact: sum of C(n, i) / 2^n
+        return math.fsum(math.comb(n, i) for i in range(j + 1)) / 2.0 ** n
+    return min(1.0, 2.0 * min(tail(k), tail(n - k)))
+
+
 def holm(p_values: Sequence[float]) -> list[float]:
     """Holm's step-down adjusted p values (Holm 1979, "A simple sequentially rejective
     multiple test procedure", Scand. J. Statist. 6: 65-70), for the family of the finite
@@ -328,7 +349,9 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
         p (:func:`t_test_p`: under 0.05 exactly where the verdict is 'better' or 'worse'), and
         p_holm, Holm's adjustment of it over every row of the result with a verdict
         (:func:`holm`: the verdicts whose p_holm is under 0.05 hold with a chance of at most
-        5 % that any of them is there by chance); both NaN where there is no verdict.
+        5 % that any of them is there by chance); sign_p and sign_p_holm, the same for the
+        sign test (:func:`sign_test_p`: is the subject lower on most seeds, whatever by how
+        much), which one seed far off cannot carry; all NaN where there is no verdict.
     """
     def outcome(run: Mapping[str, Any]) -> tuple[str, ...]:
         return tuple(repr(run.get(key)) for key in OUTCOME_KEYS)
@@ -375,7 +398,11 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
                 "diff": diff, "diff_low": low, "diff_high": high,
                 "diff_pct": 100.0 * diff / mean_subject if len(d) and mean_subject else math.nan,
                 "subject_wins": int(np.sum(d > 0.0)), **counts, "verdict": verdict,
-                "p_value": t_test_p(d) if verdict in (BETTER, WORSE, UNCLEAR) else math.nan})
-    for row, adjusted in zip(out, holm([row["p_value"] for row in out]), strict=True):
-        row["p_holm"] = adjusted
+                "p_value": t_test_p(d) if verdict in (BETTER, WORSE, UNCLEAR) else math.nan,
+                "p_holm": math.nan,                                   # set below
+                "sign_p": sign_test_p(d) if verdict in (BETTER, WORSE, UNCLEAR) else math.nan,
+                "sign_p_holm": math.nan})
+    for tested, adjusted in (("p_value", "p_holm"), ("sign_p", "sign_p_holm")):
+        for row, value in zip(out, holm([row[tested] for row in out]), strict=True):
+            row[adjusted] = value
     return out

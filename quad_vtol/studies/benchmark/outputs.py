@@ -97,6 +97,9 @@ def cell_text(row: Mapping[str, Any], key: str, fmt: str | None) -> str:
     if key == "failure_rate":
         if not row["runs"]:
             return "-"
+        if math.isnan(row["failure_low"]):            # one flight flown n times
+            return (f"{row['failures']}/{row['runs']} = {row['failure_rate']:.0%} "
+                    "(one flight: no interval)")
         return (f"{row['failures']}/{row['runs']} = {row['failure_rate']:.0%} "
                 f"[{row['failure_low']:.0%}, {row['failure_high']:.0%}]")
     if key == "runs" and row.get("distinct_outcomes", row["runs"]) < row["runs"]:
@@ -135,6 +138,8 @@ PAIRED_COLUMNS: tuple[tuple[str, Any], ...] = (
      f"{p_text(r['p_value'])} [{p_text(r['p_holm'])}]"),
     ("over all verdicts", lambda r: "-" if math.isnan(r["p_holm"]) or r["verdict"] not in (
         BETTER, WORSE) else "holds" if r["p_holm"] < 0.05 else "does not hold"),
+    ("sign test p [Holm]", lambda r: "-" if math.isnan(r["sign_p"]) else
+     f"{p_text(r['sign_p'])} [{p_text(r['sign_p_holm'])}]"),
 )
 
 #: What the paired tables say, in scorecard.md and report.html.
@@ -146,7 +151,11 @@ PAIRED_NOTE = ("Seed by seed: the subject against each other controller on the s
                "flights; p: the paired t test's, under 0.05 exactly there; Holm: that p "
                "adjusted for all the verdicts on the same RMSE ({families}), which 'holds' "
                "where it is under 0.05, so that the chance that any of them that holds is there "
-               "by chance is at most 5 % (docs/benchmark.md).")
+               "by chance is at most 5 %. The verdict is about the mean difference, which one "
+               "seed far off can carry; the sign test asks whether the subject is lower on "
+               "most seeds, whatever by how much ('subject lower'). Seeds where either "
+               "failed are left out: where one failed alone, the comparison is over the seeds "
+               "both survived (docs/benchmark.md).")
 
 
 def paired_note(pairs: Sequence[Mapping[str, Any]]) -> str:
@@ -187,9 +196,11 @@ def scorecard_markdown(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
     if note:
         lines += [note, ""]
     lines += ["RMSE: 3D position error sqrt(mean |p - p_d|^2) over the runs that did not fail; "
-              "p95 and CVaR95 of it over seeds; failure rate with its Wilson 95 % interval "
+              "p95 and CVaR95 of it over seeds (at 32 seeds, the worst two or three set "
+              "them); failure rate with its Wilson 95 % interval "
               "(runs: 'n (k distinct)' where only k different flights were flown, the "
-              "interval then counting n trials where there are k); "
+              "interval then counting n trials where there are k; none for one flight, "
+              "whose outcome is certain under the draws); "
               "rank: no failures first by mean RMSE, then by failure rate (docs/benchmark.md).",
               ""]
     if pairs:

@@ -103,10 +103,12 @@ def render_page(suite: Suite, scorecard: Sequence[Mapping[str, Any]],
              + (" <b>Interrupted: only the finished runs are counted.</b>"
                 if summary.get("interrupted") else "") + "</p>",
              '<p class="note">RMSE: 3D position error, sqrt(mean |p - p<sub>d</sub>|&sup2;), over '
-             "the runs that did not fail; p95 and CVaR<sub>0.95</sub> over the seeds; failure "
+             "the runs that did not fail; p95 and CVaR<sub>0.95</sub> over the seeds (at 32 "
+             "seeds, the worst two or three set them); failure "
              "rate with its Wilson 95 % interval (runs: &lsquo;n (k distinct)&rsquo; where only k "
              "different flights were flown: the interval then counts n trials where there "
-             "are k); rank: controllers without failures first by "
+             "are k; none for one flight, whose outcome is certain under the draws); rank: "
+             "controllers without failures first by "
              "mean RMSE, then by failure rate (docs/benchmark.md).</p>"]
     if pairs:
         parts.append(f'<p class="note">{esc(paired_note(pairs))}</p>')
