@@ -106,8 +106,8 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
             print(f"{suite.path}: warning: tasks.{task.name} draws nothing per seed (no "
                   "random key, and its scenario has no Dryden turbulence or sensor noise): "
                   f"its {task.seeds} seeds fly one flight per controller, so its failure "
-                  "interval counts one flight as many and its paired comparison has too few "
-                  "pairs", file=sys.stderr)
+                  "rates have no interval and its paired comparison too few pairs",
+                  file=sys.stderr)
 
     total = sum(len(m) for _, m in expand(flown))
     with ProgressBar(total, "run") as bar:
