@@ -625,3 +625,53 @@ def test_a_signal_while_a_video_is_being_finished_keeps_every_frame(tmp_path, fi
     with av.open(str(kept)) as video:
         assert sum(1 for _ in video.decode(video=0)) == 5
     assert not list(tmp_path.glob("*.partial"))
+
+
+LOGGED_SWEEP = f"""base = "{SCENARIOS / 'case2_vtol.toml'}"
+[vary]
+sim.duration = [0.2, 0.2, 0.2, 0.2, 0.2, 300.0, 300.0]
+"""
+
+
+@pytest.mark.parametrize("executor", ["local", "dask"])
+def test_an_interrupted_sweeps_logs_are_those_of_its_rows(tmp_path, executor, monkeypatch):
+    """Ctrl-C as the first row comes back, with --logs: every member whose log finished as
+    completed has its row (the dask executor dropped the rows of members finished but not
+    yet taken: 13 logs, 11 rows, found by a user test), and logs/ then holds the logs of the
+    rows only (the members in flight had their logs finished as interrupted, or left
+    partial, beside rows that do not exist)."""
+    if executor == "dask":
+        pytest.importorskip("dask.distributed")
+    from quad_vtol.log import read_log
+    from quad_vtol.studies.sweep import load_sweep, run_sweep, runner
+
+    path = tmp_path / "sweep.toml"
+    path.write_text(LOGGED_SWEEP)
+    out = tmp_path / "out"
+    completed_logs: list[int] = []
+    drop = runner.drop_rowless_logs
+
+    def note_then_drop(log_dir, tasks, finished):
+        for log in sorted(log_dir.glob("run_*.mcap")):
+            if read_log(log).summary["status"] == "completed":
+                completed_logs.append(int(log.stem.split("_")[1]))
+        drop(log_dir, tasks, finished)
+
+    monkeypatch.setattr(runner, "drop_rowless_logs", note_then_drop)
+
+    calls = []
+
+    def progress(row: dict) -> None:   # Ctrl-C as the first row comes back, once
+        calls.append(row)
+        if len(calls) == 1:
+            time.sleep(1.0)            # the other short members finish meanwhile
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_sweep(path), out, executor=executor, workers=2, logs=True,
+                  progress=progress, plots=False)
+    rows = {int(row["index"]) for row in read_rows(out)}
+    assert rows and set(completed_logs) <= rows
+    kept = {int(p.stem.split("_")[1]) for p in (out / "logs").glob("run_*.mcap")}
+    assert kept <= rows
+    assert not list((out / "logs").glob("*.partial"))

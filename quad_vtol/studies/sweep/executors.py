@@ -12,6 +12,7 @@ from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.scenario.params import Scenario, load_scenario
+from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.sweep.members import (
     error_row,
     release_row_memory,
@@ -254,6 +255,15 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
             with contextlib.suppress(Exception):
                 cluster.close()
         raise
+    futures: dict[Any, Task] = {}
+    reported: set[Any] = set()
+
+    def report(future: Any, row: dict[str, Any]) -> None:
+        reported.add(future)
+        rows.append(row)
+        if progress is not None:
+            progress(row)
+
     try:
         base = str(Path(base_path).resolve())
         logs = None if log_dir is None else str(Path(log_dir).resolve())
@@ -264,12 +274,15 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
                 row = future.result()
             except Exception as exc:  # the worker died or could not run the task
                 row = error_row(futures[future], f"worker failed: {type(exc).__name__}: {exc}")
-            rows.append(row)
-            if progress is not None:
-                progress(row)
+            report(future, row)
     except KeyboardInterrupt:   # what closing the cluster mid-task logs here is not news
         for name in ("distributed", "tornado"):
             logging.getLogger(name).setLevel(logging.CRITICAL)
+        with signals_deferred():   # members that finished but were not yet taken: kept
+            for future in futures:
+                if future not in reported and future.status == "finished":
+                    with contextlib.suppress(Exception):
+                        report(future, future.result(timeout=5))
         raise
     finally:
         client.close()

@@ -6,13 +6,16 @@ import contextlib
 import functools
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import KeptInterrupt, QuadVtolError
+from quad_vtol.log.files import partial_files, partial_path
 from quad_vtol.paths import adopt_staged, keep_beside, keep_unless_empty, staging_folder
 from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executor, execute_dask
+from quad_vtol.studies.sweep.members import log_path
 from quad_vtol.studies.sweep.outputs import (
     LOGS_DIR,
     PLOTS_DIR,
@@ -27,7 +30,7 @@ from quad_vtol.studies.sweep.outputs import (
     write_outputs,
     write_summary,
 )
-from quad_vtol.studies.sweep.spec import SweepSpec, expand, validate_tasks
+from quad_vtol.studies.sweep.spec import SweepSpec, Task, expand, validate_tasks
 
 
 def prepare_out_dir(out: Path, force: bool) -> None:
@@ -41,6 +44,23 @@ def prepare_out_dir(out: Path, force: bool) -> None:
                             "(overwrites runs.csv, summary.json, plots/ and logs/run_*.mcap "
                             "only)")
     out.mkdir(parents=True, exist_ok=True)
+
+
+def drop_rowless_logs(log_dir: Path, tasks: Sequence[Task],
+                      finished: Sequence[dict[str, Any]]) -> None:
+    """After an interrupt, remove the logs (and partial files) of members that have no row:
+    those in flight, whose worker finished its log as interrupted, or was stopped while
+    writing it. ``log_dir`` is this sweep's own (a new or empty folder, or a staging folder
+    over an earlier sweep), so nothing removed is anyone else's; runs.csv and logs/ then
+    tell of the same members."""
+    rowed = {row["index"] for row in finished}
+    for task in tasks:
+        if task.index in rowed:
+            continue
+        path = log_path(log_dir, task.index)
+        for stale in (path, partial_path(path), *partial_files(path)):
+            with contextlib.suppress(FileNotFoundError):
+                stale.unlink()
 
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
@@ -97,6 +117,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
                 on_row(row)
     except KeyboardInterrupt:
         with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
+            if log_dir is not None:
+                drop_rowless_logs(log_dir, tasks, finished)
             write_outputs(spec, finished, time.perf_counter() - wall0, made,
                           extra={**extra, "interrupted": True})
             journal.close()
