@@ -217,3 +217,35 @@ def test_an_interrupted_render_says_what_became_of_out(tmp_path, capsys, monkeyp
         assert f"{out} is untouched" in err and out.read_bytes() == b"an earlier video"
     else:
         assert f"nothing written at {out}" in err and not out.exists()
+
+
+def test_the_python_api_never_writes_over_its_input_or_a_users_file(tmp_path):
+    """render_video and write_png keep the CLI's guards (they replaced the input log with a
+    video and a user's text file with a PNG, silently: found by a user test): the log read,
+    and a file that is not a video or PNG quad_vtol wrote, are refused, untouched; its own
+    video and its own still are replaced, and the still's pixels are the frame's."""
+    from quad_vtol.errors import ScenarioError
+    from quad_vtol.viz import render
+
+    log = tmp_path / "run.mcap"
+    assert main(["run", CASE2, "--out", str(log), "--duration", "0.3"]) == 0
+    size = log.stat().st_size
+    mine = tmp_path / "essay.txt"
+    mine.write_text("mine")
+    source = render.load_source(str(log))
+    options = render.VideoOptions(width=64, height=48, duration=0.2, fps=10)
+    for target in (log, mine):
+        with pytest.raises(ScenarioError, match="out: "):
+            render.render_video(source, target, options)
+    with pytest.raises(ScenarioError, match="is never replaced"):
+        render.write_png(mine, np.zeros((48, 64, 3), np.uint8))
+    assert log.stat().st_size == size and mine.read_text() == "mine"
+    video = tmp_path / "v.mp4"
+    for _ in range(2):                                   # its own video: replaced
+        assert render.render_video(source, video, options).frames == 2
+    *_, last = render.render_frames(source.model, source.handles, source.recording, options)
+    still = tmp_path / "still.png"
+    for _ in range(2):                                   # its own still: replaced
+        assert render.write_png(still, last) == still
+    from matplotlib import image
+    np.testing.assert_array_equal((image.imread(still)[..., :3] * 255).round(), last)

@@ -35,6 +35,8 @@ class Source:
     name: str
     status: str
     damaged: tuple[str, ...] = ()
+    #: The log it was read from (None: a fresh simulation): what a video may never replace.
+    path: Path | None = None
 
 
 def simulate(path: str | os.PathLike[str], overrides: Sequence[str] = (),
@@ -85,7 +87,7 @@ def replay_log(path: str | os.PathLike[str], camera: str | None = None) -> Sourc
         check_camera(model, camera)
     status = (log.summary or {}).get("status", "unfinished")
     return Source(model, handles, Recording.from_log(log.topics, str(path)), scenario.name,
-                  status, log.damaged)
+                  status, log.damaged, Path(path))
 
 
 def load_source(path: str | os.PathLike[str], overrides: Sequence[str] = (),

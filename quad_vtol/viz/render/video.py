@@ -6,6 +6,7 @@ which joins frames and encoder.
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import queue
 import threading
@@ -17,10 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from quad_vtol.paths import (
+    PNG_METADATA,
+    PNG_OUTPUT,
     Replaceable,
+    check_output_file,
     create_exclusive,
     interrupted_path,
     rename_no_clobber,
+    write_bytes_whole,
 )
 from quad_vtol.signals import signals_deferred
 
@@ -258,15 +263,21 @@ class VideoWriter:
             self.discard()
 
 
-def write_png(path: str | os.PathLike[str], frame: np.ndarray) -> None:
-    """One RGB frame as a PNG (FFmpeg's encoder, through PyAV)."""
-    import av
+def write_png(path: str | os.PathLike[str], frame: np.ndarray) -> Path:
+    """One (height, width, 3) uint8 RGB frame as a PNG at ``path``, stamped as quad_vtol's
+    (``paths.PNG_METADATA``, as the plots are) and written whole; returns the path.
 
-    with av.open(str(path), mode="w", format="image2") as container:
-        stream = container.add_stream("png")
-        stream.width, stream.height, stream.pix_fmt = frame.shape[1], frame.shape[0], "rgb24"
-        container.mux(stream.encode(av.VideoFrame.from_ndarray(frame, format="rgb24")))
-        container.mux(stream.encode(None))
+    Raises:
+        ScenarioError: ``path`` holds a file that is not a PNG quad_vtol wrote (a user's
+            file, or image, at that name: never replaced), or cannot be written.
+    """
+    from matplotlib import image
+
+    out = check_output_file(path, option="path", replaces=PNG_OUTPUT)
+    buffer = io.BytesIO()
+    image.imsave(buffer, np.ascontiguousarray(frame), format="png", metadata=PNG_METADATA)
+    write_bytes_whole(out, buffer.getvalue())
+    return out
 
 
 @dataclass(frozen=True)
@@ -292,7 +303,11 @@ def render_video(source: Source, out: str | os.PathLike[str], options: VideoOpti
         RenderInterruptedError: Ctrl-C (or SIGTERM turned into KeyboardInterrupt): the frames
             so far are in its ``path``, ``out`` is untouched.
         RenderError: a bad camera, no GL, an unwritable output, an encoder error.
+        ScenarioError: ``out`` holds a file that is not a video quad_vtol encoded (a user's
+            file, never replaced), or is the log ``source`` was read from.
     """
+    check_output_file(out, option="out", replaces=MP4_OUTPUT,
+                      inputs=[source.path] if source.path is not None else [])
     frames = render_frames(source.model, source.handles, source.recording, options)
     first = next(frames)  # camera and GL errors surface before the output file is created
     count = 0
