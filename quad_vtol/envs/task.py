@@ -40,7 +40,7 @@ from quad_vtol.envs.physics import QuadrotorPhysics
 from quad_vtol.envs.variants import Randomization
 from quad_vtol.errors import ScenarioError, SimulationDivergedError
 from quad_vtol.scenario.params import Scenario
-from quad_vtol.sim.flight import Flight
+from quad_vtol.sim.flight import Flight, seed_sources
 from quad_vtol.sim.plant import observation
 
 ActionKind = Literal["rotor_forces", "wrench"]
@@ -64,7 +64,9 @@ class VtolTask(control.Task):
         scenario: the flight (vehicle, reference, disturbances, initial state, sim).
         action: 'rotor_forces' (f1..f4, N) or 'wrench' ([T (N), tau_1..3 (N m, body)],
             mixed by the plant's eq. 4 Mixer with its saturation priorities).
-        rng: source of the per-episode vehicle draws.
+        rng: source of the per-episode draws: the vehicle variant, then the episode's
+            world seed (its ``sim.seed``: Dryden's noise, the sensors' noise and bias walks),
+            where the scenario has one (:func:`~quad_vtol.sim.flight.seed_sources`).
         randomization: vehicle fields drawn at each episode start (None: the scenario's).
         periods: the episode's length in control periods (``quad-vtol run``'s rows); the
             task ends it (discount 1.0) after that many steps, having checked the last one.
@@ -82,14 +84,24 @@ class VtolTask(control.Task):
         self.periods = periods
         self.steps = 0
         self.divergence: SimulationDivergedError | None = None
+        self.seeded = bool(seed_sources(scenario))
+        #: The episode's ``sim.seed`` (``quad-vtol run SCENARIO --set sim.seed=N`` flies the
+        #: same world); the scenario's where nothing in it draws from the seed.
+        self.episode_seed = scenario.sim.seed
 
     # ------------------------------------------------------------------ episode
     def initialize_episode(self, physics: QuadrotorPhysics) -> None:
-        """Draw a vehicle variant (if randomised), then the scenario's initial state."""
-        if self.randomization is not None:
-            vehicle = self.randomization.draw(self.random)
-            physics.use_flight(Flight.mujoco(dataclasses.replace(self.scenario,
-                                                                 vehicle=vehicle)))
+        """Draw a vehicle variant (if randomised) and, where the scenario has turbulence or
+        sensor noise, a world seed for the episode (each episode its own gusts and noise,
+        not one realisation replayed), then the scenario's initial state."""
+        vehicle = (self.randomization.draw(self.random) if self.randomization is not None
+                   else None)
+        if self.seeded:
+            self.episode_seed = int(self.random.integers(0, 2 ** 32))
+        if vehicle is not None or self.seeded:
+            sim = dataclasses.replace(self.scenario.sim, seed=self.episode_seed)
+            physics.use_flight(Flight.mujoco(dataclasses.replace(
+                self.scenario, vehicle=vehicle or self.scenario.vehicle, sim=sim)))
         physics.plant.reset()
         self.steps = 0
         self.divergence = None

@@ -118,15 +118,54 @@ def test_a_divergence_on_the_last_step_ends_with_discount_zero_and_its_reason():
 
 def test_the_policy_flies_the_runs_trajectory_on_measured_states():
     """With [sensors] on (noise, bias, 100 Hz, 5 ms delay) the scenario's controller must
-    read what the run's controller reads: positions per period equal the run's bit for bit
-    (the controller used to read the true state)."""
+    read what the run's controller reads: positions per period equal the run's with the
+    episode's world seed (env.task.episode_seed) bit for bit (the controller used to read
+    the true state)."""
     scenario = _scenario(SCENARIOS / "sensor_noise_delay.toml", "sim.duration=0.5")
     assert scenario.sensors.enabled
-    result = Flight.mujoco(scenario).run()
     env = load(scenario)
     positions, last = _fly(env, ScenarioController(env))
+    seed = env.task.episode_seed
+    assert seed != scenario.sim.seed                   # drawn for the episode
+    result = Flight.mujoco(_scenario(SCENARIOS / "sensor_noise_delay.toml", "sim.duration=0.5",
+                                     f"sim.seed={seed}")).run()
     np.testing.assert_array_equal(positions, result.trajectory.columns("state", "x", "y", "z"))
     assert last.discount == 1.0
+
+
+@pytest.mark.parametrize("name", ["sensor_noise_delay.toml", "figure8_turbulence.toml"])
+def test_each_episode_flies_its_own_turbulence_and_noise_and_a_seed_repeats_them(name):
+    """Two episodes each of two environments, flown by the scenario's controller (the
+    sensors' noise reaches the flight through what it reads): episodes differ (their world
+    seed is drawn from the environment's seed: they replayed one realisation of the gusts
+    and noise, whatever the seed: found by a user test), another seed gives other worlds, and
+    the same seed the same ones, bit for bit; a scenario with nothing seeded keeps its
+    sim.seed."""
+    scenario = _scenario(SCENARIOS / name, "sim.duration=0.05")
+
+    def episodes(seed):
+        env = load(scenario, seed=seed)
+        policy = ScenarioController(env)
+        out = []
+        for _ in range(2):
+            timestep, track = env.reset(), []
+            while not timestep.last():
+                timestep = env.step(policy(timestep))
+                track.append(timestep.observation["position"].copy())
+            out.append((env.task.episode_seed, np.array(track)))
+        return out
+
+    (s1, a1), (s2, a2) = episodes(1)
+    assert s1 != s2 and not np.array_equal(a1, a2)
+    (t1, b1), _ = episodes(2)
+    assert t1 != s1 and not np.array_equal(a1, b1)
+    (r1, c1), (r2, c2) = episodes(1)
+    assert (r1, r2) == (s1, s2)
+    np.testing.assert_array_equal(c1, a1)
+    np.testing.assert_array_equal(c2, a2)
+    plain = load(_scenario(CASE2, "sim.duration=0.01"), seed=5)
+    plain.reset()
+    assert plain.task.episode_seed == load(_scenario(CASE2, "sim.duration=0.01")).task.episode_seed
 
 
 def test_per_axis_inertia_ranges_must_hold_a_rigid_body_at_every_corner():
