@@ -10,6 +10,7 @@ stdout goes away (``| head``) the command ends quietly with the code its work ch
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import importlib
 import math
@@ -294,15 +295,23 @@ def environment_failure(exc: BaseException) -> OSError | None:
 
 
 def warn_stale_staging(out: str | os.PathLike[str]) -> None:
-    """A line on stderr for each staging folder an earlier run left in ``out``
-    (:func:`quad_vtol.paths.stale_staging`): hidden, it would stay unseen. Nothing is removed:
-    a run still writing into the same folder may own it."""
+    """A line on stderr for each staging folder (:func:`quad_vtol.paths.stale_staging`) and
+    row journal (``runs.XXXXXXXX.partial.jsonl``) an earlier run left in ``out`` when it was
+    killed: hidden or unnamed, they would stay unseen. Nothing is removed: a run still
+    writing into the same folder may own them, and a journal holds rows."""
     from quad_vtol.paths import stale_staging
+    from quad_vtol.studies.sweep.outputs import JOURNAL_NAME
 
     for folder in stale_staging(out):
         print(f"{out}: warning: {folder.name} is a result an earlier run was making here when "
               "it was killed (or one still running is making); remove it (rm -r) once no "
               f"other run writes into {out}", file=sys.stderr)
+    with contextlib.suppress(OSError):
+        for entry in sorted(os.scandir(out), key=lambda e: e.name):
+            if JOURNAL_NAME.fullmatch(entry.name) and entry.is_file(follow_symlinks=False):
+                print(f"{out}: warning: {entry.name} holds the rows (one JSON object a line) "
+                      "an earlier run had finished when it was killed (or one still running "
+                      "writes); remove it once you have them", file=sys.stderr)
 
 
 def _stdout_gone() -> None:

@@ -420,6 +420,12 @@ def test_a_staging_folder_a_killed_run_left_is_named_and_left_alone(write_suite,
     assert len(warnings) == 1 and f"{left.name} is a result an earlier run was making" in (
         warnings[0])
     assert (left / "runs.csv").read_text() == "index,task\n"
+    journal = out / "runs.0123abcd.partial.jsonl"     # the rows of a run killed outright
+    journal.write_text('{"index": 0}\n')
+    assert main(args) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning:" in line]
+    assert len(warnings) == 2 and f"{journal.name} holds the rows" in warnings[1]
+    assert journal.read_text() == '{"index": 0}\n'                   # kept: it holds rows
 
 
 def test_ctrl_c_keeps_the_finished_rows_and_exits_130(write_suite, tmp_path, monkeypatch,
