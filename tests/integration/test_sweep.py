@@ -211,6 +211,14 @@ def test_dask_executor_gives_the_same_csv_as_the_local_one(write_sweep, tmp_path
     ('[vary]\n"vehicle.mass" = [1.2]\nvehicle.mass = [1.7]\n', "vary.vehicle.mass: is given twice"),
     ('[set]\n"vehicle.mass" = 1.2\nvehicle.mass = 1.7\n[vary]\nvehicle.arm = [0.3]\n',
      "set.vehicle.mass: is given twice"),
+    # a typo'd distribution: the value key, and what [vary] takes (found by a user test)
+    ("runs = 2\n[vary]\nvehicle.mass = { triangular = [1, 2] }\n",
+     "vary.vehicle.mass.triangular: 'vehicle.mass.triangular' is not a scenario key: "
+     "'vehicle.mass' is a value, not a table (a [vary] value is a list of values, "
+     "{uniform = [lo, hi]} or {normal = [mu, sigma]})"),
+    ("[set]\nvehicle.mass = { x = 1 }\n[vary]\nvehicle.arm = [0.3]\n",
+     "set.vehicle.mass.x: 'vehicle.mass.x' is not a scenario key: 'vehicle.mass' is a value, "
+     "not a table\n"),
 ])
 def test_bad_sweep_files_exit_2_naming_the_key(write_sweep, tmp_path, capsys, body, named):
     path = write_sweep(body)

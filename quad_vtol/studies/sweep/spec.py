@@ -235,9 +235,14 @@ def check_scenario_key(key: str, source: str, where: str) -> None:
                                 ".NAME, one name of letters, digits and _ (a table is set "
                                 "name by name)")
         is_section = isinstance(cls, type) and hasattr(cls, "__dataclass_fields__")
-        if is_section != (i < len(parts) - 1):
-            raise ScenarioError(source, where, f"{key!r} is a section, not a scenario key"
-                                if is_section else f"{key!r} is not a scenario key")
+        if is_section and i == len(parts) - 1:
+            raise ScenarioError(source, where, f"{key!r} is a section, not a scenario key")
+        if not is_section and i < len(parts) - 1:     # a table under a value: a typo'd
+            value = ".".join(parts[:i + 1])           # distribution, or one nested too far
+            hint = (" (a [vary] value is a list of values, {uniform = [lo, hi]} or "
+                    "{normal = [mu, sigma]})" if "vary" in where.split(".") else "")
+            raise ScenarioError(source, where, f"{key!r} is not a scenario key: {value!r} is "
+                                f"a value, not a table{hint}")
 
 
 def check_setting(key: str, value: Any, source: str, where: str) -> None:
