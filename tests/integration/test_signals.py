@@ -374,17 +374,27 @@ def test_a_signal_stops_a_batch_sweep_at_once_with_no_orphan_workers(tmp_path, s
         proc.wait()
 
 
-@pytest.mark.parametrize("executor", ["local", "batch"])
-def test_through_the_console_script_a_stopped_sweeps_workers_print_nothing(tmp_path, executor):
-    """The installed script (a file: spawn runs it again in every pool worker): Ctrl-C to
-    the group ends the sweep with one line. The workers used to take the script's start-up
-    handlers and each print "quad-vtol: interrupted" when the pool stopped them."""
+@pytest.mark.parametrize(("executor", "how"), [("local", "script"), ("batch", "script"),
+                                             ("dask", "script"), ("dask", "module")])
+def test_through_the_console_script_a_stopped_sweeps_workers_print_nothing(tmp_path, executor,
+                                                                           how):
+    """The installed script (a file: spawn runs it again in every pool worker), or ``python
+    -m quad_vtol.cli``: Ctrl-C to the group ends the sweep with one line. The workers used to
+    take the script's start-up handlers and each print "quad-vtol: interrupted" when the
+    pool stopped them, and a LocalCluster's Dask workers their KeyboardInterrupt tracebacks
+    (found by a user test)."""
+    if executor == "dask":
+        pytest.importorskip("dask.distributed")
     script = Path(sys.executable).with_name("quad-vtol")
-    if not script.is_file():
+    if how == "script" and not script.is_file():
         pytest.skip("no installed quad-vtol script beside this interpreter")
+    command = [str(script)] if how == "script" else [sys.executable, "-m", "quad_vtol.cli"]
     path = tmp_path / "sweep.toml"
-    path.write_text(SWEEP)
-    proc = subprocess.Popen([str(script), "sweep", str(path), "--out", str(tmp_path / "out"),
+    path.write_text(SWEEP if executor != "dask" else      # members of ~2 s: a worker's
+                    f'base = "{SCENARIOS / "case2_vtol.toml"}"\nruns = 8\n'   # loop answers
+                    '[set]\n"sim.duration" = 30.0\n[vary]\n'                 # the signal
+                    '"vehicle.mass" = { uniform = [1.4, 1.6] }\n')
+    proc = subprocess.Popen([*command, "sweep", str(path), "--out", str(tmp_path / "out"),
                              "--workers", "2", "--no-plots", "--executor", executor],
                             cwd=tmp_path, text=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, start_new_session=True)
@@ -392,7 +402,10 @@ def test_through_the_console_script_a_stopped_sweeps_workers_print_nothing(tmp_p
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and len(children(proc.pid)) < 2:
             time.sleep(0.1)
-        time.sleep(3.0)                               # the workers fly their members
+        while time.monotonic() < deadline and not list((tmp_path / "out").glob(
+                "runs.*.partial.jsonl")):             # a first row: the workers fly
+            time.sleep(0.1)
+        time.sleep(1.0)                               # the workers fly their long members
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:

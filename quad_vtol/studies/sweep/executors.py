@@ -230,6 +230,24 @@ def dask_distributed() -> tuple[Any, Any, Any]:
     return Client, LocalCluster, as_completed
 
 
+def _ignore_ctrl_c_plugin() -> Any:
+    """A Dask worker plugin that makes a LocalCluster's worker processes ignore SIGINT: a
+    Ctrl-C in the terminal reaches the whole process group, and each worker printed its
+    KeyboardInterrupt traceback while the command, which answers it, stopped them (as the
+    process pool's workers do, :func:`_ignore_sigint`). Defined here: dask is optional."""
+    from distributed import WorkerPlugin
+
+    class IgnoreCtrlC(WorkerPlugin):
+        name = "quad-vtol-ignore-ctrl-c"
+
+        def setup(self, worker: Any) -> None:      # in the worker's main thread
+            import signal
+
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    return IgnoreCtrlC()
+
+
 def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: Path | None,
                  progress: Progress | None, scheduler: str | None = None
                  ) -> list[dict[str, Any]]:
@@ -244,6 +262,9 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
                                    dashboard_address=None,   # its workers' warnings (a task
                                    silence_logs=logging.ERROR)  # cancelled by Ctrl-C) unsaid
         client = Client(cluster if cluster is not None else scheduler)
+        if cluster is not None:          # our own workers: Ctrl-C is the command's to answer
+            with contextlib.suppress(Exception):
+                client.register_plugin(_ignore_ctrl_c_plugin())
     except (OSError, ValueError, TypeError) as exc:   # unreachable, or not an address
         if cluster is not None:
             cluster.close()
