@@ -48,6 +48,9 @@ ALLOWED = {
     ("quad_vtol.studies.compare", "quad_vtol.viz.plots"):
         "compare draws its comparison plot on request, imported inside the function so "
         "matplotlib is loaded only then",
+    ("quad_vtol.cli.__main__", "quad_vtol.console"):
+        "python -m quad_vtol.cli is an entry point like the console script, and runs "
+        "through it (its start-up signal handling, its workers ignoring Ctrl-C)",
 }
 
 
