@@ -88,7 +88,8 @@ def _verdict(pair: dict[str, Any]) -> str:
     if pair["pairs"] == 0:
         return f"{pair['controller']} {pair['verdict']}"
     holm = "" if math.isnan(pair["p_holm"]) else f", Holm p {p_text(pair['p_holm'])}"
-    return f"{pair['controller']} {pair['verdict']} ({pair['diff_pct']:+.3g} %{holm})"
+    share = "-" if math.isnan(pair["diff_pct"]) else f"{pair['diff_pct']:+.3g} %"
+    return f"{pair['controller']} {pair['verdict']} ({share}{holm})"
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:

@@ -650,9 +650,9 @@ sim.duration = [0.2, 0.2, 0.2, 0.2, 0.2, 300.0, 300.0]
 def test_an_interrupted_sweeps_logs_are_those_of_its_rows(tmp_path, executor, monkeypatch):
     """Ctrl-C as the first row comes back, with --logs: every member whose log finished as
     completed has its row (the dask executor dropped the rows of members finished but not
-    yet taken: 13 logs, 11 rows, found by a user test), and logs/ then holds the logs of the
-    rows only (the members in flight had their logs finished as interrupted, or left
-    partial, beside rows that do not exist)."""
+    yet taken: 13 logs, 11 rows, found by a user test), and logs/ keeps no log finished as
+    interrupted and no partial file of a member without a row (the members in flight left
+    them beside rows that do not exist)."""
     if executor == "dask":
         pytest.importorskip("dask.distributed")
     from quad_vtol.log import read_log
@@ -664,14 +664,13 @@ def test_an_interrupted_sweeps_logs_are_those_of_its_rows(tmp_path, executor, mo
     completed_logs: list[int] = []
     drop = runner.drop_rowless_logs
 
-    def note_then_drop(log_dir, tasks, finished):
+    def note_then_drop(log_dir, finished, before):
         for log in sorted(log_dir.glob("run_*.mcap")):
             if read_log(log).summary["status"] == "completed":
                 completed_logs.append(int(log.stem.split("_")[1]))
-        drop(log_dir, tasks, finished)
+        drop(log_dir, finished, before)
 
     monkeypatch.setattr(runner, "drop_rowless_logs", note_then_drop)
-
     calls = []
 
     def progress(row: dict) -> None:   # Ctrl-C as the first row comes back, once
@@ -685,6 +684,33 @@ def test_an_interrupted_sweeps_logs_are_those_of_its_rows(tmp_path, executor, mo
                   progress=progress, plots=False)
     rows = {int(row["index"]) for row in read_rows(out)}
     assert rows and set(completed_logs) <= rows
-    kept = {int(p.stem.split("_")[1]) for p in (out / "logs").glob("run_*.mcap")}
-    assert kept <= rows
+    for log in (out / "logs").glob("run_*.mcap"):
+        assert int(log.stem.split("_")[1]) in rows or (
+            read_log(log).summary["status"] == "completed")
     assert not list((out / "logs").glob("*.partial"))
+
+
+def test_an_interrupted_rerun_keeps_the_logs_a_killed_run_left(tmp_path):
+    """A sweep killed outright leaves its finished logs (and no summary.json); its rerun with
+    --force, interrupted at its first row, removes none of them (it removed every log
+    without a row of its own: found by a review)."""
+    from quad_vtol.studies.sweep import load_sweep, run_sweep
+
+    path = tmp_path / "sweep.toml"
+    path.write_text(f'base = "{SCENARIOS / "case2_vtol.toml"}"\n[vary]\n'
+                    'sim.duration = [0.1, 0.1, 0.1, 0.1]\n')
+    out = tmp_path / "out"
+    run_sweep(load_sweep(path), out, executor="local", workers=1, logs=True, plots=False)
+    (out / "summary.json").unlink()                        # as if killed before its tables
+    (out / "runs.csv").unlink()
+    before = {p.name: p.read_bytes() for p in (out / "logs").iterdir()}
+    assert len(before) == 4
+
+    def stop_at_once(row: dict) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_sweep(path), out, executor="local", workers=1, logs=True, force=True,
+                  progress=stop_at_once, plots=False)
+    after = {p.name for p in (out / "logs").iterdir()}
+    assert set(before) <= after

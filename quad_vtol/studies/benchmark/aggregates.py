@@ -258,8 +258,9 @@ def mean_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, 
 def t_test_p(values: Sequence[float]) -> float:
     """The two-sided p of Student's one-sample t test of mean 0 (the paired test of
     :func:`paired`'s differences): t = mean / (s / sqrt(n)), p = 1 - P(-|t| < T < |t|) at
-    n - 1 degrees of freedom (:func:`t_two_sided_probability`). p < 1 - level exactly where
-    :func:`mean_interval` at that level excludes 0. A constant sample: 0 if it is not 0, else
+    n - 1 degrees of freedom (:func:`t_two_sided_probability`). p < 1 - level where
+    :func:`mean_interval` at that level excludes 0 (the same test; at the boundary, within
+    rounding, the two can differ in the last bits). A constant sample: 0 if it is not 0, else
     1; NaN for fewer than two values."""
     x = np.asarray(values, float)
     n = len(x)
@@ -346,7 +347,7 @@ def paired(rows: Sequence[Mapping[str, Any]], tasks: Sequence[str],
         (the subject's, where the interval excludes 0), 'no clear difference', 'too few
         pairs' (under :data:`MIN_PAIRS` distinct pairs) or 'no pairs' (no seed where both flew
         to the end: the failure counts say who failed); p_value, the paired t test's two-sided
-        p (:func:`t_test_p`: under 0.05 exactly where the verdict is 'better' or 'worse'), and
+        p (:func:`t_test_p`: under 0.05 where the verdict is 'better' or 'worse'), and
         p_holm, Holm's adjustment of it over every row of the result with a verdict
         (:func:`holm`: the verdicts whose p_holm is under 0.05 hold with a chance of at most
         5 % that any of them is there by chance); sign_p and sign_p_holm, the same for the

@@ -115,9 +115,12 @@ def cell_text(row: Mapping[str, Any], key: str, fmt: str | None) -> str:
 
 
 def p_text(p: float) -> str:
-    """A p value as the tables print it: two digits, or '< 0.001' below that (1 - P of
+    """A p value as the tables print it: two digits, three near 0.05 (so that 0.0496 beside
+    'holds' does not read 0.05), or '< 0.001' below that (1 - P of
     :func:`~.aggregates.t_test_p` has no digits to show there)."""
-    return "< 0.001" if p < 0.001 else f"{p:.2g}"
+    if p < 0.001:
+        return "< 0.001"
+    return f"{p:.3g}" if 0.045 <= p < 0.055 else f"{p:.2g}"
 
 
 #: The paired comparison's columns in scorecard.md and report.html: (header, cell).
@@ -148,7 +151,7 @@ PAIRED_NOTE = ("Seed by seed: the subject against each other controller on the s
                "difference of the position RMSE, then of the attitude RMSE (positive: the "
                "subject tracks better) with its 95 % paired t interval; 'better' or 'worse' "
                "where the interval excludes 0, from at least {min_pairs} distinct pairs of "
-               "flights; p: the paired t test's, under 0.05 exactly there; Holm: that p "
+               "flights; p: the paired t test's, under 0.05 there (the same test); Holm: that p "
                "adjusted for all the verdicts on the same RMSE ({families}), which 'holds' "
                "where it is under 0.05, so that the chance that any of them that holds is there "
                "by chance is at most 5 %. The verdict is about the mean difference, which one "

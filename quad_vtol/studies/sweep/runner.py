@@ -5,17 +5,16 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import re
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import KeptInterrupt, QuadVtolError
-from quad_vtol.log.files import partial_files, partial_path
 from quad_vtol.paths import adopt_staged, keep_beside, keep_unless_empty, staging_folder
 from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executor, execute_dask
-from quad_vtol.studies.sweep.members import log_path
 from quad_vtol.studies.sweep.outputs import (
     LOGS_DIR,
     PLOTS_DIR,
@@ -30,7 +29,7 @@ from quad_vtol.studies.sweep.outputs import (
     write_outputs,
     write_summary,
 )
-from quad_vtol.studies.sweep.spec import SweepSpec, Task, expand, validate_tasks
+from quad_vtol.studies.sweep.spec import SweepSpec, expand, validate_tasks
 
 
 def prepare_out_dir(out: Path, force: bool) -> None:
@@ -46,21 +45,53 @@ def prepare_out_dir(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def drop_rowless_logs(log_dir: Path, tasks: Sequence[Task],
-                      finished: Sequence[dict[str, Any]]) -> None:
-    """After an interrupt, remove the logs (and partial files) of members that have no row:
-    those in flight, whose worker finished its log as interrupted, or was stopped while
-    writing it. ``log_dir`` is this sweep's own (a new or empty folder, or a staging folder
-    over an earlier sweep), so nothing removed is anyone else's; runs.csv and logs/ then
-    tell of the same members."""
+#: A member's files in logs/: run_XXXX.mcap, run_XXXX.interrupted(-N).mcap (beside an
+#: earlier log), run_XXXX.mcap.partial and run_XXXX.mcap.<random>.partial (while written).
+MEMBER_FILE = re.compile(r"run_(\d+)\.")
+
+
+def log_snapshot(log_dir: Path | None) -> dict[str, tuple[int, int, int]]:
+    """What ``log_dir`` holds before the sweep flies: name -> (inode, mtime ns, size)."""
+    if log_dir is None:
+        return {}
+    try:
+        return {e.name: _stamp(e) for e in os.scandir(log_dir)}
+    except FileNotFoundError:
+        return {}
+
+
+def _stamp(entry: os.DirEntry) -> tuple[int, int, int]:
+    st = entry.stat(follow_symlinks=False)
+    return st.st_ino, st.st_mtime_ns, st.st_size
+
+
+def drop_rowless_logs(log_dir: Path, finished: Sequence[dict[str, Any]],
+                      before: dict[str, tuple[int, int, int]]) -> None:
+    """After an interrupt, remove what this sweep left in ``log_dir`` for members that have
+    no row and did not finish: the logs it finished as interrupted, and partial files of
+    workers stopped while writing. Kept: any file that was there before it flew (``before``,
+    :func:`log_snapshot`: an earlier, killed run's finished logs), and a log that finished
+    as completed (a member that ended as the sweep stopped: a result, though its row did not
+    come back). One scan of the folder."""
+    from quad_vtol.log.inspect import inspect_log
+
     rowed = {row["index"] for row in finished}
-    for task in tasks:
-        if task.index in rowed:
+    try:
+        entries = list(os.scandir(log_dir))
+    except FileNotFoundError:
+        return
+    for entry in entries:
+        member = MEMBER_FILE.match(entry.name)
+        if member is None or int(member.group(1)) in rowed:
             continue
-        path = log_path(log_dir, task.index)
-        for stale in (path, partial_path(path), *partial_files(path)):
-            with contextlib.suppress(FileNotFoundError):
-                stale.unlink()
+        with contextlib.suppress(OSError):
+            if before.get(entry.name) == _stamp(entry):
+                continue                               # not this sweep's doing
+            if entry.name.endswith(".mcap") and not entry.is_symlink():
+                info = inspect_log(entry.path)
+                if (info.summary or {}).get("status") == "completed":
+                    continue                           # a finished flight: kept
+            os.unlink(entry.path)
 
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
@@ -108,6 +139,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
         if progress is not None:
             progress(row)
 
+    logs_before = log_snapshot(log_dir)   # an earlier (killed) run's logs: never removed
     wall0 = time.perf_counter()
     try:
         returned = run(tasks, spec.base, n, log_dir, on_row)
@@ -118,7 +150,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     except KeyboardInterrupt:
         with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
             if log_dir is not None:
-                drop_rowless_logs(log_dir, tasks, finished)
+                drop_rowless_logs(log_dir, finished, logs_before)
             write_outputs(spec, finished, time.perf_counter() - wall0, made,
                           extra={**extra, "interrupted": True})
             journal.close()
