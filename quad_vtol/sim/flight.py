@@ -176,8 +176,10 @@ def seed_sources(scenario: Scenario) -> tuple[str, ...]:
     with a noise or a bias random walk, :mod:`quad_vtol.sim.sensors`). Empty: every seed flies
     the same flight. Controllers see no seed (the protocol's ``step`` is pure)."""
     out = []
-    if scenario.disturbance.wind.kind == "dryden" and scenario.disturbance.wind.scale != 0.0:
-        out.append("disturbance.wind")
+    wind = scenario.disturbance.wind
+    if wind.kind == "dryden" and wind.scale != 0.0 and (
+            wind.intensity != "explicit" or any(s != 0.0 for s in wind.sigma)):
+        out.append("disturbance.wind")             # explicit sigmas of 0: no noise acts
     sensors = scenario.sensors
     if sensors.enabled and any(any(v != 0.0 for v in getattr(sensors, key))
                                for key in SEEDED_SENSOR_KEYS):

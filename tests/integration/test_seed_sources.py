@@ -32,6 +32,8 @@ def _states(base: str, overrides: tuple[str, ...], seed: int) -> np.ndarray:
     ("sensor_noise_delay.toml", (), ("sensors",)),
     ("sensor_noise_delay.toml", QUIET, ()),          # latency and fixed biases: no draw
     ("sensor_noise_delay.toml", (*QUIET, "sensors.rate_bias_walk=[0, 0, 4e-5]"), ("sensors",)),
+    ("crazyflie_hover_turbulence.toml", ("disturbance.wind.intensity='explicit'",
+                                         "disturbance.wind.sigma=[0, 0, 0]"), ()),
 ])
 def test_a_flight_depends_on_the_seed_exactly_where_seed_sources_says(base, overrides,
                                                                        sources):
