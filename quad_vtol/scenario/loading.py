@@ -162,18 +162,9 @@ def _load_scenario(path: str | Path, overrides: typing.Sequence[str], blame: boo
             if any(leaf == k or leaf.startswith(k + ".") for k in later):
                 _check_shadowed(leaf, value, override_label(text))
     for leaf, value in in_file:      # the file's values an override replaced or dropped
-        if _value_at(data, leaf) is not value:
+        if _subtable(data, leaf) is not value:
             _check_shadowed(leaf, value, source)
     return scenario
-
-
-def _value_at(data: dict[str, Any], dotted: str) -> Any:
-    """The value at a dotted key of nested tables, or None where there is none."""
-    for name in dotted.split("."):
-        if not isinstance(data, dict) or name not in data:
-            return None
-        data = data[name]
-    return data
 
 
 def _leaves(key: str, value: Any) -> typing.Iterator[tuple[str, Any]]:
@@ -319,7 +310,8 @@ def _schema_table(dotted: str) -> bool:
 
 
 def _subtable(data: dict[str, Any], dotted: str) -> Any:
-    """The nested table of parsed TOML ``data`` at dotted path ``dotted`` (None if absent)."""
+    """The nested table (or value) of parsed TOML ``data`` at dotted path ``dotted`` (None if
+    absent)."""
     node: Any = data
     for part in dotted.split(".") if dotted else ():
         node = node.get(part) if isinstance(node, dict) else None
