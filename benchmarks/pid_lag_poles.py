@@ -12,8 +12,10 @@ the gyroscopic term zero at rest), states (x, v, v_int, theta, q, q_int, u):
     u_cmd = rate_kp e_q + rate_ki q_int     (the torque over the inertia, rad/s^2)
     x' = v,  v' = g theta,  theta' = q,  q' = u,  u' = (u_cmd - u) / T   (T = 0: u = u_cmd)
 
-Prints the closed loop's poles for the defaults and the retune on ideal and lagged rotors,
-and the grid search that chose the retune (the largest least damping ratio on both).
+Prints the closed loop's poles for the defaults, the earlier defaults (vel_kp 4, before the
+outer loop was matched to the backstepping loop's (s + 4)^2) and the retune of those on ideal
+and lagged rotors, and the grid search that chose the retune (the largest least damping ratio
+on both, with the earlier outer loop, as it was run).
 """
 
 from __future__ import annotations
@@ -30,8 +32,11 @@ _PID = ControllerParams()
 #: (pos_kp, vel_kp, vel_ki, att_kp, rate_kp, rate_ki) of x: the scenario's PID defaults.
 DEFAULTS = tuple(float(getattr(_PID, key)[0]) for key in (
     "pos_kp", "vel_kp", "vel_ki", "att_kp", "rate_kp", "rate_ki"))
-#: The retune flown beside the defaults (docs/controllers.md): att_kp 8, rate_kp = rate_ki 15.
-RETUNE = (*DEFAULTS[:3], 8.0, 15.0, 15.0)
+#: The defaults before 2026-12-25: vel_kp 4 (an outer-loop stiffness of 8 s^-2, not 16).
+EARLIER = (2.0, 4.0, 2.0, 10.0, 50.0, 50.0)
+#: The retune flown beside the earlier defaults (docs/controllers.md): att_kp 8,
+#: rate_kp = rate_ki 15.
+RETUNE = (*EARLIER[:3], 8.0, 15.0, 15.0)
 
 
 def closed_loop(gains: tuple[float, ...], lag: float) -> np.ndarray:
@@ -74,14 +79,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--lag", type=float, default=0.03, help="motor time constant, s")
     args = parser.parse_args()
-    for label, gains in (("defaults", DEFAULTS), ("retune", RETUNE)):
+    for label, gains in (("defaults", DEFAULTS), ("earlier", EARLIER), ("retune", RETUNE)):
         for lag in (0.0, args.lag):
             poles = np.linalg.eigvals(closed_loop(gains, lag))
             print(f"{label:8s} T = {lag:.3f} s: {describe(poles)}")
     grid = []
     for att_kp, rate_kp, ratio in itertools.product((6, 7, 8, 9, 10, 12),
                                                     (10, 12, 15, 18, 20, 22, 25, 30), (0.5, 1.0)):
-        gains = (*DEFAULTS[:3], float(att_kp), float(rate_kp), rate_kp * ratio)
+        gains = (*EARLIER[:3], float(att_kp), float(rate_kp), rate_kp * ratio)
         poles = [np.linalg.eigvals(closed_loop(gains, lag)) for lag in (0.0, args.lag)]
         if all(np.max(p.real) < 0.0 for p in poles):
             grid.append((min(least_damping(p) for p in poles), att_kp, rate_kp, rate_kp * ratio))

@@ -32,6 +32,15 @@ positive definite k_R keeps the attitude error function's properties for a diago
 With an attitude reference (Case 1) or ``position_loop = "z"``, R_d comes from the
 reference angles and only the z channel of F_d is used: f = F_d,z / (R e3)_z, the thrust
 that meets the vertical demand at the measured attitude (the paper's altitude loop).
+
+**Default gains, by a design rule at the design model** (m, J; each gain the scenario leaves
+unset): every loop critically damped, one loop at a time, k_x = m w_x^2 and k_v = 2 m w_x
+with w_x = 4 rad/s, so that e'' + 8 e' + 16 e = 0 is (s + 4)^2, the paper's backstepping
+position loop with Table II's k1 = 5, k2 = 3 (eq. 10: e'' + (k1 + k2) e' + (1 + k1 k2) e);
+k_R = J w_R^2 and k_Omega = 2 J w_R with w_R = 16 rad/s on roll and pitch (4x the position
+loop) and 4 rad/s on yaw (its torque is ~0.24 N m at hover on 2:1 rotors). Per unit of
+mass and inertia, the gains carry to any vehicle (the Crazyflie preset) as the other kinds'
+do.
 """
 
 from __future__ import annotations
@@ -43,7 +52,7 @@ import numpy as np
 
 from quad_vtol.control import frames
 from quad_vtol.control.cascade import limit_tilt
-from quad_vtol.control.design import NumericController, three
+from quad_vtol.control.design import DesignModel, NumericController, three
 from quad_vtol.control.signals import (
     Axes,
     ControlOutput,
@@ -54,7 +63,21 @@ from quad_vtol.control.signals import (
 from quad_vtol.scenario.params import ControllerParams
 
 __all__ = ["Se3Controller", "Se3Gains", "Se3Settings", "Se3State", "attitude_errors",
-           "desired_force"]
+           "design_rule", "desired_force"]
+
+
+POSITION_FREQUENCY = 4.0                  # w_x, rad/s: (s + 4)^2, the backstepping loop's
+ATTITUDE_FREQUENCY = (16.0, 16.0, 4.0)    # w_R per body axis, rad/s
+
+
+def design_rule(mass: float, inertia: Axes) -> dict[str, Axes]:
+    """The default gains (module docstring): critically damped loops at POSITION_FREQUENCY
+    and ATTITUDE_FREQUENCY for a vehicle of mass (kg) and inertia (I_x, I_y, I_z), kg m^2.
+    Returns kx (N/m), kv (N s/m), kr (N m), komega (N m s/rad), three floats each."""
+    w_x = POSITION_FREQUENCY
+    return {"kx": three(mass * w_x * w_x), "kv": three(2.0 * mass * w_x),
+            "kr": three([inertia[i] * w * w for i, w in enumerate(ATTITUDE_FREQUENCY)]),
+            "komega": three([2.0 * inertia[i] * w for i, w in enumerate(ATTITUDE_FREQUENCY)])}
 
 
 @dataclass(frozen=True)
@@ -69,10 +92,13 @@ class Se3Gains:
     komega: Axes
 
     @classmethod
-    def from_params(cls, params: ControllerParams) -> Se3Gains:
-        """The [controller] table's se3 keys, each broadcast to three axes."""
-        return cls(kx=three(params.kx), kv=three(params.kv), kr=three(params.kr),
-                   komega=three(params.komega))
+    def from_params(cls, params: ControllerParams, model: DesignModel) -> Se3Gains:
+        """The [controller] table's se3 keys, each broadcast to three axes; a key left unset
+        is :func:`design_rule`'s at the design model's mass and inertia."""
+        rule = design_rule(float(model.mass), model.inertia)
+        given = {name: getattr(params, name) for name in rule}
+        return cls(**{name: rule[name] if value is None else three(value)
+                      for name, value in given.items()})
 
 
 @dataclass(frozen=True)
@@ -143,6 +169,14 @@ class Se3Controller(NumericController):
 
     Settings = Se3Settings
     Gains = Se3Gains
+
+    @classmethod
+    def from_params(cls, params: ControllerParams, **model: Any) -> Se3Controller:
+        """As every built-in kind's, with the unset gains by :func:`design_rule` at the
+        design model (mass, inertia)."""
+        design = DesignModel.of(**model)
+        return cls(cls.Settings.from_params(params), cls.Gains.from_params(params, design),
+                   design)
 
     # ------------------------------------------------------------------ the protocol
     def initial_state(self, obs: Observation, ref: ReferenceSample) -> Se3State:

@@ -200,16 +200,17 @@ class ControllerParams:
         "rad/s (assumption; PAPER_NOTES 7)", positive, SLIDING))
     filter_damping: float = field(default=1.0, metadata=_doc(
         "damping ratio of the command filter (assumption)", positive, SLIDING))
-    # pid: the PX4 / Crazyflie cascade (control/pid.py). Each loop's gain by its own
-    # bandwidth for the Table I vehicle (m = 1.5 kg, I = (0.075, 0.075, 0.13) kg m^2): rate
-    # loop 50 rad/s (tau = I K_p e: K_p is its bandwidth), attitude 10 rad/s, velocity 4 rad/s,
-    # position 2 rad/s; z needs no tilt and runs faster. Tuned by hand (not scripted) on
-    # Case 2 (ideal and realistic) and a 2 m + pi rad step. The coupled loops' poles are not
-    # those numbers, and on 30 ms rotors the rate loop rings (docs/controllers.md).
+    # pid: the PX4 / Crazyflie cascade (control/pid.py). The rate loop at 50 rad/s (tau =
+    # I K_p e: K_p is its bandwidth) and the attitude at 10 rad/s, tuned by hand (not
+    # scripted) on Case 2 (ideal and realistic) and a 2 m + pi rad step; the lateral outer
+    # loop matched in stiffness and damping to the paper's backstepping loop, pos_kp *
+    # vel_kp = 16 s^-2 and vel_kp = 8 1/s: e'' + 8 e' + 16 e = 0 is (s + 4)^2, eq. 10 with
+    # Table II's k1 = 5, k2 = 3; z (no tilt) at 6 1/s and 15 s^-2. The coupled loops' poles
+    # are not those numbers, and on 30 ms rotors the rate loop rings (docs/controllers.md).
     pos_kp: Vec3 = field(default=(2.0, 2.0, 2.5), metadata=_doc(
         "position P gain per (x, y, z), 1/s: v_sp = v_d + pos_kp (p_d - p) (PX4 MPC_XY_P "
         "0.95, MPC_Z_P 1)", positive, ("pid",)))
-    vel_kp: Vec3 = field(default=(4.0, 4.0, 6.0), metadata=_doc(
+    vel_kp: Vec3 = field(default=(8.0, 8.0, 6.0), metadata=_doc(
         "velocity P gain per axis, 1/s: m/s^2 per m/s of error (PX4 MPC_XY_VEL_P_ACC 1.8, "
         "MPC_Z_VEL_P_ACC 4)", positive, ("pid",)))
     vel_ki: Vec3 = field(default=(2.0, 2.0, 2.0), metadata=_doc(
@@ -247,22 +248,24 @@ class ControllerParams:
     gyroscopic_feedforward: bool = field(default=True, metadata=_doc(
         "add omega x I omega to the rate loop's torque (PX4 and Crazyflie omit it)",
         kinds=("pid",)))
-    # se3: Lee, Leok & McClamroch (2010) (control/se3.py). Gains from natural frequencies,
-    # one loop at a time: position omega_n = 3.2 rad/s, zeta = 0.95 (kx = m omega_n^2,
-    # kv = 2 zeta omega_n m); attitude omega_n = 12.6 rad/s (4x), zeta = 1 (kr = I omega_n^2,
-    # komega = 2 I omega_n), yaw omega_n = 4 rad/s (its torque is 0.24 N m on 2:1 rotors).
-    # Coupled, the lateral loop has a zeta 0.30 pair at 6.1 rad/s (docs/controllers.md).
-    kx: Vec3 = field(default=(15.0, 15.0, 15.0), metadata=_doc(
+    # se3: Lee, Leok & McClamroch (2010) (control/se3.py). Unset gains come from its design
+    # rule at the controller's design model (se3.design_rule): every loop critically
+    # damped, position at 4 rad/s ((s + 4)^2, the backstepping loop's with Table II's k1, k2),
+    # roll and pitch at 16 rad/s, yaw at 4 rad/s; for the Table I vehicle kx = 24, kv = 12,
+    # kr = (19.2, 19.2, 2.08), komega = (2.4, 2.4, 1.04).
+    kx: Vec3 | None = field(default=None, metadata=_doc(
         "position gain k_x per (x, y, z), N/m (Lee 2010: 16 m for m = 4.34 kg)", positive,
-        ("se3",)))
-    kv: Vec3 = field(default=(9.0, 9.0, 9.0), metadata=_doc(
-        "velocity gain k_v per axis, N s/m (Lee 2010: 5.6 m)", positive, ("se3",)))
-    kr: Vec3 = field(default=(12.0, 12.0, 2.1), metadata=_doc(
+        ("se3",), unset="m w^2, w = 4 rad/s (Table I vehicle: 24)"))
+    kv: Vec3 | None = field(default=None, metadata=_doc(
+        "velocity gain k_v per axis, N s/m (Lee 2010: 5.6 m)", positive, ("se3",),
+        unset="2 m w, w = 4 rad/s (Table I vehicle: 12)"))
+    kr: Vec3 | None = field(default=None, metadata=_doc(
         "attitude gain k_R per body (x, y, z), N m per unit of e_R (Lee 2010: 8.81)",
-        positive, ("se3",)))
-    komega: Vec3 = field(default=(1.9, 1.9, 1.04), metadata=_doc(
+        positive, ("se3",),
+        unset="I w^2, w = (16, 16, 4) rad/s (Table I vehicle: 19.2, 19.2, 2.08)"))
+    komega: Vec3 | None = field(default=None, metadata=_doc(
         "angular-rate gain k_Omega per body axis, N m s/rad (Lee 2010: 2.54)", positive,
-        ("se3",)))
+        ("se3",), unset="2 I w, w = (16, 16, 4) rad/s (Table I vehicle: 2.4, 2.4, 1.04)"))
     max_tilt: float | None = field(default=None, metadata=_doc(
         "protection (not in the paper): the outer loop's acceleration command is limited so "
         "the thrust tilts at most this much, rad, with U_z kept >= 0.2 g (none: the paper)",

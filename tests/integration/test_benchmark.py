@@ -625,29 +625,29 @@ def test_the_shipped_suite_loads_every_task_with_every_controller():
     assert all(t.fixed["sim.duration"] <= 3.0 for t in quick.tasks)
 
 
-def test_the_matched_baselines_suite_is_robust_tomls_tasks_with_stiffness_matched_gains():
-    """scenarios/suites/matched_baselines.toml (docs/benchmark.md, "Are the baselines fairly
-    tuned?"): the same tasks, seeds and draws as robust.toml (so seed i is the same flight
-    conditions), and baselines whose outer loop is the backstepping loop's. Eq. 10 with
-    xi_2 = e' + k1 e gives e'' + (k1 + k2) e' + (1 + k1 k2) e = 0, (s + 4)^2 for Table II's
-    k1 = 5, k2 = 3: a stiffness of 16 s^-2 (PID's pos_kp vel_kp, SE(3)'s k_x / m on x and y)
-    and a damping of 8 1/s (SE(3)'s k_v / m), on the scenarios' 1.5 kg vehicle."""
+def test_the_earlier_baselines_suite_is_robust_tomls_tasks_with_the_earlier_gains():
+    """scenarios/suites/earlier_baselines.toml (docs/benchmark.md, "The baselines' earlier
+    defaults"): the same tasks, seeds and draws as robust.toml (so seed i is the same flight
+    conditions), and the baselines' gains before they were matched to the backstepping
+    loop: eq. 10 with xi_2 = e' + k1 e gives e'' + (k1 + k2) e' + (1 + k1 k2) e = 0, a
+    stiffness of 16 s^-2 for Table II's k1 = 5, k2 = 3, which the defaults now have and the
+    earlier gains do not (PID's pos_kp vel_kp 8 s^-2, SE(3)'s k_x / m 10 s^-2 on the
+    scenarios' 1.5 kg vehicle)."""
     from quad_vtol.scenario.params import ControllerParams
 
     robust = load_suite(SCENARIOS / "suites" / "robust.toml")
-    matched = load_suite(SCENARIOS / "suites" / "matched_baselines.toml")
-    assert matched.tasks == robust.tasks and matched.seed == robust.seed
-    kinds = {c.name: c for c in matched.controllers}
-    assert [c.kind for c in matched.controllers] == ["intsm", "pid", "se3"]
+    earlier = load_suite(SCENARIOS / "suites" / "earlier_baselines.toml")
+    assert earlier.tasks == robust.tasks and earlier.seed == robust.seed
+    kinds = {c.name: c for c in earlier.controllers}
+    assert [c.kind for c in earlier.controllers] == ["intsm", "pid", "se3"]
     defaults = ControllerParams()
-    pid, se3 = kinds["pid_matched"].gains, kinds["se3_matched"].gains
+    pid, se3 = kinds["pid_earlier"].gains, kinds["se3_earlier"].gains
     mass = 1.5
     for axis in (0, 1):
-        k1, k2 = defaults.k1[axis], defaults.k2[axis]
-        stiffness, damping = 1.0 + k1 * k2, k1 + k2
-        assert (stiffness, damping) == (16.0, 8.0)          # (s + 4)^2
-        assert defaults.pos_kp[axis] * pid["vel_kp"][axis] == stiffness
-        assert se3["kx"][axis] / mass == stiffness and se3["kv"][axis] / mass == damping
+        stiffness = 1.0 + defaults.k1[axis] * defaults.k2[axis]
+        assert stiffness == defaults.pos_kp[axis] * defaults.vel_kp[axis] == 16.0
+        assert defaults.pos_kp[axis] * pid["vel_kp"][axis] == stiffness / 2
+        assert se3["kx"][axis] / mass == 10.0
 
 
 @pytest.mark.parametrize("executor", ["batch", "local"])

@@ -38,8 +38,15 @@ def _doc_value(text: str) -> object:
     return values if len(values) > 1 else values[0]
 
 
+#: The Table I vehicle: m (kg), I (kg m^2); se3's unset gains are its design rule's there.
+TABLE_I = (1.5, (0.075, 0.075, 0.13))
+
+
 def _default(key: str) -> object:
     value = DEFAULTS[key]
+    if value is None:
+        from quad_vtol.control.se3 import design_rule
+        return tuple(float(v) for v in design_rule(*TABLE_I)[key])
     if isinstance(value, tuple):
         return tuple(float(v) for v in value)
     if isinstance(value, bool | str):

@@ -276,3 +276,16 @@ def test_the_collective_thrust_is_never_negative():
     ref = ref._replace(position=(0.0, 0.0, -99.0))
     out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
     assert out.thrust == 0.0
+
+
+def test_the_default_outer_loop_matches_the_backstepping_loop():
+    """With the attitude ideal, the lateral outer loop is x'' = a_sp = vel_kp (v_sp - v),
+    v_sp = pos_kp (x_d - x) (the integrator aside): e'' + vel_kp e' + pos_kp vel_kp e = 0.
+    The defaults make it the sliding kinds' backstepping loop, eq. 10 with xi_2 = e' + k1 e:
+    e'' + (k1 + k2) e' + (1 + k1 k2) e = 0, (s + 4)^2 for Table II's k1 = 5, k2 = 3 (the
+    scenario's defaults), on x and y (z, which needs no tilt, is its own)."""
+    p = ControllerParams()
+    for axis in (0, 1):
+        outer = np.roots([1.0, p.vel_kp[axis], p.pos_kp[axis] * p.vel_kp[axis]])
+        backstepping = np.roots([1.0, p.k1[axis] + p.k2[axis], 1.0 + p.k1[axis] * p.k2[axis]])
+        assert np.sort_complex(outer) == pytest.approx(np.sort_complex(backstepping), abs=1e-6)

@@ -159,11 +159,11 @@ def _lee_by_hand(ctrl, obs, ref, attitude_d=None):
 
 @pytest.mark.parametrize("max_tilt", [0.3, 0.6])
 def test_max_tilt_limits_the_desired_force_by_hand(max_tilt):
-    """Level, 10 m behind the reference along x: F_d = -k_x e_x + m g e3 = (150, 0, m g) N
-    (k_x = 15) would tilt atan(150 / 14.7) = 1.47 rad. max_tilt scales the horizontal part to
+    """Level, 10 m behind the reference along x: F_d = -k_x e_x + m g e3 = (240, 0, m g) N
+    (k_x = m 4^2 = 24) would tilt atan(240 / 14.7) = 1.51 rad. max_tilt scales the horizontal part to
     tan(max_tilt) m g, so R_d is pitched by exactly max_tilt towards +x (theta_d > 0: R_y e3
     = (sin theta, 0, cos theta)) and f = F_d . e3 = m g. 10 m above it instead: F_z = m g -
-    150 < 0 is floored at 0.2 m g (limit_tilt's MIN_VERTICAL_ACCEL), and f is that floor."""
+    240 < 0 is floored at 0.2 m g (limit_tilt's MIN_VERTICAL_ACCEL), and f is that floor."""
     ctrl = make(max_tilt=max_tilt)
     behind = Observation(position=(-10.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
                          euler=(0.0, 0.0, 0.0), euler_rate=(0.0, 0.0, 0.0))
@@ -176,7 +176,7 @@ def test_max_tilt_limits_the_desired_force_by_hand(max_tilt):
     out, _ = ctrl.step(0.0, Se3State(), above, ref)
     assert out.thrust == pytest.approx(0.2 * MASS * G, rel=1e-14)
     unlimited, _ = make().step(0.0, Se3State(), above, ref)
-    assert unlimited.thrust == pytest.approx(MASS * G - 150.0, rel=1e-14)   # the law unprotected
+    assert unlimited.thrust == pytest.approx(MASS * G - 240.0, rel=1e-14)   # the law unprotected
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -302,12 +302,12 @@ def _modes(poles: np.ndarray) -> list[tuple[float, float]]:
 
 
 @pytest.mark.parametrize(("lag", "expected"), [
-    (0.0, [(2.23, 1.0), (6.08, 0.303), (19.4, 1.0)]),
-    (LAG, [(2.22, 1.0), (6.19, 0.333), (25.0, 0.540)])])
+    (0.0, [(2.59, 1.0), (8.00, 0.293), (24.7, 1.0)]),
+    (LAG, [(2.59, 1.0), (8.22, 0.333), (28.0, 0.452)])])
 def test_the_default_lateral_loop_has_the_documented_poles(lag, expected):
     """docs/controllers.md's coupled poles of the default x/y gains (designed one loop at a
     time), on ideal and on 30 ms rotors, from the code's own linearisation: the 4x
-    separation leaves a zeta 0.30 pair at 6.1 rad/s."""
+    separation leaves a zeta 0.29 pair at 8 rad/s."""
     for (omega, zeta), (want_omega, want_zeta) in zip(_modes(_lateral_poles(make(), lag)),
                                                       expected, strict=True):
         assert omega == pytest.approx(want_omega, rel=5e-3)
@@ -323,3 +323,34 @@ def test_the_tried_pole_placement_gains_place_their_poles():
     for (omega, zeta), (want_omega, want_zeta) in zip(modes, want, strict=True):
         assert omega == pytest.approx(want_omega, rel=2e-3)
         assert zeta == pytest.approx(want_zeta, rel=2e-3)
+
+
+@pytest.mark.parametrize(("mass", "inertia"), [
+    (MASS, INERTIA), (0.027, (2.3951e-5, 2.3951e-5, 3.2347e-5))], ids=["table1", "crazyflie2"])
+def test_the_default_gains_match_the_backstepping_loop_on_any_vehicle(mass, inertia):
+    """Unset gains come from se3.design_rule at the design model: one loop at a time, the
+    translational error dynamics m e'' + k_v e' + k_x e = 0 are the sliding kinds'
+    backstepping loop, eq. 10 with xi_2 = e' + k1 e: e'' + (k1 + k2) e' + (1 + k1 k2) e = 0,
+    (s + 4)^2 for Table II's k1 = 5, k2 = 3 (the scenario's defaults), per unit of mass on
+    the Table I vehicle and on the 55x lighter Crazyflie alike; the attitude loop
+    J s^2 + k_Omega s + k_R is critically damped at 16 rad/s (4x) on roll and pitch and
+    4 rad/s on yaw. A gain the scenario sets is kept as given, the others still derived."""
+    defaults = ControllerParams()
+    ctrl = Se3Controller.from_params(
+        ControllerParams(kind="se3"), mass=mass, inertia=inertia,
+        translational_drag=(0.0, 0.0, 0.0), angular_damping=(0.0, 0.0, 0.0), gravity=G)
+    g = ctrl.gains
+    for axis in range(3):
+        k1, k2 = defaults.k1[axis], defaults.k2[axis]
+        backstepping = np.roots([1.0, k1 + k2, 1.0 + k1 * k2])
+        translational = np.roots([mass, g.kv[axis], g.kx[axis]])
+        assert np.sort_complex(translational) == pytest.approx(np.sort_complex(backstepping),
+                                                               abs=1e-6)
+        assert backstepping == pytest.approx([-4.0, -4.0], abs=1e-6)
+        rotational = np.roots([inertia[axis], g.komega[axis], g.kr[axis]])
+        assert rotational == pytest.approx([-(16.0, 16.0, 4.0)[axis]] * 2, abs=1e-6)
+    given = Se3Controller.from_params(
+        ControllerParams(kind="se3", kx=7.0), mass=mass, inertia=inertia,
+        translational_drag=(0.0, 0.0, 0.0), angular_damping=(0.0, 0.0, 0.0), gravity=G)
+    assert given.gains.kx == (7.0, 7.0, 7.0) and given.gains.kv == g.kv
+    assert given.gains.kr == g.kr and given.gains.komega == g.komega
