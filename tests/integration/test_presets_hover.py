@@ -1,8 +1,9 @@
 """Every vehicle preset hovers with every built-in controller, on ideal and on lagged,
-limited rotors. Gains are Table I's scaled to the vehicle: torque gains (the sliding K_s,
-SE(3)'s k_R and k_Omega, the INTSM's adaptation gain of eq. 32, whose D-hat is a torque) by
-the inertia ratio, force gains (SE(3)'s k_x, k_v) by the mass
-ratio; the PID cascade's torque is I times its rate loop's output, so it scales by itself."""
+limited rotors. The sliding kinds' gains are Table I's scaled to the vehicle: torque gains
+(K_s, the INTSM's adaptation gain of eq. 32, whose D-hat is a torque) by the inertia ratio;
+the PID cascade's torque is I times its rate loop's output, so it scales by itself, and
+SE(3)'s defaults come from its design rule at the design model (se3.design_rule: m and J
+times the loops' frequencies), so they scale by themselves too."""
 
 from __future__ import annotations
 
@@ -19,20 +20,16 @@ KINDS = ["intsm", "ntsm", "smc", "pid", "se3"]
 
 
 def scaled_gains(name: str, kind: str) -> list[str]:
-    """Table I's gains (case2_vtol_realistic.toml's feasible K_s, se3's defaults) scaled."""
+    """Table I's gains (case2_vtol_realistic.toml's feasible K_s) scaled; pid and se3 keep
+    their defaults."""
     paper, vehicle = presets.preset("paper"), presets.preset(name)
     inertia = np.array(vehicle.inertia) / np.array(paper.inertia)
-    mass = vehicle.mass / paper.mass
     if kind in ("intsm", "ntsm", "smc"):
         gains = [f"controller.ks={(np.array([0.3, 0.3, 0.05]) * inertia).tolist()}",
                  "controller.switching='sat'"]
         if kind == "intsm":
             gains.append(f"controller.adaptation_gain={inertia.tolist()}")
         return gains
-    if kind == "se3":
-        return [f"controller.kx={15.0 * mass}", f"controller.kv={9.0 * mass}",
-                f"controller.kr={(np.array([12.0, 12.0, 2.1]) * inertia).tolist()}",
-                f"controller.komega={(np.array([1.9, 1.9, 1.04]) * inertia).tolist()}"]
     return []
 
 

@@ -160,8 +160,8 @@ def _lee_by_hand(ctrl, obs, ref, attitude_d=None):
 @pytest.mark.parametrize("max_tilt", [0.3, 0.6])
 def test_max_tilt_limits_the_desired_force_by_hand(max_tilt):
     """Level, 10 m behind the reference along x: F_d = -k_x e_x + m g e3 = (240, 0, m g) N
-    (k_x = m 4^2 = 24) would tilt atan(240 / 14.7) = 1.51 rad. max_tilt scales the horizontal part to
-    tan(max_tilt) m g, so R_d is pitched by exactly max_tilt towards +x (theta_d > 0: R_y e3
+    (k_x = m 4^2 = 24) would tilt atan(240 / 14.7) = 1.51 rad. max_tilt scales the horizontal
+    part to tan(max_tilt) m g, so R_d is pitched by exactly max_tilt towards +x (theta_d > 0: R_y e3
     = (sin theta, 0, cos theta)) and f = F_d . e3 = m g. 10 m above it instead: F_z = m g -
     240 < 0 is floored at 0.2 m g (limit_tilt's MIN_VERTICAL_ACCEL), and f is that floor."""
     ctrl = make(max_tilt=max_tilt)
