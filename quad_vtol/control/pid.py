@@ -19,7 +19,13 @@ Loops, outer to inner, each a small function (frames: world z up, body FLU, thru
    R_d against the measured angles (yaw wrapped to [-pi, pi)), times ``att_kp``, are Euler-rate
    setpoints, mapped to body rates by the exact ZYX kinematics (Crazyflie uses them as body
    rates directly, which is the same at hover; PX4's quaternion error agrees to first
-   order), then limited to +-rate_max (PX4 ``MC_*RATE_MAX``);
+   order), then limited to +-rate_max (PX4 ``MC_*RATE_MAX``). R_d's roll and pitch are
+   angles in its own heading psi_d, so away from psi_d they tilt the wrong way (at a yaw
+   error of pi/2 a pitch towards the target moves the vehicle sideways, at pi away from
+   it); with ``yaw_frame = "measured"`` they are taken at the measured yaw instead, the
+   desired thrust axis b3 in the vehicle's own heading, and only the yaw error is against
+   psi_d: the tilt comes first, as PX4's reduced attitude (``AttitudeControl::update``)
+   gives it;
 6. body-rate PID (PX4 ``RateControl::update``, Crazyflie ``attitudeControllerCorrectRatePID``):
    tau = I (K_pr e_w + I_r - K_dr dw/dt) + w x I w, with the integrator clamped to
    +-rate_int_limit and the derivative on the measured rate. PX4 outputs a normalised torque;
@@ -103,16 +109,19 @@ class PidGains:
 @dataclass(frozen=True)
 class PidSettings:
     """What a batch shares: control period h (s), the position loop ('xyz' or 'z' for an
-    attitude reference) and whether w x I w is fed forward."""
+    attitude reference), whether w x I w is fed forward and the heading R_d's tilt is taken
+    at ('reference': psi_d; 'measured': the vehicle's yaw)."""
 
     period: float
     position_loop: str
     gyroscopic_feedforward: bool
+    yaw_frame: str = "reference"
 
     @classmethod
     def from_params(cls, params: ControllerParams) -> PidSettings:
         return cls(period=1.0 / params.rate, position_loop=params.position_loop,
-                   gyroscopic_feedforward=params.gyroscopic_feedforward)
+                   gyroscopic_feedforward=params.gyroscopic_feedforward,
+                   yaw_frame=params.yaw_frame)
 
 
 class PidState(NamedTuple):
@@ -269,8 +278,13 @@ class PidController(NumericController):
             # 3-4. tilt-limited thrust axis, collective thrust, attitude setpoint
             b3, _ = thrust_axis(accel[0], accel[1], grav, g.tilt_max)
             thrust = collective_thrust(accel[2], b3[2], grav, m.mass)
-            phi_d, theta_d, psi_d = frames.matrix_euler(
-                frames.attitude_from_thrust_axis(b3, ref.psi + 0.0 * phi))
+            if st.yaw_frame == "measured":    # the tilt in the vehicle's heading, then yaw
+                phi_d, theta_d, _ = frames.matrix_euler(
+                    frames.attitude_from_thrust_axis(b3, psi + 0.0 * phi))
+                psi_d = ref.psi + 0.0 * phi
+            else:
+                phi_d, theta_d, psi_d = frames.matrix_euler(
+                    frames.attitude_from_thrust_axis(b3, ref.psi + 0.0 * phi))
             tilt_cmd = xp.arccos(xp.clip(b3[2], -1.0, 1.0))
 
         # 5. attitude P on the Euler errors -> body-rate setpoint, limited

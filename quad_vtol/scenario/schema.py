@@ -273,7 +273,9 @@ class ControllerParams:
         unset="none (off: the paper)"))
     yaw_frame: Literal["reference", "measured"] = field(default="reference", metadata=_doc(
         "protection: rotate eq. 18-19's lateral command by the reference yaw psi_d (the paper) "
-        "or by the measured yaw", kinds=SLIDING))
+        "or by the measured yaw; pid: take R_d's roll and pitch at psi_d (Crazyflie's Euler "
+        "errors) or at the measured yaw (tilt first, as PX4's reduced attitude)",
+        kinds=(*SLIDING, "pid")))
     reference_filter: float | None = field(default=None, metadata=_doc(
         "protection: natural frequency of a critically damped filter on the reference "
         "position and yaw, rad/s, whose output (with its derivatives as feed-forward) the "

@@ -289,3 +289,24 @@ def test_the_default_outer_loop_matches_the_backstepping_loop():
         outer = np.roots([1.0, p.vel_kp[axis], p.pos_kp[axis] * p.vel_kp[axis]])
         backstepping = np.roots([1.0, p.k1[axis] + p.k2[axis], 1.0 + p.k1[axis] * p.k2[axis]])
         assert np.sort_complex(outer) == pytest.approx(np.sort_complex(backstepping), abs=1e-6)
+
+
+@pytest.mark.parametrize(("yaw_frame", "want"), [("reference", "pitch"), ("measured", "roll")])
+def test_the_tilt_is_taken_at_the_heading_yaw_frame_names(yaw_frame, want):
+    """Level, at rest, 0.1 m behind the reference along world x, yawed +pi/2 from psi_d = 0:
+    the velocity loop asks a_x = vel_kp pos_kp 0.1 = 1.6 m/s^2, so b3 = (1.6, 0, g)/|.|, a
+    tilt a = atan(1.6 / g) towards +x. With R_d at psi_d (Crazyflie) that is a pitch theta_d
+    = a (R_y e3 = (sin a, 0, cos a)), which, the body yawed pi/2, would tilt the vehicle
+    towards +y. At the measured yaw R_d = Rz(pi/2) Ry(theta) Rx(phi) has b3 = (sin phi,
+    sin theta cos phi, cos theta cos phi): phi_d = a, theta_d = 0, a roll that tilts it
+    towards +x; the yaw setpoint stays psi_d."""
+    ctrl = make(yaw_frame=yaw_frame)
+    obs = Observation(position=(-0.1, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                      euler=(0.0, 0.0, math.pi / 2), euler_rate=(0.0, 0.0, 0.0))
+    ref = ReferenceSample(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                          acceleration=(0.0, 0.0, 0.0), psi=0.0)
+    out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    g = ctrl.gains
+    a = math.atan(g.vel_kp[0] * g.pos_kp[0] * 0.1 / G)
+    tilt = (a, 0.0, 0.0) if want == "roll" else (0.0, a, 0.0)
+    assert out.attitude_d == pytest.approx(tilt, abs=1e-12)
