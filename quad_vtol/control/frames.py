@@ -90,9 +90,10 @@ def attitude_from_thrust_axis(b3: Vec, psi: Value) -> Mat:
     vector ``b3`` and whose heading is ``psi`` (rad).
 
     Lee, Leok & McClamroch (2010), sec. III: b1c = (cos psi, sin psi, 0),
-    b2d = b3d x b1c / |b3d x b1c|, b1d = b2d x b3d (PX4 ``ControlMath::bodyzToAttitude`` is
-    the same construction from y_C = (-sin psi, cos psi, 0)). Defined unless b3 is
-    horizontal along b1c.
+    b2d = b3d x b1c / |b3d x b1c|, b1d = b2d x b3d. Defined unless b3 is horizontal along
+    b1c. b2d is normal to b1c, so R_d's ZYX yaw is psi only when b3 tilts normal to b1c
+    (PX4's ``ControlMath::bodyzToAttitude`` builds b1d from y_C = (-sin psi, cos psi, 0)
+    instead, which keeps the ZYX yaw psi exactly); the tilt is b3's either way.
     """
     xp = ops(b3[0])
     b1c = (xp.cos(psi), xp.sin(psi), 0.0 * b3[2])

@@ -136,6 +136,18 @@ class PidState(NamedTuple):
 
 
 # ----------------------------------------------------------------------------- the loops
+def tilt_in_heading(b3: frames.Vec, psi: Value) -> tuple[Value, Value]:
+    """The roll and pitch (phi, theta), rad, that point the body z axis along the unit vector
+    ``b3`` (world frame) at the heading ``psi`` (rad): R = Rz(psi) Ry(theta) Rx(phi) has
+    R e3 = Rz(psi) (cos phi sin theta, -sin phi, cos phi cos theta), so with
+    b' = Rz(-psi) b3, phi = -asin(b'_y) and theta = atan2(b'_x, b'_z), exactly."""
+    xp = ops(b3[0])
+    c, s = xp.cos(psi), xp.sin(psi)
+    bx = c * b3[0] + s * b3[1]
+    by = c * b3[1] - s * b3[0]
+    return -xp.arcsin(xp.clip(by, -1.0, 1.0)), xp.arctan2(bx, b3[2])
+
+
 def position_p(p: Value, p_d: Value, v_d: Value, kp: Value) -> Value:
     """Velocity setpoint of one axis, m/s: v_d + K_p (p_d - p) (PX4 _positionControl)."""
     return v_d + kp * (p_d - p)
@@ -279,8 +291,7 @@ class PidController(NumericController):
             b3, _ = thrust_axis(accel[0], accel[1], grav, g.tilt_max)
             thrust = collective_thrust(accel[2], b3[2], grav, m.mass)
             if st.yaw_frame == "measured":    # the tilt in the vehicle's heading, then yaw
-                phi_d, theta_d, _ = frames.matrix_euler(
-                    frames.attitude_from_thrust_axis(b3, psi + 0.0 * phi))
+                phi_d, theta_d = tilt_in_heading(b3, psi)
                 psi_d = ref.psi + 0.0 * phi
             else:
                 phi_d, theta_d, psi_d = frames.matrix_euler(

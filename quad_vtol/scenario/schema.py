@@ -255,17 +255,20 @@ class ControllerParams:
     # kr = (19.2, 19.2, 2.08), komega = (2.4, 2.4, 1.04).
     kx: Vec3 | None = field(default=None, metadata=_doc(
         "position gain k_x per (x, y, z), N/m (Lee 2010: 16 m for m = 4.34 kg)", positive,
-        ("se3",), unset="m w^2, w = 4 rad/s (Table I vehicle: 24)"))
+        ("se3",), unset="m w^2, w = 4 rad/s, m the design model's (controller.plant_model; Table I "
+                      "vehicle: 24)"))
     kv: Vec3 | None = field(default=None, metadata=_doc(
         "velocity gain k_v per axis, N s/m (Lee 2010: 5.6 m)", positive, ("se3",),
-        unset="2 m w, w = 4 rad/s (Table I vehicle: 12)"))
+        unset="2 m w, w = 4 rad/s, m the design model's (Table I vehicle: 12)"))
     kr: Vec3 | None = field(default=None, metadata=_doc(
         "attitude gain k_R per body (x, y, z), N m per unit of e_R (Lee 2010: 8.81)",
         positive, ("se3",),
-        unset="I w^2, w = (16, 16, 4) rad/s (Table I vehicle: 19.2, 19.2, 2.08)"))
+        unset="I w^2, w = (16, 16, 4) rad/s, I the design model's (Table I vehicle: 19.2, "
+              "19.2, 2.08)"))
     komega: Vec3 | None = field(default=None, metadata=_doc(
         "angular-rate gain k_Omega per body axis, N m s/rad (Lee 2010: 2.54)", positive,
-        ("se3",), unset="2 I w, w = (16, 16, 4) rad/s (Table I vehicle: 2.4, 2.4, 1.04)"))
+        ("se3",), unset="2 I w, w = (16, 16, 4) rad/s, I the design model's (Table I vehicle: "
+                           "2.4, 2.4, 1.04)"))
     max_tilt: float | None = field(default=None, metadata=_doc(
         "protection (not in the paper): the outer loop's acceleration command is limited so "
         "the thrust tilts at most this much, rad, with U_z kept >= 0.2 g (none: the paper)",

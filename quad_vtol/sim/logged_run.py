@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import signal
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -31,9 +31,17 @@ from quad_vtol.vehicle import presets
 from quad_vtol.vehicle.model import Vehicle
 
 
-def resolved_scenario(scenario: Scenario, vehicle: Vehicle) -> dict[str, Any]:
-    """The scenario with every vehicle value the model actually used filled in."""
+def resolved_scenario(scenario: Scenario, vehicle: Vehicle,
+                      controller: object | None = None) -> dict[str, Any]:
+    """The scenario with every vehicle value the model actually used filled in, and the
+    controller's gains that the scenario left unset (se3's, from its design rule) as they
+    flew (``controller``'s ``gains``, per-axis floats)."""
     data = to_dict(scenario)
+    gains = getattr(controller, "gains", None)
+    if is_dataclass(gains):
+        for f in fields(gains):
+            if getattr(scenario.controller, f.name, False) is None:
+                data["controller"][f.name] = [float(v) for v in getattr(gains, f.name)]
     data["vehicle"].update(
         mass=vehicle.mass, inertia=vehicle.inertia.tolist(), arm=vehicle.arm,
         yaw_moment_coeff=vehicle.yaw_moment_coeff,
@@ -47,7 +55,8 @@ def resolved_scenario(scenario: Scenario, vehicle: Vehicle) -> dict[str, Any]:
 
 
 def log_metadata(scenario: Scenario, vehicle: Vehicle,
-                 overrides: Sequence[str] = ()) -> dict[str, str]:
+                 overrides: Sequence[str] = (), controller: object | None = None
+                 ) -> dict[str, str]:
     """The MCAP ``scenario`` metadata record.
 
     Args:
@@ -55,6 +64,8 @@ def log_metadata(scenario: Scenario, vehicle: Vehicle,
         vehicle: the compiled vehicle (its values fill in the resolved TOML).
         overrides: the ``KEY=VALUE`` overrides given on top of the scenario file, in order
             (``--set``, and ``--duration D`` as ``sim.duration=D``).
+        controller: the controller that flew (its gains fill in the ones the scenario left
+            unset).
 
     Returns:
         ``name`` (the scenario name), ``overrides`` (a JSON list of the override strings),
@@ -63,7 +74,7 @@ def log_metadata(scenario: Scenario, vehicle: Vehicle,
         the SHA-256 of its file), ``quad_vtol_version`` and ``mujoco_version``.
     """
     return {"name": scenario.name, "overrides": json.dumps(list(overrides)),
-            "toml": tomli_w.dumps(resolved_scenario(scenario, vehicle)),
+            "toml": tomli_w.dumps(resolved_scenario(scenario, vehicle, controller)),
             "controller": json.dumps(provenance(scenario.controller)),
             "quad_vtol_version": __version__, "mujoco_version": mujoco.__version__}
 
@@ -160,7 +171,7 @@ def run_with_log(runner: Flight, out: str | Path, *,
         try:
             with signals_deferred():   # one that lands while the file is begun: acted on
                 writer = RunLogWriter(     # here, inside the try that finishes the log
-                    out, log_metadata(scenario, runner.vehicle, overrides),
+                    out, log_metadata(scenario, runner.vehicle, overrides, runner.controller),
                     flush_interval_s=scenario.log.flush_interval,
                     controller=(runner.controller.kind, names) if names else None,
                     measured=runner.sensors(1) is not None)

@@ -648,6 +648,9 @@ def test_the_earlier_baselines_suite_is_robust_tomls_tasks_with_the_earlier_gain
         assert stiffness == defaults.pos_kp[axis] * defaults.vel_kp[axis] == 16.0
         assert defaults.pos_kp[axis] * pid["vel_kp"][axis] == stiffness / 2
         assert se3["kx"][axis] / mass == 10.0
+    assert pid["yaw_frame"] == "reference"           # pid's tilt at psi_d, as it was
+    assert se3 == {"kx": [15.0] * 3, "kv": [9.0] * 3, "kr": [12.0, 12.0, 2.1],
+                   "komega": [1.9, 1.9, 1.04]}
 
 
 @pytest.mark.parametrize("executor", ["batch", "local"])

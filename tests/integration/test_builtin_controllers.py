@@ -60,3 +60,18 @@ def test_the_log_records_the_kind_and_gains_that_flew(tmp_path):
     assert table["kind"] == "pid" and table["pos_kp"] == [1.5, 1.5, 2.0]
     assert "ks" not in table and "alpha" not in table        # the intsm keys did not fly
     assert "/quad/controller/pid" in read_log(out).topics
+
+
+def test_the_log_records_se3_gains_from_its_design_rule_as_they_flew(tmp_path):
+    """se3's unset gains come from its design rule at the design model (m = 1.5 kg, I =
+    (0.075, 0.075, 0.13) kg m^2 here): the log's [controller] table holds them as flown,
+    k_x = m 4^2 = 24 N/m, k_v = 2 m 4 = 12 N s/m, k_Omega = 2 I (16, 16, 4), beside the
+    k_R the command line set."""
+    out = tmp_path / "se3.mcap"
+    assert main(["run", str(REALISTIC), "--controller", "se3", "--set",
+                 "controller.kr=[20.0, 20.0, 2.0]", "--duration", "0.2",
+                 "--out", str(out)]) == 0
+    table = tomllib.loads(read_log(out).metadata["scenario"]["toml"])["controller"]
+    assert table["kx"] == [24.0, 24.0, 24.0] and table["kv"] == [12.0, 12.0, 12.0]
+    assert table["kr"] == [20.0, 20.0, 2.0]
+    assert table["komega"] == pytest.approx([2.4, 2.4, 1.04], rel=1e-12)

@@ -310,3 +310,45 @@ def test_the_tilt_is_taken_at_the_heading_yaw_frame_names(yaw_frame, want):
     a = math.atan(g.vel_kp[0] * g.pos_kp[0] * 0.1 / G)
     tilt = (a, 0.0, 0.0) if want == "roll" else (0.0, a, 0.0)
     assert out.attitude_d == pytest.approx(tilt, abs=1e-12)
+
+
+@pytest.mark.parametrize("psi", [math.pi / 4, 2.0, -2.7])
+@pytest.mark.parametrize("error", [(0.07, -0.05), (-10.0, 6.0)], ids=["small", "tilt_limited"])
+def test_the_measured_heading_tilt_points_the_body_axis_along_the_thrust_axis(psi, error):
+    """yaw_frame = "measured" at any heading: level and at rest, the reference (x, y) error
+    e asks a = vel_kp pos_kp e = 16 e m/s^2, so the thrust axis is b3 = (a_x, a_y, g)/|.|,
+    tilted at most tilt_max (then (sin tilt_max u, cos tilt_max), u the error's direction).
+    The commanded (phi_d, theta_d) at the measured yaw must give that axis exactly:
+    Rz(psi) Ry(theta_d) Rx(phi_d) e3 = b3, and psi_d stays the reference's. (Lee's R_d, whose
+    ZYX yaw is not psi when b3 tilts off the heading, would be off by up to 6 degrees at
+    0.6 rad.)"""
+    ctrl = make(yaw_frame="measured")
+    obs = Observation(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0),
+                      euler=(0.0, 0.0, psi), euler_rate=(0.0, 0.0, 0.0))
+    ref = ReferenceSample(position=(error[0], error[1], 1.0), velocity=(0.0, 0.0, 0.0),
+                          acceleration=(0.0, 0.0, 0.0), psi=0.3)
+    out, _ = ctrl.step(0.0, ctrl.initial_state(obs, ref), obs, ref)
+    g = ctrl.gains
+    a = np.array([g.vel_kp[0] * g.pos_kp[0] * error[0], g.vel_kp[1] * g.pos_kp[1] * error[1]])
+    tilt = min(math.atan(np.hypot(*a) / G), ctrl_tilt_max())
+    u = a / np.hypot(*a)
+    want = np.array([math.sin(tilt) * u[0], math.sin(tilt) * u[1], math.cos(tilt)])
+    phi_d, theta_d, psi_d = out.attitude_d
+    axis = rotation_axis(phi_d, theta_d, psi)
+    np.testing.assert_allclose(axis, want, atol=1e-12)
+    assert psi_d == 0.3
+
+
+def ctrl_tilt_max() -> float:
+    return float(ControllerParams().tilt_max)
+
+
+def rotation_axis(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Rz(psi) Ry(theta) Rx(phi) e3, written out."""
+    rz = np.array([[math.cos(psi), -math.sin(psi), 0.0], [math.sin(psi), math.cos(psi), 0.0],
+                   [0.0, 0.0, 1.0]])
+    ry = np.array([[math.cos(theta), 0.0, math.sin(theta)], [0.0, 1.0, 0.0],
+                   [-math.sin(theta), 0.0, math.cos(theta)]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, math.cos(phi), -math.sin(phi)],
+                   [0.0, math.sin(phi), math.cos(phi)]])
+    return rz @ ry @ rx @ np.array([0.0, 0.0, 1.0])
