@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import signal
 from collections.abc import Sequence
-from dataclasses import fields, is_dataclass, replace
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ import mujoco
 import tomli_w
 
 from quad_vtol import __version__
+from quad_vtol.control.design import NumericController
 from quad_vtol.control.registry import provenance
 from quad_vtol.errors import INTERRUPT_REASON
 from quad_vtol.log import LogError, RunLogWriter
@@ -37,8 +38,8 @@ def resolved_scenario(scenario: Scenario, vehicle: Vehicle,
     controller's gains that the scenario left unset (se3's, from its design rule) as they
     flew (``controller``'s ``gains``, per-axis floats)."""
     data = to_dict(scenario)
-    gains = getattr(controller, "gains", None)
-    if is_dataclass(gains):
+    if isinstance(controller, NumericController):      # a built-in kind (a user's: its own)
+        gains = controller.gains
         for f in fields(gains):
             if getattr(scenario.controller, f.name, False) is None:
                 data["controller"][f.name] = [float(v) for v in getattr(gains, f.name)]
