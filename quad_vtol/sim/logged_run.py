@@ -42,7 +42,9 @@ def resolved_scenario(scenario: Scenario, vehicle: Vehicle,
         gains = controller.gains
         for f in fields(gains):
             if getattr(scenario.controller, f.name, False) is None:
-                data["controller"][f.name] = [float(v) for v in getattr(gains, f.name)]
+                value = getattr(gains, f.name)        # per-axis (se3's), or one number
+                data["controller"][f.name] = ([float(v) for v in value]
+                                              if isinstance(value, tuple) else float(value))
     data["vehicle"].update(
         mass=vehicle.mass, inertia=vehicle.inertia.tolist(), arm=vehicle.arm,
         yaw_moment_coeff=vehicle.yaw_moment_coeff,
