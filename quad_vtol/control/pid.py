@@ -55,7 +55,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quad_vtol.control import frames
-from quad_vtol.control.backstepping import altitude_thrust
+from quad_vtol.control.backstepping import altitude_thrust, thrust_and_attitude
 from quad_vtol.control.design import NumericController, three
 from quad_vtol.control.elementwise import Value, ops
 from quad_vtol.control.intsm import wrap_angle
@@ -136,18 +136,6 @@ class PidState(NamedTuple):
 
 
 # ----------------------------------------------------------------------------- the loops
-def tilt_in_heading(b3: frames.Vec, psi: Value) -> tuple[Value, Value]:
-    """The roll and pitch (phi, theta), rad, that point the body z axis along the unit vector
-    ``b3`` (world frame) at the heading ``psi`` (rad): R = Rz(psi) Ry(theta) Rx(phi) has
-    R e3 = Rz(psi) (cos phi sin theta, -sin phi, cos phi cos theta), so with
-    b' = Rz(-psi) b3, phi = -asin(b'_y) and theta = atan2(b'_x, b'_z), exactly."""
-    xp = ops(b3[0])
-    c, s = xp.cos(psi), xp.sin(psi)
-    bx = c * b3[0] + s * b3[1]
-    by = c * b3[1] - s * b3[0]
-    return -xp.arcsin(xp.clip(by, -1.0, 1.0)), xp.arctan2(bx, b3[2])
-
-
 def position_p(p: Value, p_d: Value, v_d: Value, kp: Value) -> Value:
     """Velocity setpoint of one axis, m/s: v_d + K_p (p_d - p) (PX4 _positionControl)."""
     return v_d + kp * (p_d - p)
@@ -290,8 +278,10 @@ class PidController(NumericController):
             # 3-4. tilt-limited thrust axis, collective thrust, attitude setpoint
             b3, _ = thrust_axis(accel[0], accel[1], grav, g.tilt_max)
             thrust = collective_thrust(accel[2], b3[2], grav, m.mass)
-            if st.yaw_frame == "measured":    # the tilt in the vehicle's heading, then yaw
-                phi_d, theta_d = tilt_in_heading(b3, psi)
+            if st.yaw_frame == "measured":    # the tilt in the vehicle's heading, then yaw:
+                # eq. 18-19 of the unit axis b3 at the measured yaw (phi_d, theta_d with
+                # Rz(psi) Ry(theta_d) Rx(phi_d) e3 = b3 exactly)
+                _, phi_d, theta_d = thrust_and_attitude(*b3, psi, 1.0)
                 psi_d = ref.psi + 0.0 * phi
             else:
                 phi_d, theta_d, psi_d = frames.matrix_euler(
