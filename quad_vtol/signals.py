@@ -37,3 +37,36 @@ def signals_deferred() -> Iterator[None]:
                 handler(noted[0], None)
             elif handler == signal.SIG_DFL:
                 signal.raise_signal(noted[0])
+
+
+@contextlib.contextmanager
+def sigint_blocked() -> Iterator[None]:
+    """SIGINT blocked in this thread's signal mask within the block, so that every process
+    started from this thread meanwhile begins with SIGINT blocked: a mask, unlike a Python
+    handler, is kept across ``exec``. A spawned worker is then deaf to Ctrl-C from its first
+    instruction until it ignores the signal itself (:func:`ignore_sigint`), where a Ctrl-C
+    during its start-up (Python's ``site``, the imports: about a second) used to end it with
+    a traceback. CPython starts its resource tracker the same way (bpo-33613).
+
+    Nothing is lost in this process: a process-directed SIGINT goes to a thread that does
+    not block it, or waits until the block ends and is acted on then. Where there are no
+    signal masks (Windows) or outside the main thread: no effect."""
+    if (not hasattr(signal, "pthread_sigmask")
+            or threading.current_thread() is not threading.main_thread()):
+        yield
+        return
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        if signal.SIGINT not in before:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def ignore_sigint() -> None:
+    """In a worker started within :func:`sigint_blocked`: ignore SIGINT, then unblock it (a
+    Ctrl-C that came while it was blocked is pending, and is dropped as ignored). The parent
+    alone acts on Ctrl-C, which a terminal sends to the whole process group."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})

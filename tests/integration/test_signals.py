@@ -854,3 +854,55 @@ def test_an_interrupted_rerun_keeps_the_logs_a_killed_run_left(tmp_path):
                   progress=stop_at_once, plots=False)
     after = {p.name for p in (out / "logs").iterdir()}
     assert set(before) <= after
+
+
+#: In a fresh interpreter (no resource tracker yet, as in the command): a pool worker is
+#: sent SIGINT every millisecond from its spawn until its first task has come back.
+_CTRL_C_AT_A_STARTING_WORKER = """
+import os, signal, time
+from quad_vtol.studies.sweep.executors import _spawn_pool, _spawning
+pool = _spawn_pool(1)
+with _spawning():
+    future = pool.submit(os.getpid)
+(worker,) = pool._processes.values()
+sent = 0
+while not future.done():
+    os.kill(worker.pid, signal.SIGINT)
+    sent += 1
+    time.sleep(0.001)
+print(future.result() == worker.pid, sent > 10,
+      signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []))
+pool.shutdown()
+"""
+
+
+@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="no signal masks")
+def test_a_pool_worker_survives_ctrl_c_from_its_first_instruction():
+    """Ctrl-C reaches the whole process group; a worker still in its start-up (Python's
+    ``site``, the imports, before its initializer ignores SIGINT) used to die with a
+    traceback of its half-done import (seen once in a sweep stopped 1.5 s after it began).
+    Now it starts with SIGINT blocked, by a mask the spawn keeps, so a Ctrl-C sent at it
+    every millisecond from its spawn on neither ends it nor prints anything; and the
+    command's own thread has SIGINT unblocked again once the worker is spawned. Without the
+    mask the worker dies and the pool breaks (checked)."""
+    proc = subprocess.run([sys.executable, "-c", _CTRL_C_AT_A_STARTING_WORKER],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.stdout.split() == ["True", "True", "False"], proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr and "KeyboardInterrupt" not in proc.stderr
+
+
+def test_a_ctrl_c_while_a_worker_is_spawned_is_acted_on_after_it():
+    """The mask that keeps a starting worker deaf holds a Ctrl-C to this process too: it is
+    acted on when the block ends (with the handler from before), not lost."""
+    from quad_vtol.signals import sigint_blocked, signals_deferred
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt), signals_deferred(), sigint_blocked():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)               # the handler would have run by now
+            reached_the_end = True
+        assert reached_the_end
+        assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -6,13 +6,13 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import QuadVtolError
 from quad_vtol.scenario.params import Scenario, load_scenario
-from quad_vtol.signals import signals_deferred
+from quad_vtol.signals import ignore_sigint, sigint_blocked, signals_deferred
 from quad_vtol.studies.sweep.members import (
     error_row,
     release_row_memory,
@@ -82,10 +82,9 @@ def execute_pool(work: Sequence[Sequence[Task]], fn: Callable[..., list[dict[str
 
     try:
         for number, tasks in enumerate(work):
-            # a worker the submit spawns is in the pool's list before an interrupt acts
-            with signals_deferred():
+            with _spawning():
                 future = pool.submit(_begin, marks / str(number), fn, *args, tasks)
-            futures[future], numbers[future] = tasks, number
+                futures[future], numbers[future] = tasks, number
         for future in cf.as_completed(futures):
             report(future)
     except BaseException:  # Ctrl-C, SIGTERM (as KeyboardInterrupt) or a failure here
@@ -127,12 +126,29 @@ def _task_of(item: Any) -> Task:
 
 
 def _spawn_pool(workers: int) -> Any:
-    """A ``ProcessPoolExecutor`` of ``workers`` spawned processes that ignore Ctrl-C."""
+    """A ``ProcessPoolExecutor`` of ``workers`` spawned processes that ignore Ctrl-C (each
+    submitted within :func:`_spawning`)."""
     import concurrent.futures as cf
     import multiprocessing
+    from multiprocessing import resource_tracker
 
-    return cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint,
+    # Running before any worker is spawned: starting it unblocks SIGINT in this thread,
+    # which would undo sigint_blocked for the worker spawned next (the pool's queues start
+    # it anyway, CPython 3.11; this keeps the order if that changes).
+    resource_tracker.ensure_running()
+    return cf.ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint,
                                   mp_context=multiprocessing.get_context("spawn"))
+
+
+@contextlib.contextmanager
+def _spawning() -> Iterator[None]:
+    """Around a ``submit`` that may spawn a worker, and the line that keeps its future: a
+    signal meanwhile is acted on once the worker and its pool are where the caller's
+    handler stops them (:func:`stop_pool`), and the worker starts with SIGINT blocked until
+    its initializer ignores it (:func:`~quad_vtol.signals.sigint_blocked`: a Ctrl-C during
+    its start-up used to end it with a traceback)."""
+    with signals_deferred(), sigint_blocked():
+        yield
 
 
 def _fly_alone(items: Sequence[Any], fn: Callable[..., list[dict[str, Any]]], args: tuple,
@@ -149,7 +165,7 @@ def _fly_alone(items: Sequence[Any], fn: Callable[..., list[dict[str, Any]]], ar
             while pending and len(running) < workers:
                 item = pending.pop(0)
                 alone = _spawn_pool(1)
-                with signals_deferred():              # as in execute_pool
+                with _spawning():
                     running[alone.submit(fn, *args, [item])] = (alone, item)
             finished, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
             for future in finished:
@@ -169,14 +185,6 @@ def _fly_alone(items: Sequence[Any], fn: Callable[..., list[dict[str, Any]]], ar
             for alone, _ in running.values():    # pool in (each stop_pool holds its own)
                 stop_pool(alone)
         raise
-
-
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C in a terminal reaches the whole process group; the parent
-    alone handles it (:func:`stop_pool`), so a worker prints no traceback and loses no row."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 #: Seconds a worker is given to exit after SIGTERM before it is killed (SIGKILL).
@@ -243,7 +251,8 @@ def _ignore_ctrl_c_plugin() -> Any:
     """A Dask worker plugin that makes a LocalCluster's worker processes ignore SIGINT: a
     Ctrl-C in the terminal reaches the whole process group, and each worker printed its
     KeyboardInterrupt traceback while the command, which answers it, stopped them (as the
-    process pool's workers do, :func:`_ignore_sigint`). Defined here: dask is optional."""
+    process pool's workers do, :func:`~quad_vtol.signals.ignore_sigint`). Defined here:
+    dask is optional."""
     from distributed import WorkerPlugin
 
     class IgnoreCtrlC(WorkerPlugin):
