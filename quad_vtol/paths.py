@@ -13,12 +13,13 @@ the bytes go to a fresh file created exclusively in the output's folder
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import secrets
 import stat
 import tempfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
 
@@ -467,6 +468,41 @@ def check_output_dir(path: str | os.PathLike[str], *, option: str = "--out") -> 
                             "is a file")
     _probe_writable(existing, option, p)
     return p
+
+
+@contextlib.contextmanager
+def folder_held(folder: str | os.PathLike[str], option: str = "--out") -> Iterator[None]:
+    """This process's claim on the output folder ``folder`` (it exists) for the block: an
+    exclusive advisory lock (``flock``) on the folder itself, so no file is made for it.
+
+    Two commands writing into one folder at once would mix their files (each replacing the
+    other's one by one, a sweep dropping the other's unfinished logs as its own rowless
+    ones); the second is refused instead. The kernel lets the lock go when the process
+    ends, however it ends (SIGKILL too), and a worker spawned meanwhile does not inherit it
+    (the descriptor is not inheritable). Where there is no ``flock`` (Windows) or the file
+    system refuses it (some network mounts): no claim, as before.
+
+    Raises:
+        ScenarioError: another process holds ``folder`` (exit 2: nothing was written).
+    """
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ScenarioError("", option, f"folder {os.fspath(folder)!r} is in use: another "
+                                "command is writing into it now; wait until it ends or "
+                                "choose another folder") from None
+        except OSError:                     # no locks on this file system: unclaimed
+            pass
+        yield
+    finally:
+        os.close(fd)
 
 
 def write_whole(path: str | os.PathLike[str], write: Callable[[Any], None],

@@ -29,6 +29,7 @@ from quad_vtol.paths import (
     PNG_OUTPUT,
     Replaceable,
     check_output_file,
+    folder_held,
     is_output_of_kind,
     keep_beside,
     keep_unless_empty,
@@ -212,54 +213,56 @@ def compare(scenario: Scenario, out_dir: Path, *, with_attribution: bool = True,
 
     check_outputs(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    earlier = file_identities(out_dir)
-    work = staging_folder(out_dir, ".compare-") if earlier else out_dir
-    report: dict[str, Any] = {"scenario": scenario.name, "status": {}}
-    runs: dict[str, RunResult] = {}
-    try:
-        # first a report that says the comparison has not finished: a folder this one is
-        # killed in (SIGKILL, power loss) holds its logs beside its report, so a rerun may
-        # replace them
-        _write_report({**report, "unfinished": True}, work)
-        for label, runner in (("mujoco", Flight.mujoco), ("analytic", Flight.analytic)):
-            if notify:
-                notify(f"{'MuJoCo' if label == 'mujoco' else 'analytic'} run")
-            runs[label] = run_with_log(runner(scenario), work / f"{label}.mcap",
-                                       overrides=overrides)     # recorded in both logs
-            report["status"][label] = runs[label].status
-            if runs[label].status == "interrupted":
-                raise KeyboardInterrupt
-            if runs[label].status == "error" and isinstance(runs[label].error, LogError):
-                raise runs[label].error       # its log failed (a full disk): stop, name it
-        mujoco, analytic = runs["mujoco"], runs["analytic"]
-        report.update(deviations(analytic.trajectory, mujoco.trajectory))
-        report["metrics"] = {"mujoco": mujoco.metrics, "analytic": analytic.metrics}
-        if with_attribution:
-            report["attribution"] = []
-            attribution(scenario, analytic.trajectory, notify, rows=report["attribution"])
-    except KeyboardInterrupt:
-        with signals_deferred():                  # this run's report, beside the earlier
-            _write_report({**report, "interrupted": True}, work)
-            kept = out_dir if work == out_dir else keep_beside(work, out_dir)
-        raise CompareInterruptedError(kept) from None
-    except BaseException as exc:  # bad input found as a flight is built, or a full disk
-        if work != out_dir:    # what was flown is kept; nothing flown, nothing kept
-            keep_unless_empty(work, out_dir, exc)
-        raise
-    with signals_deferred():                      # the report, and the earlier plots gone
-        _write_report(report, work)
-        if work != out_dir:
-            for name in os.listdir(work):
-                os.replace(work / name, out_dir / name)
-            work.rmdir()
-        drop_stale(out_dir, earlier)
-    try:
-        overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
-                 "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
-    except KeyboardInterrupt:         # everything compared; the plots may be missing
-        _write_report({**report, "interrupted": "plots"}, out_dir)
-        raise
-    return Comparison(report=report, mujoco=mujoco, analytic=analytic)
+    with folder_held(out_dir):
+        check_outputs(out_dir)     # again, now that no other command writes here
+        earlier = file_identities(out_dir)
+        work = staging_folder(out_dir, ".compare-") if earlier else out_dir
+        report: dict[str, Any] = {"scenario": scenario.name, "status": {}}
+        runs: dict[str, RunResult] = {}
+        try:
+            # first a report that says the comparison has not finished: a folder this one is
+            # killed in (SIGKILL, power loss) holds its logs beside its report, so a rerun may
+            # replace them
+            _write_report({**report, "unfinished": True}, work)
+            for label, runner in (("mujoco", Flight.mujoco), ("analytic", Flight.analytic)):
+                if notify:
+                    notify(f"{'MuJoCo' if label == 'mujoco' else 'analytic'} run")
+                runs[label] = run_with_log(runner(scenario), work / f"{label}.mcap",
+                                           overrides=overrides)     # recorded in both logs
+                report["status"][label] = runs[label].status
+                if runs[label].status == "interrupted":
+                    raise KeyboardInterrupt
+                if runs[label].status == "error" and isinstance(runs[label].error, LogError):
+                    raise runs[label].error       # its log failed (a full disk): stop, name it
+            mujoco, analytic = runs["mujoco"], runs["analytic"]
+            report.update(deviations(analytic.trajectory, mujoco.trajectory))
+            report["metrics"] = {"mujoco": mujoco.metrics, "analytic": analytic.metrics}
+            if with_attribution:
+                report["attribution"] = []
+                attribution(scenario, analytic.trajectory, notify, rows=report["attribution"])
+        except KeyboardInterrupt:
+            with signals_deferred():                  # this run's report, beside the earlier
+                _write_report({**report, "interrupted": True}, work)
+                kept = out_dir if work == out_dir else keep_beside(work, out_dir)
+            raise CompareInterruptedError(kept) from None
+        except BaseException as exc:  # bad input found as a flight is built, or a full disk
+            if work != out_dir:    # what was flown is kept; nothing flown, nothing kept
+                keep_unless_empty(work, out_dir, exc)
+            raise
+        with signals_deferred():                      # the report, and the earlier plots gone
+            _write_report(report, work)
+            if work != out_dir:
+                for name in os.listdir(work):
+                    os.replace(work / name, out_dir / name)
+                work.rmdir()
+            drop_stale(out_dir, earlier)
+        try:
+            overlay({"mujoco": read_log(out_dir / "mujoco.mcap"),
+                     "analytic": read_log(out_dir / "analytic.mcap")}, out_dir)
+        except KeyboardInterrupt:         # everything compared; the plots may be missing
+            _write_report({**report, "interrupted": "plots"}, out_dir)
+            raise
+        return Comparison(report=report, mujoco=mujoco, analytic=analytic)
 
 
 #: What compare writes into its folder, and the kind of file each may replace there.

@@ -23,6 +23,7 @@ from quad_vtol.paths import (
     HEAD_BYTES,
     Replaceable,
     check_output_file,
+    folder_held,
     keep_beside,
     keep_unless_empty,
     remove_earlier_output,
@@ -412,28 +413,30 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
     """
     check_outputs(out_dir, names)
     out_dir.mkdir(parents=True, exist_ok=True)
-    earlier = any((out_dir / name).is_file() for name in OUTPUTS) or (
-        out_dir / ROBUSTNESS_DIR).is_dir()
-    work = staging_folder(out_dir, ".reproduce-") if earlier else out_dir
-    results: dict[str, Any] = {}
-    try:
-        run_studies(names, work, notify, results)
-    except KeyboardInterrupt:
-        stopped = next((name for name in names if name not in results), "")
-        with signals_deferred():        # a second Ctrl-C does not cut the reports short
-            _write(work, results, {"interrupted": stopped}, drop_robustness=False)
-            kept = keep_beside(work, out_dir) if work != out_dir else out_dir
-        raise KeptInterrupt(kept) from None      # the reports' folder, not a study's inside
-    except BaseException as exc:
+    with folder_held(out_dir):
+        check_outputs(out_dir, names)     # again, now that no other command writes here
+        earlier = any((out_dir / name).is_file() for name in OUTPUTS) or (
+            out_dir / ROBUSTNESS_DIR).is_dir()
+        work = staging_folder(out_dir, ".reproduce-") if earlier else out_dir
+        results: dict[str, Any] = {}
+        try:
+            run_studies(names, work, notify, results)
+        except KeyboardInterrupt:
+            stopped = next((name for name in names if name not in results), "")
+            with signals_deferred():        # a second Ctrl-C does not cut the reports short
+                _write(work, results, {"interrupted": stopped}, drop_robustness=False)
+                kept = keep_beside(work, out_dir) if work != out_dir else out_dir
+            raise KeptInterrupt(kept) from None      # the reports' folder, not a study's inside
+        except BaseException as exc:
+            if work != out_dir:
+                keep_unless_empty(work, out_dir, exc)
+            raise
         if work != out_dir:
-            keep_unless_empty(work, out_dir, exc)
-        raise
-    if work != out_dir:
-        with signals_deferred():                 # the finished sweeps over the earlier ones
-            _adopt_robustness(work / ROBUSTNESS_DIR, out_dir / ROBUSTNESS_DIR)
-            shutil.rmtree(work, ignore_errors=True)
-    _write(out_dir, results, {}, drop_robustness="robustness" not in names)
-    return results
+            with signals_deferred():                 # the finished sweeps over the earlier ones
+                _adopt_robustness(work / ROBUSTNESS_DIR, out_dir / ROBUSTNESS_DIR)
+                shutil.rmtree(work, ignore_errors=True)
+        _write(out_dir, results, {}, drop_robustness="robustness" not in names)
+        return results
 
 
 def _adopt_robustness(made: Path, root: Path) -> None:

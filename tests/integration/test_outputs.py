@@ -6,6 +6,7 @@ Each test is the reproduction of a case found on main 5132017; each fails on tha
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
@@ -1072,3 +1073,77 @@ def test_a_killed_robustness_sweeps_journal_does_not_bar_the_next_reproduce(tmp_
     reproduce.check_outputs(tmp_path / "rep", ["robustness"])
     reproduce.drop_earlier_robustness(tmp_path / "rep")
     assert not journal.exists() and not folder.exists()
+
+
+@pytest.mark.parametrize("command", ["sweep", "benchmark", "compare", "reproduce"])
+def test_a_command_into_a_folder_another_one_is_writing_is_refused(tmp_path, capsys,
+                                                                   command):
+    """Two commands writing into one --out at once mixed their results file by file (and a
+    stopped sweep dropped the other's unfinished logs as its own). A folder another command
+    holds (here: this test, as a running command would) is refused with one line, exit 2,
+    before anything is flown or written; once it is let go the command takes it."""
+    from quad_vtol.paths import folder_held
+
+    out = tmp_path / "out"
+    out.mkdir()
+    sweep_file = tmp_path / "s.toml"
+    sweep_file.write_text(f'base = "{CASE2}"\n[set]\nsim.duration = 0.05\n'
+                          '[vary]\n"vehicle.mass" = [1.5]\n')
+    argv = {"sweep": ["sweep", str(sweep_file), "--workers", "1"],
+            "benchmark": ["benchmark", str(SCENARIOS / "suites" / "robust.toml"), "--quick"],
+            "compare": ["compare", CASE2, *FAST],
+            "reproduce": ["reproduce", "--only", "eq31"]}[command]
+    with folder_held(out):
+        assert main([*argv, "--out", str(out)]) == 2
+        one_line_error(capsys, "--out", str(out), "is in use")
+        assert list(out.iterdir()) == []
+    if command != "benchmark":                   # its quick suite is minutes, not seconds
+        assert main([*argv, "--out", str(out)]) == 0
+        assert list(out.iterdir())
+        with folder_held(out):                   # let go when the command ended
+            pass
+
+
+def test_folder_held_is_exclusive_and_let_go_at_the_end_of_its_block(tmp_path):
+    """One claim at a time (two in one process conflict too: each has its own open file);
+    a claim ends with its block, also when the block raises."""
+    from quad_vtol.errors import ScenarioError
+    from quad_vtol.paths import folder_held
+
+    with (folder_held(tmp_path), pytest.raises(ScenarioError, match=r"--opt: .* is in use"),
+          folder_held(tmp_path, option="--opt")):
+        pass
+    with pytest.raises(RuntimeError), folder_held(tmp_path):
+        raise RuntimeError
+    with folder_held(tmp_path):
+        pass
+
+
+def test_a_sweep_started_into_the_folder_of_a_running_one_leaves_it_whole(tmp_path, capsys):
+    """The race itself: a sweep runs in a process of its own; a second one into the same
+    new folder, started while the first flies, exits 2 and the first finishes whole (its
+    every row, its summary)."""
+    out = tmp_path / "out"
+    sweep_file = tmp_path / "s.toml"
+    sweep_file.write_text(f'base = "{CASE2}"\n[set]\nsim.duration = 0.6\n'
+                          '[vary]\n"vehicle.mass" = [1.4, 1.5, 1.6, 1.7]\n')
+    first = subprocess.Popen([sys.executable, "-c", "import sys; from quad_vtol.console "
+                              "import main; sys.exit(main())", "sweep", str(sweep_file),
+                              "--out", str(out), "--workers", "1", "--executor", "local"],
+                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("runs.*.partial.jsonl")):    # its first row is in
+            assert first.poll() is None and time.monotonic() < deadline, first.stderr.read()
+            time.sleep(0.02)
+        assert main(["sweep", str(sweep_file), "--out", str(out), "--force"]) == 2
+        one_line_error(capsys, "--out", "is in use")
+        _, err = first.communicate(timeout=120)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert first.returncode == 0, err
+    with open(out / "runs.csv", newline="") as fh:
+        assert len(list(csv.DictReader(fh))) == 4
+    assert json.loads((out / "summary.json").read_text())["finished"] == 4

@@ -13,6 +13,7 @@ from typing import Any
 from quad_vtol.errors import KeptInterrupt
 from quad_vtol.paths import (
     adopt_staged,
+    folder_held,
     keep_beside,
     keep_unless_empty,
     remove_earlier_output,
@@ -103,90 +104,92 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
     out = Path(out)
     created = not out.exists()
     prepare_out_dir(out)
-    if on_start is not None:
-        on_start()
-    earlier = (out / MARKER).is_file()          # a previous benchmark's, checked as ours
-    runs = sum(len(members) for _, members in expanded)
-    n = default_workers(workers, runs)
-    finished: list[dict[str, Any]] = []
-    tracks: list[Track] = []
-    journal = RowJournal(out)
+    with folder_held(out):
+        prepare_out_dir(out)     # again, now that no other command writes here
+        if on_start is not None:
+            on_start()
+        earlier = (out / MARKER).is_file()          # a previous benchmark's, checked as ours
+        runs = sum(len(members) for _, members in expanded)
+        n = default_workers(workers, runs)
+        finished: list[dict[str, Any]] = []
+        tracks: list[Track] = []
+        journal = RowJournal(out)
 
-    def on_row(row: dict[str, Any]) -> None:
-        track = take_track(row)
-        if track is not None:
-            tracks.append(track)
-        finished.append(row)
-        journal.add(row)
-        if progress is not None:
-            progress(row)
+        def on_row(row: dict[str, Any]) -> None:
+            track = take_track(row)
+            if track is not None:
+                tracks.append(track)
+            finished.append(row)
+            journal.add(row)
+            if progress is not None:
+                progress(row)
 
-    tasks = [t.name for t in suite.tasks]
-    controllers = [c.name for c in suite.controllers]
-    base = {"suite": str(suite.path), "quick": quick, "executor": executor,
-            **({"scheduler": scheduler} if scheduler else {"workers": n}),
-            "runs": runs, "tasks": tasks, "controllers": controllers, "seed": suite.seed}
-    wall0 = time.perf_counter()
-    try:
-        run_members(expanded, executor, n, on_row, scheduler)
-    except KeyboardInterrupt:
-        with signals_deferred():  # a second Ctrl-C does not cut the tables short
-            kept = (keep_beside(staging_folder(out, ".interrupted-"), out) if earlier
-                    else out)                                  # beside a previous one
-            _write(suite, finished, {**base, "interrupted": True}, wall0, kept, tasks,
-                   controllers)
-            journal.close()
-            if not earlier:
-                _drop_stale_report(out)
-        raise KeptInterrupt(kept) from None
-    except BaseException:
-        if created and not finished:          # e.g. no scheduler: nothing is left behind
-            with contextlib.suppress(OSError):
-                out.rmdir()
-        raise
-    result = None
-    # Over a previous benchmark the new one is made in a fresh folder inside ``out`` and
-    # replaces the previous files only once its report is written too.
-    made = staging_folder(out, ".new-") if earlier else out
-    complete = False      # set, inside a deferral, once every output is in place
-    try:
-        with signals_deferred():  # the tables are written whole before a signal counts
-            result = _write(suite, finished, {**base, "interrupted": False}, wall0, made,
-                            tasks, controllers)
-            journal.close()
-        result.tracks = tracks
-        if report:
-            if on_phase is not None:
-                on_phase("report")
-            result.files.append(write_report(suite, expanded, result, made, make_clip))
-            result.summary["report_s"] = (time.perf_counter() - wall0
-                                          - result.summary["wall_s"])
-            with signals_deferred():
-                write_text_whole(made / MARKER, summary_json(result.summary))
-        with signals_deferred():
-            if earlier:
-                result.files = adopt_staged(made, out, result.files, last=(MARKER,))
-            if not report:
-                _drop_stale_report(out)  # --no-report: no page of other rows beside these
-            complete = True
-    except KeyboardInterrupt:  # after the runs: every row is there, the report is not
-        if complete:              # it came as the benchmark ended: nothing is missing
+        tasks = [t.name for t in suite.tasks]
+        controllers = [c.name for c in suite.controllers]
+        base = {"suite": str(suite.path), "quick": quick, "executor": executor,
+                **({"scheduler": scheduler} if scheduler else {"workers": n}),
+                "runs": runs, "tasks": tasks, "controllers": controllers, "seed": suite.seed}
+        wall0 = time.perf_counter()
+        try:
+            run_members(expanded, executor, n, on_row, scheduler)
+        except KeyboardInterrupt:
+            with signals_deferred():  # a second Ctrl-C does not cut the tables short
+                kept = (keep_beside(staging_folder(out, ".interrupted-"), out) if earlier
+                        else out)                                  # beside a previous one
+                _write(suite, finished, {**base, "interrupted": True}, wall0, kept, tasks,
+                       controllers)
+                journal.close()
+                if not earlier:
+                    _drop_stale_report(out)
+            raise KeptInterrupt(kept) from None
+        except BaseException:
+            if created and not finished:          # e.g. no scheduler: nothing is left behind
+                with contextlib.suppress(OSError):
+                    out.rmdir()
             raise
-        with signals_deferred():
-            if result is not None:
-                result.summary["interrupted"] = "report"
-                write_text_whole(made / MARKER, summary_json(result.summary))
-            kept = out
-            if earlier:                  # kept beside the previous one, which stays whole
-                kept = keep_beside(made, out)
-            else:
-                _drop_stale_report(out)
-        raise KeptInterrupt(kept) from None
-    except BaseException as exc:
-        if earlier and not complete:
-            keep_unless_empty(made, out, exc)
-        raise
-    return result
+        result = None
+        # Over a previous benchmark the new one is made in a fresh folder inside ``out`` and
+        # replaces the previous files only once its report is written too.
+        made = staging_folder(out, ".new-") if earlier else out
+        complete = False      # set, inside a deferral, once every output is in place
+        try:
+            with signals_deferred():  # the tables are written whole before a signal counts
+                result = _write(suite, finished, {**base, "interrupted": False}, wall0, made,
+                                tasks, controllers)
+                journal.close()
+            result.tracks = tracks
+            if report:
+                if on_phase is not None:
+                    on_phase("report")
+                result.files.append(write_report(suite, expanded, result, made, make_clip))
+                result.summary["report_s"] = (time.perf_counter() - wall0
+                                              - result.summary["wall_s"])
+                with signals_deferred():
+                    write_text_whole(made / MARKER, summary_json(result.summary))
+            with signals_deferred():
+                if earlier:
+                    result.files = adopt_staged(made, out, result.files, last=(MARKER,))
+                if not report:
+                    _drop_stale_report(out)  # --no-report: no page of other rows beside these
+                complete = True
+        except KeyboardInterrupt:  # after the runs: every row is there, the report is not
+            if complete:              # it came as the benchmark ended: nothing is missing
+                raise
+            with signals_deferred():
+                if result is not None:
+                    result.summary["interrupted"] = "report"
+                    write_text_whole(made / MARKER, summary_json(result.summary))
+                kept = out
+                if earlier:                  # kept beside the previous one, which stays whole
+                    kept = keep_beside(made, out)
+                else:
+                    _drop_stale_report(out)
+            raise KeptInterrupt(kept) from None
+        except BaseException as exc:
+            if earlier and not complete:
+                keep_unless_empty(made, out, exc)
+            raise
+        return result
 
 
 def _drop_stale_report(out: Path) -> None:

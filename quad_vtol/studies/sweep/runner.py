@@ -12,7 +12,13 @@ from pathlib import Path
 from typing import Any
 
 from quad_vtol.errors import KeptInterrupt, QuadVtolError
-from quad_vtol.paths import adopt_staged, keep_beside, keep_unless_empty, staging_folder
+from quad_vtol.paths import (
+    adopt_staged,
+    folder_held,
+    keep_beside,
+    keep_unless_empty,
+    staging_folder,
+)
 from quad_vtol.signals import signals_deferred
 from quad_vtol.studies.sweep.executors import EXECUTORS, Progress, check_executor, execute_dask
 from quad_vtol.studies.sweep.outputs import (
@@ -29,7 +35,7 @@ from quad_vtol.studies.sweep.outputs import (
     write_outputs,
     write_summary,
 )
-from quad_vtol.studies.sweep.spec import SweepSpec, expand, validate_tasks
+from quad_vtol.studies.sweep.spec import SweepSpec, Task, expand, validate_tasks
 
 
 def prepare_out_dir(out: Path, force: bool) -> None:
@@ -94,6 +100,17 @@ def drop_rowless_logs(log_dir: Path, finished: Sequence[dict[str, Any]],
             os.unlink(entry.path)
 
 
+def _check_outputs(spec: SweepSpec, tasks: Sequence[Task], out: Path, *, plots: bool,
+                   logs: bool) -> None:
+    """Every file the sweep would write into ``out`` replaces only an earlier sweep's
+    (plots, logs, tables). Raises ScenarioError (exit 2) naming ``--out``."""
+    if plots:
+        check_plot_outputs(spec, out / PLOTS_DIR)
+    if logs:
+        check_log_outputs(tasks, out / LOGS_DIR)
+    check_table_outputs(out)
+
+
 def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
               workers: int | None = None, logs: bool = False, force: bool = False,
               scheduler: str | None = None, progress: Progress | None = None,
@@ -111,88 +128,88 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     tasks = expand(spec)
     validate_tasks(spec, tasks)
     out = Path(out)
-    if plots:
-        check_plot_outputs(spec, out / PLOTS_DIR)     # before anything is written
-    if logs:
-        check_log_outputs(tasks, out / LOGS_DIR)
-    check_table_outputs(out)
-    earlier = force and (out / "summary.json").is_file()    # a sweep's: checked just above
+    _check_outputs(spec, tasks, out, plots=plots, logs=logs)   # before anything is written
     created = not out.exists()
     prepare_out_dir(out, force)
-    # Over an earlier sweep (--force) the tables, plots and logs are made in a fresh folder
-    # inside ``out`` and replace the earlier sweep's only once this one has finished.
-    made = staging_folder(out, ".new-") if earlier else out
-    n = min(workers or os.cpu_count() or 1, len(tasks))
-    log_dir = made / LOGS_DIR if logs else None
-    flown_by = "local" if executor == "batch" and logs else executor  # execute_batch's rule
-    extra = {"executor": flown_by, "workers": n} if scheduler is None else \
-        {"executor": executor, "scheduler": scheduler}
-    run = EXECUTORS[executor]
-    if scheduler is not None:
-        run = functools.partial(execute_dask, scheduler=scheduler)
-    finished: list[dict[str, Any]] = []
-    journal = RowJournal(out)
+    with folder_held(out):
+        # again, now that no other command writes here: one may have ended meanwhile
+        prepare_out_dir(out, force)
+        _check_outputs(spec, tasks, out, plots=plots, logs=logs)
+        earlier = force and (out / "summary.json").is_file()   # a sweep's: checked above
+        # Over an earlier sweep (--force) the tables, plots and logs are made in a fresh folder
+        # inside ``out`` and replace the earlier sweep's only once this one has finished.
+        made = staging_folder(out, ".new-") if earlier else out
+        n = min(workers or os.cpu_count() or 1, len(tasks))
+        log_dir = made / LOGS_DIR if logs else None
+        flown_by = "local" if executor == "batch" and logs else executor  # execute_batch's rule
+        extra = {"executor": flown_by, "workers": n} if scheduler is None else \
+            {"executor": executor, "scheduler": scheduler}
+        run = EXECUTORS[executor]
+        if scheduler is not None:
+            run = functools.partial(execute_dask, scheduler=scheduler)
+        finished: list[dict[str, Any]] = []
+        journal = RowJournal(out)
 
-    def on_row(row: dict[str, Any]) -> None:
-        finished.append(row)
-        journal.add(row)
-        if progress is not None:
-            progress(row)
+        def on_row(row: dict[str, Any]) -> None:
+            finished.append(row)
+            journal.add(row)
+            if progress is not None:
+                progress(row)
 
-    logs_before = log_snapshot(log_dir)   # an earlier (killed) run's logs: never removed
-    wall0 = time.perf_counter()
-    try:
-        returned = run(tasks, spec.base, n, log_dir, on_row)
-        reported = {row["index"] for row in finished}
-        for row in returned or ():          # an executor that returns rows it did not report
-            if row["index"] not in reported:
-                on_row(row)
-    except KeyboardInterrupt:
-        with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
-            if log_dir is not None:
-                drop_rowless_logs(log_dir, finished, logs_before)
-            write_outputs(spec, finished, time.perf_counter() - wall0, made,
-                          extra={**extra, "interrupted": True})
-            journal.close()
-            kept = out
-            if earlier:           # beside the earlier sweep, which stays as it was
-                kept = keep_beside(made, out)
-            else:
-                drop_plots(out / PLOTS_DIR)   # an earlier sweep's: not of these rows
-        raise KeptInterrupt(kept) from None
-    except BaseException as exc:
-        if earlier:
-            keep_unless_empty(made, out, exc)
-        if created and not finished:         # e.g. no scheduler: nothing is left behind
-            with contextlib.suppress(OSError):
-                out.rmdir()
-        raise
-    wall = time.perf_counter() - wall0
-    result = None
-    complete = False      # set, inside a deferral, once every output is in place
-    try:
-        with signals_deferred():  # the tables are written whole before a signal counts
-            result = write_outputs(spec, finished, wall, made, extra=extra)
-            journal.close()
-            drop_plots(made / PLOTS_DIR)
-        if plots:
-            result.files += plot_sweep(spec, result.rows, made / PLOTS_DIR)
-        with signals_deferred():
-            if earlier:      # the earlier sweep's plots go first: none of these rows
-                drop_plots(out / PLOTS_DIR)
-                result.files = adopt_staged(made, out, result.files, last=("summary.json",))
-            complete = True
-    except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
-        if complete:              # it came as the sweep ended: nothing is missing
+        logs_before = log_snapshot(log_dir)   # an earlier (killed) run's logs: never removed
+        wall0 = time.perf_counter()
+        try:
+            returned = run(tasks, spec.base, n, log_dir, on_row)
+            reported = {row["index"] for row in finished}
+            for row in returned or ():          # an executor that returns rows it did not report
+                if row["index"] not in reported:
+                    on_row(row)
+        except KeyboardInterrupt:
+            with signals_deferred():  # a second Ctrl-C does not cut runs.csv short
+                if log_dir is not None:
+                    drop_rowless_logs(log_dir, finished, logs_before)
+                write_outputs(spec, finished, time.perf_counter() - wall0, made,
+                              extra={**extra, "interrupted": True})
+                journal.close()
+                kept = out
+                if earlier:           # beside the earlier sweep, which stays as it was
+                    kept = keep_beside(made, out)
+                else:
+                    drop_plots(out / PLOTS_DIR)   # an earlier sweep's: not of these rows
+            raise KeptInterrupt(kept) from None
+        except BaseException as exc:
+            if earlier:
+                keep_unless_empty(made, out, exc)
+            if created and not finished:         # e.g. no scheduler: nothing is left behind
+                with contextlib.suppress(OSError):
+                    out.rmdir()
             raise
-        with signals_deferred():
-            if result is not None:
-                result.summary["interrupted"] = "plots"
-                write_summary(made, result.summary)
-            kept = keep_beside(made, out) if earlier else out
-        raise KeptInterrupt(kept) from None
-    except BaseException as exc:
-        if earlier and not complete:
-            keep_unless_empty(made, out, exc)
-        raise
-    return result
+        wall = time.perf_counter() - wall0
+        result = None
+        complete = False      # set, inside a deferral, once every output is in place
+        try:
+            with signals_deferred():  # the tables are written whole before a signal counts
+                result = write_outputs(spec, finished, wall, made, extra=extra)
+                journal.close()
+                drop_plots(made / PLOTS_DIR)
+            if plots:
+                result.files += plot_sweep(spec, result.rows, made / PLOTS_DIR)
+            with signals_deferred():
+                if earlier:      # the earlier sweep's plots go first: none of these rows
+                    drop_plots(out / PLOTS_DIR)
+                    result.files = adopt_staged(made, out, result.files, last=("summary.json",))
+                complete = True
+        except KeyboardInterrupt:  # after the runs: every row is there, the plots may not be
+            if complete:              # it came as the sweep ended: nothing is missing
+                raise
+            with signals_deferred():
+                if result is not None:
+                    result.summary["interrupted"] = "plots"
+                    write_summary(made, result.summary)
+                kept = keep_beside(made, out) if earlier else out
+            raise KeptInterrupt(kept) from None
+        except BaseException as exc:
+            if earlier and not complete:
+                keep_unless_empty(made, out, exc)
+            raise
+        return result
