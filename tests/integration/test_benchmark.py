@@ -653,6 +653,31 @@ def test_the_earlier_baselines_suite_is_robust_tomls_tasks_with_the_earlier_gain
                    "komega": [1.9, 1.9, 1.04]}
 
 
+def test_the_outer_loop_suites_are_robust_tomls_tasks_scanned_and_picked():
+    """scenarios/suites/outer_loop_scan.toml and best_outer_loops.toml (docs/benchmark.md,
+    "Each controller at its best outer loop"): robust.toml's tasks but the Crazyflie's; the
+    scan on draws of its own (another suite seed), the picks on robust.toml's (its seed), each
+    pick one of the scan's controllers with its gains; every member's scenario valid."""
+    import dataclasses
+
+    from quad_vtol.studies.benchmark import prepare
+
+    robust = load_suite(SCENARIOS / "suites" / "robust.toml")
+    scan = load_suite(SCENARIOS / "suites" / "outer_loop_scan.toml")
+    best = load_suite(SCENARIOS / "suites" / "best_outer_loops.toml")
+    tasks = [t for t in robust.tasks if t.name != "crazyflie"]
+    assert len(tasks) == 10 and list(best.tasks) == tasks
+    assert [dataclasses.replace(t, seeds=32) for t in scan.tasks] == tasks
+    assert scan.seed != robust.seed == best.seed and {t.seeds for t in scan.tasks} == {4}
+    scanned = {c.name: c for c in scan.controllers}
+    assert len(scanned) == 5 * 7
+    assert [c.kind for c in best.controllers] == ["intsm", "ntsm", "smc", "pid", "se3"]
+    for c in best.controllers:
+        assert c.gains == scanned[c.name].gains and c.kind == scanned[c.name].kind
+    for suite in (scan, best):
+        prepare(suite, quick=True)
+
+
 @pytest.mark.parametrize("executor", ["batch", "local"])
 def test_a_worker_killed_by_one_controller_fails_only_that_controller(tmp_path, capsys,
                                                                       executor):
