@@ -55,8 +55,9 @@ def sigint_blocked() -> Iterator[None]:
             or threading.current_thread() is not threading.main_thread()):
         yield
         return
-    before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, [])     # the mask as it is
+    try:  # a handler that raises as the mask is set (they run then) still unblocks it
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         yield
     finally:
         if signal.SIGINT not in before:

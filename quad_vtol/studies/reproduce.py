@@ -373,6 +373,17 @@ def _drop_sweep_outputs(folder: Path) -> None:
             entry.unlink(missing_ok=True)
 
 
+def robustness_sweeps(out_dir: Path) -> list[Path]:
+    """The robustness study's sweep folders in ``out_dir`` that exist,
+    ``robustness/<config>_<factor>/`` (not links, nor under a linked ``robustness``)."""
+    root = out_dir / ROBUSTNESS_DIR
+    if root.is_symlink() or not root.is_dir():
+        return []
+    folders = (root / f"{config}_{factor}" for config in ROBUSTNESS_CONFIGS
+               for factor in ROBUSTNESS_FACTORS)
+    return [f for f in folders if f.is_dir() and not f.is_symlink()]
+
+
 def drop_earlier_robustness(out_dir: Path) -> None:
     """Remove an earlier reproduce's robustness sweeps from ``out_dir`` (a run whose
     ``--only`` leaves the study out writes a report without them): in each
@@ -382,14 +393,10 @@ def drop_earlier_robustness(out_dir: Path) -> None:
     root = out_dir / ROBUSTNESS_DIR
     if root.is_symlink() or not root.is_dir():
         return
-    for config in ROBUSTNESS_CONFIGS:
-        for factor in ROBUSTNESS_FACTORS:
-            folder = root / f"{config}_{factor}"
-            if folder.is_symlink() or not folder.is_dir():
-                continue
-            _drop_sweep_outputs(folder)
-            with contextlib.suppress(OSError):          # not empty: something of yours
-                folder.rmdir()
+    for folder in robustness_sweeps(out_dir):
+        _drop_sweep_outputs(folder)
+        with contextlib.suppress(OSError):              # not empty: something of yours
+            folder.rmdir()
     with contextlib.suppress(OSError):
         root.rmdir()
 
@@ -413,8 +420,10 @@ def reproduce(out_dir: Path, names: Sequence[str] = tuple(STUDIES),
     """
     check_outputs(out_dir, names)
     out_dir.mkdir(parents=True, exist_ok=True)
-    with folder_held(out_dir):
+    with folder_held(out_dir), contextlib.ExitStack() as sweeps:
         check_outputs(out_dir, names)     # again, now that no other command writes here
+        for folder in robustness_sweeps(out_dir):   # removed or replaced at the end: never
+            sweeps.enter_context(folder_held(folder))   # while a sweep is writing into one
         earlier = any((out_dir / name).is_file() for name in OUTPUTS) or (
             out_dir / ROBUSTNESS_DIR).is_dir()
         work = staging_folder(out_dir, ".reproduce-") if earlier else out_dir

@@ -1125,8 +1125,8 @@ def test_a_sweep_started_into_the_folder_of_a_running_one_leaves_it_whole(tmp_pa
     every row, its summary)."""
     out = tmp_path / "out"
     sweep_file = tmp_path / "s.toml"
-    sweep_file.write_text(f'base = "{CASE2}"\n[set]\nsim.duration = 0.6\n'
-                          '[vary]\n"vehicle.mass" = [1.4, 1.5, 1.6, 1.7]\n')
+    sweep_file.write_text(f'base = "{CASE2}"\n[set]\nsim.duration = 1.0\n'   # seconds
+                          '[vary]\n"vehicle.mass" = [1.3, 1.4, 1.5, 1.6, 1.7, 1.8]\n')  # left
     first = subprocess.Popen([sys.executable, "-c", "import sys; from quad_vtol.console "
                               "import main; sys.exit(main())", "sweep", str(sweep_file),
                               "--out", str(out), "--workers", "1", "--executor", "local"],
@@ -1145,5 +1145,26 @@ def test_a_sweep_started_into_the_folder_of_a_running_one_leaves_it_whole(tmp_pa
             first.kill()
     assert first.returncode == 0, err
     with open(out / "runs.csv", newline="") as fh:
-        assert len(list(csv.DictReader(fh))) == 4
-    assert json.loads((out / "summary.json").read_text())["finished"] == 4
+        assert len(list(csv.DictReader(fh))) == 6
+    assert json.loads((out / "summary.json").read_text())["finished"] == 6
+
+
+def test_reproduce_leaves_a_robustness_sweep_that_is_being_written_alone(tmp_path, capsys):
+    """reproduce removes (or replaces) an earlier robustness study's sweep folders as it
+    ends; one that a sweep is writing into (here: held by this test, as the running sweep
+    holds it) is refused before anything runs, and nothing in it is touched. It used to
+    take the running sweep's row journal for a killed run's and remove the folder, and the
+    sweep then failed at its end with every row lost (found by a review)."""
+    from quad_vtol.paths import folder_held
+
+    sweep = tmp_path / "rep" / "robustness" / "ideal_mass"
+    sweep.mkdir(parents=True)
+    journal = sweep / "runs.0123abcd.partial.jsonl"
+    journal.write_text('{"index": 0}\n')
+    with folder_held(sweep):
+        assert main(["reproduce", "--only", "eq31", "--out", str(tmp_path / "rep")]) == 2
+        one_line_error(capsys, "--out", "ideal_mass", "is in use")
+    assert journal.read_text() == '{"index": 0}\n'
+    assert sorted(p.name for p in (tmp_path / "rep").iterdir()) == ["robustness"]
+    assert main(["reproduce", "--only", "eq31", "--out", str(tmp_path / "rep")]) == 0
+    assert not (tmp_path / "rep" / "robustness").exists()   # let go: removed as before

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import os
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -135,7 +136,8 @@ def _spawn_pool(workers: int) -> Any:
     # Running before any worker is spawned: starting it unblocks SIGINT in this thread,
     # which would undo sigint_blocked for the worker spawned next (the pool's queues start
     # it anyway, CPython 3.11; this keeps the order if that changes).
-    resource_tracker.ensure_running()
+    if os.name == "posix":                  # the only start method that has one
+        resource_tracker.ensure_running()
     return cf.ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint,
                                   mp_context=multiprocessing.get_context("spawn"))
 
