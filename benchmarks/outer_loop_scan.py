@@ -66,10 +66,11 @@ def score(by_w: dict[float, dict[str, tuple[float, int]]]
 
 
 def pick(scores: dict[float, tuple[int, float, list[float]]]) -> float:
-    """The w of lowest geometric mean among those failing no more runs than w = 4."""
+    """The w of lowest geometric mean among those failing no more runs than w = 4 (w = 4
+    itself where no w has a finite score: the kind fails every run of every task there)."""
     allowed = [w for w, (fails, geo, _) in scores.items()
                if fails <= scores[DEFAULT_W][0] and math.isfinite(geo)]
-    return min(allowed, key=lambda w: scores[w][1])
+    return min(allowed, key=lambda w: scores[w][1], default=DEFAULT_W)
 
 
 def main(argv: list[str] | None = None) -> int:
