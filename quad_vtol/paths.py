@@ -505,6 +505,16 @@ def folder_held(folder: str | os.PathLike[str], option: str = "--out") -> Iterat
         os.close(fd)
 
 
+def refuse_if_held(folder: str | os.PathLike[str], option: str = "--out") -> None:
+    """ScenarioError (exit 2) if another process holds ``folder`` (:func:`folder_held`): the
+    first check on an existing output folder, so that a command started into one that is
+    being written is told so, not what the other command's files there would make of it (a
+    sweep's "not empty; pass --force"). A missing folder, or one not held: nothing."""
+    if os.path.isdir(folder):
+        with folder_held(folder, option):
+            pass
+
+
 def write_whole(path: str | os.PathLike[str], write: Callable[[Any], None],
                 *, newline: str | None = None, encoding: str | None = "utf-8",
                 binary: bool = False) -> Path:

@@ -1104,6 +1104,27 @@ def test_a_command_into_a_folder_another_one_is_writing_is_refused(tmp_path, cap
             pass
 
 
+@pytest.mark.parametrize("command", ["sweep", "benchmark"])
+def test_a_folder_in_use_is_named_so_before_what_it_holds_is_judged(tmp_path, capsys,
+                                                                     command):
+    """Into a folder a running command is writing (it holds a file of that command's by
+    now), the refusal says "in use" first: not a sweep's "not empty; pass --force" nor a
+    benchmark's "holds no previous benchmark output", which sent a user to the wrong fix
+    (found by a review)."""
+    from quad_vtol.paths import folder_held
+
+    out = tmp_path / "out"
+    (out / "logs").mkdir(parents=True)
+    (out / "logs" / "run_0000.mcap.partial").write_bytes(b"")
+    sweep_file = tmp_path / "s.toml"
+    sweep_file.write_text(f'base = "{CASE2}"\n[vary]\n"vehicle.mass" = [1.5]\n')
+    argv = {"sweep": ["sweep", str(sweep_file)],
+            "benchmark": ["benchmark", str(SCENARIOS / "suites" / "robust.toml"), "--quick"]}
+    with folder_held(out):
+        assert main([*argv[command], "--out", str(out)]) == 2
+        one_line_error(capsys, "--out", "is in use")
+
+
 def test_folder_held_is_exclusive_and_let_go_at_the_end_of_its_block(tmp_path):
     """One claim at a time (two in one process conflict too: each has its own open file);
     a claim ends with its block, also when the block raises."""

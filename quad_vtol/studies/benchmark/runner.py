@@ -16,6 +16,7 @@ from quad_vtol.paths import (
     folder_held,
     keep_beside,
     keep_unless_empty,
+    refuse_if_held,
     remove_earlier_output,
     staging_folder,
     write_text_whole,
@@ -102,6 +103,7 @@ def run_benchmark(suite: Suite, out: str | Path, *, executor: str = "batch",
     check_executor(executor, workers, scheduler)
     suite, expanded = prepare(suite, quick=quick)
     out = Path(out)
+    refuse_if_held(out)
     created = not out.exists()
     prepare_out_dir(out)
     with folder_held(out):

@@ -136,7 +136,7 @@ def _spawn_pool(workers: int) -> Any:
     # Running before any worker is spawned: starting it unblocks SIGINT in this thread,
     # which would undo sigint_blocked for the worker spawned next (the pool's queues start
     # it anyway, CPython 3.11; this keeps the order if that changes).
-    if os.name == "posix":                  # the only start method that has one
+    if os.name == "posix":       # spawn's resource tracker (Windows has none)
         resource_tracker.ensure_running()
     return cf.ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint,
                                   mp_context=multiprocessing.get_context("spawn"))

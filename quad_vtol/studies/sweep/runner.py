@@ -17,6 +17,7 @@ from quad_vtol.paths import (
     folder_held,
     keep_beside,
     keep_unless_empty,
+    refuse_if_held,
     staging_folder,
 )
 from quad_vtol.signals import signals_deferred
@@ -128,6 +129,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, executor: str = "batch",
     tasks = expand(spec)
     validate_tasks(spec, tasks)
     out = Path(out)
+    refuse_if_held(out)
     _check_outputs(spec, tasks, out, plots=plots, logs=logs)   # before anything is written
     created = not out.exists()
     prepare_out_dir(out, force)
