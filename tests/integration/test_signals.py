@@ -906,3 +906,64 @@ def test_a_ctrl_c_while_a_worker_is_spawned_is_acted_on_after_it():
         assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+#: In a fresh interpreter: a dask sweep of two short members, while a thread sends SIGINT
+#: every millisecond to every child process of this one (the LocalCluster's workers and the
+#: resource tracker) from before the cluster starts until the sweep has ended.
+_CTRL_C_AT_STARTING_DASK_WORKERS = """
+import os, signal, sys, threading, time
+from pathlib import Path
+from quad_vtol.cli.main import main
+
+def children():
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == os.getpid():
+            out.append(int(stat.parent.name))
+    return out
+
+done = threading.Event()
+hit = set()
+
+def pester():
+    while not done.is_set():
+        for pid in children():
+            try:
+                os.kill(pid, signal.SIGINT)
+                hit.add(pid)
+            except OSError:
+                pass
+        time.sleep(0.001)
+
+thread = threading.Thread(target=pester, daemon=True)
+thread.start()
+code = main(["sweep", sys.argv[1], "--out", sys.argv[2], "--executor", "dask",
+             "--workers", "2", "--no-plots"])
+done.set()
+print(code, len(hit) >= 2)
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_dask_workers_survive_ctrl_c_from_their_first_instruction(tmp_path):
+    """As for a pool's workers: the LocalCluster's worker processes start with SIGINT
+    blocked (the cluster is started within the block, and its event loop's thread, which
+    spawns them, keeps the mask), so a Ctrl-C at them from their first instruction neither
+    ends them nor prints a traceback, and the sweep finishes every member. Without the mask
+    they died in Python's ``site`` with a traceback of the half-done import (checked)."""
+    pytest.importorskip("dask.distributed")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'base = "{SCENARIOS / "case2_vtol.toml"}"\n[set]\nsim.duration = 0.2\n'
+                     '[vary]\n"vehicle.mass" = [1.4, 1.6]\n')
+    proc = subprocess.run([sys.executable, "-c", _CTRL_C_AT_STARTING_DASK_WORKERS,
+                           str(sweep), str(tmp_path / "out")],
+                          capture_output=True, text=True, cwd=ROOT, timeout=180)
+    assert proc.stdout.splitlines()[-1:] == ["0 True"], proc.stderr[-3000:]  # after its table
+    assert "Traceback" not in proc.stderr and "KeyboardInterrupt" not in proc.stderr, \
+        proc.stderr[-3000:]
+    assert [row["status"] for row in read_rows(tmp_path / "out")] == ["completed"] * 2

@@ -131,15 +131,21 @@ def _spawn_pool(workers: int) -> Any:
     submitted within :func:`_spawning`)."""
     import concurrent.futures as cf
     import multiprocessing
-    from multiprocessing import resource_tracker
-
-    # Running before any worker is spawned: starting it unblocks SIGINT in this thread,
-    # which would undo sigint_blocked for the worker spawned next (the pool's queues start
-    # it anyway, CPython 3.11; this keeps the order if that changes).
-    if os.name == "posix":       # spawn's resource tracker (Windows has none)
-        resource_tracker.ensure_running()
+    _resource_tracker_running()
     return cf.ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint,
                                   mp_context=multiprocessing.get_context("spawn"))
+
+
+def _resource_tracker_running() -> None:
+    """Start multiprocessing's resource tracker now, before any worker is spawned within
+    :func:`_spawning`: starting it unblocks SIGINT in the thread that starts it, which would
+    undo sigint_blocked for the workers spawned after it (a pool's queues start it anyway,
+    CPython 3.11; this keeps the order if that changes). Posix only: spawn's tracker
+    (Windows has none)."""
+    if os.name == "posix":
+        from multiprocessing import resource_tracker
+
+        resource_tracker.ensure_running()
 
 
 @contextlib.contextmanager
@@ -278,9 +284,16 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
     cluster = None
     try:
         if scheduler is None:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None,   # its workers' warnings (a task
-                                   silence_logs=logging.ERROR)  # cancelled by Ctrl-C) unsaid
+            # Ctrl-C acted on once the cluster is up, so that it is closed below (cut short
+            # while its workers start, it was left to distributed's exit hook, which failed
+            # on them with a traceback after the command's last line), and its workers
+            # spawned deaf to it (its event loop's thread, which spawns them, is started
+            # here and keeps the blocked mask)
+            _resource_tracker_running()
+            with _spawning():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                       processes=True, dashboard_address=None,
+                                       silence_logs=logging.ERROR)  # its workers' warnings
         client = Client(cluster if cluster is not None else scheduler)
         if cluster is not None:          # our own workers: Ctrl-C is the command's to answer
             with contextlib.suppress(Exception):
