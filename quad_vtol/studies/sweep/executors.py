@@ -293,7 +293,7 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
             with _spawning():
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                        processes=True, dashboard_address=None,
-                                       silence_logs=logging.ERROR)  # its workers' warnings
+                                       silence_logs=logging.ERROR)  # workers' warnings unsaid
         client = Client(cluster if cluster is not None else scheduler)
         if cluster is not None:          # our own workers: Ctrl-C is the command's to answer
             with contextlib.suppress(Exception):
