@@ -278,14 +278,15 @@ class PidController(NumericController):
             # 3-4. tilt-limited thrust axis, collective thrust, attitude setpoint
             b3, _ = thrust_axis(accel[0], accel[1], grav, g.tilt_max)
             thrust = collective_thrust(accel[2], b3[2], grav, m.mass)
+            psi_ref = ref.psi + 0.0 * phi      # one per member
             if st.yaw_frame == "measured":    # the tilt in the vehicle's heading, then yaw:
                 # eq. 18-19 of the unit axis b3 at the measured yaw (phi_d, theta_d with
                 # Rz(psi) Ry(theta_d) Rx(phi_d) e3 = b3 exactly)
                 _, phi_d, theta_d = thrust_and_attitude(*b3, psi, 1.0)
-                psi_d = ref.psi + 0.0 * phi
+                psi_d = psi_ref
             else:
                 phi_d, theta_d, psi_d = frames.matrix_euler(
-                    frames.attitude_from_thrust_axis(b3, ref.psi + 0.0 * phi))
+                    frames.attitude_from_thrust_axis(b3, psi_ref))
             tilt_cmd = xp.arccos(xp.clip(b3[2], -1.0, 1.0))
 
         # 5. attitude P on the Euler errors -> body-rate setpoint, limited

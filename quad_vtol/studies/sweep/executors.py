@@ -131,17 +131,17 @@ def _spawn_pool(workers: int) -> Any:
     submitted within :func:`_spawning`)."""
     import concurrent.futures as cf
     import multiprocessing
-    _resource_tracker_running()
+
     return cf.ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint,
                                   mp_context=multiprocessing.get_context("spawn"))
 
 
 def _resource_tracker_running() -> None:
-    """Start multiprocessing's resource tracker now, before any worker is spawned within
-    :func:`_spawning`: starting it unblocks SIGINT in the thread that starts it, which would
-    undo sigint_blocked for the workers spawned after it (a pool's queues start it anyway,
-    CPython 3.11; this keeps the order if that changes). Posix only: spawn's tracker
-    (Windows has none)."""
+    """Start multiprocessing's resource tracker if it is not running, before SIGINT is
+    blocked (:func:`_spawning`): starting it unblocks SIGINT in the thread that starts it,
+    which would undo sigint_blocked for the workers spawned after it (a pool's queues start
+    it anyway, CPython 3.11; this keeps the order if that changes). Posix only: spawn's
+    tracker (Windows has none)."""
     if os.name == "posix":
         from multiprocessing import resource_tracker
 
@@ -155,6 +155,7 @@ def _spawning() -> Iterator[None]:
     handler stops them (:func:`stop_pool`), and the worker starts with SIGINT blocked until
     its initializer ignores it (:func:`~quad_vtol.signals.sigint_blocked`: a Ctrl-C during
     its start-up used to end it with a traceback)."""
+    _resource_tracker_running()
     with signals_deferred(), sigint_blocked():
         yield
 
@@ -267,9 +268,9 @@ def _ignore_ctrl_c_plugin() -> Any:
         name = "quad-vtol-ignore-ctrl-c"
 
         def setup(self, worker: Any) -> None:      # in the worker's main thread
-            import signal
+            from quad_vtol.signals import ignore_sigint
 
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            ignore_sigint()
 
     return IgnoreCtrlC()
 
@@ -289,7 +290,6 @@ def execute_dask(tasks: Sequence[Task], base_path: Path, workers: int, log_dir: 
             # on them with a traceback after the command's last line), and its workers
             # spawned deaf to it (its event loop's thread, which spawns them, is started
             # here and keeps the blocked mask)
-            _resource_tracker_running()
             with _spawning():
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                        processes=True, dashboard_address=None,
